@@ -1,0 +1,35 @@
+"""The run files are byte-identical to the recorded golden hashes (tests/golden/record.py).
+
+A change that is meant to alter what runs record regenerates the hashes on purpose:
+``python tests/golden/record.py --update --with-launch``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent / "golden"))
+import record  # noqa: E402
+
+WANT = json.loads(record.HASHES.read_text())
+# The suite runs the quick cases and one generated scenario; `record.py --check` runs all.
+SUITE = ("case_study", "repeat_requests", "gen_s1")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", SUITE)
+def test_in_process_run_is_byte_identical(case, tmp_path):
+    assert record.run_case(case, tmp_path / case) == WANT[case]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", sorted(record.LAUNCH_CASES))
+def test_lockstep_launch_is_byte_identical(case, tmp_path):
+    got = record.run_case(case, tmp_path / case, launch=True)
+    assert got == WANT[case]
+    other = WANT[record.LAUNCH_CASES[case]]
+    assert {f: got[f] for f in record.FILES[:3]} == {f: other[f] for f in record.FILES[:3]}
