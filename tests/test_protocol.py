@@ -1,16 +1,19 @@
-"""The request protocol of Section IV-C, one rule per test, as message sequences."""
+"""The transitions of the request protocol (Section IV-C) as pure functions: message
+sequences in, actions out, without an agent, a planner or a controller."""
 
 from __future__ import annotations
 
-import copy
-
 import pytest
 
-from mascot.agent import Observation, agents_from_scenario
-from mascot.protocol import Message, reply_order
+from mascot.control.formation import FormationLaw
+from mascot.control.hybrid import FormationConfirmed, initial_state, transition
+from mascot.messages import NO_BODY, Denial, FormationRequest, Message, ServiceRequest
+from mascot.period import AddTask, DropTask, Log, Period, Pulse, Send, StartFollowing, StopFollowing
+from mascot.planning.adaptation import Finished
+from mascot.protocol import Protocol, Timing, reply_order
 from mascot.scenario import parse_scenario
 
-BASE = {
+SCENARIO = {
     "name": "protocol",
     "comm_radius": 1.0,
     "dwell_time": 0.1,
@@ -19,264 +22,233 @@ BASE = {
     "regions": [
         {"name": "A", "center": [-2.0, 0.0], "radius": 0.3},
         {"name": "B", "center": [2.0, 0.0], "radius": 0.3},
-        {"name": "C", "center": [0.0, 2.0], "radius": 0.3},
-        {"name": "D", "center": [0.0, -2.0], "radius": 0.3},
     ],
     "agents": [
-        {"id": "1", "start": [0.0, 0.0], "neighbors": ["2", "3"], "task": "GF A & GF B"},
-        {"id": "2", "start": [0.3, 0.0], "neighbors": ["1", "3"], "task": "GF A & GF B"},
-        {"id": "3", "start": [0.0, 0.3], "neighbors": ["1", "2"], "task": "GF A & GF B & G !C"},
+        {"id": "1", "start": [0.0, 0.0], "neighbors": ["2"], "task": "GF A"},
+        {"id": "2", "start": [0.3, 0.0], "neighbors": ["1"], "task": "GF B"},
     ],
-    "requests": [],
+    "requests": [
+        {"name": "S12", "from": "1", "to": "2", "kind": "service", "task": "F A"},
+        {
+            "name": "F12",
+            "from": "1",
+            "to": "2",
+            "kind": "formation",
+            "task": "F B",
+            "offset": [0.3, 0.0],
+            "rho0": 5.0,
+            "rho_inf": 0.01,
+            "rate": 1.0,
+        },
+    ],
     "controller": {"k": 4.0},
 }
-
-FORMATION = {"offset": [0.3, 0.0], "rho0": 5.0, "rho_inf": 0.01, "rate": 1.0}
-
-
-def make(requests, **changes):
-    data = copy.deepcopy(BASE)
-    data["requests"] = requests
-    data.update(changes)
-    agents = agents_from_scenario(parse_scenario(data))
-    return {a.id: a for a in agents}
+SPECS = {r.name: r for r in parse_scenario(SCENARIO).requests}
+NAV = initial_state(0)
+LAW = FormationLaw("1", "2", (0.3, 0.0), 5.0, 0.01, 1.0, 2.0, 0.0)
+FOLLOWING = transition(NAV, FormationConfirmed(LAW, "F12#1"))
 
 
-def obs(agent, t, inbox=(), *, pos=None, peers=None):
-    """An observation with every neighbour in range at its start (or given positions)."""
-    here = pos or agent.cfg.start
-    if peers is None:
-        peers = {"1": (0.0, 0.0), "2": (0.3, 0.0), "3": (0.0, 0.3)}
-        peers.pop(agent.id)
-    return Observation(t, tuple(here), peers, tuple(inbox))
+def period(t, agent="2", *, near=True, feasible=True):
+    peer = "1" if agent == "2" else "2"
+    here = (0.3, 0.0) if agent == "2" else (0.0, 0.0)
+    there = (0.0, 0.0) if agent == "2" else (0.3, 0.0)
+    return Period(agent, t, here, {peer: there} if near else {}, feasible=lambda _: feasible)
 
 
-def sent(result, type_=None):
-    return [m for m in result.outbox if type_ is None or m.type == type_]
+def requester(*names):
+    return Protocol("1", tuple(SPECS[n] for n in names), Timing(dwell=0.1))
 
 
-def service(name, frm, to, task="F D", **extra):
-    return {"name": name, "from": frm, "to": to, "kind": "service", "task": task, **extra}
+def kinds(actions):
+    return [type(a).__name__ for a in actions]
 
 
-def formation(name, frm, to, task="F D", **extra):
-    return {
-        "name": name,
-        "from": frm,
-        "to": to,
-        "kind": "formation",
-        "task": task,
-        **FORMATION,
-        **extra,
-    }
+def events(actions):
+    return [a.event.type for a in actions if isinstance(a, Log)]
 
 
-def exchange(a, b, t, msgs):
-    """Deliver ``msgs`` to ``b`` at ``t``; return b's result."""
-    return b.step(obs(b, t, msgs))
+def messages(actions):
+    return [a.msg for a in actions if isinstance(a, Send)]
+
+
+def service_request(msg_id="1:1", t=0.0):
+    return Message(msg_id, "1", "2", "request", "S12#1", t, body=ServiceRequest("F A"))
+
+
+def formation_request(msg_id="1:2", t=0.0):
+    body = FormationRequest("F B", (0.3, 0.0), 5.0, 0.01, 1.0, 2.0)
+    return Message(msg_id, "1", "2", "request", "F12#1", t, body=body)
 
 
 # ------------------------------------------------------------------------- sending
 
 
-def test_request_is_sent_once_in_range_and_confirmed():
-    ag = make([service("S12", "1", "2")])
-    r1 = ag["1"].step(obs(ag["1"], 0.0))
-    (req,) = sent(r1, "request")
-    assert (req.sender, req.receiver, req.key, req.body["task"]) == ("1", "2", "S12#1", "F D")
-    r2 = exchange(ag["1"], ag["2"], 0.01, [req])
-    (conf,) = sent(r2, "confirm")
-    assert conf.ref == req.msg_id
-    assert [e.type for e in r2.events if e.type.startswith("request")] == ["request_confirmed"]
-    r1b = ag["1"].step(obs(ag["1"], 0.02, [conf]))
-    assert not sent(r1b, "request")  # once confirmed, never again (trigger "once")
+def test_a_request_is_sent_in_range_then_resent_with_its_id_after_the_dwell():
+    p = requester("S12")
+    acts = p.send_requests(period(0.0, "1"), NAV)
+    assert kinds(acts) == ["Send", "Log"] and events(acts) == ["request_sent"]
+    (req,) = messages(acts)
+    assert (req.type, req.key, req.body) == ("request", "S12#1", ServiceRequest("F A"))
+    assert p.send_requests(period(0.05, "1"), NAV) == []  # within delta_d
+    (again,) = messages(p.send_requests(period(0.1, "1"), NAV))
+    assert again.msg_id == req.msg_id  # a retry of the same message, not logged again
+    assert p.send_requests(period(0.3, "1", near=False), NAV) == []
 
 
-def test_not_sent_out_of_range():
-    ag = make([service("S12", "1", "2")])
-    r = ag["1"].step(obs(ag["1"], 0.0, peers={"3": (0.0, 0.3)}))
-    assert not sent(r, "request")
+def test_the_formation_request_body_comes_from_the_scenario():
+    p = requester("F12")
+    (req,) = messages(p.send_requests(period(0.0, "1"), NAV))
+    assert req.body == FormationRequest("F B", (0.3, 0.0), 5.0, 0.01, 1.0, 2.0)
 
 
-def test_retry_reuses_the_message_id_and_not_faster_than_dwell():
-    ag = make([service("S12", "1", "2")])
-    a = ag["1"]
-    (first,) = sent(a.step(obs(a, 0.0)), "request")
-    assert not sent(a.step(obs(a, 0.05)), "request")  # within delta_d
-    (again,) = sent(a.step(obs(a, 0.1)), "request")
-    assert again.msg_id == first.msg_id  # a retry of the same request
+def test_no_formation_request_while_following():
+    p = requester("F12")
+    assert p.send_requests(period(0.0, "1"), FOLLOWING) == []
 
 
-def test_duplicate_request_is_answered_idempotently():
-    ag = make([service("S12", "1", "2")])
-    (req,) = sent(ag["1"].step(obs(ag["1"], 0.0)), "request")
-    r1 = exchange(ag["1"], ag["2"], 0.01, [req])
-    r2 = exchange(ag["1"], ag["2"], 0.11, [req])
-    (c1,), (c2,) = sent(r1, "confirm"), sent(r2, "confirm")
-    assert c1.msg_id == c2.msg_id
-    assert len(ag["2"].planner.pending()) == 1  # served once
-    assert not [e for e in r2.events if e.type == "request_confirmed"]
-
-
-def test_service_not_resent_while_peer_still_serves_it():
-    """i may send a service request to j only if j is not still serving i's previous one."""
-    ag = make([service("S12", "1", "2", trigger="repeat")])
-    a, b = ag["1"], ag["2"]
-    (req,) = sent(a.step(obs(a, 0.0)), "request")
-    (conf,) = sent(exchange(a, b, 0.01, [req]), "confirm")
-    a.step(obs(a, 0.02, [conf]))
-    # they separate and meet again while 2 still serves S12#1: no second round
-    a.step(obs(a, 0.2, peers={}))
-    r = a.step(obs(a, 0.4))
-    assert not sent(r, "request")
-    # 2 reports the service done; after another separation a second round is sent (Case III)
-    done = Message("2:99", "2", "1", "done", "S12#1", 0.5)
-    r = a.step(obs(a, 0.5, [done]))
-    assert [m.type for m in sent(r)] == ["ack"]
-    a.step(obs(a, 0.7, peers={}))
-    assert not sent(a.step(obs(a, 0.9)), "request")  # apart for 0.2 s: the same meeting
-    a.step(obs(a, 1.0, peers={}))
-    a.step(obs(a, 2.1, peers={}))  # apart for more than remeet_after = 1 s
-    (req2,) = sent(a.step(obs(a, 2.2)), "request")
-    assert req2.key == "S12#2"
-
-
-def test_formation_request_not_sent_while_following():
-    ag = make([formation("F31", "3", "1"), formation("F13", "1", "2")])
-    c, a = ag["3"], ag["1"]
-    (req,) = sent(c.step(obs(c, 0.0)), "request")
-    r = a.step(obs(a, 0.0, [req]))
-    assert sent(r, "confirm")
-    assert a.mode == "form"
-    # agent 1 follows 3: it must not send its own formation request F13
-    r = a.step(obs(a, 0.2))
-    assert not [m for m in sent(r, "request") if m.body["kind"] == "formation"]
+def test_a_denied_request_waits_then_a_fresh_message_is_sent():
+    p = requester("S12")
+    (req,) = messages(p.send_requests(period(0.0, "1"), NAV))
+    deny = Message("2:1", "2", "1", "deny", "S12#1", 0.01, "1:1", Denial("busy"))
+    assert p.receive(deny, period(0.01, "1"), NAV) == []
+    assert p.send_requests(period(0.2, "1"), NAV) == []  # retry_after_denial = 0.5 s
+    (fresh,) = messages(p.send_requests(period(0.6, "1"), NAV))
+    assert fresh.msg_id != req.msg_id and fresh.key == "S12#1"
 
 
 # ----------------------------------------------------------------------- receiving
 
 
-def test_receiver_denies_everything_while_following():
-    ag = make([formation("F31", "3", "1"), service("S21", "2", "1")])
-    c, b, a = ag["3"], ag["2"], ag["1"]
-    (f,) = sent(c.step(obs(c, 0.0)), "request")
-    (s,) = sent(b.step(obs(b, 0.0)), "request")
-    r = a.step(obs(a, 0.01, [s, f]))  # simultaneous: the formation is answered first
-    replies = {m.receiver: m.type for m in sent(r) if m.type in ("confirm", "deny")}
-    assert replies == {"3": "confirm", "2": "deny"}
-    (deny,) = sent(r, "deny")
-    assert "serving formation F31#1" in deny.body["reason"]
+def test_a_feasible_service_request_is_confirmed_and_handed_to_the_planner():
+    p = Protocol("2")
+    acts = p.receive(service_request(), period(0.01), NAV)
+    assert kinds(acts) == ["Send", "Log", "Pulse", "AddTask"]
+    (conf,) = messages(acts)
+    assert (conf.type, conf.ref, conf.body) == ("confirm", "1:1", NO_BODY)
+    assert acts[-1] == AddTask("S12#1", "S12", "service", "1", "F A")
+    assert p.served == {"S12#1": ("1", "service")}
 
 
-def test_receiver_denies_while_leading():
-    ag = make([formation("F12", "1", "2"), service("S31", "3", "1")])
-    a, b, c = ag["1"], ag["2"], ag["3"]
-    (f,) = sent(a.step(obs(a, 0.0)), "request")
-    (conf,) = sent(b.step(obs(b, 0.01, [f])), "confirm")
-    a.step(obs(a, 0.02, [conf]))
-    assert a.protocol.leading == {"F12#1"}
-    (s,) = sent(c.step(obs(c, 0.03)), "request")
-    (deny,) = sent(a.step(obs(a, 0.04, [s])), "deny")
-    assert "executing own formation task" in deny.body["reason"]
+def test_an_infeasible_service_request_is_denied_with_its_reason():
+    p = Protocol("2")
+    acts = p.receive(service_request(), period(0.01, feasible=False), NAV)
+    (deny,) = messages(acts)
+    assert deny.type == "deny" and "infeasible" in deny.body.reason
+    assert events(acts) == ["request_denied"] and not p.served
 
 
-def test_formation_requests_first_come_first_served():
-    ag = make([formation("F21", "2", "1"), formation("F31", "3", "1")])
-    a, b, c = ag["1"], ag["2"], ag["3"]
-    (f2,) = sent(b.step(obs(b, 0.0)), "request")
-    assert sent(a.step(obs(a, 0.01, [f2])), "confirm")
-    (f3,) = sent(c.step(obs(c, 0.02)), "request")
-    assert sent(a.step(obs(a, 0.03, [f3])), "deny")
+def test_a_duplicate_request_gets_the_same_reply():
+    p = Protocol("2")
+    (first,) = messages(p.receive(service_request(), period(0.01), NAV))
+    acts = p.receive(service_request(t=0.11), period(0.11), NAV)
+    assert kinds(acts) == ["Send"] and acts[0].msg.msg_id == first.msg_id
 
 
-def test_simultaneous_requests_formations_first_then_larger_id():
+def test_a_formation_request_starts_following_with_the_funnel_from_now():
+    p = Protocol("2")
+    acts = p.receive(formation_request(), period(0.25), NAV)
+    start = acts[-1]
+    assert isinstance(start, StartFollowing) and start.key == "F12#1"
+    assert (start.law.leader, start.law.follower, start.law.t0) == ("1", "2", 0.25)
+
+
+def test_everything_is_denied_while_following():
+    p = Protocol("2")
+    (deny,) = messages(p.receive(service_request(), period(0.01), FOLLOWING))
+    assert deny.body == Denial("serving formation F12#1")
+
+
+def test_a_formation_too_far_from_the_funnel_is_denied():
+    p = Protocol("2")
+    ctx = Period("2", 0.0, (3.0, 3.0), {"1": (0.0, 0.0)})
+    (deny,) = messages(p.receive(formation_request(), ctx, NAV))
+    assert "rho0" in deny.body.reason
+
+
+def test_the_release_stops_following_and_is_acknowledged():
+    p = Protocol("2")
+    p.receive(formation_request(), period(0.0), NAV)
+    rel = Message("1:5", "1", "2", "release", "F12#1", 1.0)
+    acts = p.receive(rel, period(1.0), FOLLOWING)
+    assert kinds(acts) == ["Send", "Log", "Pulse", "StopFollowing"]
+    assert acts[0].msg.type == "ack" and acts[0].msg.ref == "1:5"
+    assert acts[2] == Pulse("z_12") and "F12#1" not in p.served
+    # a duplicate release (no longer following) is only acknowledged
+    assert kinds(p.receive(rel, period(1.1), NAV)) == ["Send"]
+
+
+def test_a_confirmation_while_following_is_answered_with_a_release():
+    p = requester("F12")
+    p.send_requests(period(0.0, "1"), NAV)
+    conf = Message("2:1", "2", "1", "confirm", "F12#1", 0.01, "1:1")
+    acts = p.receive(conf, period(0.01, "1"), FOLLOWING)
+    assert [m.type for m in messages(acts)] == ["release"]
+    assert acts[-1].event.data["reason"] == "already following"
+    assert not p.leading
+
+
+def test_a_confirmed_formation_is_led_and_handed_to_the_planner():
+    p = requester("F12")
+    p.send_requests(period(0.0, "1"), NAV)
+    conf = Message("2:1", "2", "1", "confirm", "F12#1", 0.01, "1:1")
+    acts = p.receive(conf, period(0.01, "1"), NAV)
+    assert acts == [AddTask("F12#1", "F12", "formation", "2", "F B")]
+    assert p.leading == {"F12#1"} and p.busy_reason() is not None
+    assert p.receive(conf, period(0.02, "1"), NAV) == []  # duplicate
+
+
+def test_reply_order_formations_first_then_larger_id():
     m = [
-        Message("2:1", "2", "1", "request", "S21#1", 0.0, body={"kind": "service", "task": "F D"}),
-        Message("3:1", "3", "1", "request", "S31#1", 0.0, body={"kind": "service", "task": "F D"}),
-        Message("2:2", "2", "1", "request", "F21#1", 0.0, body={"kind": "formation"}),
+        Message("2:1", "2", "1", "request", "S21#1", 0.0, body=ServiceRequest("F D")),
+        Message("3:1", "3", "1", "request", "S31#1", 0.0, body=ServiceRequest("F D")),
+        formation_request("2:2"),
         Message("3:9", "3", "1", "ack", "X#1", 0.0, ref="1:5"),
     ]
     assert [x.msg_id for x in reply_order(m)] == ["3:9", "2:2", "3:1", "2:1"]
-    ag = make([service("S21", "2", "1"), service("S31", "3", "1")])
-    a, b, c = ag["1"], ag["2"], ag["3"]
-    (s2,) = sent(b.step(obs(b, 0.0)), "request")
-    (s3,) = sent(c.step(obs(c, 0.0)), "request")
-    r = a.step(obs(a, 0.01, [s2, s3]))
-    assert [x.receiver for x in sent(r, "confirm")] == ["3", "2"]  # larger id first
-    assert [t.peer for t in a.planner.pending()] == ["3", "2"]  # and layered in that order
-
-
-def test_infeasible_service_is_denied_and_the_plan_kept():
-    ag = make([service("S13", "1", "3", task="F C")])  # 3's task says G !C
-    a, c = ag["1"], ag["3"]
-    before = c.planner.plan
-    (req,) = sent(a.step(obs(a, 0.0)), "request")
-    (deny,) = sent(c.step(obs(c, 0.01, [req])), "deny")
-    assert "infeasible" in deny.body["reason"]
-    assert c.planner.plan is before and not c.planner.pending()
 
 
 # ------------------------------------------------------------------------ finishing
 
 
-def test_service_finish_is_confirmed_to_the_requester_until_acked():
-    ag = make([service("S12", "1", "2", task="F B")])
-    a, b = ag["1"], ag["2"]
-    (req,) = sent(a.step(obs(a, 0.0)), "request")
-    b.step(obs(b, 0.01, [req]))
-    # agent 2 reaches B and stays the dwell time: the service is done
-    r = None
-    t = 0.02
-    while r is None or not sent(r, "done"):
-        r = b.step(obs(b, t, pos=(2.0, 0.0), peers={"1": (1.5, 0.0)}))
-        t += 0.01
-        assert t < 1.0
-    (done,) = sent(r, "done")
-    assert [e.type for e in r.events if e.type == "service_done"] == ["service_done"]
-    # not acknowledged: resent (same id) after delta_d, only when in range
-    r2 = b.step(obs(b, t + 0.1, pos=(2.0, 0.0), peers={"1": (1.5, 0.0)}))
-    assert [m.msg_id for m in sent(r2, "done")] == [done.msg_id]
-    (ack,) = sent(a.step(obs(a, t + 0.11, [done])), "ack")
-    b.step(obs(b, t + 0.12, [ack], pos=(2.0, 0.0)))
-    r3 = b.step(obs(b, t + 0.5, pos=(2.0, 0.0), peers={"1": (1.5, 0.0)}))
-    assert not sent(r3, "done")
-    assert a.protocol.rounds["S12#1"].finished_at == pytest.approx(t + 0.11)
+def test_a_finished_service_is_reported_until_acknowledged():
+    p = Protocol("2", timing=Timing(dwell=0.1))
+    p.receive(service_request(), period(0.0), NAV)
+    acts = p.finished([Finished("S12#1", "S12", "service", "1", 1.0)], period(1.0))
+    assert events(acts) == ["service_done"]
+    (done,) = messages(acts)
+    assert done.type == "done" and not p.served
+    assert p.resend_unacked(period(1.05)) == []  # within delta_d
+    assert p.resend_unacked(period(1.2, near=False)) == []  # out of range
+    (again,) = messages(p.resend_unacked(period(1.2)))
+    assert again.msg_id == done.msg_id and again.t == 1.2
+    ack = Message("1:9", "1", "2", "ack", "S12#1", 1.21, done.msg_id)
+    assert p.receive(ack, period(1.21), NAV) == []
+    assert p.resend_unacked(period(2.0)) == []
 
 
-def test_formation_finish_sends_the_release_and_the_follower_returns_to_nav():
-    ag = make([formation("F12", "1", "2", task="F B")])
-    a, b = ag["1"], ag["2"]
-    (req,) = sent(a.step(obs(a, 0.0)), "request")
-    (conf,) = sent(b.step(obs(b, 0.01, [req])), "confirm")
-    assert b.mode == "form"
-    a.step(obs(a, 0.02, [conf]))
-    assert a.planner.next_goal() == "B"  # the formation task is the first layer
-    t, r = 0.03, None
-    while r is None or not sent(r, "release"):
-        r = a.step(obs(a, t, pos=(2.0, 0.0), peers={"2": (1.7, 0.0)}))
-        t += 0.01
-        assert t < 1.0
-    assert {e.type for e in r.events} >= {"formation_done", "release_sent"}
-    (rel,) = sent(r, "release")
-    rb = b.step(obs(b, t, [rel], pos=(1.7, 0.0), peers={"1": (2.0, 0.0)}))
-    assert b.mode == "nav"
-    assert sent(rb, "ack")
-    assert [e.type for e in rb.events][:2] == ["release_received", "mode_changed"]
+def test_a_silent_leader_is_given_up():
+    p = Protocol("2", timing=Timing(formation_timeout=1.0))
+    p.receive(formation_request(), period(0.0), NAV)
+    assert p.check_partners(period(0.5), FOLLOWING, {"1": 0.0}) == []
+    acts = p.check_partners(period(1.5, near=False), FOLLOWING, {"1": 0.2})
+    assert events(acts) == ["formation_abandoned"]
+    assert isinstance(acts[-1], StopFollowing) and acts[-1].reason == "leader silent"
 
 
-def test_leader_counts_the_follower_busy_until_the_release_is_acknowledged():
-    """j still serves i's previous formation until i knows the release arrived."""
-    ag = make([formation("F12", "1", "2", task="F B", trigger="repeat")])
-    a, b = ag["1"], ag["2"]
-    (req,) = sent(a.step(obs(a, 0.0)), "request")
-    (conf,) = sent(b.step(obs(b, 0.01, [req])), "confirm")
-    a.step(obs(a, 0.02, [conf]))
-    t, r = 0.03, None
-    while r is None or not sent(r, "release"):
-        r = a.step(obs(a, t, pos=(2.0, 0.0), peers={"2": (1.7, 0.0)}))
-        t += 0.01
-    (rel,) = sent(r, "release")
-    assert not a.protocol.may_send("formation", "2")  # release not yet acknowledged
-    (ack,) = sent(b.step(obs(b, t, [rel], pos=(1.7, 0.0), peers={"1": (2.0, 0.0)})), "ack")
-    a.step(obs(a, t + 0.01, [ack], pos=(2.0, 0.0), peers={"2": (1.7, 0.0)}))
-    assert a.protocol.may_send("formation", "2")
+def test_a_silent_follower_is_given_up_and_its_task_dropped():
+    p = requester("F12")
+    p.timing = Timing(dwell=0.1, formation_timeout=1.0)
+    p.send_requests(period(0.0, "1"), NAV)
+    p.receive(Message("2:1", "2", "1", "confirm", "F12#1", 0.01, "1:1"), period(0.01, "1"), NAV)
+    acts = p.check_partners(period(2.0, "1", near=False), NAV, {"2": 0.5})
+    assert acts[-1] == DropTask("F12#1") and not p.leading
+
+
+@pytest.mark.parametrize("kind", ["service", "formation"])
+def test_may_send_only_when_the_peer_no_longer_serves_the_previous_round(kind):
+    p = requester("S12" if kind == "service" else "F12")
+    p.send_requests(period(0.0, "1"), NAV)
+    key = "S12#1" if kind == "service" else "F12#1"
+    p.receive(Message("2:1", "2", "1", "confirm", key, 0.01, "1:1"), period(0.01, "1"), NAV)
+    assert not p.may_send(kind, "2")

@@ -9,7 +9,7 @@ import pytest
 
 from mascot.agent import Event, Follow, Observation, StepResult, Velocity
 from mascot.control.formation import FormationLaw
-from mascot.protocol import Message
+from mascot.messages import Denial, FormationRequest, Message, ServiceRequest
 from mascot.runtime.journal import Journal
 from mascot.runtime.keys import KeyExprError, Keys, check_segment, parse_key
 from mascot.runtime.transport import ZenohTransport
@@ -42,22 +42,14 @@ def _request(sender="1", receiver="2", **kw) -> Message:
         type="request",
         key="S12#1",
         t=1.5,
-        body={"kind": "service", "task": "F R6"},
+        body=ServiceRequest("F R6"),
     )
     base.update(kw)
     return Message(**base)
 
 
 def _formation_request() -> Message:
-    body = {
-        "kind": "formation",
-        "task": "F R3",
-        "offset": [0.3, 0.0],
-        "rho0": 7.0,
-        "rho_inf": 0.0001,
-        "rate": 10.0,
-        "gain": 2.0,
-    }
+    body = FormationRequest("F R3", (0.3, 0.0), 7.0, 0.0001, 10.0, 2.0)
     return Message("4:1", "4", "3", "request", "F43#1", 0.74, "", body)
 
 
@@ -110,7 +102,7 @@ def test_message_round_trip(team):
     for msg in (
         _request(),
         _formation_request(),
-        Message("2:9", "2", "1", "deny", "S12#1", 2.0, "1:3", {"reason": "busy"}),
+        Message("2:9", "2", "1", "deny", "S12#1", 2.0, "1:3", Denial("busy")),
     ):
         w = decode(MessageWire, encode(message_payload(msg, seq=5)))
         assert w.seq == 5
@@ -161,14 +153,14 @@ def test_schema_errors(change, fragment):
         (_request(), "1", "4", "receiver"),  # not for this inbox
         (_request(sender="9", msg_id="9:1"), "9", "2", "not an agent of the team"),
         (
-            _request(receiver="3", key="S13#1", body={"kind": "service", "task": "F(R2 & F R5)"}),
+            _request(receiver="3", key="S13#1", body=ServiceRequest("F(R2 & F R5)")),
             "1",
             "3",
             None,
         ),
         (_request(sender="1", receiver="4", key="S12#1"), "1", "4", "not neighbours"),
         (_request(key="EVIL#1"), "1", "2", "no request"),
-        (_request(body={"kind": "service", "task": "G !R6"}), "1", "2", "does not match request"),
+        (_request(body=ServiceRequest("G !R6")), "1", "2", "does not match request"),
         (_request(msg_id="2:3"), "1", "2", "id is not one of sender"),
         (_request(sender="2", receiver="1", msg_id="2:1"), "2", "1", "does not match request"),
     ],
@@ -184,10 +176,8 @@ def test_team_rules(team, msg, sender, receiver, fragment):
 
 def _follow_result() -> StepResult:
     law = FormationLaw("4", "3", (0.3, 0.0), 7.0, 1e-4, 10.0, 2.0, t0=0.75)
-    ev = Event(
-        0.8, "mode_changed", "3", {"mode": "form", "plan": {"prefix": ["R3"], "suffix": ("R5",)}}
-    )
-    reply = Message("3:2", "3", "4", "confirm", "F43#1", 0.75, "4:1", {})
+    ev = Event(0.8, "plan_changed", "3", {"plan": {"prefix": ["R3"], "suffix": ("R5",)}})
+    reply = Message("3:2", "3", "4", "confirm", "F43#1", 0.75, "4:1")
     return StepResult(Follow("4", law, (0,), "F43"), (reply,), (ev,), "form", None)
 
 

@@ -1,15 +1,18 @@
-"""Messages and the request protocol of Section IV-C.
+"""The request protocol of Section IV-C: the bookkeeping and the rules, as transitions.
 
-Pure bookkeeping: what an agent has sent and received, who serves whom, and the rules
-that decide whether a request may be sent and how it is answered. The agent
-(:mod:`mascot.agent`) feeds it messages and asks it questions; nothing here reads a clock
-or touches a network.
+Each transition is a method that takes the message or the moment it reacts to and the
+period's context (:class:`~mascot.period.Period`), updates the protocol's own bookkeeping
+and returns what the agent must do, in order (:data:`~mascot.period.Action`: messages to
+send, events to log, planner calls, hybrid-controller events). Nothing here reads a clock,
+touches a network, the planner or the controller; the agent (:mod:`mascot.agent`) carries
+the actions out.
 
 Variables of Section IV-C, for agent ``i``:
 
 * ``r^s_ji`` -- ``i`` serves a service request of ``j``: :attr:`Protocol.served`;
-* ``r^f_ji`` -- ``i`` holds a formation for ``j`` (``i`` is the follower):
-  :attr:`Protocol.following`;
+* ``r^f_ji`` -- ``i`` holds a formation for ``j`` (``i`` is the follower): the key of the
+  hybrid state in ``q_form`` (:class:`~mascot.control.hybrid.HybridState`), passed to the
+  transitions as ``following``;
 * ``r^f_ii`` -- ``i`` executes its own formation task (it leads): :attr:`Protocol.leading`.
 
 Sending (requester ``i`` to ``j``): a service only if ``j`` is not still serving ``i``'s
@@ -21,86 +24,72 @@ sender id first; formation requests over time first come, first served.
 
 Messages carry ids; a duplicate is answered with the reply already given (idempotent).
 Messages that must arrive (a service's finish, a release) are resent until acknowledged.
+
+Public API
+----------
+Protocol (receive, finished, check_partners, send_requests, resend_unacked), Timing,
+RequestRound, reply_order, Message (re-exported from :mod:`mascot.messages`)
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+import math
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Literal
 
-from .scenario import agent_order_key
+from .control.formation import FormationLaw
+from .control.hybrid import HybridState
+from .messages import (
+    NO_BODY,
+    Denial,
+    FormationRequest,
+    Message,
+    MessageBody,
+    MessageType,
+    ServiceRequest,
+    request_body,
+)
+from .period import (
+    Action,
+    AddTask,
+    DropTask,
+    Period,
+    Pulse,
+    Send,
+    StartFollowing,
+    StopFollowing,
+)
+from .planning.adaptation import Finished
+from .scenario import RequestSpec, TriggerAt, agent_order_key
+from .tolerances import TIME_EPS
 
 __all__ = [
     "Message",
     "MessageType",
     "RequestRound",
+    "Timing",
     "Protocol",
     "reply_order",
 ]
 
-MessageType = Literal["request", "confirm", "deny", "done", "release", "ack"]
-
-
-@dataclass(frozen=True)
-class Message:
-    """One message between neighbours.
-
-    Attributes
-    ----------
-    msg_id
-        Unique per sender (``"<sender>:<seq>"``); a retry reuses it.
-    type
-        ``request`` (service or formation), ``confirm`` / ``deny`` (the reply, Section
-        IV-C), ``done`` (a service is finished, event (c)), ``release`` (``z_ij``, the
-        formation task is met, event (d)), ``ack`` (receipt of a ``done`` or ``release``).
-    key
-        The request round it concerns, ``"<request name>#<round>"``.
-    ref
-        For replies and acks: the ``msg_id`` answered.
-    body
-        For a request: ``kind``, ``task`` and, for formations, ``offset``, ``rho0``,
-        ``rho_inf``, ``rate``, ``gain``; for a denial: ``reason``.
-    """
-
-    msg_id: str
-    sender: str
-    receiver: str
-    type: MessageType
-    key: str
-    t: float
-    ref: str = ""
-    body: Mapping[str, Any] = field(default_factory=dict)
-
-    @property
-    def request(self) -> str:
-        """The request's name (the key without its round)."""
-        return self.key.rsplit("#", 1)[0]
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (the wire format of the distributed runtime)."""
-        return {
-            "msg_id": self.msg_id,
-            "sender": self.sender,
-            "receiver": self.receiver,
-            "type": self.type,
-            "key": self.key,
-            "t": self.t,
-            "ref": self.ref,
-            "body": dict(self.body),
-        }
-
 
 def reply_order(messages: Iterable[Message]) -> list[Message]:
     """Order of messages received together (Section IV-C): non-requests first, then
-    formation requests before service requests, each from the larger sender id first."""
+    formation requests before service requests, each from the larger sender id first.
+
+    Parameters
+    ----------
+    messages
+        The messages of one period, in arrival order.
+    """
     msgs = list(messages)
     reqs = sorted(
         (m for m in msgs if m.type == "request"),
         key=lambda m: agent_order_key(m.sender),
         reverse=True,
     )
-    reqs.sort(key=lambda m: 0 if m.body.get("kind") == "formation" else 1)  # stable
+    reqs.sort(key=lambda m: 0 if isinstance(m.body, FormationRequest) else 1)  # stable
     return [m for m in msgs if m.type != "request"] + reqs
 
 
@@ -125,22 +114,85 @@ class RequestRound:
         return self.confirmed_at is not None and self.finished_at is None
 
 
+@dataclass(frozen=True)
+class Timing:
+    """The protocol's times (s).
+
+    Attributes
+    ----------
+    dwell
+        ``delta_d``: the least time between two sendings of one message.
+    formation_timeout
+        Seconds without a partner's state before a formation is abandoned.
+    retry_after_denial
+        Seconds before a denied request is sent again while the two stay in range (at a
+        later meeting it is sent again at once).
+    remeet_after
+        Seconds out of range after which coming back in range is "a later meeting"
+        (trigger ``repeat``).
+    """
+
+    dwell: float = 0.0
+    formation_timeout: float = 1.0
+    retry_after_denial: float = 0.5
+    remeet_after: float = 1.0
+
+
+@dataclass
+class _Trigger:
+    """Sending state of one predefined request (Section IV-C, "request triggers")."""
+
+    spec: RequestSpec
+    rounds: int = 0
+    current: RequestRound | None = None
+    apart_since_finish: bool = False
+    apart_since_denial: bool = False
+    apart_from: float | None = None
+    last_try: float = -math.inf
+
+
+@dataclass
+class _Pending:
+    """A message resent until acknowledged (service finish, release)."""
+
+    msg: Message
+    last_sent: float
+
+
 @dataclass
 class Protocol:
-    """The request bookkeeping of one agent (Section IV-C)."""
+    """The request protocol of one agent (Section IV-C).
+
+    Parameters
+    ----------
+    agent
+        The agent's id.
+    requests
+        The predefined requests this agent sends.
+    timing
+        The protocol's times.
+    formation_gain
+        The controller's formation gain, for formation requests that name none.
+    """
 
     agent: str
+    requests: tuple[RequestSpec, ...] = ()
+    timing: Timing = field(default_factory=Timing)
+    formation_gain: float = 2.0
     rounds: dict[str, RequestRound] = field(default_factory=dict)
     """Rounds this agent requested, by key."""
     replies: dict[str, Message] = field(default_factory=dict)
     """The reply given to each request received, by the request's msg_id."""
     served: dict[str, tuple[str, str]] = field(default_factory=dict)
     """Confirmed requests this agent serves: key -> (requester, kind)."""
-    following: str | None = None
-    """Key of the formation this agent holds as follower (``r^f_ji``)."""
     leading: set[str] = field(default_factory=set)
     """Keys of confirmed formations this agent leads (``r^f_ii``)."""
     _seq: int = 0
+    _triggers: list[_Trigger] = field(init=False)
+    _unacked: dict[str, _Pending] = field(init=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self._triggers = [_Trigger(r) for r in self.requests]
 
     # ------------------------------------------------------------------ ids
     def new_id(self) -> str:
@@ -148,17 +200,46 @@ class Protocol:
         self._seq += 1
         return f"{self.agent}:{self._seq}"
 
-    # -------------------------------------------------------------- sending
-    def may_send(self, kind: str, peer: str) -> bool:
-        """Section IV-C: may this agent send a request of ``kind`` to ``peer`` now?"""
+    def _msg(
+        self,
+        to: str,
+        type_: MessageType,
+        key: str,
+        t: float,
+        *,
+        ref: str = "",
+        body: MessageBody = NO_BODY,
+        msg_id: str | None = None,
+    ) -> Message:
+        return Message(msg_id or self.new_id(), self.agent, to, type_, key, t, ref, body)
+
+    # -------------------------------------------------------------- queries
+    def may_send(self, kind: str, peer: str, following: str | None = None) -> bool:
+        """Section IV-C: may this agent send a request of ``kind`` to ``peer`` now?
+
+        Parameters
+        ----------
+        kind
+            ``service`` or ``formation``.
+        peer
+            The receiver.
+        following
+            Key of the formation this agent follows, if any.
+        """
         if any(r.peer == peer and r.kind == kind and r.outstanding for r in self.rounds.values()):
             return False  # peer still serves our previous request of this kind
-        if kind == "formation" and self.following is not None:
+        if kind == "formation" and following is not None:
             return False  # we serve somebody's formation
         return True
 
     def awaiting_reply(self, key: str) -> bool:
-        """Sent, and neither confirmed nor denied yet."""
+        """Sent, and neither confirmed nor denied yet.
+
+        Parameters
+        ----------
+        key
+            A round's key.
+        """
         r = self.rounds.get(key)
         return (
             r is not None
@@ -167,11 +248,432 @@ class Protocol:
             and r.denied_at is None
         )
 
-    # ------------------------------------------------------------ receiving
-    def busy_reason(self) -> str | None:
-        """Why every request is denied now (Section IV-C), or ``None``."""
-        if self.following is not None:
-            return f"serving formation {self.following}"
+    def busy_reason(self, following: str | None = None) -> str | None:
+        """Why every request is denied now (Section IV-C), or ``None``.
+
+        Parameters
+        ----------
+        following
+            Key of the formation this agent follows, if any.
+        """
+        if following is not None:
+            return f"serving formation {following}"
         if self.leading:
             return f"executing own formation task {sorted(self.leading)[0]}"
         return None
+
+    def _spec(self, name: str) -> RequestSpec:
+        for r in self.requests:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+    # ------------------------------------------------------------ receiving
+    def receive(self, msg: Message, ctx: Period, hybrid: HybridState) -> list[Action]:
+        """The transition on one received message (in :func:`reply_order`).
+
+        Parameters
+        ----------
+        msg
+            A message addressed to this agent.
+        ctx
+            The period.
+        hybrid
+            The agent's hybrid state (whom it follows).
+        """
+        following = hybrid.key
+        match msg.type:
+            case "request":
+                return self._on_request(msg, ctx, following)
+            case "confirm":
+                return self._on_confirm(msg, ctx, following)
+            case "deny":
+                return self._on_deny(msg, ctx)
+            case "done":
+                return self._on_done(msg, ctx)
+            case "release":
+                return self._on_release(msg, ctx, following)
+            case "ack":
+                return self._on_ack(msg, ctx)
+
+    def _on_request(self, msg: Message, ctx: Period, following: str | None) -> list[Action]:
+        old = self.replies.get(msg.msg_id)
+        if old is not None:  # a retry of a request we answered: answer the same
+            return [Send(old.again(ctx.t))]
+        body = msg.body
+        if not isinstance(body, ServiceRequest | FormationRequest):
+            return []  # the wire lets no such request through
+        reason = self.busy_reason(following)
+        if reason is None and isinstance(body, ServiceRequest) and not ctx.feasible(body.task):
+            reason = "infeasible with the local task and the services already confirmed"
+        if reason is None and isinstance(body, FormationRequest):
+            reason = self._awaiting_own_formation(msg) or _formation_infeasible(msg, body, ctx)
+        acts = self._reply(msg, body, ctx, reason)
+        if reason is not None:
+            return acts
+        self.served[msg.key] = (msg.sender, body.kind)
+        acts.append(Pulse(f"o_{self.agent}{msg.sender}"))
+        if isinstance(body, ServiceRequest):
+            acts.append(AddTask(msg.key, msg.request, "service", msg.sender, body.task))
+        else:
+            acts.append(StartFollowing(msg.key, _law(msg, body, self.agent, ctx.t), msg.request))
+        return acts
+
+    def _reply(
+        self, msg: Message, body: ServiceRequest | FormationRequest, ctx: Period, reason: str | None
+    ) -> list[Action]:
+        """Confirm ``msg`` (``reason`` is ``None``) or deny it, remembering the reply so a
+        duplicate of the request gets the same answer."""
+        if reason is None:
+            reply = self._msg(msg.sender, "confirm", msg.key, ctx.t, ref=msg.msg_id)
+        else:
+            reply = self._msg(
+                msg.sender, "deny", msg.key, ctx.t, ref=msg.msg_id, body=Denial(reason)
+            )
+        self.replies[msg.msg_id] = reply
+        return [
+            Send(reply),
+            ctx.event(
+                "request_confirmed" if reason is None else "request_denied",
+                peer=msg.sender,
+                request=msg.request,
+                round=msg.key,
+                kind=body.kind,
+                reason=reason,
+                distance=ctx.distance(msg.sender),
+            ),
+        ]
+
+    def _awaiting_own_formation(self, msg: Message) -> str | None:
+        """Replies take one period, so two agents can ask each other for a formation before
+        either hears the other; with the paper's instantaneous replies one of them would
+        already lead. While its own formation request awaits a reply an agent therefore
+        denies formation requests, except that of the very peer it asked when that peer
+        has the larger id (Section IV-C: larger ids are answered first): it yields, and the
+        peer denies the crossing request by the same rule."""
+        waiting = [
+            r for r in self.rounds.values() if r.kind == "formation" and self.awaiting_reply(r.key)
+        ]
+        if not waiting:
+            return None
+        if any(r.peer == msg.sender for r in waiting) and agent_order_key(
+            msg.sender
+        ) > agent_order_key(self.agent):
+            return None
+        return f"awaiting the reply to its own formation request {waiting[0].key}"
+
+    def _on_confirm(self, msg: Message, ctx: Period, following: str | None) -> list[Action]:
+        rnd = self.rounds.get(msg.key)
+        if rnd is None or rnd.confirmed_at is not None or rnd.msg_id != msg.ref:
+            return []  # duplicate or stale
+        rnd.confirmed_at = ctx.t
+        if rnd.kind != "formation":
+            return []
+        if following is not None:
+            # We yielded to a crossing request meanwhile: we cannot lead while we follow.
+            rnd.finished_at = None
+            self.leading.discard(msg.key)
+            return self._release(msg.sender, msg.key, rnd.name, ctx, reason="already following")
+        self.leading.add(msg.key)
+        return [AddTask(msg.key, rnd.name, "formation", msg.sender, self._spec(rnd.name).task)]
+
+    def _on_deny(self, msg: Message, ctx: Period) -> list[Action]:
+        rnd = self.rounds.get(msg.key)
+        if rnd is not None and rnd.msg_id == msg.ref and rnd.confirmed_at is None:
+            rnd.denied_at = ctx.t  # retried at a later meeting with a fresh message
+        return []
+
+    def _on_done(self, msg: Message, ctx: Period) -> list[Action]:
+        acts: list[Action] = [Send(self._msg(msg.sender, "ack", msg.key, ctx.t, ref=msg.msg_id))]
+        rnd = self.rounds.get(msg.key)
+        if rnd is not None and rnd.finished_at is None:
+            rnd.confirmed_at = rnd.confirmed_at if rnd.confirmed_at is not None else ctx.t
+            rnd.finished_at = ctx.t
+            acts.append(
+                ctx.event(
+                    "done_received",
+                    peer=msg.sender,
+                    request=msg.request,
+                    round=msg.key,
+                    kind="service",
+                    distance=ctx.distance(msg.sender),
+                )
+            )
+        return acts
+
+    def _on_release(self, msg: Message, ctx: Period, following: str | None) -> list[Action]:
+        acts: list[Action] = [Send(self._msg(msg.sender, "ack", msg.key, ctx.t, ref=msg.msg_id))]
+        if following != msg.key:
+            return acts  # duplicate
+        self.served.pop(msg.key, None)
+        acts += [
+            ctx.event(
+                "release_received",
+                peer=msg.sender,
+                request=msg.request,
+                round=msg.key,
+                kind="formation",
+                distance=ctx.distance(msg.sender),
+            ),
+            Pulse(f"z_{msg.sender}{self.agent}"),
+            StopFollowing(f"released from {msg.request}"),
+        ]
+        return acts
+
+    def _on_ack(self, msg: Message, ctx: Period) -> list[Action]:
+        pending = self._unacked.pop(msg.ref, None)
+        if pending is not None and pending.msg.type == "release":
+            # Only now do we know the follower is free (Section IV-C: j no longer serves our
+            # previous formation); a release lost on the way is resent until acknowledged.
+            rnd = self.rounds.get(pending.msg.key)
+            if rnd is not None and rnd.finished_at is None:
+                rnd.finished_at = ctx.t
+        return []
+
+    # ------------------------------------------------------------ finishing
+    def finished(self, done: Sequence[Finished], ctx: Period) -> list[Action]:
+        """The transition on tasks the planner reports finished (events (c) and (d)).
+
+        Parameters
+        ----------
+        done
+            Finished services (this agent served them) and formation tasks (it led them).
+        ctx
+            The period.
+        """
+        acts: list[Action] = []
+        for f in done:
+            if f.kind == "service":
+                self.served.pop(f.key, None)
+                acts.append(
+                    ctx.event(
+                        "service_done", peer=f.peer, request=f.name, round=f.key, kind="service"
+                    )
+                )
+                acts += self._send_reliably(self._msg(f.peer, "done", f.key, ctx.t), ctx.t)
+            else:
+                self.leading.discard(f.key)
+                acts.append(
+                    ctx.event(
+                        "formation_done",
+                        peer=f.peer,
+                        request=f.name,
+                        round=f.key,
+                        kind="formation",
+                    )
+                )
+                acts += self._release(f.peer, f.key, f.name, ctx)
+                acts.append(Pulse(f"z_{self.agent}{f.peer}"))
+        return acts
+
+    def _release(
+        self, peer: str, key: str, name: str, ctx: Period, reason: str | None = None
+    ) -> list[Action]:
+        """Send the release ``z`` of formation ``key`` to its follower (resent until acked)."""
+        acts = self._send_reliably(self._msg(peer, "release", key, ctx.t), ctx.t)
+        acts.append(
+            ctx.event(
+                "release_sent", peer=peer, request=name, round=key, kind="formation", reason=reason
+            )
+        )
+        return acts
+
+    def _send_reliably(self, msg: Message, t: float) -> list[Action]:
+        self._unacked[msg.msg_id] = _Pending(msg, t)
+        return [Send(msg)]
+
+    def resend_unacked(self, ctx: Period) -> list[Action]:
+        """Resend, every ``delta_d`` while the receiver is in range, each message that must
+        arrive and is not acknowledged yet.
+
+        Parameters
+        ----------
+        ctx
+            The period.
+        """
+        acts: list[Action] = []
+        for p in self._unacked.values():
+            if ctx.in_range(p.msg.receiver) and ctx.t - p.last_sent >= self.timing.dwell - TIME_EPS:
+                p.last_sent = ctx.t
+                acts.append(Send(p.msg.again(ctx.t)))
+        return acts
+
+    # ------------------------------------------------------------- partners
+    def check_partners(
+        self, ctx: Period, hybrid: HybridState, last_seen: Mapping[str, float]
+    ) -> list[Action]:
+        """Give up a formation partner silent for longer than the timeout (faults).
+
+        Parameters
+        ----------
+        ctx
+            The period.
+        hybrid
+            The agent's hybrid state (the leader it follows, if any).
+        last_seen
+            When each neighbour was last in range.
+        """
+        t, limit = ctx.t, self.timing.formation_timeout
+        acts: list[Action] = []
+        law = hybrid.law
+        if law is not None:
+            seen = last_seen.get(law.leader, law.t0)
+            if t - max(seen, law.t0) > limit:
+                if hybrid.key is not None:
+                    self.served.pop(hybrid.key, None)
+                acts += [
+                    ctx.event(
+                        "formation_abandoned",
+                        peer=law.leader,
+                        request=_name(hybrid.key),
+                        reason="leader silent",
+                    ),
+                    StopFollowing("leader silent"),
+                ]
+        for key in sorted(self.leading):
+            rnd = self.rounds[key]
+            seen = max(last_seen.get(rnd.peer, -math.inf), rnd.confirmed_at or t)
+            if t - seen > limit:
+                self.leading.discard(key)
+                rnd.finished_at = None
+                acts += [
+                    ctx.event(
+                        "formation_abandoned",
+                        peer=rnd.peer,
+                        request=rnd.name,
+                        reason="follower silent",
+                    ),
+                    DropTask(key),
+                ]
+        return acts
+
+    # --------------------------------------------------------------- sending
+    def send_requests(self, ctx: Period, hybrid: HybridState) -> list[Action]:
+        """The request triggers: send each predefined request that is due (Section IV-C).
+
+        Parameters
+        ----------
+        ctx
+            The period.
+        hybrid
+            The agent's hybrid state (whom it follows).
+        """
+        acts: list[Action] = []
+        for trg in self._triggers:
+            self._track_meeting(trg, ctx)
+            if self._due(trg, ctx):
+                acts += self._try(trg, ctx, hybrid.key)
+        return acts
+
+    def _track_meeting(self, trg: _Trigger, ctx: Period) -> None:
+        """Note when the two parted: a later meeting may repeat or retry the request."""
+        cur = trg.current
+        if ctx.in_range(trg.spec.to):
+            trg.apart_from = None
+        elif cur is not None:
+            trg.apart_from = ctx.t if trg.apart_from is None else trg.apart_from
+            if ctx.t - trg.apart_from >= self.timing.remeet_after - TIME_EPS:
+                # they parted: the next meeting is a new one
+                trg.apart_since_finish = cur.finished_at is not None
+                trg.apart_since_denial = cur.denied_at is not None
+
+    def _due(self, trg: _Trigger, ctx: Period) -> bool:
+        """In range, ``delta_d`` after the last try, past a denial's wait and the trigger's
+        time."""
+        t, spec, cur = ctx.t, trg.spec, trg.current
+        if not ctx.in_range(spec.to) or t - trg.last_try < self.timing.dwell - TIME_EPS:
+            return False
+        if cur is not None and cur.denied_at is not None and cur.confirmed_at is None:
+            # denied: try again at a later meeting, or after retry_after_denial in this one
+            wait = self.timing.retry_after_denial - TIME_EPS
+            if not trg.apart_since_denial and t - cur.denied_at < wait:
+                return False
+        return not (isinstance(spec.trigger, TriggerAt) and t < spec.trigger.at - TIME_EPS)
+
+    def _try(self, trg: _Trigger, ctx: Period, following: str | None) -> list[Action]:
+        """Send the trigger's request now: a new round, the same message again (no reply
+        yet), or a fresh message (first try, or a retry after a denial)."""
+        spec, cur = trg.spec, trg.current
+        if cur is not None and cur.confirmed_at is not None:
+            repeat = spec.trigger == "repeat" and cur.finished_at is not None
+            if not (repeat and trg.apart_since_finish):
+                return []
+            cur = None  # Case III: a new round after the previous one finished
+        if cur is None:
+            if not self.may_send(spec.kind, spec.to, following):
+                return []
+            cur = self._new_round(trg)
+        elif self.awaiting_reply(cur.key):
+            if spec.kind == "formation" and following is not None:
+                return []  # we follow someone now: we may not ask for a formation
+            return [self._resend_request(trg, cur, ctx)]  # lost or out of range
+        elif not self.may_send(spec.kind, spec.to, following):
+            return []
+        return self._send_fresh(trg, cur, ctx)
+
+    def _new_round(self, trg: _Trigger) -> RequestRound:
+        spec = trg.spec
+        trg.rounds += 1
+        cur = RequestRound(f"{spec.name}#{trg.rounds}", spec.name, spec.to, spec.kind)
+        trg.current = cur
+        trg.apart_since_finish = False
+        self.rounds[cur.key] = cur
+        return cur
+
+    def _request(self, trg: _Trigger, cur: RequestRound, t: float) -> Message:
+        assert cur.msg_id is not None
+        trg.last_try = cur.last_try = t
+        body = request_body(trg.spec, self.formation_gain)
+        return self._msg(trg.spec.to, "request", cur.key, t, body=body, msg_id=cur.msg_id)
+
+    def _resend_request(self, trg: _Trigger, cur: RequestRound, ctx: Period) -> Send:
+        return Send(self._request(trg, cur, ctx.t))
+
+    def _send_fresh(self, trg: _Trigger, cur: RequestRound, ctx: Period) -> list[Action]:
+        trg.apart_since_denial = False
+        cur.msg_id = self.new_id()
+        cur.denied_at = None
+        cur.sent_at = cur.sent_at if cur.sent_at is not None else ctx.t
+        spec = trg.spec
+        return [
+            Send(self._request(trg, cur, ctx.t)),
+            ctx.event(
+                "request_sent",
+                peer=spec.to,
+                request=spec.name,
+                round=cur.key,
+                kind=spec.kind,
+                distance=ctx.distance(spec.to),
+            ),
+        ]
+
+
+def _formation_infeasible(msg: Message, body: FormationRequest, ctx: Period) -> str | None:
+    """Why the follower cannot start in the funnel (Eq. (5): ``mu(0) < rho0``), or None."""
+    leader = ctx.neighbors.get(msg.sender)
+    if leader is None:
+        return "leader not in range"
+    off = body.offset
+    e = (leader[0] - ctx.position[0] - off[0], leader[1] - ctx.position[1] - off[1])
+    mu = e[0] * e[0] + e[1] * e[1]
+    if mu >= body.rho0:
+        return f"initial formation error mu = {mu:.4g} >= rho0 = {body.rho0} (Eq. (5))"
+    return None
+
+
+def _law(msg: Message, body: FormationRequest, follower: str, t0: float) -> FormationLaw:
+    """The follower law (13) of a confirmed formation request, its funnel starting at ``t0``."""
+    return FormationLaw(
+        leader=msg.sender,
+        follower=follower,
+        offset=(float(body.offset[0]), float(body.offset[1])),
+        rho0=float(body.rho0),
+        rho_inf=float(body.rho_inf),
+        rate=float(body.rate),
+        gain=float(body.gain),
+        t0=t0,
+    )
+
+
+def _name(key: str | None) -> str | None:
+    return None if key is None else key.rsplit("#", 1)[0]

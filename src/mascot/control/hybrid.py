@@ -62,15 +62,18 @@ class GoalReached:
 
 @dataclass(frozen=True)
 class FormationConfirmed:
-    """``o2``: the agent confirmed the formation request described by ``law``."""
+    """``o2``: the agent confirmed the formation request described by ``law``; ``key`` is
+    the request round (``r^f_ji`` of Section IV-C)."""
 
     law: FormationLaw
+    key: str = ""
 
 
 @dataclass(frozen=True)
 class ReleaseReceived:
     """``o3``: the leader released the formation; ``next_goal`` overrides the remembered
-    goal when given (e.g. after replanning)."""
+    goal when given (e.g. after replanning). A formation given up because the leader went
+    silent (a fault, beyond the paper) takes the same edge."""
 
     next_goal: int | None = None
 
@@ -91,15 +94,20 @@ class HybridState:
         release in ``q_form``; ``None`` when the plan gives none.
     law
         The formation followed in ``q_form`` (``None`` in ``q_nav``).
+    key
+        The request round of that formation in ``q_form`` (``None`` in ``q_nav``).
     """
 
     mode: Mode
     goal: int | None
     law: FormationLaw | None = None
+    key: str | None = None
 
     def __post_init__(self) -> None:
         if (self.mode is Mode.FORM) != (self.law is not None):
             raise ValueError("a formation law is given exactly in form mode")
+        if self.mode is Mode.NAV and self.key is not None:
+            raise ValueError("a formation key is given only in form mode")
 
 
 def initial_state(goal: int | None) -> HybridState:
@@ -131,7 +139,7 @@ def transition(state: HybridState, event: HybridEvent) -> HybridState:
         On an unknown event.
     """
     if isinstance(event, GoalReached):  # G(q_nav, q_nav) = o1
-        return HybridState(state.mode, event.next_goal, state.law)
+        return HybridState(state.mode, event.next_goal, state.law, state.key)
     if isinstance(event, FormationConfirmed):  # G(q_nav, q_form) = o2
         if state.mode is Mode.FORM:
             assert state.law is not None
@@ -139,7 +147,7 @@ def transition(state: HybridState, event: HybridEvent) -> HybridState:
                 f"agent {event.law.follower} confirmed a formation with {event.law.leader} "
                 f"while following {state.law.leader} (Section IV-C: one formation at a time)"
             )
-        return HybridState(Mode.FORM, state.goal, event.law)
+        return HybridState(Mode.FORM, state.goal, event.law, event.key)
     if isinstance(event, ReleaseReceived):  # G(q_form, q_nav) = o3
         if state.mode is Mode.NAV:
             raise ProtocolError("release received in nav mode: no formation to release")

@@ -25,13 +25,14 @@ import logging
 import queue
 import threading
 import time
-from collections import Counter
+from collections import Counter, defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..agent import Agent, Event, Observation, StepResult, Velocity, agents_from_scenario
+from ..agent import Agent, Observation, StepResult, Velocity, agent_from_scenario
 from ..errors import MascotError
+from ..events import Event, make_event
 from ..protocol import Message
 from ..scenario import Scenario
 from .bus import Bus, BusConfig
@@ -93,7 +94,7 @@ class AgentNode:
         self.dt = scenario.controller.dt
         self.agent = self._fresh_agent()
         self.rejected: Counter[str] = Counter()
-        self.timing: Counter[str] = Counter()
+        self.timing: defaultdict[str, float] = defaultdict(float)
         """Wall seconds spent handling inputs, stepping and publishing, and periods."""
         self.run_id: str | None = None
         self.last_k = -1
@@ -107,7 +108,7 @@ class AgentNode:
         self._bus: Bus | None = None
 
     def _fresh_agent(self) -> Agent:
-        return next(a for a in agents_from_scenario(self.scenario) if a.id == self.id)
+        return agent_from_scenario(self.scenario, self.id)
 
     # ----------------------------------------------------------------- run
     def run(self, stop: threading.Event) -> int:
@@ -287,7 +288,7 @@ class AgentNode:
             return self.agent.step(obs)
         except Exception as err:  # the agent must not take the process down
             log.exception("agent %s: step at t = %.3f failed", self.id, obs.t)
-            ev = Event(obs.t, "agent_error", self.id, {"reason": f"{type(err).__name__}: {err}"})
+            ev = make_event(obs.t, "agent_error", self.id, reason=f"{type(err).__name__}: {err}")
             return StepResult(Velocity((0.0, 0.0)), (), (ev,), "nav", None)
 
     def _join(self, tick: TickWire) -> list[Event]:
@@ -349,8 +350,8 @@ class AgentNode:
 
     def _publish(self, tick: TickWire, res: StepResult, extra: list[Event]) -> None:
         assert self._bus is not None
-        plan = self.agent.planner.cursor.remaining()
-        replans = self.agent.planner.replans
+        plan = res.plan.remaining() if res.plan is not None else self._sent_plan
+        replans = res.plan.replans if res.plan is not None else self._sent_replans
         payload = result_payload(
             tick.k,
             self.id,

@@ -1,7 +1,7 @@
 """The world's radio with faults: the communication radius, seeded message drops and delays,
 and agents that are down.
 
-:class:`RadioTransport` is a :class:`~mascot.sim.world.Transport` (the interface the
+:class:`RadioTransport` is a :class:`~mascot.transport.Transport` (the interface the
 in-process simulator's :class:`~mascot.sim.world.LoopbackTransport` implements), so the
 runtime's world process, and a test in process, put it in a
 :class:`~mascot.sim.world.World` in place of the loopback and reuse ``World.advance``
@@ -31,8 +31,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..protocol import Message
-from ..sim.world import Transport
+from ..events import message_dropped
+from ..messages import Message
 
 __all__ = ["RadioTransport", "DROP_FAULT", "DROP_DOWN"]
 
@@ -41,7 +41,7 @@ DROP_DOWN = "agent down"
 
 
 @dataclass
-class RadioTransport(Transport):
+class RadioTransport:
     """A seeded, lossy, delaying radio with range ``radius``.
 
     Parameters
@@ -121,16 +121,4 @@ class RadioTransport(Transport):
         return out
 
     def _drop(self, msg: Message, distance: float, reason: str) -> None:
-        ev: dict[str, Any] = {
-            "t": round(self.clock(), 6),
-            "type": "message_dropped",
-            "agent": msg.sender,
-            "peer": msg.receiver,
-            "request": msg.request,
-            "msg_type": msg.type,
-            "msg_id": msg.msg_id,
-            "reason": reason,
-        }
-        if math.isfinite(distance):
-            ev["distance"] = distance
-        self.dropped.append(ev)
+        self.dropped.append(message_dropped(self.clock(), msg, distance, reason).to_dict())

@@ -1,7 +1,7 @@
 """The transport interface and its two implementations.
 
 :class:`Transport` (``send(msg, distance) -> bool``, ``receive(agent) -> messages``) is the
-interface of :mod:`mascot.sim.world`. Implementations:
+interface of :mod:`mascot.transport`, re-exported here. Implementations:
 
 * :class:`LoopbackTransport` -- in process, in memory, within the communication radius:
   the simulator's radio (and, wrapped with faults, :class:`~.radio.RadioTransport`, the
@@ -23,8 +23,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..protocol import Message
-from ..sim.world import LoopbackTransport, Transport
+from ..messages import Message
+from ..sim.world import LoopbackTransport
+from ..transport import Transport
 from .keys import KeyExprError, Keys
 from .wire import MessageWire, Team, decode, encode, message_payload, to_message
 
@@ -34,7 +35,7 @@ MAX_PENDING = 10_000
 """Most accepted messages held for an agent before the oldest are discarded."""
 
 
-class ZenohTransport(Transport):
+class ZenohTransport:
     """Messages between processes over a :class:`~mascot.runtime.bus.Bus`.
 
     Parameters

@@ -31,11 +31,27 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Annotated, Any, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    create_model,
+    model_validator,
+)
 
-from ..agent import Event, Follow, Observation, StepResult, Velocity
+from ..agent import Follow, Observation, StepResult, Velocity
 from ..errors import ProtocolError
-from ..protocol import Message
+from ..events import EVENT_FIELDS, RESERVED, Event
+from ..messages import (
+    NO_BODY,
+    Denial,
+    FormationRequest,
+    Message,
+    MessageBody,
+    ServiceRequest,
+)
 from ..runfiles import json_default
 from ..scenario import Scenario
 from .keys import check_segment
@@ -133,8 +149,9 @@ _BODIES: dict[str, type[_Wire]] = {
 
 
 class MessageWire(_Wire):
-    """A :class:`~mascot.protocol.Message` on ``agent/<receiver>/inbox/<sender>`` (and in
-    a result's ``outbox``); ``seq`` is the world radio's delivery number."""
+    """A :class:`~mascot.messages.Message` on ``agent/<receiver>/inbox/<sender>`` (and in
+    a result's ``outbox``); ``seq`` is the world radio's delivery number. The body is
+    validated with the model of the message's type, kept as :attr:`body_model`."""
 
     msg_id: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.\-]{1,64}:[0-9]{1,18}$")]
     sender: Id
@@ -145,13 +162,20 @@ class MessageWire(_Wire):
     ref: Annotated[str, Field(max_length=90)] = ""
     body: dict[str, Any] = Field(default_factory=dict)
     seq: Annotated[int, Field(ge=0)] | None = None
+    _body_model: _Wire = PrivateAttr()
 
     @model_validator(mode="after")
     def _body(self) -> MessageWire:
-        _BODIES[self.type].model_validate(self.body)
+        self._body_model = _BODIES[self.type].model_validate(self.body)
         if self.type in ("confirm", "deny", "ack") and not self.ref:
             raise ValueError(f"a {self.type} must name the message it answers (ref)")
         return self
+
+    @property
+    def body_model(self) -> _Wire:
+        """The validated body (:class:`RequestBody`, :class:`DenyBody` or
+        :class:`EmptyBody`)."""
+        return self._body_model
 
     @property
     def request(self) -> str:
@@ -159,13 +183,45 @@ class MessageWire(_Wire):
         return self.key.rsplit("#", 1)[0]
 
 
+Name = Annotated[str, Field(max_length=100)]
+
+_EVENT_FIELD_TYPES: dict[str, Any] = {
+    "plan": "PlanWire",
+    "reason": Text,
+    "region": Name,
+    "peer": Id,
+    "request": Name,
+    "round": Annotated[str, Field(max_length=110)],
+    "kind": Literal["service", "formation"],
+    "distance": Annotated[float, Field(ge=0, allow_inf_nan=False)],
+    "mode": Literal["nav", "form"],
+    "msg_type": Literal["request", "confirm", "deny", "done", "release", "ack"],
+    "msg_id": Annotated[str, Field(max_length=90)],
+    "rho0": Positive,
+}
+"""The value of each event payload field on the wire."""
+
+
 class EventWire(_Wire):
-    """An :class:`~mascot.agent.Event`."""
+    """An :class:`~mascot.events.Event`: the payload ``data`` is validated with the model of
+    its type (:data:`~mascot.events.EVENT_FIELDS`); it may not carry ``t``, ``type`` or
+    ``agent``."""
 
     t: Time
     type: Annotated[str, Field(pattern=r"^[a-z_]{1,40}$")]
     agent: Id
     data: dict[str, Any] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _payload(self) -> EventWire:
+        bad = RESERVED.intersection(self.data)
+        if bad:
+            raise ValueError(f"event data may not carry {sorted(bad)[0]!r}")
+        model = _EVENT_MODELS.get(self.type)
+        if model is None:
+            raise ValueError(f"unknown event type {self.type!r}")
+        model.model_validate(self.data)
+        return self
 
 
 class VelocityWire(_Wire):
@@ -191,6 +247,20 @@ class PlanWire(_Wire):
 
     prefix: list[Annotated[str, Field(max_length=100)]]
     suffix: list[Annotated[str, Field(max_length=100)]]
+
+
+_EVENT_MODELS: dict[str, type[_Wire]] = {
+    kind: create_model(  # type: ignore[call-overload]
+        f"{kind.title().replace('_', '')}Data",
+        __base__=_Wire,
+        **{
+            f: (PlanWire if _EVENT_FIELD_TYPES[f] == "PlanWire" else _EVENT_FIELD_TYPES[f], None)
+            for f in fields
+        },
+    )
+    for kind, fields in EVENT_FIELDS.items()
+}
+"""One payload model per event type."""
 
 
 class ResultWire(_Wire):
@@ -303,9 +373,23 @@ def message_payload(msg: Message, seq: int | None = None) -> dict[str, Any]:
     return d
 
 
+def _typed_body(b: _Wire) -> MessageBody:
+    if isinstance(b, RequestBody):
+        if b.kind == "service":
+            return ServiceRequest(b.task)
+        assert b.offset is not None and b.rho0 is not None and b.rho_inf is not None
+        assert b.rate is not None and b.gain is not None
+        return FormationRequest(b.task, b.offset, b.rho0, b.rho_inf, b.rate, b.gain)
+    if isinstance(b, DenyBody):
+        return Denial(b.reason)
+    return NO_BODY
+
+
 def to_message(w: MessageWire) -> Message:
-    """The :class:`~mascot.protocol.Message` of a validated payload (body as sent)."""
-    return Message(w.msg_id, w.sender, w.receiver, w.type, w.key, w.t, w.ref, dict(w.body))
+    """The :class:`~mascot.messages.Message` of a validated payload (typed body)."""
+    return Message(
+        w.msg_id, w.sender, w.receiver, w.type, w.key, w.t, w.ref, _typed_body(w.body_model)
+    )
 
 
 def _event_payload(e: Event) -> dict[str, Any]:
@@ -462,12 +546,9 @@ class Team:
                 f"{w.sender} and {w.receiver}"
             )
         if w.type == "request":
-            body = w.body
-            if (
-                w.sender != spec.from_
-                or body.get("kind") != spec.kind
-                or body.get("task") != spec.task
-            ):
+            body = w.body_model
+            assert isinstance(body, RequestBody)
+            if w.sender != spec.from_ or body.kind != spec.kind or body.task != spec.task:
                 raise WireError(
                     f"message {w.msg_id}: does not match request {spec.name} of the scenario"
                 )

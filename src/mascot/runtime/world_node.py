@@ -34,24 +34,24 @@ import queue
 import threading
 import time
 import uuid
-from collections import Counter
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
-from ..agent import Follow, StepResult, Velocity
+from ..agent import Follow, PlanStatus, StepResult, Velocity
 from ..errors import MascotError
+from ..events import make_event
 from ..scenario import Scenario
 from ..sim.run import write_outputs
-from ..sim.world import RunResult, World
+from ..sim.world import World
 from .bus import Bus, BusConfig
 from .keys import KeyExprError, Keys
 from .radio import RadioTransport
 from .transport import ZenohTransport
 from .wire import ResultWire, Team, WireError, decode, encode, should_log, to_step_result
 
-__all__ = ["WorldOptions", "WorldNode", "RemoteAgent"]
+__all__ = ["WorldOptions", "WorldNode"]
 
 log = logging.getLogger(__name__)
 
@@ -120,28 +120,6 @@ class WorldOptions:
 
 
 @dataclass
-class _PlanView:
-    plan: dict[str, list[str]] | None = None
-    replans: int = 0
-
-    @property
-    def cursor(self) -> _PlanView:
-        return self
-
-    def remaining(self) -> dict[str, list[str]] | None:
-        return self.plan
-
-
-@dataclass
-class RemoteAgent:
-    """Stands for an agent process in the world: what ``World`` and the summary read."""
-
-    id: str
-    cfg: Any
-    planner: _PlanView = field(default_factory=_PlanView)
-
-
-@dataclass
 class _Peer:
     """The world's view of one agent process."""
 
@@ -157,6 +135,8 @@ class _Peer:
     """The last period in which the world ticked this agent (the others saw it up)."""
     law: Any = None
     """The formation law of the agent's last Follow control (one object per formation)."""
+    plan: PlanStatus | None = None
+    """The agent's plan as it last reported it (results carry it only when it changed)."""
 
 
 class WorldNode:
@@ -168,16 +148,7 @@ class WorldNode:
         self.keys = Keys(options.team)
         self.team = Team(scenario)
         self.run_id = uuid.uuid4().hex[:12]
-        self.remotes = [
-            RemoteAgent(
-                a.id,
-                SimpleNamespace(
-                    start=(float(a.start[0]), float(a.start[1])), neighbors=tuple(a.neighbors)
-                ),
-            )
-            for a in scenario.agents
-        ]
-        self.world = World(scenario, self.remotes)  # type: ignore[arg-type]
+        self.world = World(scenario, agents=())  # the agents step in their own processes
         w = self.world
         self.radio = RadioTransport(
             scenario.comm_radius, lambda: w.t, w.dt, options.drop_rate, options.delay, options.seed
@@ -191,7 +162,7 @@ class WorldNode:
         self._seq = 0
         self._bus: Bus | None = None
         self._running = False
-        self.timing: Counter[str] = Counter()
+        self.timing: defaultdict[str, float] = defaultdict(float)
         """Wall seconds spent ticking, waiting for answers and advancing, and periods."""
         self.horizon = options.horizon if options.horizon is not None else scenario.horizon
         self.steps = int(round(self.horizon / self.world.dt))
@@ -370,7 +341,9 @@ class WorldNode:
                 last = fresh[-1]
                 outbox = tuple(m for r in fresh for m in r.outbox)
                 events = tuple(e for r in fresh for e in r.events)
-                results[aid] = StepResult(last.control, outbox, events, last.mode, last.goal)
+                results[aid] = StepResult(
+                    last.control, outbox, events, last.mode, last.goal, last.plan
+                )
                 p.control, p.mode, p.goal = last.control, last.mode, last.goal
             else:
                 results[aid] = StepResult(p.control, (), (), p.mode, p.goal)
@@ -430,14 +403,17 @@ class WorldNode:
                 res = replace(res, control=replace(c, law=p.law))
             else:
                 p.law = c.law
+        if w.plan is not None or w.replans is not None:
+            old = p.plan
+            p.plan = PlanStatus(
+                tuple(w.plan.prefix) if w.plan is not None else old.prefix if old else (),
+                tuple(w.plan.suffix) if w.plan is not None else old.suffix if old else (),
+                w.replans if w.replans is not None else old.replans if old else 0,
+            )
+        res = replace(res, plan=p.plan)
         p.fresh[w.k] = res
         p.last_k = w.k
         p.last_answer = time.monotonic()
-        remote = self.remotes[self.ids.index(aid)]
-        if w.plan is not None:
-            remote.planner.plan = {"prefix": list(w.plan.prefix), "suffix": list(w.plan.suffix)}
-        if w.replans is not None:
-            remote.planner.replans = w.replans
 
     def _on_liveliness(self, aid: str, present: bool) -> None:
         p = self.peers[aid]
@@ -457,9 +433,7 @@ class WorldNode:
         t = self.world.t
         log.warning("agent %s lost at t = %.2f s: %s", aid, t, reason)
         self.lost.append({"agent": aid, "t": round(t, 6), "reason": reason})
-        self.world.events.append(
-            {"t": round(t, 6), "type": "agent_lost", "agent": aid, "reason": reason}
-        )
+        self.world.events.append(make_event(t, "agent_lost", aid, reason=reason).to_dict())
 
     def _rejoin(self, aid: str, reason: str) -> None:
         p = self.peers[aid]
@@ -468,9 +442,7 @@ class WorldNode:
         self.radio.down.discard(aid)
         t = self.world.t
         log.warning("agent %s rejoined at t = %.2f s (%s)", aid, t, reason)
-        self.world.events.append(
-            {"t": round(t, 6), "type": "agent_rejoined", "agent": aid, "reason": reason}
-        )
+        self.world.events.append(make_event(t, "agent_rejoined", aid, reason=reason).to_dict())
 
     def _status(self, state: str) -> None:
         if self._bus is None:
@@ -496,17 +468,7 @@ class WorldNode:
     def _finish(self, stopped: bool) -> None:
         w = self.world
         t_end = w.trajectory[-1][0] if w.trajectory else 0.0
-        events = sorted(w.events, key=lambda e: e["t"])  # late results and rejoins
-        result = RunResult(
-            scenario=self.scenario,
-            trajectory=w.trajectory,
-            events=events,
-            formation=w.formation,
-            agents=self.remotes,  # type: ignore[arg-type]
-            dt=w.dt,
-            horizon=t_end if stopped else self.horizon,
-            max_mu_hat=w.max_mu_hat,
-        )
+        result = w.result(t_end if stopped else self.horizon)
         if not w.trajectory:
             log.warning("nothing ran; no files written")
             return

@@ -60,15 +60,17 @@ def _entry(spec: Any, key: str | None) -> dict[str, Any]:
 def summary_of(result: RunResult) -> dict[str, Any]:
     """The ``summary.json`` object of a run."""
     initial = {e["agent"]: e["plan"] for e in result.events if e["type"] == "plan_initial"}
-    agents = [
-        {
-            "id": a.id,
-            "initial_plan": initial.get(a.id),
-            "final_plan": a.planner.cursor.remaining(),
-            "replans": a.planner.replans,
-        }
-        for a in result.agents
-    ]
+    agents = []
+    for a in result.scenario.agents:
+        last = result.plans.get(a.id)
+        agents.append(
+            {
+                "id": a.id,
+                "initial_plan": initial.get(a.id),
+                "final_plan": None if last is None else last.remaining(),
+                "replans": 0 if last is None else last.replans,
+            }
+        )
     return {
         "scenario": result.scenario.resolved(),
         "requests": request_timeline(result.scenario, result.events),

@@ -16,76 +16,120 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
-from ..agent import Agent, Follow, Observation, StepResult, Velocity, agents_from_scenario
-from ..protocol import Message
+from ..agent import (
+    Follow,
+    Observation,
+    PlanStatus,
+    Stepper,
+    StepResult,
+    Velocity,
+    agents_from_scenario,
+)
+from ..events import Event, message_dropped
+from ..messages import Message
 from ..scenario import Scenario
+from ..transport import Transport
 
 __all__ = ["World", "RunResult", "simulate", "Transport", "LoopbackTransport"]
 
 log = logging.getLogger(__name__)
 
 
-class Transport:
-    """Where an agent's messages go: the interface shared with the Zenoh runtime."""
-
-    def send(self, msg: Message, distance: float) -> bool:  # pragma: no cover - interface
-        """Deliver ``msg`` (sent across ``distance``); return whether it was delivered."""
-        raise NotImplementedError
-
-    def receive(self, agent: str) -> tuple[Message, ...]:  # pragma: no cover - interface
-        """Messages delivered to ``agent`` since the last call."""
-        raise NotImplementedError
-
-
 @dataclass
-class LoopbackTransport(Transport):
-    """In-memory delivery within the communication radius (the simulator's radio)."""
+class LoopbackTransport:
+    """In-memory delivery within the communication radius (the simulator's radio, a
+    :class:`~mascot.transport.Transport`)."""
 
     radius: float
     inboxes: dict[str, list[Message]] = field(default_factory=dict)
 
     def send(self, msg: Message, distance: float) -> bool:
+        """Deliver ``msg`` if ``distance`` is within the radius.
+
+        Parameters
+        ----------
+        msg
+            The message.
+        distance
+            Sender-receiver distance (m).
+        """
         if distance > self.radius:
             return False
         self.inboxes.setdefault(msg.receiver, []).append(msg)
         return True
 
     def receive(self, agent: str) -> tuple[Message, ...]:
+        """Messages delivered to ``agent`` since the last call.
+
+        Parameters
+        ----------
+        agent
+            The receiver.
+        """
         msgs = self.inboxes.pop(agent, [])
         return tuple(msgs)
 
 
 @dataclass
 class RunResult:
-    """Everything a run records, as plain data (files are written by :mod:`mascot.sim.run`)."""
+    """Everything a run records, as plain data (files are written by :mod:`mascot.sim.run`).
+
+    Built by :meth:`World.result`. ``plans`` holds each agent's last reported plan
+    (``None`` when it never reported one).
+    """
 
     scenario: Scenario
     trajectory: list[tuple[float, str, float, float, str, str | None]]
     events: list[dict[str, Any]]
     formation: list[tuple[float, str, str, float, float, bool, str]]
-    agents: list[Agent]
+    plans: dict[str, PlanStatus | None]
     dt: float
     horizon: float
     max_mu_hat: dict[str, float]
 
 
 class World:
-    """The simulated world of one scenario."""
+    """The simulated world of one scenario.
 
-    def __init__(self, scenario: Scenario, agents: Sequence[Agent] | None = None) -> None:
+    Parameters
+    ----------
+    scenario
+        The validated scenario: the agents' ids, starts and neighbours come from it.
+    agents
+        What :meth:`step` steps, one per scenario agent (default: the scenario's
+        :class:`~mascot.agent.Agent` s). A world whose agents step elsewhere (the runtime's
+        world process) passes ``()`` and calls :meth:`advance` with their results.
+    transport
+        The radio (default: :class:`LoopbackTransport` with the scenario's radius).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        agents: Sequence[Stepper] | None = None,
+        transport: Transport | None = None,
+    ) -> None:
         self.scenario = scenario
-        self.agents = list(agents) if agents is not None else agents_from_scenario(scenario)
-        self.ids = [a.id for a in self.agents]
+        self.agents: list[Stepper] = (
+            list(agents) if agents is not None else list(agents_from_scenario(scenario))
+        )
+        self.ids = [a.id for a in scenario.agents]
         self.workspace = scenario.workspace_geometry()
-        self.positions = {a.id: np.array(a.cfg.start, dtype=float) for a in self.agents}
-        self.neighbors = {a.id: tuple(a.cfg.neighbors) for a in self.agents}
+        self.positions = {
+            a.id: np.array((float(a.start[0]), float(a.start[1])), dtype=float)
+            for a in scenario.agents
+        }
+        self.neighbors = {a.id: tuple(a.neighbors) for a in scenario.agents}
         self.radius = scenario.comm_radius
         self.dt = scenario.controller.dt
-        self.transport = LoopbackTransport(self.radius)
+        self.transport: Transport = (
+            transport if transport is not None else LoopbackTransport(self.radius)
+        )
+        self.plans: dict[str, PlanStatus | None] = {a: None for a in self.ids}
         self.k = 0
         self.trajectory: list[tuple[float, str, float, float, str, str | None]] = []
         self.events: list[dict[str, Any]] = []
@@ -151,6 +195,9 @@ class World:
         t = self.t
         for aid in self.ids:
             self.events.extend(e.to_dict() for e in results[aid].events)
+            plan = results[aid].plan
+            if plan is not None:
+                self.plans[aid] = plan
         for aid in self.ids:
             res = results[aid]
             p = self.positions[aid]
@@ -159,19 +206,7 @@ class World:
             for msg in results[aid].outbox:
                 d = self.distance(msg.sender, msg.receiver)
                 if not self.transport.send(msg, d):
-                    self.events.append(
-                        {
-                            "t": round(t, 6),
-                            "type": "message_dropped",
-                            "agent": msg.sender,
-                            "peer": msg.receiver,
-                            "request": msg.request,
-                            "msg_type": msg.type,
-                            "msg_id": msg.msg_id,
-                            "distance": d,
-                            "reason": "out of range",
-                        }
-                    )
+                    self.events.append(message_dropped(t, msg, d, "out of range").to_dict())
         self._integrate(results, t)
         self.k += 1
 
@@ -204,9 +239,9 @@ class World:
                     law,
                     t,
                     dt,
-                    self.positions[aid],
-                    pl,
-                    ul,
+                    cast(Sequence[float], self.positions[aid]),
+                    cast(Sequence[float], pl),
+                    cast(Sequence[float], ul),
                     workspace=self.workspace,
                     forbidden=c.forbidden if self.scenario.controller.follower_safety else (),
                     margin=self.scenario.controller.safety_margin,
@@ -247,7 +282,26 @@ class World:
         self.positions.update(new)
 
     def _event(self, t: float, type_: str, agent: str, **data: Any) -> None:
-        self.events.append({"t": round(t, 6), "type": type_, "agent": agent, **data})
+        self.events.append(Event(t, type_, agent, data).to_dict())
+
+    def result(self, horizon: float) -> RunResult:
+        """The :class:`RunResult` of the run so far (the one place it is built).
+
+        Parameters
+        ----------
+        horizon
+            The horizon the run is recorded with (s).
+        """
+        return RunResult(
+            scenario=self.scenario,
+            trajectory=self.trajectory,
+            events=sorted(self.events, key=lambda e: e["t"]),  # stable: late results, rejoins
+            formation=self.formation,
+            plans=dict(self.plans),
+            dt=self.dt,
+            horizon=horizon,
+            max_mu_hat=self.max_mu_hat,
+        )
 
     def _record_formation(
         self, t: float, law: Any, pl: np.ndarray, pf: np.ndarray, follower: str, request: str
@@ -274,13 +328,4 @@ def simulate(
         world.step()
         if on_progress is not None and world.k % 50 == 0:
             on_progress(world.t)
-    return RunResult(
-        scenario=scenario,
-        trajectory=world.trajectory,
-        events=world.events,
-        formation=world.formation,
-        agents=world.agents,
-        dt=world.dt,
-        horizon=end,
-        max_mu_hat=world.max_mu_hat,
-    )
+    return world.result(end)

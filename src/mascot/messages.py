@@ -1,0 +1,188 @@
+"""The messages of Section IV-C with typed, frozen bodies.
+
+One :class:`Message` travels between two neighbours; its body depends on its type:
+
+* ``request``: :class:`ServiceRequest` (``kind = "service"``, the task ``phi``) or
+  :class:`FormationRequest` (``kind = "formation"``, the task and the data of Eq. (3),
+  (5), (13): offset ``d_ij``, ``rho0``, ``rho_inf``, ``rate`` ``l``, gain);
+* ``deny``: :class:`Denial` (the reason);
+* ``confirm``, ``done`` (event (c), a service is finished), ``release`` (``z_ij``, event
+  (d)) and ``ack`` (receipt of a ``done`` or ``release``): no data (:data:`NO_BODY`).
+
+Inside the library bodies are these dataclasses; :meth:`Message.to_dict` and
+:func:`body_dict` give the JSON objects written to the wire and to files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+if TYPE_CHECKING:
+    from .scenario import RequestSpec
+
+__all__ = [
+    "Message",
+    "MessageType",
+    "ServiceRequest",
+    "FormationRequest",
+    "Denial",
+    "NoBody",
+    "NO_BODY",
+    "MessageBody",
+    "RequestBody",
+    "body_dict",
+    "request_body",
+]
+
+MessageType = Literal["request", "confirm", "deny", "done", "release", "ack"]
+
+
+@dataclass(frozen=True)
+class ServiceRequest:
+    """Body of a service request: the task ``phi`` the receiver is asked to serve."""
+
+    task: str
+    kind: Literal["service"] = "service"
+
+
+@dataclass(frozen=True)
+class FormationRequest:
+    """Body of a formation request: the leader's task and the formation of Eq. (3), (5),
+    (13) (the receiver is asked to follow the sender)."""
+
+    task: str
+    offset: tuple[float, float]
+    rho0: float
+    rho_inf: float
+    rate: float
+    gain: float
+    kind: Literal["formation"] = "formation"
+
+
+@dataclass(frozen=True)
+class Denial:
+    """Body of a ``deny``: why the request was denied."""
+
+    reason: str
+
+
+@dataclass(frozen=True)
+class NoBody:
+    """Body of ``confirm``, ``done``, ``release`` and ``ack``."""
+
+
+NO_BODY = NoBody()
+"""The one empty body."""
+
+RequestBody = ServiceRequest | FormationRequest
+MessageBody = ServiceRequest | FormationRequest | Denial | NoBody
+
+
+def request_body(spec: RequestSpec, default_gain: float) -> RequestBody:
+    """The body of a request of ``spec`` (the one place a formation request is built).
+
+    Parameters
+    ----------
+    spec
+        The predefined request of the scenario.
+    default_gain
+        The controller's formation gain, used when the request names none.
+    """
+    if spec.kind != "formation":
+        return ServiceRequest(spec.task)
+    off = spec.offset or (0.0, 0.0)
+    assert spec.rho0 is not None and spec.rho_inf is not None and spec.rate is not None
+    return FormationRequest(
+        task=spec.task,
+        offset=(off[0], off[1]),
+        rho0=spec.rho0,
+        rho_inf=spec.rho_inf,
+        rate=spec.rate,
+        gain=spec.gain if spec.gain is not None else default_gain,
+    )
+
+
+def body_dict(body: MessageBody) -> dict[str, Any]:
+    """The JSON object of a body (the wire format, docs/runtime.md).
+
+    Parameters
+    ----------
+    body
+        A typed body.
+    """
+    if isinstance(body, ServiceRequest):
+        return {"kind": body.kind, "task": body.task}
+    if isinstance(body, FormationRequest):
+        return {
+            "kind": body.kind,
+            "task": body.task,
+            "offset": list(body.offset),
+            "rho0": body.rho0,
+            "rho_inf": body.rho_inf,
+            "rate": body.rate,
+            "gain": body.gain,
+        }
+    if isinstance(body, Denial):
+        return {"reason": body.reason}
+    return {}
+
+
+@dataclass(frozen=True)
+class Message:
+    """One message between neighbours.
+
+    Attributes
+    ----------
+    msg_id
+        Unique per sender (``"<sender>:<seq>"``); a retry reuses it.
+    type
+        ``request`` (service or formation), ``confirm`` / ``deny`` (the reply, Section
+        IV-C), ``done`` (a service is finished, event (c)), ``release`` (``z_ij``, the
+        formation task is met, event (d)), ``ack`` (receipt of a ``done`` or ``release``).
+    key
+        The request round it concerns, ``"<request name>#<round>"``.
+    ref
+        For replies and acks: the ``msg_id`` answered.
+    body
+        The typed body of the message's type (module docstring).
+    """
+
+    msg_id: str
+    sender: str
+    receiver: str
+    type: MessageType
+    key: str
+    t: float
+    ref: str = ""
+    body: MessageBody = NO_BODY
+
+    @property
+    def request(self) -> str:
+        """The request's name (the key without its round)."""
+        return self.key.rsplit("#", 1)[0]
+
+    def again(self, t: float) -> Message:
+        """The same message (same id) sent again at ``t``.
+
+        Parameters
+        ----------
+        t
+            The time of the new sending.
+        """
+        return Message(
+            self.msg_id, self.sender, self.receiver, self.type, self.key, t, self.ref, self.body
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (the wire format of the distributed runtime)."""
+        return {
+            "msg_id": self.msg_id,
+            "sender": self.sender,
+            "receiver": self.receiver,
+            "type": self.type,
+            "key": self.key,
+            "t": self.t,
+            "ref": self.ref,
+            "body": body_dict(self.body),
+        }
