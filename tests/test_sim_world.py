@@ -8,7 +8,7 @@ import copy
 import numpy as np
 import pytest
 
-from mascot.agent import Observation, PlanStatus, StepResult, Stepper, Velocity
+from mascot.agent import Observation, PlanStatus, Stepper, StepResult, Velocity
 from mascot.messages import Message
 from mascot.scenario import parse_scenario
 from mascot.sim.world import LoopbackTransport, World
@@ -56,7 +56,8 @@ def scenario(**changes):
 
 def test_anything_with_id_and_step_is_stepped():
     a, b = Walker("1", (1.0, 0.0)), Walker("2", (0.0, 0.0))
-    assert isinstance(a, Stepper)
+    stepper: Stepper = a  # structurally an agent
+    assert stepper.id == "1"
     w = World(scenario(), [a, b])
     w.step()
     w.step()
