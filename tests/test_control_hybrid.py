@@ -57,3 +57,13 @@ def test_states_are_consistent_and_immutable():
     s = initial_state(1)
     with pytest.raises(AttributeError):
         s.goal = 2  # type: ignore[misc]
+
+
+def test_the_formation_round_is_part_of_the_state():
+    s = transition(initial_state(2), FormationConfirmed(LAW, "F43#1"))
+    assert (s.mode, s.key) == (Mode.FORM, "F43#1")
+    assert transition(s, GoalReached(3)).key == "F43#1"  # o1 in q_form keeps the formation
+    back = transition(s, ReleaseReceived())
+    assert (back.mode, back.key, back.law) == (Mode.NAV, None, None)
+    with pytest.raises(ValueError, match="only in form mode"):
+        HybridState(Mode.NAV, 2, None, "F43#1")

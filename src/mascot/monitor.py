@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from .tolerances import TIME_EPS
 from .workspace import Workspace
 
 __all__ = ["RegionEvent", "EventMonitor"]
@@ -71,7 +72,7 @@ class EventMonitor:
             self._since = t
         events: list[RegionEvent] = []
         # Wait for the dwell; the tolerance absorbs float error of t = k * dt.
-        if here != self.current and t - self._since >= self.dwell - 1e-9:
+        if here != self.current and t - self._since >= self.dwell - TIME_EPS:
             if self.current is not None:
                 events.append(RegionEvent("leave", self.current, t, self._since))
             if here is not None:

@@ -18,7 +18,9 @@ and the edges and guards ``G(q_nav, q_nav) = o1``, ``G(q_nav, q_form) = o2``,
   two formations at once);
 * ``o3`` in ``q_nav``: :class:`~mascot.errors.ProtocolError` (nothing to release).
 
-The state machine is pure: :func:`transition` returns a new :class:`HybridState`.
+The state machine is pure: :func:`transition` returns a new :class:`HybridState`. It is
+the agent's mode: :class:`~mascot.agent.Agent` holds one :class:`HybridState`
+(``Agent.hybrid``) and changes it only through :func:`transition`.
 
 Public API
 ----------

@@ -33,6 +33,7 @@ from typing import Any
 
 from ..events import message_dropped
 from ..messages import Message
+from ..tolerances import TIME_EPS
 
 __all__ = ["RadioTransport", "DROP_FAULT", "DROP_DOWN"]
 
@@ -81,7 +82,7 @@ class RadioTransport:
         if not (math.isfinite(self.delay) and self.delay >= 0.0):
             raise ValueError(f"`delay` must be finite and >= 0, got {self.delay!r}")
         self._rng = random.Random(self.seed)
-        self._lag = math.ceil(self.delay / self.dt - 1e-9)
+        self._lag = math.ceil(self.delay / self.dt - TIME_EPS)
 
     def _k(self) -> int:
         return int(round(self.clock() / self.dt))

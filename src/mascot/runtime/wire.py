@@ -187,7 +187,7 @@ Name = Annotated[str, Field(max_length=100)]
 
 _EVENT_FIELD_TYPES: dict[str, Any] = {
     "plan": "PlanWire",
-    "reason": Text,
+    "reason": Annotated[str, Field(max_length=20_000)],  # e.g. a planner's explanation
     "region": Name,
     "peer": Id,
     "request": Name,
