@@ -70,8 +70,38 @@ __all__ = ["integrate_follower", "FollowerStep", "DEFAULT_TOL"]
 
 #: Accuracy tolerance of a substep, as a fraction of the funnel radius ``sqrt(rho)``.
 DEFAULT_TOL = 1e-3
-_MAX_ATTEMPTS = 100_000
+
+# --- the stepper (``_implicit_step``, ``_doubling_step``): one barrier-safe substep --------
+#: Largest transformed error ``eps_n`` the root bracket may reach; beyond it ``1 - mu_hat``
+#: is below float64 resolution and the substep is reported as unrepresentable.
 _EPS_LIMIT = 1e6
+#: Safeguarded Newton: iteration cap and the relative step / bracket widths that end it.
+_NEWTON_ITERATIONS = 100
+_NEWTON_XTOL = 1e-14
+_BRACKET_RTOL = 1e-15
+#: The final move of the root to the barrier-safe side: first relative bump, growth factor.
+_BUMP_RTOL = 1e-14
+_BUMP_GROWTH = 4.0
+#: Below these arguments ``phi_1`` and its derivative use their Taylor series.
+_PHI1_SERIES_BELOW = 1e-8
+_DPHI1_SERIES_BELOW = 1e-4
+
+# --- the driver (``integrate_follower``): step-size control over the period ---------------
+#: Attempts (accepted or rejected substeps) per period before accepting regardless.
+_MAX_ATTEMPTS = 100_000
+#: Standard controller for a second-order method: ``h *= SAFETY (tol / err)^(1/3)``,
+#: clipped to ``[SHRINK_MIN, GROW_MAX]``.
+_STEP_SAFETY = 0.9
+_STEP_SHRINK_MIN = 0.2
+_STEP_GROW_MAX = 5.0
+_ERROR_EXPONENT = 1.0 / 3.0
+#: Smallest substep, and smallest first substep, as fractions of ``dt``.
+_H_MIN_FRACTION = 1e-9
+_H_INIT_MIN_FRACTION = 1e-12
+#: The period is complete when less than this fraction of ``dt`` is left ...
+_END_FRACTION = 1e-12
+#: ... and a substep that would leave less than this fraction is stretched to the end.
+_SNAP_FRACTION = 1e-9
 
 
 class FollowerStep(NamedTuple):
@@ -96,11 +126,11 @@ class FollowerStep(NamedTuple):
 
 
 def _phi1(x: float) -> float:
-    return -math.expm1(-x) / x if x > 1e-8 else 1.0 - 0.5 * x
+    return -math.expm1(-x) / x if x > _PHI1_SERIES_BELOW else 1.0 - 0.5 * x
 
 
 def _dphi1(x: float, a: float, p1: float) -> float:
-    return (a - p1) / x if x > 1e-4 else -0.5 + x / 3.0 - x * x / 8.0
+    return (a - p1) / x if x > _DPHI1_SERIES_BELOW else -0.5 + x / 3.0 - x * x / 8.0
 
 
 def _implicit_step(
@@ -147,7 +177,7 @@ def _implicit_step(
             return None
         fh, _, hx, hy = f_df(hi)
     x = eps_guess if lo < eps_guess < hi else 0.5 * (lo + hi)
-    for _ in range(100):
+    for _ in range(_NEWTON_ITERATIONS):
         f, df, nx, ny = f_df(x)
         if f < 0.0:
             hi, hx, hy = x, nx, ny
@@ -158,19 +188,106 @@ def _implicit_step(
         nxt = x - f / df if df != 0.0 else 0.5 * (lo + hi)
         if not lo < nxt < hi:
             nxt = 0.5 * (lo + hi)
-        if abs(nxt - x) <= 1e-14 * (1.0 + x) or hi - lo <= 1e-15 * (1.0 + hi):
+        if abs(nxt - x) <= _NEWTON_XTOL * (1.0 + x) or hi - lo <= _BRACKET_RTOL * (1.0 + hi):
             break
         x = nxt
     # return the root, moved minimally to the side where |e_n|^2 < rho_n (1 - exp(-eps))
     # holds in floating point (so mu_hat_n < 1 exactly); hi always satisfies it
     f, _, nx, ny = f_df(x)
-    bump = max(abs(x) * 1e-14, 1e-300)
+    bump = max(abs(x) * _BUMP_RTOL, 1e-300)
     while f >= 0.0 and x + bump < hi:
         f, _, nx, ny = f_df(x + bump)
-        bump *= 4.0
+        bump *= _BUMP_GROWTH
     if f < 0.0:
         return nx, ny
     return hx, hy
+
+
+def _doubling_step(
+    law: FormationLaw,
+    ex: float,
+    ey: float,
+    ux: float,
+    uy: float,
+    s: float,
+    h: float,
+    eps: float,
+    rho: float,
+) -> tuple[float, float, float, float] | None:
+    """One substep ``[s, s + h]`` with its local error estimate (the stepper).
+
+    Takes one step of ``h`` and two of ``h / 2`` (each by :func:`_implicit_step`, so each
+    keeps ``mu_hat < 1``) and returns ``(enx, eny, err, rho_n)``: the error after the two
+    half steps (the more accurate value, the one kept), the local error estimate in funnel
+    units ``max(|de| / sqrt(rho_n), |d mu| / rho_n)`` (the method is second order, so it
+    scales as ``h^3``) and ``rho(s + h)``. ``None`` if a step cannot be represented in
+    float64 (``eps`` beyond ``_EPS_LIMIT``).
+
+    Parameters
+    ----------
+    law
+        The funnel in force.
+    ex, ey
+        The formation error ``e`` at ``s``.
+    ux, uy
+        The leader's velocity, held over the period.
+    s, h
+        Substep start and length (s).
+    eps, rho
+        ``eps(s)`` of Eq. (14) and ``rho(s)`` of Eq. (5).
+    """
+    s_n = s + h
+    rho_n = law.rho(s_n)
+    g0 = 0.5 * law.gain * eps / rho
+    full = _implicit_step(ex, ey, ux, uy, h, rho_n, law.gain, eps, g0)
+    rho_m = law.rho(s + 0.5 * h)
+    half = _implicit_step(ex, ey, ux, uy, 0.5 * h, rho_m, law.gain, eps, g0)
+    two = None
+    if half is not None:
+        mx, my = half
+        mmu = mx * mx + my * my
+        eps_m = math.log(rho_m / (rho_m - mmu))
+        two = _implicit_step(
+            mx, my, ux, uy, 0.5 * h, rho_n, law.gain, eps_m, 0.5 * law.gain * eps_m / rho_m
+        )
+    if full is None or two is None:
+        return None
+    (fx, fy), (enx, eny) = full, two
+    err = max(
+        math.hypot(enx - fx, eny - fy) / math.sqrt(rho_n),
+        abs(enx * enx + eny * eny - fx * fx - fy * fy) / rho_n,
+    )
+    return enx, eny, err, rho_n
+
+
+def _shrunk_step(h: float, h_min: float, tol: float, err: float) -> float:
+    """The next try after a rejected substep: ``h SAFETY (tol / err)^(1/3)``, at least
+    ``SHRINK_MIN h`` and ``h_min``."""
+    return max(h_min, h * max(_STEP_SHRINK_MIN, _STEP_SAFETY * (tol / err) ** _ERROR_EXPONENT))
+
+
+def _grown_step(h: float, dt: float, h_min: float, tol: float, err: float) -> float:
+    """The next substep after an accepted one: ``h SAFETY (tol / err)^(1/3)``, at most
+    ``GROW_MAX h`` (exactly that when ``err == 0``), within ``[h_min, dt]``."""
+    grow = (
+        _STEP_GROW_MAX
+        if err == 0.0
+        else min(_STEP_GROW_MAX, _STEP_SAFETY * (tol / err) ** _ERROR_EXPONENT)
+    )
+    return min(dt, max(h_min, h * grow))
+
+
+def _make_filter(
+    safety: SafetyFilter | None,
+    workspace: Workspace | None,
+    forbidden: Sequence[int],
+    margin: float,
+    keep_inside: bool,
+) -> SafetyFilter | None:
+    """The safety filter the caller asked for, or ``None``."""
+    if safety is None and workspace is not None and (forbidden or keep_inside):
+        return SafetyFilter(workspace, tuple(forbidden), margin, keep_inside=keep_inside)
+    return safety
 
 
 def integrate_follower(
@@ -190,6 +307,10 @@ def integrate_follower(
     h_init: float | None = None,
 ) -> FollowerStep:
     """Integrate the follower under Eq. (13) over ``[t, t + dt]`` (module docstring).
+
+    The driver: it chooses the substeps (:func:`_doubling_step` is the stepper), moves the
+    leader linearly, applies the safety filter to each substep and restarts the funnel
+    when safety breaks it.
 
     Parameters
     ----------
@@ -237,9 +358,7 @@ def integrate_follower(
         raise ValueError(f"`t` must be finite and `dt` finite and > 0, got t={t!r}, dt={dt!r}")
     if not (math.isfinite(tol) and tol > 0):
         raise ValueError(f"`tol` must be finite and > 0, got {tol!r}")
-    filt = safety
-    if filt is None and workspace is not None and (forbidden or keep_inside):
-        filt = SafetyFilter(workspace, tuple(forbidden), margin, keep_inside=keep_inside)
+    filt = _make_filter(safety, workspace, forbidden, margin, keep_inside)
     pfx, pfy = float(p_follower[0]), float(p_follower[1])
     plx0, ply0 = float(p_leader[0]), float(p_leader[1])
     ux, uy = float(u_leader[0]), float(u_leader[1])
@@ -263,38 +382,21 @@ def integrate_follower(
     eps = math.log(rho / (rho - mu))
     end = t + dt
     s = t
-    h = dt if h_init is None else min(dt, max(float(h_init), 1e-12 * dt))
-    h_min = 1e-9 * dt
+    h = dt if h_init is None else min(dt, max(float(h_init), _H_INIT_MIN_FRACTION * dt))
+    h_min = _H_MIN_FRACTION * dt
     substeps = attempts = 0
     while s < end:
         left = end - s
-        if left <= 1e-12 * dt:
+        if left <= _END_FRACTION * dt:
             break
-        if h >= left or left - h <= 1e-9 * dt:
+        if h >= left or left - h <= _SNAP_FRACTION * dt:
             h = left
         attempts += 1
         s_n = s + h
-        rho_n = cur.rho(s_n)
-        g0 = 0.5 * cur.gain * eps / rho
-        full = _implicit_step(ex, ey, ux, uy, h, rho_n, cur.gain, eps, g0)
-        rho_m = cur.rho(s + 0.5 * h)
-        half = _implicit_step(ex, ey, ux, uy, 0.5 * h, rho_m, cur.gain, eps, g0)
-        two = None
-        if half is not None:
-            mx, my = half
-            mmu = mx * mx + my * my
-            eps_m = math.log(rho_m / (rho_m - mmu))
-            two = _implicit_step(
-                mx, my, ux, uy, 0.5 * h, rho_n, cur.gain, eps_m, 0.5 * cur.gain * eps_m / rho_m
-            )
-        if full is None or two is None:
+        trial = _doubling_step(cur, ex, ey, ux, uy, s, h, eps, rho)
+        if trial is None:
             raise BarrierViolationError(law.leader, law.follower, s_n, 1.0)
-        # local error estimate by step doubling (second-order method: error ~ h^3)
-        (fx, fy), (enx, eny) = full, two
-        err = max(
-            math.hypot(enx - fx, eny - fy) / math.sqrt(rho_n),
-            abs(enx * enx + eny * eny - fx * fx - fy * fy) / rho_n,
-        )
+        enx, eny, err, rho_n = trial
         # the leader moves linearly, the follower by (13), then the safety filter
         tau = s_n - t
         plx, ply = plx0 + tau * ux, ply0 + tau * uy
@@ -307,7 +409,7 @@ def integrate_follower(
         # a filtered substep is accepted as it is: the estimate is that of the law the
         # filter replaced, and the filter is safe for any h
         if not modified and err > tol and h > h_min and attempts < _MAX_ATTEMPTS:
-            h = max(h_min, h * max(0.2, 0.9 * (tol / err) ** (1.0 / 3.0)))
+            h = _shrunk_step(h, h_min, tol, err)
             continue
         if modified:
             override = True
@@ -326,8 +428,7 @@ def integrate_follower(
         rho = rho_n
         s = s_n
         substeps += 1
-        grow = 5.0 if err == 0.0 else min(5.0, 0.9 * (tol / err) ** (1.0 / 3.0))
-        h = min(dt, max(h_min, h * grow))
+        h = _grown_step(h, dt, h_min, tol, err)
     return FollowerStep(
         position=np.array([pfx, pfy]),
         max_mu_hat=max_mu_hat,
