@@ -155,7 +155,9 @@ def test_every_holdable_formation_is_held_at_every_sample(p: dict) -> None:
 def test_case_study_funnel_with_a_broadcast_leader() -> None:
     """F43 of the case study (rho0 = 7, rho_inf = 1e-4, rate 10, 1 m/s leader) is holdable
     with a leader change bound of 0.5 m/s per period and held against a hostile leader."""
-    assert formation_holdable(7.0, 1e-4, 10.0, 2.0, (0.3, 0.0), 0.01, 1.0, comm_radius=1.0) is not None
+    assert (
+        formation_holdable(7.0, 1e-4, 10.0, 2.0, (0.3, 0.0), 0.01, 1.0, comm_radius=1.0) is not None
+    )
     assert (
         formation_holdable(
             7.0, 1e-4, 10.0, 2.0, (0.3, 0.0), 0.01, 1.0, leader_change=0.5, comm_radius=1.0
@@ -222,7 +224,9 @@ def test_issue_reproduction_f12_never_reaches_one() -> None:
     law (13) without the guard leaves the funnel (its gain is too small for rate 10 at
     rho0 = 14: the discrete form of K >= l rho0 / 20)."""
     law = FormationLaw("1", "2", (0.0, 0.0), 14.0, 1e-4, 10.0, 2.0, 0.07)
-    assert formation_holdable(14.0, 1e-4, 10.0, 2.0, (0.0, 0.0), 0.01, 0.8, leader_change=0.5) is None
+    assert (
+        formation_holdable(14.0, 1e-4, 10.0, 2.0, (0.0, 0.0), 0.01, 0.8, leader_change=0.5) is None
+    )
     bounds = SampledBounds(0.01, 0.8, math.inf, 0.5)
     pl, pf = np.array([4.0, 1.0]), np.array([1.0, 1.0])
     worst, seq = run(law, bounds, pl, pf, 300, 4, hostile_every=1)
