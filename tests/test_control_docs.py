@@ -10,7 +10,16 @@ import pytest
 
 import mascot.control as control
 
-MODULES = ["navigation", "formation", "integrate", "safety", "hybrid"]
+MODULES = [
+    "navigation",
+    "formation",
+    "integrate",
+    "safety",
+    "hybrid",
+    "sampled",
+    "leader",
+    "robots",
+]
 
 
 @pytest.mark.parametrize("name", control.__all__)

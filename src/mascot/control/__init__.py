@@ -9,6 +9,11 @@ One module per concept; the public names are re-exported here:
 * :mod:`~mascot.control.integrate`: the follower's closed loop over one control period,
   keeping ``mu_hat < 1`` in the numerics (Lemma 2);
 * :mod:`~mascot.control.safety`: beyond the paper, the follower keeps its own ``G !R``;
+* :mod:`~mascot.control.sampled`: the follower's law as a robot runs it (sampled data,
+  zero-order hold, own sensing) and the condition under which it holds the funnel;
+* :mod:`~mascot.control.leader`: the formation leader's field at ``t_0^f``, Eq. (12);
+* :mod:`~mascot.control.robots`: robot models (single integrator, unicycle through a
+  look-ahead point);
 * :mod:`~mascot.control.hybrid`: the mode automaton of Figure 2.
 
 See docs/control.md for the design.
@@ -36,6 +41,7 @@ from .hybrid import (
     transition,
 )
 from .integrate import FollowerStep, integrate_follower
+from .leader import leader_field
 from .navigation import (
     K_LADDER,
     NavigationField,
@@ -45,7 +51,27 @@ from .navigation import (
     nav_velocity,
     spurious_minima,
 )
+from .robots import (
+    RobotStep,
+    SingleIntegrator,
+    Unicycle,
+    displacement_inputs,
+    point_velocity,
+    robot_model,
+    saturate_inputs,
+    unicycle_step,
+    velocity_inputs,
+)
 from .safety import SafetyFilter, inflate_for_follower
+from .sampled import (
+    FollowerCommand,
+    FollowerMemory,
+    SampledBounds,
+    follower_command,
+    formation_holdable,
+    limit_velocity_change,
+    sensed_leader,
+)
 
 __all__ = [
     "NavigationField",
@@ -67,6 +93,23 @@ __all__ = [
     "FollowerStep",
     "SafetyFilter",
     "inflate_for_follower",
+    "SampledBounds",
+    "FollowerMemory",
+    "FollowerCommand",
+    "follower_command",
+    "formation_holdable",
+    "sensed_leader",
+    "limit_velocity_change",
+    "leader_field",
+    "SingleIntegrator",
+    "Unicycle",
+    "RobotStep",
+    "robot_model",
+    "unicycle_step",
+    "point_velocity",
+    "velocity_inputs",
+    "saturate_inputs",
+    "displacement_inputs",
     "Mode",
     "HybridState",
     "GoalReached",
