@@ -12,10 +12,22 @@ case study is measured too. Reported, per layout:
   (clear by 0.15 m, so the filter checks but does not act); ``form, no filter`` without the
   filter, ``form, all forbidden`` with every region forbidden (the filter's worst case);
 * ``form, transient``: the same while the funnel shrinks (first second of a formation);
+* ``command``: one call of ``follower_command`` (mascot.control.sampled, the law the
+  follower runs itself) at the same steady state, with the leader's velocity predicted from
+  its last sighting; ``command, 3 forbidden`` with a ready safety filter on the same 3
+  regions; ``command, transient``: the first second of a formation under the sampled law,
+  per period (what replaces ``form`` / ``form, transient`` once the agent runs the law);
 * ``choose_k``: the one-off rule for ``k = "auto"`` and its result.
 
 Times are medians over repeated batches, in microseconds (seconds for ``choose_k``).
 Run: ``.venv/bin/python benchmarks/control_bench.py [--no-choose-k]``.
+
+``--follower`` measures only the follower's period before and after issue 12's law, on the
+case study, interleaving the two in alternate batches and reporting the *minimum* batch
+(the uncontended cost, robust when other processes share the machine) and the median:
+``integrate_follower`` (the world integrates (13) over the period, today) against
+``follower_command`` (the follower computes its held velocity), each in steady state and over
+the first second of a formation, with the safety filter on the 3 nearest regions.
 """
 
 from __future__ import annotations
@@ -36,10 +48,14 @@ from rich.console import Console
 from rich.table import Table
 
 from mascot.control import (
+    FollowerMemory,
     FormationLaw,
     NavigationField,
+    SafetyFilter,
+    SampledBounds,
     avoid_set,
     choose_k,
+    follower_command,
     integrate_follower,
     nav_velocity,
 )
@@ -154,6 +170,27 @@ def measure(name: str, ws: Workspace, k: float | None, k_time: float | None) -> 
         return (time.perf_counter() - t0) / 100
 
     t_tr = statistics.median(transient() for _ in range(7))
+
+    # the sampled-data law the follower runs itself (mascot.control.sampled)
+    bounds = SampledBounds(0.01, 1.0, math.inf, 0.5)
+    seen = (float(pl[0] - 0.01 * u[0]), float(pl[1] - 0.01 * u[1]))
+    mem = FollowerMemory(seen, t_ss - 0.01, None)
+    filt = SafetyFilter(ws, near)
+    t_cmd = per_call(lambda: follower_command(law, bounds, t_ss, pf, pl, mem), 2000)
+    t_cmd_safe = per_call(
+        lambda: follower_command(law, bounds, t_ss, pf, pl, mem, safety=filt), 2000
+    )
+
+    def transient_cmd() -> float:
+        e0 = np.array([-0.7, 0.6])
+        p_l, p_f, t, m = pl.copy(), pl - np.array(law.offset) - e0, 0.0, FollowerMemory()
+        t0 = time.perf_counter()
+        for _ in range(100):
+            c = follower_command(law, bounds, t, p_f, p_l, m, safety=filt)
+            p_l, p_f, t, m = p_l + 0.01 * u, p_f + 0.01 * np.array(c.velocity), t + 0.01, c.memory
+        return (time.perf_counter() - t0) / 100
+
+    t_cmd_tr = statistics.median(transient_cmd() for _ in range(7))
     us = 1e6
     return {
         "layout": name,
@@ -164,14 +201,91 @@ def measure(name: str, ws: Workspace, k: float | None, k_time: float | None) -> 
         "form": f"{t_form * us:.1f}",
         "form, all forbidden": f"{t_form_all * us:.1f}",
         "form, transient": f"{t_tr * us:.1f}",
+        "command": f"{t_cmd * us:.1f}",
+        "command, 3 forbidden": f"{t_cmd_safe * us:.1f}",
+        "command, transient": f"{t_cmd_tr * us:.1f}",
         "choose_k": "-" if k_time is None else f"{k_time:.2f} s (k = {k:g})",
+    }
+
+
+def follower_comparison(ws: Workspace, batches: int = 41, n: int = 200) -> dict[str, str]:
+    """Before/after of the follower's period (``--follower``), us per period."""
+    law = FormationLaw("i", "j", (0.3, 0.0), 7.0, 1e-4, 10.0, 2.0, 0.0)
+    u = np.array([0.6, -0.8])
+    pl = np.array([2.9, 2.9])
+    e_ss = np.zeros(2)
+    for i in range(200):
+        st = integrate_follower(
+            law, 10.0 + 0.01 * i, 0.01, -np.array(law.offset) - e_ss, np.zeros(2), u
+        )
+        e_ss = -np.array(law.offset) - st.position + 0.01 * u
+    pf = pl - np.array(law.offset) - e_ss
+    near = tuple(int(i) for i in np.argsort(np.linalg.norm(ws.centers - pf, axis=1))[:3])
+    filt = SafetyFilter(ws, near)
+    bounds = SampledBounds(0.01, 1.0, math.inf, 0.5)
+    mem = FollowerMemory((float(pl[0] - 0.01 * u[0]), float(pl[1] - 0.01 * u[1])), 11.99)
+
+    def before() -> object:
+        return integrate_follower(law, 12.0, 0.01, pf, pl, u, workspace=ws, forbidden=near)
+
+    def after() -> object:
+        return follower_command(law, bounds, 12.0, pf, pl, mem, safety=filt)
+
+    def tr_before() -> object:
+        p_l, p_f, t, h, lw = pl.copy(), pl - np.array(law.offset) - [-0.7, 0.6], 0.0, None, law
+        for _ in range(100):
+            r = integrate_follower(lw, t, 0.01, p_f, p_l, u, workspace=ws, forbidden=near, h_init=h)
+            p_l, p_f, t, h, lw = p_l + 0.01 * u, r.position, t + 0.01, r.h_next, r.law
+        return None
+
+    def tr_after() -> object:
+        p_l, p_f, t, m = pl.copy(), pl - np.array(law.offset) - [-0.7, 0.6], 0.0, FollowerMemory()
+        for _ in range(100):
+            c = follower_command(law, bounds, t, p_f, p_l, m, safety=filt)
+            p_l, p_f, t, m = p_l + 0.01 * u, p_f + 0.01 * np.array(c.velocity), t + 0.01, c.memory
+        return None
+
+    cases = {
+        "steady, before": (before, n, 1),
+        "steady, after": (after, n, 1),
+        "transient, before": (tr_before, max(1, n // 100), 100),
+        "transient, after": (tr_after, max(1, n // 100), 100),
+    }
+    times: dict[str, list[float]] = {k: [] for k in cases}
+    for fn, m, _ in cases.values():
+        for _ in range(m):
+            fn()
+    for _ in range(batches):
+        for key, (fn, m, per) in cases.items():
+            t0 = time.perf_counter()
+            for _ in range(m):
+                fn()
+            times[key].append((time.perf_counter() - t0) / (m * per))
+    return {
+        key: f"{min(v) * 1e6:.1f} (median {statistics.median(v) * 1e6:.1f})"
+        for key, v in times.items()
     }
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-choose-k", action="store_true", help="skip the one-off rule for k")
+    ap.add_argument(
+        "--follower", action="store_true", help="only the follower's period, before and after"
+    )
     args = ap.parse_args(argv)
+    if args.follower:
+        ws = load_scenario(ROOT / "scenarios" / "paper_case_study.toml").workspace_geometry()
+        res = follower_comparison(ws)
+        con = Console(width=150)
+        tab = Table(title="follower period, case study (us per period: min of batches)")
+        for col in res:
+            tab.add_column(col, justify="right")
+        tab.add_row(*res.values())
+        con.print(tab)
+        un = platform.uname()
+        con.print(f"{un.system} {un.release}, Python {platform.python_version()}")
+        return 0
     cases: list[tuple[str, Workspace]] = [
         (
             "paper case study",
@@ -194,7 +308,7 @@ def main(argv: list[str] | None = None) -> int:
         table.add_column(col, justify="left" if col == "layout" else "right")
     for r in rows:
         table.add_row(*r.values())
-    console = Console(width=150)
+    console = Console(width=220)
     console.print(table)
     u = platform.uname()
     console.print(
