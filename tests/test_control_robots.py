@@ -167,3 +167,32 @@ def test_bad_models_are_named(kind: str, params: dict, message: str) -> None:
 def test_robot_model_builds_both() -> None:
     assert isinstance(robot_model("single_integrator"), SingleIntegrator)
     assert robot_model("unicycle", offset=0.1, max_v=1.0) == Unicycle(0.1, 1.0)
+
+
+def test_unicycle_follower_holds_the_funnel_like_a_single_integrator() -> None:
+    """The sampled follower law on a unicycle's control point: the same samples as the single
+    integrator (to rounding), so the funnel guarantee carries over unchanged."""
+    from mascot.control.formation import FormationLaw
+    from mascot.control.sampled import FollowerMemory, SampledBounds, follower_command
+
+    law = FormationLaw("i", "j", (0.3, 0.0), 2.0, 1e-3, 3.0, 2.0, 0.0)
+    bounds = SampledBounds(0.01, 0.5, math.inf, 0.2)
+    rob = Unicycle(0.1)
+    state: tuple[float, ...] = (0.0, -0.1, math.pi / 2)  # control point at (0, 0)
+    q = rob.control_point(state)
+    p_si = np.array(q)
+    pl = np.array([0.9, 0.4])
+    m_u, m_s = FollowerMemory(), FollowerMemory()
+    for k in range(300):
+        t = 0.01 * k
+        u_l = np.array([0.5 * math.cos(0.02 * k), 0.5 * math.sin(0.02 * k)])
+        cu = follower_command(law, bounds, t, q, pl, m_u)
+        cs = follower_command(law, bounds, t, p_si, pl, m_s)
+        m_u, m_s = cu.memory, cs.memory
+        res = rob.step(state, cu.velocity, 0.01)
+        assert not res.saturated
+        state, q = res.state, res.point
+        p_si = p_si + 0.01 * np.array(cs.velocity)
+        pl = pl + 0.01 * u_l
+        assert math.dist(q, p_si) < 1e-9
+        assert law.mu_hat(t + 0.01, pl, q) < 1.0

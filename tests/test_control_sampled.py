@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, given, settings, target
 from hypothesis import strategies as st
 
 from mascot.control.formation import FormationLaw
@@ -121,6 +121,7 @@ funnels = st.fixed_dictionaries(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(funnels)
 def test_every_holdable_formation_is_held_at_every_sample(p: dict) -> None:
@@ -148,6 +149,7 @@ def test_every_holdable_formation_is_held_at_every_sample(p: dict) -> None:
     assume(ratio(law, 0.0, pl, pf) < 1.0)
     periods = int(min(4.0 / p["rate"] / p["dt"], 1500)) + 50
     worst, _ = run(law, bounds, pl, pf, periods, p["seed"])
+    target(worst, label="max mu/rho after t0")
     assert worst < 1.0
     assert worst <= max(TARGET_RATIO, p["z0"]) ** 2 + 1e-9
 

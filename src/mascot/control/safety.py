@@ -55,6 +55,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..tolerances import LENGTH_EPS
 from ..workspace import Region, Workspace
 
 __all__ = ["SafetyFilter", "inflate_for_follower", "DEFAULT_ALPHA"]
@@ -62,7 +63,8 @@ __all__ = ["SafetyFilter", "inflate_for_follower", "DEFAULT_ALPHA"]
 #: Rate ``alpha`` (1/s) of the barrier condition ``n . u >= -alpha (d - R)``: the filter starts
 #: acting when the follower approaches at ``v`` m/s within ``v / alpha`` of an inflated disk.
 DEFAULT_ALPHA = 10.0
-_MIN_MARGIN = 1e-9
+#: The clearance always kept, even with ``margin = 0`` (m).
+_MIN_MARGIN = LENGTH_EPS
 
 
 @dataclass(frozen=True)
@@ -181,6 +183,12 @@ class SafetyFilter:
         return (sx, sy), modified
 
 
+#: Relative feasibility slack of the 2-D projection's candidate points.
+_QP_RTOL = 1e-12
+#: Constraint lines whose normals' determinant is below this are treated as parallel.
+_PARALLEL_BELOW = 1e-12
+
+
 def _project(
     dx: float, dy: float, cons: Sequence[tuple[float, float, float]]
 ) -> tuple[float, float] | None:
@@ -190,7 +198,7 @@ def _project(
     among the unconstrained point, the projections onto each line and the intersections of
     each pair of lines; ``None`` if none is feasible.
     """
-    tol = 1e-12
+    tol = _QP_RTOL
 
     def feasible(x: float, y: float) -> bool:
         return all(ax * x + ay * y >= b - tol * (1.0 + abs(b)) for ax, ay, b in cons)
@@ -209,7 +217,7 @@ def _project(
         for j in range(i + 1, len(cons)):
             a2x, a2y, b2 = cons[j]
             det = a1x * a2y - a1y * a2x
-            if abs(det) < 1e-12:
+            if abs(det) < _PARALLEL_BELOW:
                 continue
             cands.append(((b1 * a2y - a1y * b2) / det, (a1x * b2 - b1 * a2x) / det))
     for x, y in cands:
