@@ -223,8 +223,8 @@ def test_issue_reproduction_f12_never_reaches_one() -> None:
     """Item 4: offset [0, 0], rho0 = 14, rate 10, gain 2, 3 m apart. The integrator ended a
     period at mu/rho = 1 - 6.7e-16 and the next recomputed exactly 1. The sampled law keeps
     mu/rho <= 0.9025 at every sample, recomputed the way the world does; the plain sampled
-    law (13) without the guard leaves the funnel (its gain is too small for rate 10 at
-    rho0 = 14: the discrete form of K >= l rho0 / 20)."""
+    law (13) without the guard leaves the funnel (at rate 10 and rho0 = 14 it would need
+    K >= 28.6, docs/control.md section 9.4)."""
     law = FormationLaw("1", "2", (0.0, 0.0), 14.0, 1e-4, 10.0, 2.0, 0.07)
     assert (
         formation_holdable(14.0, 1e-4, 10.0, 2.0, (0.0, 0.0), 0.01, 0.8, leader_change=0.5) is None
