@@ -136,7 +136,7 @@ def _echo(endpoint: str, validate: bool) -> None:
     q: queue.Queue = queue.Queue()
     bus.subscribe(keys.inbox("3", "4"), lambda k, p: q.put(p))
     bus.subscribe(f"{keys.prefix}/bench/stop", lambda k, p: done.put(1))
-    bus.declare_token(keys.alive("3"))
+    bus.declare_token(keys.alive("3", "bench"))
     while done.empty():
         try:
             p = q.get(timeout=0.2)

@@ -154,9 +154,11 @@ def _wait_for_tokens(bus: Bus, keys: Keys, ids: list[str], timeout: float = 30.0
     for each other: a publication reaches a process only once this session has connected
     to it (gossip does that, shortly after the session opens)."""
     seen: set[str] = set()
-    bus.watch_liveliness(keys.all_agents("alive"), lambda k, up: seen.add(k) if up else None)
+    bus.watch_liveliness(
+        keys.alive("*"), lambda k, up: seen.add(keys.parse(k).agent or "") if up else None
+    )
     deadline = time.monotonic() + timeout
-    while not {keys.alive(a) for a in ids} <= seen:
+    while not set(ids) <= seen:
         if time.monotonic() > deadline:
             pytest.fail(f"agents {ids} not seen in time")
         time.sleep(0.05)

@@ -23,10 +23,11 @@ from __future__ import annotations
 
 import logging
 import queue
+import secrets
 import threading
 import time
-from collections import Counter
-from dataclasses import dataclass
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,8 @@ from ..agent import Agent, Event, Observation, StepResult, Velocity, agents_from
 from ..errors import MascotError
 from ..protocol import Message
 from ..scenario import Scenario
+from ..tolerances import TIME_EPS
+from .auth import Sealed, unseal
 from .bus import Bus, BusConfig
 from .journal import Journal
 from .keys import KeyExprError, Keys
@@ -68,12 +71,21 @@ class AgentOptions:
         The journal file (``None``: no journal, a restarted process starts afresh).
     inbox_wait
         Seconds to wait for the messages a tick lists before stepping without them.
+    secret
+        The team's secret (:mod:`mascot.runtime.auth`): ticks, status and inbox messages
+        are accepted only sealed with it, and results are sealed. None: nothing is
+        authenticated.
     """
 
     team: str
     bus: BusConfig
     journal: Path | None = None
     inbox_wait: float = 2.0
+    secret: bytes | None = field(default=None, repr=False)
+
+
+class DuplicateAgent(MascotError):
+    """Another process runs this agent id and the world admitted it (exit status 2)."""
 
 
 class AgentNode:
@@ -93,7 +105,7 @@ class AgentNode:
         self.dt = scenario.controller.dt
         self.agent = self._fresh_agent()
         self.rejected: Counter[str] = Counter()
-        self.timing: Counter[str] = Counter()
+        self.timing: defaultdict[str, float] = defaultdict(float)
         """Wall seconds spent handling inputs, stepping and publishing, and periods."""
         self.run_id: str | None = None
         self.last_k = -1
@@ -105,6 +117,10 @@ class AgentNode:
         self._sent_state: tuple[str, str | None] | None = None
         self._state_every = max(1, round(0.1 / self.dt))
         self._bus: Bus | None = None
+        self._out: Sealed | None = None
+        self._secret = options.secret
+        self.instance = secrets.token_hex(6)
+        """This process's name in its liveliness token (``agent/<id>/alive/<instance>``)."""
 
     def _fresh_agent(self) -> Agent:
         return next(a for a in agents_from_scenario(self.scenario) if a.id == self.id)
@@ -113,6 +129,7 @@ class AgentNode:
     def run(self, stop: threading.Event) -> int:
         """Serve ticks until the run ends or ``stop`` is set; return the exit status."""
         bus = self._bus = Bus(self.options.bus)
+        self._out = Sealed(bus, self._secret)
         self._transport = ZenohTransport(bus, self.keys, self.team)
         try:
             if not self._wait_for_world(bus, stop):
@@ -122,8 +139,14 @@ class AgentNode:
             bus.subscribe(self.keys.inbox_all(self.id), lambda k, p: self._q.put(("inbox", k, p)))
             bus.subscribe(self.keys.tick(self.id), lambda k, p: self._q.put(("tick", k, p)))
             bus.subscribe(self.keys.status, lambda k, p: self._q.put(("status", k, p)))
-            bus.declare_token(self.keys.alive(self.id))
-            log.info("agent %s of team %s up", self.id, self.options.team)
+            bus.declare_token(self.keys.alive(self.id, self.instance))
+            log.info(
+                "agent %s of team %s up (process %s, %s)",
+                self.id,
+                self.options.team,
+                self.instance,
+                "authenticated" if self._secret is not None else "NOT authenticated",
+            )
             while not stop.is_set():
                 try:
                     kind, key, payload = self._q.get(timeout=0.2)
@@ -180,7 +203,7 @@ class AgentNode:
         def on_status(key: str, payload: bytes) -> None:
             if not seen.is_set():
                 try:
-                    got.append(decode(StatusWire, payload))
+                    got.append(decode(StatusWire, unseal(self._secret, key, payload)))
                     seen.set()
                 except WireError:
                     pass
@@ -203,15 +226,38 @@ class AgentNode:
             elif kind == "tick":
                 if info.agent != self.id or info.channel != "tick":
                     raise WireError(f"tick on {key!r} is not for agent {self.id}")
-                self._on_tick(decode(TickWire, payload), stop)
+                self._on_tick(decode(TickWire, unseal(self._secret, key, payload)), stop)
             else:
-                st = decode(StatusWire, payload)
+                st = decode(StatusWire, unseal(self._secret, key, payload))
+                self._check_admitted(st.admitted.get(self.id))
                 if st.state in ("finished", "stopped") and st.run == self.run_id:
                     log.info("agent %s: run %s %s at t = %.2f s", self.id, st.run, st.state, st.t)
                     return "end"
         except (WireError, KeyExprError) as err:
             self._reject(kind, key, err)
+        except DuplicateAgent:
+            raise
+        except Exception as err:  # nothing a peer sends may take the process down
+            log.exception("agent %s: %s on %s failed", self.id, kind, key)
+            self._reject(kind, key, err)
         return None
+
+    def _check_admitted(self, instance: str | None) -> None:
+        """The world names ``instance`` as the process it admitted for this id: if that is
+        another process and its token is on the network, this one is the duplicate.
+
+        Raises
+        ------
+        DuplicateAgent
+            Another live process holds the id.
+        """
+        if instance is None or instance == self.instance or self._bus is None:
+            return
+        if self._bus.tokens(self.keys.alive(self.id, instance), timeout=1.0):
+            raise DuplicateAgent(
+                f"agent {self.id} of team {self.options.team} is already running "
+                f"(the world admitted process {instance}, not this one)"
+            )
 
     def _reject(self, kind: str, key: str, err: Exception) -> None:
         self.rejected[kind] += 1
@@ -221,7 +267,7 @@ class AgentNode:
     # --------------------------------------------------------------- inbox
     def _on_inbox(self, key: str, payload: bytes) -> None:
         assert self._transport is not None
-        self._transport.accept(key, payload, receiver=self.id)
+        self._transport.accept(key, unseal(self._secret, key, payload), receiver=self.id)
 
     def _collect(self, tick: TickWire, stop: threading.Event) -> tuple[Message, ...]:
         """The messages ``tick`` lists, waiting (bounded) for those not yet arrived."""
@@ -242,7 +288,7 @@ class AgentNode:
             if item[0] == "inbox":
                 try:
                     self._on_inbox(item[1], item[2])
-                except (WireError, KeyExprError) as err:
+                except Exception as err:  # WireError, KeyExprError, or worse: never fatal
                     self._reject("inbox", item[1], err)
             else:
                 deferred.append(item)
@@ -261,13 +307,25 @@ class AgentNode:
     # ---------------------------------------------------------------- tick
     def _on_tick(self, tick: TickWire, stop: threading.Event) -> None:
         self.team.check_tick(tick, agent=self.id)
+        if tick.instance is not None and tick.instance != self.instance:
+            self._check_admitted(tick.instance)
+            raise WireError(f"tick {tick.k} is for process {tick.instance}, not this one")
+        if self.run_id is not None and tick.run != self.run_id:
+            raise WireError(f"tick of run {tick.run!r}; this process is in run {self.run_id}")
+        self._check_clock(tick)
         extra: list[Event] = []
-        if tick.run != self.run_id:
+        joined = self.run_id is None
+        if joined:
             extra = self._join(tick)
         if tick.k <= self.last_k:
             log.debug("agent %s: stale tick %d ignored", self.id, tick.k)
             return
         if tick.k > self.last_k + 1 and self.last_k >= 0:
+            if not joined and tick.ticked >= tick.k - 1:
+                raise WireError(
+                    f"tick {tick.k} skips periods {self.last_k + 1}..{tick.k - 1}, in which "
+                    f"the world says it ticked this agent (ticked = {tick.ticked})"
+                )
             extra += self._silence(tick)
         inbox = self._collect(tick, stop)
         obs = Observation(tick.t, tick.position, dict(tick.neighbors), inbox)
@@ -290,14 +348,14 @@ class AgentNode:
             ev = Event(obs.t, "agent_error", self.id, {"reason": f"{type(err).__name__}: {err}"})
             return StepResult(Velocity((0.0, 0.0)), (), (ev,), "nav", None)
 
+    def _check_clock(self, tick: TickWire) -> None:
+        """A tick's time is its period's: ``t = k dt`` (the world's clock has no other)."""
+        if abs(tick.t - tick.k * self.dt) > TIME_EPS * max(1.0, tick.t):
+            raise WireError(f"tick {tick.k}: t = {tick.t!r} is not k dt = {tick.k * self.dt!r}")
+
     def _join(self, tick: TickWire) -> list[Event]:
-        """First tick of a run: replay the journal of this run, if any."""
-        if self.run_id is not None:
-            log.warning(
-                "agent %s: new run %s (was %s); starting afresh", self.id, tick.run, self.run_id
-            )
-            self.agent = self._fresh_agent()
-            self.last_k = -1
+        """First tick this process accepts: it joins that run for good (a tick of another
+        run is rejected from then on) and replays the journal of the run, if any."""
         self.run_id = tick.run
         extra: list[Event] = []
         if self._journal is None:
@@ -361,7 +419,8 @@ class AgentNode:
             extra_events=extra,
         )
         self._sent_plan, self._sent_replans = plan, replans
-        self._bus.put(self.keys.out(self.id), encode(payload))
+        assert self._out is not None
+        self._out.put(self.keys.out(self.id), encode(payload))
         # the state at 10 Hz and whenever the mode or the goal changes
         now = (res.mode, res.goal)
         if now != self._sent_state or tick.k % self._state_every == 0:
@@ -374,4 +433,4 @@ class AgentNode:
                 "mode": res.mode,
                 "goal": res.goal,
             }
-            self._bus.put(self.keys.state(self.id), encode(state))
+            self._out.put(self.keys.state(self.id), encode(state))

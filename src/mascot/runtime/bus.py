@@ -171,7 +171,9 @@ class Bus:
         out = []
         for reply in self._session.liveliness().get(key_expr, timeout=timeout):
             try:
-                out.append(str(reply.ok.key_expr))
+                ok = reply.ok
+                if ok is not None:  # None: an error reply
+                    out.append(str(ok.key_expr))
             except Exception:  # an error reply
                 continue
         return out

@@ -67,11 +67,6 @@ def _team(args: argparse.Namespace, scenario: Scenario) -> str:
         raise MascotError(str(err)) from None
 
 
-def _positive(name: str, v: float | None) -> None:
-    if v is not None and not v > 0:
-        raise MascotError(f"{name} must be > 0, got {v}")
-
-
 def _bus_args(p: argparse.ArgumentParser, *, listen_default: str | None) -> None:
     g = p.add_argument_group("Zenoh")
     g.add_argument(
@@ -166,20 +161,46 @@ def _world_args(p: argparse.ArgumentParser) -> None:
         "--answer-timeout",
         type=float,
         default=None,
-        help="seconds without an answer before an agent is taken for lost "
+        help="seconds an agent may take to answer its tick before it is taken for lost "
         "(default 10 lockstep, 1 realtime)",
+    )
+    p.add_argument(
+        "--checkpoint",
+        type=float,
+        default=5.0,
+        metavar="SECONDS",
+        help="write the run files every SECONDS of wall time while running, so that a "
+        "killed world leaves the part that ran (default 5; 0: never)",
     )
 
 
-def _check_world_args(args: argparse.Namespace) -> None:
-    if not 0.0 <= args.drop_rate < 1.0:
-        raise MascotError(f"--drop-rate must be in [0, 1), got {args.drop_rate}")
-    if not args.delay >= 0.0:
-        raise MascotError(f"--delay must be >= 0, got {args.delay}")
-    _positive("--horizon", args.horizon)
-    _positive("--start-timeout", args.start_timeout)
-    _positive("--answer-timeout", args.answer_timeout)
-    _positive("--pace", args.pace)
+def _run_options(args: argparse.Namespace) -> dict[str, Any]:
+    from .options import RunOptions
+
+    return RunOptions.from_args(args)
+
+
+def _secret_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--secret-file",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the team's shared secret (first line; mode 600), used to authenticate every "
+        "payload; default $MASCOT_SECRET, else none (docs/runtime.md, threat model)",
+    )
+
+
+def _secret(args: argparse.Namespace) -> bytes | None:
+    from .auth import load_secret
+
+    secret = load_secret(args.secret_file)
+    if secret is None:
+        log.warning(
+            "no secret (--secret-file or $MASCOT_SECRET): payloads are not authenticated; "
+            "anyone on the network can control this process (docs/runtime.md)"
+        )
+    return secret
 
 
 # ----------------------------------------------------------------------- agent
@@ -194,6 +215,7 @@ def _configure_agent(p: argparse.ArgumentParser) -> None:
         default=None,
         help="journal file: a restarted process replays it and rejoins with its state",
     )
+    _secret_arg(p)
     _bus_args(p, listen_default=None)
 
 
@@ -203,9 +225,8 @@ def cmd_agent(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     bus = _bus_config(args, listen_default=None, connect_default=DEFAULT_ENDPOINT)
-    node = AgentNode(
-        sc, str(args.id), AgentOptions(team=_team(args, sc), bus=bus, journal=args.journal)
-    )
+    opts = AgentOptions(team=_team(args, sc), bus=bus, journal=args.journal, secret=_secret(args))
+    node = AgentNode(sc, str(args.id), opts)
     _timestamped_logs()
     return node.run(_stop_on_signals())
 
@@ -217,6 +238,7 @@ def _configure_world(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     _world_args(p)
+    _secret_arg(p)
     _bus_args(p, listen_default=DEFAULT_ENDPOINT)
 
 
@@ -224,23 +246,10 @@ def cmd_world(args: argparse.Namespace) -> int:
     """``mascot world SCENARIO --out DIR``."""
     from .world_node import WorldNode, WorldOptions
 
-    _check_world_args(args)
+    run = _run_options(args)
     sc = load_scenario(args.scenario)
     bus = _bus_config(args, listen_default=DEFAULT_ENDPOINT, connect_default=None)
-    opts = WorldOptions(
-        team=_team(args, sc),
-        bus=bus,
-        out=args.out,
-        clock=args.clock,
-        drop_rate=args.drop_rate,
-        delay=args.delay,
-        seed=args.seed,
-        horizon=args.horizon,
-        figures=not args.no_figures,
-        start_timeout=args.start_timeout,
-        answer_timeout=args.answer_timeout,
-        pace=args.pace,
-    )
+    opts = WorldOptions(team=_team(args, sc), bus=bus, out=args.out, secret=_secret(args), **run)
     _timestamped_logs()
     return WorldNode(sc, opts).run(_stop_on_signals())
 
@@ -281,7 +290,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
     """``mascot launch SCENARIO --out DIR``."""
     from .launch import Launcher, LaunchOptions, check_endpoint, free_endpoint
 
-    _check_world_args(args)
+    run = _run_options(args)
     if args.respawn is not None and args.respawn < 0:
         raise MascotError(f"--respawn must be >= 0, got {args.respawn}")
     if args.zenoh_config is not None and not args.zenoh_config.is_file():
@@ -298,18 +307,10 @@ def cmd_launch(args: argparse.Namespace) -> int:
         out=args.out.resolve(),
         team=_team(args, sc),
         endpoint=check_endpoint(args.endpoint) if args.endpoint else free_endpoint(),
-        clock=args.clock,
-        drop_rate=args.drop_rate,
-        delay=args.delay,
-        seed=args.seed,
-        horizon=args.horizon,
-        figures=not args.no_figures,
         respawn=args.respawn,
         zenoh_config=args.zenoh_config.resolve() if args.zenoh_config else None,
-        answer_timeout=args.answer_timeout,
-        start_timeout=args.start_timeout,
-        pace=args.pace,
         verbose=max(1, getattr(args, "verbose", 0)),
+        **run,
     )
     t0 = time.perf_counter()
     rc = Launcher(sc, opts).run(_stop_on_signals())

@@ -8,7 +8,9 @@ messages still to be acknowledged. So the runtime journals each observation (JSO
 one flushed line per period, written *before* the step's result is published) and a
 restarted process replays it before it answers its first tick.
 
-The first line names the run (the world's run id); a journal of another run is discarded.
+The first line names the run (the world's run id). A journal of another run is never
+truncated: it is set aside as ``<journal>.<run>`` (``.prev`` if its head is unreadable)
+and a new one is begun.
 Writes are line-flushed, not fsynced: they survive the death of the process (the case
 the journal is for), not of the machine.
 """
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -51,17 +54,27 @@ class Journal:
         writing it) ends the replay."""
         if not self.path.exists():
             return
-        with open(self.path, encoding="utf-8") as fh:
+        with open(self.path, encoding="utf-8", errors="replace") as fh:
             head = _load(fh.readline())
             if head is None or head.get("run") != run or head.get("agent") != self.agent:
                 log.info("journal %s is of another run; starting fresh", self.path)
                 return
-            for line in fh:
+            for n, line in enumerate(fh, start=2):
                 entry = _load(line)
                 if entry is None:
                     log.warning("journal %s: torn last line ignored", self.path)
                     return
-                yield int(entry["k"]), observation_from_dict(entry["obs"])
+                try:
+                    item = int(entry["k"]), observation_from_dict(entry["obs"])
+                except Exception as err:  # a damaged file must not stop the process
+                    log.warning(
+                        "journal %s: line %d unreadable (%s); replay ends there",
+                        self.path,
+                        n,
+                        f"{type(err).__name__}: {str(err)[:200]}",
+                    )
+                    return
+                yield item
 
     def open(self, run: str, *, keep: bool) -> None:
         """Start writing: append to the replayed journal (``keep``) or start a new one."""
@@ -70,8 +83,25 @@ class Journal:
             self._truncate_torn_tail()
             self._fh = open(self.path, "a", encoding="utf-8")
         else:
-            self._fh = open(self.path, "w", encoding="utf-8")
+            self._set_aside()
+            self._fh = open(self.path, "x", encoding="utf-8")
             self._write({"run": run, "agent": self.agent})
+
+    def _set_aside(self) -> None:
+        """Move an existing journal (of another run) out of the way, never truncating it."""
+        if not self.path.exists() or self.path.stat().st_size == 0:
+            self.path.unlink(missing_ok=True)
+            return
+        try:
+            with open(self.path, encoding="utf-8", errors="replace") as fh:
+                head = _load(fh.readline(4096))
+        except OSError:
+            head = None
+        old = head.get("run") if head else None
+        suffix = old if isinstance(old, str) and _RUN.match(old) else "prev"
+        aside = self.path.with_name(f"{self.path.name}.{suffix}")
+        self.path.replace(aside)
+        log.warning("journal %s is of another run; set aside as %s", self.path, aside.name)
 
     def append(self, k: int, obs: Observation) -> None:
         """Journal the observation of period ``k`` (before its result is published)."""
@@ -97,11 +127,14 @@ class Journal:
                 fh.truncate(end)
 
 
+_RUN = re.compile(r"^[A-Za-z0-9_\-]{1,64}$")
+
+
 def _load(line: str) -> dict[str, Any] | None:
     if not line.endswith("\n"):
         return None
     try:
         obj = json.loads(line)
-    except ValueError:
+    except (ValueError, RecursionError):
         return None
     return obj if isinstance(obj, dict) else None

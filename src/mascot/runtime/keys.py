@@ -7,12 +7,16 @@ key (under ``mascot/<team>/``)         publisher     payload (:mod:`mascot.runti
 ``agent/<id>/inbox/<s>``               world (radio) :class:`~.wire.MessageWire` from ``s``
 ``agent/<id>/out``                     agent ``id``  :class:`~.wire.ResultWire`
 ``agent/<id>/state``                   agent ``id``  :class:`~.wire.StateWire`
-``agent/<id>/alive``                   agent ``id``  liveliness token
+``agent/<id>/alive/<instance>``        agent ``id``  liveliness token of one process
 ``world/status``                       world         :class:`~.wire.StatusWire`
 ``world/alive``                        world         liveliness token
 ====================================== ============= ===================================
 
-A team name and an agent id are single key segments: letters, digits, ``_``, ``-`` and
+``<instance>`` is a random name each agent process draws when it starts: the world tells
+the processes of one id apart by it and admits one of them (the first whose token it
+sees); the others learn from the world's ticks and status that the id is taken.
+
+A team name, an agent id and an instance are single key segments: letters, digits, ``_``, ``-`` and
 ``.`` (no ``/`` and none of Zenoh's wildcard or reserved characters ``* $ ? #``).
 :func:`parse_key` is the gate every received sample passes: a key outside the team's
 namespace, or not one of the shapes above, is rejected.
@@ -29,7 +33,7 @@ __all__ = ["ROOT", "Keys", "KeyInfo", "check_segment", "parse_key", "KeyExprErro
 
 ROOT = "mascot"
 _SEGMENT = re.compile(r"^[A-Za-z0-9_.\-]{1,64}$")
-AGENT_CHANNELS = ("tick", "out", "state", "alive")
+AGENT_CHANNELS = ("tick", "out", "state")
 WORLD_CHANNELS = ("status", "alive")
 
 
@@ -57,12 +61,13 @@ def check_segment(what: str, value: str) -> str:
 class KeyInfo:
     """A parsed key: ``scope`` is ``agent`` or ``world``; ``agent`` is the id in the key
     (``None`` for world keys); ``channel`` the last fixed segment; ``sender`` the last
-    segment of an inbox key."""
+    segment of an inbox key; ``instance`` that of an agent's liveliness token."""
 
     scope: str
     agent: str | None
     channel: str
     sender: str | None = None
+    instance: str | None = None
 
 
 @dataclass(frozen=True)
@@ -100,9 +105,9 @@ class Keys:
         """``agent``'s state (position, mode, goal) after each step."""
         return f"{self.prefix}/agent/{agent}/state"
 
-    def alive(self, agent: str) -> str:
-        """``agent``'s liveliness token."""
-        return f"{self.prefix}/agent/{agent}/alive"
+    def alive(self, agent: str, instance: str = "*") -> str:
+        """The liveliness token of process ``instance`` of ``agent`` (``*``: of any)."""
+        return f"{self.prefix}/agent/{agent}/alive/{instance}"
 
     def all_agents(self, channel: str) -> str:
         """``channel`` of every agent (subscription), e.g. ``all_agents("out")``."""
@@ -146,6 +151,13 @@ def parse_key(team: str, key: str) -> KeyInfo:
                 check_segment("agent id", rest[1]),
                 "inbox",
                 check_segment("sender", rest[3]),
+            )
+        if rest[0] == "agent" and len(rest) == 4 and rest[2] == "alive":
+            return KeyInfo(
+                "agent",
+                check_segment("agent id", rest[1]),
+                "alive",
+                instance=check_segment("instance", rest[3]),
             )
         if rest[0] == "world" and len(rest) == 2 and rest[1] in WORLD_CHANNELS:
             return KeyInfo("world", None, rest[1])

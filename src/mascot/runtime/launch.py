@@ -32,6 +32,8 @@ from typing import IO, Any
 from .. import runfiles
 from ..errors import MascotError
 from ..scenario import Scenario
+from .auth import SECRET_ENV, new_secret
+from .options import RunOptions
 
 __all__ = ["LaunchOptions", "Launcher", "free_endpoint", "die_with_parent", "check_endpoint"]
 
@@ -41,6 +43,16 @@ GRACE = 5.0
 """Seconds an agent gets between SIGTERM and SIGKILL."""
 WORLD_STOP_GRACE = 120.0
 """Seconds the world gets to write its files after SIGINT."""
+WORLD_DIED = 3
+"""Exit status of ``mascot launch`` when the world process died without finishing (killed
+by a signal, or an internal error): the run files are the world's last checkpoint."""
+
+
+def _signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
 
 
 def free_endpoint(host: str = "127.0.0.1") -> str:
@@ -61,25 +73,31 @@ def die_with_parent() -> None:  # pragma: no cover - runs in the child
         pass
 
 
-@dataclass(frozen=True)
-class LaunchOptions:
-    """Arguments of ``mascot launch`` (see :mod:`mascot.runtime.cli`)."""
+@dataclass(frozen=True, kw_only=True)
+class LaunchOptions(RunOptions):
+    """Arguments of ``mascot launch`` (see :mod:`mascot.runtime.cli`): the fields shared
+    with ``mascot world`` (:class:`~mascot.runtime.options.RunOptions`, passed on to the
+    world) and the launcher's own.
+
+    Attributes
+    ----------
+    scenario_path, out, team, endpoint
+        The scenario file, the run directory, the team namespace, and the endpoint the
+        world listens on and the agents connect to.
+    respawn
+        Seconds after which an agent process that died is restarted (None: never).
+    zenoh_config
+        Zenoh configuration file passed to every process.
+    verbose
+        Log level of the children (number of ``-v``).
+    """
 
     scenario_path: Path
     out: Path
     team: str
     endpoint: str
-    clock: str = "lockstep"
-    drop_rate: float = 0.0
-    delay: float = 0.0
-    seed: int = 0
-    horizon: float | None = None
-    figures: bool = True
     respawn: float | None = None
     zenoh_config: Path | None = None
-    answer_timeout: float | None = None
-    start_timeout: float = 60.0
-    pace: float | None = None
     verbose: int = 1
 
 
@@ -96,6 +114,7 @@ class Launcher:
         self.agents: dict[str, subprocess.Popen[bytes]] = {}
         self.exits: list[dict[str, Any]] = []
         self._files: list[IO[bytes]] = []
+        self._secret = new_secret()  # one per run, to the children in their environment
 
     # ------------------------------------------------------------ commands
     def _base(self) -> list[str]:
@@ -122,25 +141,7 @@ class Launcher:
             o.endpoint,
         ]
         cmd += self._common()
-        cmd += [
-            "--clock",
-            o.clock,
-            "--drop-rate",
-            repr(o.drop_rate),
-            "--delay",
-            repr(o.delay),
-            "--seed",
-            str(o.seed),
-        ]
-        cmd += ["--start-timeout", repr(o.start_timeout)]
-        if o.horizon is not None:
-            cmd += ["--horizon", repr(o.horizon)]
-        if o.pace is not None:
-            cmd += ["--pace", repr(o.pace)]
-        if o.answer_timeout is not None:
-            cmd += ["--answer-timeout", repr(o.answer_timeout)]
-        if not o.figures:
-            cmd.append("--no-figures")
+        cmd += RunOptions(**o.run_fields()).to_argv()
         return cmd
 
     def agent_command(self, aid: str) -> list[str]:
@@ -156,6 +157,7 @@ class Launcher:
         fh.write(f"--- {time.strftime('%H:%M:%S')} {' '.join(cmd)}\n".encode())
         fh.flush()
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env[SECRET_ENV] = self._secret
         proc = subprocess.Popen(
             cmd,
             stdin=subprocess.DEVNULL,
@@ -192,7 +194,7 @@ class Launcher:
         ):
             (o.out / name).unlink(missing_ok=True)  # never mistake an old run for this one
         self.journals.mkdir(exist_ok=True)
-        for j in self.journals.glob("agent-*.jsonl"):
+        for j in self.journals.glob("agent-*.jsonl*"):  # journals and journals set aside
             j.unlink()
         try:
             self.world = self._spawn("world", self.world_command())
@@ -220,10 +222,18 @@ class Launcher:
             if rc is not None:
                 if failed is not None:
                     return 2
-                if rc not in (0, 130):
+                if rc < 0:
+                    log.error(
+                        "the world was killed (%s); the run files are its last checkpoint; see %s",
+                        _signal_name(-rc),
+                        self.logs / "world.log",
+                    )
+                    return WORLD_DIED
+                if rc not in (0, 2, 130):
                     log.error(
                         "the world exited with status %d; see %s", rc, self.logs / "world.log"
                     )
+                    return WORLD_DIED
                 return rc
             now = time.monotonic()
             if stop.is_set() and stopping_since is None:

@@ -54,6 +54,8 @@ __all__ = [
     "Team",
     "should_log",
     "decode",
+    "parse_json",
+    "validate",
     "encode",
     "message_payload",
     "to_message",
@@ -227,6 +229,8 @@ class TickWire(_Wire):
     inbox: list[Annotated[int, Field(ge=0)]] | None = Field(default=None, max_length=4096)
     acked: Annotated[int, Field(ge=-1)] = -1
     ticked: Annotated[int, Field(ge=-1)] = -1
+    instance: Id | None = None
+    """The agent process the world admitted for this id (``agent/<id>/alive/<instance>``)."""
 
 
 class StateWire(_Wire):
@@ -242,13 +246,16 @@ class StateWire(_Wire):
 
 class StatusWire(_Wire):
     """The world's run status (on ``world/status``); ``alive`` lists the agents whose
-    process is on the network (liveliness token seen)."""
+    process is on the network (liveliness token seen), ``admitted`` which process of each
+    id the world admitted (one per id, the first whose token it saw)."""
 
     run: Annotated[str, Field(max_length=64)]
     state: Literal["waiting", "running", "finished", "stopped"]
     k: Annotated[int, Field(ge=0)] = 0
     t: Time = 0.0
     alive: list[Id] = Field(default_factory=list)
+    admitted: dict[Id, Id] = Field(default_factory=dict, max_length=1024)
+    """Agent id -> the instance of the process the world admitted for it."""
 
 
 # ------------------------------------------------------------------------- codec
@@ -256,8 +263,75 @@ class StatusWire(_Wire):
 W = TypeVar("W", bound=_Wire)
 
 
+MAX_INT_DIGITS = 18
+"""Longest integer accepted in a payload (decimal digits): every integer of the wire
+format (periods, delivery numbers, region indices) fits in a signed 64-bit word."""
+
+
 def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} is not allowed")
+
+
+def _finite_float(text: str) -> float:
+    x = float(text)
+    if not math.isfinite(x):  # 1e400 parses as inf without passing parse_constant
+        raise ValueError(f"number {text[:40]} is out of range")
+    return x
+
+
+def _bounded_int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise ValueError(f"integer of {len(text)} digits is too large")
+    return int(text)
+
+
+def _lone_surrogate(obj: Any) -> bool:
+    """Whether a parsed JSON value holds a string with a lone surrogate (``"\\ud800"``):
+    valid JSON, but not text; it would fail when the world writes its files."""
+    stack = [obj]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, str):
+            try:
+                x.encode("utf-8")
+            except UnicodeEncodeError:
+                return True
+        elif isinstance(x, dict):
+            stack.extend(x.keys())
+            stack.extend(x.values())
+        elif isinstance(x, list):
+            stack.extend(x)
+    return False
+
+
+def parse_json(payload: bytes | str) -> Any:
+    """The JSON value of one payload, whatever the bytes.
+
+    Raises
+    ------
+    WireError
+        Too large, not UTF-8, not JSON, nested too deeply (``RecursionError``), a number
+        out of range (``1e400``, more than :data:`MAX_INT_DIGITS` digits), ``NaN`` /
+        ``Infinity``, or a lone surrogate in a string. Every failure of the parser is
+        turned into a ``WireError``: nothing a peer sends escapes as another exception.
+    """
+    if len(payload) > MAX_PAYLOAD:
+        raise WireError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
+    try:
+        data = json.loads(
+            payload,
+            parse_constant=_reject_constant,
+            parse_float=_finite_float,
+            parse_int=_bounded_int,
+        )
+    except RecursionError:
+        raise WireError("not valid JSON (nested too deeply)") from None
+    except Exception as err:  # ValueError, UnicodeDecodeError, MemoryError, ...
+        raise WireError(f"not valid JSON ({type(err).__name__}: {str(err)[:200]})") from None
+    escaped = b"\\u" in payload if isinstance(payload, bytes) else "\\u" in payload
+    if escaped and _lone_surrogate(data):
+        raise WireError("not valid JSON (a string holds a lone surrogate)")
+    return data
 
 
 def encode(obj: Mapping[str, Any] | _Wire) -> bytes:
@@ -276,20 +350,31 @@ def decode(model: type[W], payload: bytes | str) -> W:
         Too large, not UTF-8 JSON, not an object, NaN / Infinity, or a schema error (the
         first, as ``field: reason``).
     """
-    if len(payload) > MAX_PAYLOAD:
-        raise WireError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
-    try:
-        data = json.loads(payload, parse_constant=_reject_constant)
-    except (ValueError, UnicodeDecodeError) as err:
-        raise WireError(f"not valid JSON ({err})") from None
+    data = parse_json(payload)
     if not isinstance(data, dict):
         raise WireError(f"expected a JSON object, got {type(data).__name__}")
+    return validate(model, data)
+
+
+def validate(model: type[W], data: Any) -> W:
+    """Validate a parsed JSON value against ``model``.
+
+    Raises
+    ------
+    WireError
+        A schema error (the first, as ``field: reason``), or any other failure of the
+        validator (e.g. a ``RecursionError``).
+    """
     try:
         return model.model_validate(data)
     except ValidationError as err:
         e = err.errors()[0]
         where = ".".join(str(x) for x in e["loc"]) or "(payload)"
         raise WireError(f"{model.__name__}: {where}: {e['msg']}") from None
+    except RecursionError:
+        raise WireError(f"{model.__name__}: nested too deeply") from None
+    except Exception as err:  # a validator must never take the process down
+        raise WireError(f"{model.__name__}: {type(err).__name__}: {str(err)[:200]}") from None
 
 
 # -------------------------------------------------------------- domain <-> wire
@@ -374,7 +459,7 @@ def to_step_result(w: ResultWire) -> StepResult:
 
         try:
             law = FormationLaw(**c.law)
-        except (TypeError, ValueError) as err:
+        except Exception as err:  # TypeError, ValueError, anything the fields provoke
             raise WireError(f"control.law: not a FormationLaw ({err})") from None
         control = Follow(c.leader, law, tuple(c.forbidden), c.request)
     events = tuple(Event(e.t, e.type, e.agent, dict(e.data)) for e in w.events)

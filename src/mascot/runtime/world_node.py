@@ -30,11 +30,13 @@ run's status, which ends the agent processes.
 from __future__ import annotations
 
 import logging
+import os
 import queue
+import shutil
 import threading
 import time
 import uuid
-from collections import Counter
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -45,22 +47,23 @@ from ..errors import MascotError
 from ..scenario import Scenario
 from ..sim.run import write_outputs
 from ..sim.world import RunResult, World
+from .auth import Sealed, unseal
 from .bus import Bus, BusConfig
 from .keys import KeyExprError, Keys
+from .options import CLOCKS, RunOptions
 from .radio import RadioTransport
 from .transport import ZenohTransport
 from .wire import ResultWire, Team, WireError, decode, encode, should_log, to_step_result
 
-__all__ = ["WorldOptions", "WorldNode", "RemoteAgent"]
+__all__ = ["CLOCKS", "WorldOptions", "WorldNode", "RemoteAgent"]
 
 log = logging.getLogger(__name__)
 
-CLOCKS = ("lockstep", "realtime")
 
-
-@dataclass(frozen=True)
-class WorldOptions:
-    """How ``mascot world`` (and ``mascot launch``) runs.
+@dataclass(frozen=True, kw_only=True)
+class WorldOptions(RunOptions):
+    """How ``mascot world`` runs: the fields shared with ``mascot launch``
+    (:class:`~mascot.runtime.options.RunOptions`) and the world's own.
 
     Attributes
     ----------
@@ -68,55 +71,15 @@ class WorldOptions:
         Namespace and Zenoh configuration.
     out
         Run directory for the output files.
-    clock
-        ``lockstep`` or ``realtime``.
-    drop_rate, delay, seed
-        The radio's fault model (:class:`~mascot.runtime.radio.RadioTransport`).
-    horizon
-        Simulated seconds (default: the scenario's).
-    figures
-        Draw figures after a completed run.
-    start_timeout
-        Wall seconds to wait for every agent before the run starts.
-    pace
-        Lockstep only: run at most this many times faster than real time (default: as fast
-        as the agents answer).
-    answer_timeout
-        Wall seconds without an answer after which an agent that is up is taken for lost
-        (default 10 in lockstep, 1 in realtime).
+    secret
+        The team's secret (:mod:`mascot.runtime.auth`); None: payloads are not
+        authenticated.
     """
 
     team: str
     bus: BusConfig
     out: Path
-    clock: str = "lockstep"
-    drop_rate: float = 0.0
-    delay: float = 0.0
-    seed: int = 0
-    horizon: float | None = None
-    figures: bool = True
-    start_timeout: float = 60.0
-    answer_timeout: float | None = None
-    pace: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.clock not in CLOCKS:
-            raise MascotError(f"--clock must be one of {', '.join(CLOCKS)}, got {self.clock!r}")
-        if not 0.0 <= self.drop_rate < 1.0:
-            raise MascotError(f"--drop-rate must be in [0, 1), got {self.drop_rate}")
-        if not self.delay >= 0.0:
-            raise MascotError(f"--delay must be >= 0, got {self.delay}")
-        if self.pace is not None and not self.pace > 0:
-            raise MascotError(f"--pace must be > 0, got {self.pace}")
-        if self.horizon is not None and not self.horizon > 0:
-            raise MascotError(f"--horizon must be > 0, got {self.horizon}")
-
-    @property
-    def answer_limit(self) -> float:
-        """The answer timeout in effect."""
-        if self.answer_timeout is not None:
-            return self.answer_timeout
-        return 10.0 if self.clock == "lockstep" else 1.0
+    secret: bytes | None = field(default=None, repr=False)
 
 
 @dataclass
@@ -155,6 +118,10 @@ class _Peer:
     token: bool = False
     ticked: int = -1
     """The last period in which the world ticked this agent (the others saw it up)."""
+    asked: dict[int, float] = field(default_factory=dict)
+    """Wall time (monotonic) at which each tick not yet answered was published."""
+    instance: str | None = None
+    """The process admitted for this id (the first whose liveliness token was seen)."""
     law: Any = None
     """The formation law of the agent's last Follow control (one object per formation)."""
 
@@ -186,12 +153,17 @@ class WorldNode:
         self.ids = list(self.world.ids)
         self.peers = {a: _Peer() for a in self.ids}
         self.rejected: Counter[str] = Counter()
+        self.refused: Counter[str] = Counter()
+        """Second processes refused per agent id (one process per id is admitted)."""
         self.lost: list[dict[str, Any]] = []
         self._q: queue.Queue[tuple[str, str, Any]] = queue.Queue()
         self._seq = 0
         self._bus: Bus | None = None
+        self._out: Sealed | None = None
         self._running = False
-        self.timing: Counter[str] = Counter()
+        self._checkpoint_at = 0.0
+        self._checkpoints = 0
+        self.timing: defaultdict[str, float] = defaultdict(float)
         """Wall seconds spent ticking, waiting for answers and advancing, and periods."""
         self.horizon = options.horizon if options.horizon is not None else scenario.horizon
         self.steps = int(round(self.horizon / self.world.dt))
@@ -200,15 +172,14 @@ class WorldNode:
     def run(self, stop: threading.Event) -> int:
         """Run to the horizon or until ``stop``; write the files; 0, or 130 when stopped."""
         bus = self._bus = Bus(self.options.bus)
-        self._downlink = ZenohTransport(bus, self.keys, self.team)
+        out = self._out = Sealed(bus, self.options.secret)
+        self._downlink = ZenohTransport(out, self.keys, self.team)
         completed = False
         try:
             if bus.tokens(self.keys.world_alive, timeout=0.5):
                 raise MascotError(f"a world of team {self.options.team} is already running")
             bus.subscribe(self.keys.all_agents("out"), lambda k, p: self._q.put(("out", k, p)))
-            bus.watch_liveliness(
-                self.keys.all_agents("alive"), lambda k, up: self._q.put(("alive", k, up))
-            )
+            bus.watch_liveliness(self.keys.alive("*"), lambda k, up: self._q.put(("alive", k, up)))
             bus.declare_token(self.keys.world_alive)
             log.info(
                 "world of team %s (run %s) waiting for agents %s",
@@ -257,6 +228,7 @@ class WorldNode:
         realtime = self.options.clock == "realtime"
         pace = None if realtime else self.options.pace
         t_wall0 = time.monotonic()
+        self._checkpoint_at = t_wall0 + self.options.checkpoint
         late = 0
         for k in range(self.steps + 1):
             if stop.is_set():
@@ -279,6 +251,8 @@ class WorldNode:
             self._advance(k)
             if k % 10 == 0:
                 self._status("running")
+            if self.options.checkpoint > 0 and time.monotonic() >= self._checkpoint_at:
+                self._checkpoint()
             c3 = time.perf_counter()
             self.timing["tick_s"] += c1 - c0
             self.timing["wait_s"] += c2 - c1
@@ -324,9 +298,12 @@ class WorldNode:
                 "inbox": seqs,
                 "acked": self.peers[aid].last_k,
                 "ticked": self.peers[aid].ticked,
+                "instance": self.peers[aid].instance,
             }
             self.peers[aid].ticked = w.k
-            self._bus.put(self.keys.tick(aid), encode(tick))
+            assert self._out is not None
+            self._out.put(self.keys.tick(aid), encode(tick))
+            self.peers[aid].asked[w.k] = time.monotonic()
             expected.add(aid)
         return expected
 
@@ -337,11 +314,22 @@ class WorldNode:
             waiting = {a for a in waiting if self.peers[a].up and k not in self.peers[a].fresh}
             if not waiting or stop.is_set():
                 return
-            now = time.monotonic()
-            overdue = [a for a in waiting if now - self.peers[a].last_answer > limit]
-            for a in overdue:
+            for a in self._overdue(waiting):
                 self._lose(a, f"no answer for {limit:g} s")
             self._drain(0.05)
+
+    def _overdue(self, agents: set[str]) -> list[str]:
+        """The agents among ``agents`` that are up and have left a tick unanswered for
+        longer than the answer timeout, each judged by its own oldest unanswered tick (not
+        by how long the world waited for the slowest agent)."""
+        now = time.monotonic()
+        limit = self.options.answer_limit
+        out = []
+        for a in sorted(agents):
+            p = self.peers[a]
+            if p.up and p.asked and now - next(iter(p.asked.values())) > limit:
+                out.append(a)
+        return out
 
     def _collect_until(
         self, deadline: float, expected: set[str], k: int, stop: threading.Event
@@ -351,10 +339,8 @@ class WorldNode:
             if left <= 0 or all(k in self.peers[a].fresh or not self.peers[a].up for a in expected):
                 break
             self._drain(min(left, 0.05))
-        now = time.monotonic()
-        for a, p in self.peers.items():
-            if p.up and now - p.last_answer > self.options.answer_limit:
-                self._lose(a, f"no answer for {self.options.answer_limit:g} s")
+        for a in self._overdue(set(self.peers)):
+            self._lose(a, f"no answer for {self.options.answer_limit:g} s")
 
     def _advance(self, k: int) -> None:
         results: dict[str, StepResult] = {}
@@ -398,16 +384,20 @@ class WorldNode:
             if aid not in self.peers:
                 raise WireError(f"agent {aid!r} is not an agent of the team")
             if kind == "alive":
-                self._on_liveliness(aid, bool(payload))
+                if info.channel != "alive" or info.instance is None:
+                    raise WireError(f"unexpected key {key!r}")
+                self._on_liveliness(aid, info.instance, bool(payload))
                 return
             if info.channel != "out":
                 raise WireError(f"unexpected key {key!r}")
-            w = decode(ResultWire, payload)
+            w = decode(ResultWire, unseal(self.options.secret, key, payload))
             self.team.check_result(w, agent=aid)
             res = to_step_result(w)
-        except (WireError, KeyExprError) as err:
+        except Exception as err:  # WireError, KeyExprError, or worse: never fatal
             self.rejected[kind] += 1
-            if should_log(self.rejected[kind]):
+            if not isinstance(err, (WireError, KeyExprError)):
+                log.exception("world: %s on %s failed", kind, key)
+            elif should_log(self.rejected[kind]):
                 log.warning("world rejected %s on %s: %s", kind, key, err)
             return
         self._on_result(aid, w, res)
@@ -433,19 +423,37 @@ class WorldNode:
         p.fresh[w.k] = res
         p.last_k = w.k
         p.last_answer = time.monotonic()
+        for j in [j for j in p.asked if j <= w.k]:
+            del p.asked[j]
         remote = self.remotes[self.ids.index(aid)]
         if w.plan is not None:
             remote.planner.plan = {"prefix": list(w.plan.prefix), "suffix": list(w.plan.suffix)}
         if w.replans is not None:
             remote.planner.replans = w.replans
 
-    def _on_liveliness(self, aid: str, present: bool) -> None:
+    def _on_liveliness(self, aid: str, instance: str, present: bool) -> None:
+        """Admit one process per agent id, first come first served: the first whose
+        token the world sees holds the id for as long as its token is there; another
+        process of that id is refused (it learns so from the ticks and the status, which
+        name the admitted process, and exits)."""
         p = self.peers[aid]
-        p.token = present
-        if present and not p.up and self._running:
-            self._rejoin(aid, "process up")
-        elif not present and p.up:
-            self._lose(aid, "liveliness token gone (process ended)")
+        if present:
+            if p.token and p.instance != instance:
+                self.refused[aid] += 1
+                log.warning(
+                    "agent %s: a second process (%s) refused; the id is held by process %s",
+                    aid,
+                    instance,
+                    p.instance,
+                )
+                return
+            p.instance, p.token = instance, True
+            if not p.up and self._running:
+                self._rejoin(aid, "process up")
+        elif instance == p.instance:
+            p.token = False
+            if p.up:
+                self._lose(aid, "liveliness token gone (process ended)")
 
     def _lose(self, aid: str, reason: str) -> None:
         p = self.peers[aid]
@@ -453,6 +461,7 @@ class WorldNode:
             return
         p.up = False
         p.fresh.clear()
+        p.asked.clear()
         self.radio.down.add(aid)
         t = self.world.t
         log.warning("agent %s lost at t = %.2f s: %s", aid, t, reason)
@@ -465,6 +474,7 @@ class WorldNode:
         p = self.peers[aid]
         p.up = True
         p.last_answer = time.monotonic()
+        p.asked.clear()
         self.radio.down.discard(aid)
         t = self.world.t
         log.warning("agent %s rejoined at t = %.2f s (%s)", aid, t, reason)
@@ -476,8 +486,10 @@ class WorldNode:
         if self._bus is None:
             return
         up = [a for a, p in self.peers.items() if p.token]  # processes on the network
+        admitted = {a: p.instance for a, p in self.peers.items() if p.token and p.instance}
         try:
-            self._bus.put(
+            assert self._out is not None
+            self._out.put(
                 self.keys.status,
                 encode(
                     {
@@ -486,6 +498,7 @@ class WorldNode:
                         "k": self.world.k,
                         "t": self.world.t,
                         "alive": up,
+                        "admitted": admitted,
                     }
                 ),
             )
@@ -493,28 +506,68 @@ class WorldNode:
             log.debug("status not published", exc_info=True)
 
     # -------------------------------------------------------------- output
+    def _checkpoint(self) -> None:
+        """Write the run files of the part that ran so far (as a stopped run, no figures),
+        so that a world killed outright (SIGKILL) still leaves them.
+
+        The files are written into ``OUT/.checkpoint.tmp/`` first, each atomically, and
+        then renamed into ``OUT`` one after the other, ``summary.json`` last: a kill can
+        only fall between two renames, never leave a half-written file. The next
+        checkpoint is due after ``checkpoint`` wall seconds, or ten times as long as this
+        one took, whichever is longer (the cost stays below a tenth of the run).
+        """
+        from .. import runfiles
+
+        c0 = time.monotonic()
+        stage = Path(self.options.out) / ".checkpoint.tmp"
+        try:
+            if self._write(stage, stopped=True, checkpoint=True):
+                for name in (
+                    runfiles.TRAJECTORY_FILE,
+                    runfiles.EVENTS_FILE,
+                    runfiles.FORMATION_FILE,
+                    runfiles.SUMMARY_FILE,
+                ):
+                    os.replace(stage / name, Path(self.options.out) / name)
+                self._checkpoints += 1
+        except OSError as err:
+            log.warning("checkpoint not written: %s", err)
+        spent = time.monotonic() - c0
+        self.timing["checkpoint_s"] += spent
+        self._checkpoint_at = time.monotonic() + max(self.options.checkpoint, 10 * spent)
+
     def _finish(self, stopped: bool) -> None:
+        if self._write(Path(self.options.out), stopped=stopped, checkpoint=False):
+            shutil.rmtree(Path(self.options.out) / ".checkpoint.tmp", ignore_errors=True)
+            log.info(
+                "%s at t = %.2f s; files in %s",
+                "stopped" if stopped else "finished",
+                self.world.trajectory[-1][0],
+                self.options.out,
+            )
+
+    def _write(self, out: Path, *, stopped: bool, checkpoint: bool) -> bool:
+        """Write the run files into ``out``; False if nothing ran yet."""
         w = self.world
         t_end = w.trajectory[-1][0] if w.trajectory else 0.0
         events = sorted(w.events, key=lambda e: e["t"])  # late results and rejoins
         result = RunResult(
             scenario=self.scenario,
-            trajectory=w.trajectory,
+            trajectory=list(w.trajectory),
             events=events,
-            formation=w.formation,
+            formation=list(w.formation),
             agents=self.remotes,  # type: ignore[arg-type]
             dt=w.dt,
             horizon=t_end if stopped else self.horizon,
             max_mu_hat=w.max_mu_hat,
         )
         if not w.trajectory:
-            log.warning("nothing ran; no files written")
-            return
+            if not checkpoint:
+                log.warning("nothing ran; no files written")
+            return False
         from .. import runfiles
 
-        summary = write_outputs(
-            result, self.options.out, figures=self.options.figures and not stopped
-        )
+        summary = write_outputs(result, out, figures=self.options.figures and not stopped)
         summary["runtime"] = {
             "team": self.options.team,
             "run": self.run_id,
@@ -524,16 +577,14 @@ class WorldNode:
             "delay": self.options.delay,
             "seed": self.options.seed,
             "completed": not stopped,
+            "checkpoint": checkpoint,
             "planned_horizon": self.horizon,
             "t_end": t_end,
-            "agents_lost": self.lost,
+            "agents_lost": list(self.lost),
             "rejected_payloads": dict(self.rejected),
+            "refused_processes": dict(self.refused),
+            "authenticated": self.options.secret is not None,
             "timing": {k: round(v, 6) for k, v in self.timing.items()},
         }
-        runfiles.write_summary(Path(self.options.out) / runfiles.SUMMARY_FILE, summary)
-        log.info(
-            "%s at t = %.2f s; files in %s",
-            "stopped" if stopped else "finished",
-            t_end,
-            self.options.out,
-        )
+        runfiles.write_summary(out / runfiles.SUMMARY_FILE, summary)
+        return True

@@ -1,0 +1,150 @@
+"""Authentication of the runtime's payloads: a secret shared by the world and its agents.
+
+Every payload a process publishes is *sealed*: an HMAC-SHA256 of the key expression it is
+published on and of its bytes, under the team's secret, is appended to the JSON object as
+its last field ``"mac"`` (64 hex digits). A receiver *unseals* it before it parses
+anything: it recomputes the HMAC over the key the sample arrived on and the payload
+without its ``mac`` field (the exact bytes that were sealed), and rejects the sample if
+they differ. So a process that does not hold the secret can neither forge a payload nor
+move a captured one to another key (a tick for agent 1 replayed on agent 2's key).
+Replays on the same key are harmless by construction: ticks and results carry the period
+``k`` and stale ones are ignored, messages carry their delivery number, and a status
+names its run (docs/runtime.md, "Threat model").
+
+Where the secret comes from (:func:`load_secret`): ``mascot launch`` draws a fresh one for
+every run and hands it to its children in the environment variable :data:`SECRET_ENV`
+(not on the command line, which other users of the machine can read); ``mascot world``
+and ``mascot agent`` started by hand read it from that variable or from ``--secret-file``
+(a file readable by its owner only). Without a secret, payloads are neither sealed nor
+checked (the runtime then trusts the network; docs/runtime.md says what that allows).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import os
+import re
+import secrets
+import stat
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from ..errors import MascotError
+from .wire import WireError
+
+__all__ = ["SECRET_ENV", "MIN_SECRET", "new_secret", "load_secret", "seal", "unseal", "Sealed"]
+
+SECRET_ENV = "MASCOT_SECRET"
+"""Environment variable holding the team's secret."""
+MIN_SECRET = 16
+"""Fewest characters of a secret."""
+_TAIL = re.compile(rb',?"mac":"([0-9a-f]{64})"\}\Z')
+
+
+def new_secret() -> str:
+    """A fresh secret (256 random bits, hex)."""
+    return secrets.token_hex(32)
+
+
+def load_secret(path: Path | None, environ: Mapping[str, str] | None = None) -> bytes | None:
+    """The team's secret: the first line of ``path``, else ``$MASCOT_SECRET``, else None.
+
+    Parameters
+    ----------
+    path
+        A secret file (``--secret-file``); it must be a regular file that only its owner
+        can read or write.
+    environ
+        The environment (default: ``os.environ``).
+
+    Raises
+    ------
+    MascotError
+        The file is missing, not a regular file, readable by others, or the secret is
+        shorter than :data:`MIN_SECRET` characters.
+    """
+    env = os.environ if environ is None else environ
+    if path is not None:
+        try:
+            st = path.stat()
+        except OSError as err:
+            raise MascotError(f"--secret-file {path}: {err.strerror}") from None
+        if not stat.S_ISREG(st.st_mode):
+            raise MascotError(f"--secret-file {path}: not a regular file")
+        if st.st_mode & 0o077:
+            raise MascotError(f"--secret-file {path}: readable by others (chmod 600 it)")
+        try:
+            lines = path.read_text(encoding="utf-8").splitlines()
+        except (OSError, UnicodeDecodeError) as err:
+            raise MascotError(f"--secret-file {path}: cannot be read ({err})") from None
+        text, where = (lines[0].strip() if lines else ""), f"--secret-file {path}"
+    elif env.get(SECRET_ENV):
+        text, where = env[SECRET_ENV].strip(), f"${SECRET_ENV}"
+    else:
+        return None
+    if len(text) < MIN_SECRET:
+        raise MascotError(f"{where}: the secret must have at least {MIN_SECRET} characters")
+    return text.encode("utf-8")
+
+
+def _mac(secret: bytes, key: str, payload: bytes) -> bytes:
+    return hmac.new(secret, key.encode() + b"\n" + payload, hashlib.sha256).hexdigest().encode()
+
+
+def seal(secret: bytes | None, key: str, payload: bytes) -> bytes:
+    """``payload`` (a JSON object) with its ``mac`` for ``key`` appended (unchanged if
+    there is no secret)."""
+    if secret is None:
+        return payload
+    if not payload.endswith(b"}"):
+        raise ValueError("only a JSON object can be sealed")
+    mac = _mac(secret, key, payload)
+    sep = b"" if payload.rstrip() == b"{}" else b","
+    return payload[:-1] + sep + b'"mac":"' + mac + b'"}'
+
+
+def unseal(secret: bytes | None, key: str, payload: bytes) -> bytes:
+    """The payload that was sealed for ``key``, its ``mac`` checked and removed.
+
+    Raises
+    ------
+    WireError
+        No ``mac`` field at the end of the object, or a ``mac`` that does not match (not
+        sealed with the team's secret, or sealed for another key).
+    """
+    if secret is None:
+        return payload
+    if not isinstance(payload, bytes):
+        payload = bytes(payload)
+    m = _TAIL.search(payload)
+    if m is None:
+        raise WireError("not authenticated: no mac (the sender does not hold the team's secret)")
+    body = payload[: m.start()] + b"}"
+    if not hmac.compare_digest(m.group(1), _mac(secret, key, body)):
+        raise WireError("not authenticated: the mac does not match (wrong secret or key)")
+    return body
+
+
+class Sealed:
+    """A bus whose ``put`` seals every payload; everything else is the bus's.
+
+    Parameters
+    ----------
+    bus
+        Anything with ``put(key, payload)`` (a :class:`~mascot.runtime.bus.Bus`).
+    secret
+        The team's secret (None: payloads go unsealed).
+    """
+
+    def __init__(self, bus: Any, secret: bytes | None) -> None:
+        self._inner = bus
+        self.secret = secret
+
+    def put(self, key: str, payload: bytes) -> None:
+        """Publish ``payload`` on ``key``, sealed."""
+        self._inner.put(key, seal(self.secret, key, payload))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._inner, name)
