@@ -36,7 +36,7 @@ from ..errors import MascotError
 from ..protocol import Message
 from ..scenario import Scenario
 from ..tolerances import TIME_EPS
-from .auth import Sealed, unseal
+from .auth import NO_SECRET, Sealed, unseal
 from .bus import Bus, BusConfig
 from .journal import Journal
 from .keys import KeyExprError, Keys
@@ -128,6 +128,8 @@ class AgentNode:
     # ----------------------------------------------------------------- run
     def run(self, stop: threading.Event) -> int:
         """Serve ticks until the run ends or ``stop`` is set; return the exit status."""
+        if self.options.secret is None:
+            log.warning(NO_SECRET)
         bus = self._bus = Bus(self.options.bus)
         self._out = Sealed(bus, self._secret)
         self._transport = ZenohTransport(bus, self.keys, self.team)

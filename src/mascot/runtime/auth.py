@@ -34,12 +34,26 @@ from typing import Any
 from ..errors import MascotError
 from .wire import WireError
 
-__all__ = ["SECRET_ENV", "MIN_SECRET", "new_secret", "load_secret", "seal", "unseal", "Sealed"]
+__all__ = [
+    "SECRET_ENV",
+    "MIN_SECRET",
+    "NO_SECRET",
+    "new_secret",
+    "load_secret",
+    "seal",
+    "unseal",
+    "Sealed",
+]
 
 SECRET_ENV = "MASCOT_SECRET"
 """Environment variable holding the team's secret."""
 MIN_SECRET = 16
 """Fewest characters of a secret."""
+NO_SECRET = (
+    "no secret (--secret-file or $MASCOT_SECRET): payloads are not authenticated; anyone "
+    "on the network can control this process (docs/runtime.md, threat model)"
+)
+"""The warning a process without a secret logs when it starts."""
 _TAIL = re.compile(rb',?"mac":"([0-9a-f]{64})"\}\Z')
 
 

@@ -194,13 +194,7 @@ def _secret_arg(p: argparse.ArgumentParser) -> None:
 def _secret(args: argparse.Namespace) -> bytes | None:
     from .auth import load_secret
 
-    secret = load_secret(args.secret_file)
-    if secret is None:
-        log.warning(
-            "no secret (--secret-file or $MASCOT_SECRET): payloads are not authenticated; "
-            "anyone on the network can control this process (docs/runtime.md)"
-        )
-    return secret
+    return load_secret(args.secret_file)
 
 
 # ----------------------------------------------------------------------- agent

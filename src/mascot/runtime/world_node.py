@@ -47,7 +47,7 @@ from ..errors import MascotError
 from ..scenario import Scenario
 from ..sim.run import write_outputs
 from ..sim.world import RunResult, World
-from .auth import Sealed, unseal
+from .auth import NO_SECRET, Sealed, unseal
 from .bus import Bus, BusConfig
 from .keys import KeyExprError, Keys
 from .options import CLOCKS, RunOptions
@@ -171,6 +171,8 @@ class WorldNode:
     # ----------------------------------------------------------------- run
     def run(self, stop: threading.Event) -> int:
         """Run to the horizon or until ``stop``; write the files; 0, or 130 when stopped."""
+        if self.options.secret is None:
+            log.warning(NO_SECRET)
         bus = self._bus = Bus(self.options.bus)
         out = self._out = Sealed(bus, self.options.secret)
         self._downlink = ZenohTransport(out, self.keys, self.team)
