@@ -143,7 +143,9 @@ def _wait_for(q: queue.Queue, model, pred, timeout: float = 60.0):
             _, payload = q.get(timeout=0.5)
         except queue.Empty:
             continue
-        obj = decode(model, payload)
+        data = json.loads(payload)
+        data.pop("mac", None)  # sealed with the run's secret, which the test does not hold
+        obj = model.model_validate(data)
         if pred(obj):
             return obj
     pytest.fail("condition not seen in time")

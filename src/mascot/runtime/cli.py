@@ -278,6 +278,14 @@ def _configure_launch(p: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="Zenoh configuration file passed to every process (docs/runtime.md)",
     )
+    p.add_argument(
+        "--secret-file",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the team's secret (first line; mode 600) for every process, e.g. to add an "
+        "agent from another machine (default: a fresh secret for each run)",
+    )
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
@@ -304,6 +312,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         respawn=args.respawn,
         zenoh_config=args.zenoh_config.resolve() if args.zenoh_config else None,
         verbose=max(1, getattr(args, "verbose", 0)),
+        secret=_secret(args),
         **run,
     )
     t0 = time.perf_counter()

@@ -25,7 +25,7 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
@@ -90,6 +90,8 @@ class LaunchOptions(RunOptions):
         Zenoh configuration file passed to every process.
     verbose
         Log level of the children (number of ``-v``).
+    secret
+        The team's secret handed to every process (None: a fresh one for this run).
     """
 
     scenario_path: Path
@@ -99,6 +101,7 @@ class LaunchOptions(RunOptions):
     respawn: float | None = None
     zenoh_config: Path | None = None
     verbose: int = 1
+    secret: bytes | None = field(default=None, repr=False)
 
 
 class Launcher:
@@ -114,7 +117,8 @@ class Launcher:
         self.agents: dict[str, subprocess.Popen[bytes]] = {}
         self.exits: list[dict[str, Any]] = []
         self._files: list[IO[bytes]] = []
-        self._secret = new_secret()  # one per run, to the children in their environment
+        # one per run unless given, to the children in their environment (not argv)
+        self._secret = options.secret.decode() if options.secret else new_secret()
 
     # ------------------------------------------------------------ commands
     def _base(self) -> list[str]:
