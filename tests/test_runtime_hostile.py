@@ -372,7 +372,7 @@ def test_unauthenticated_agent_keeps_its_run_clock_and_journal(tmp_path):
         assert decode(ResultWire, out.get(timeout=30)).k == 0
         tick("r2", 0)  # a foreign run: once restarted the agent and truncated its journal
         tick("r1", 10**9, ticked=10**9 - 1)  # a jump over periods it was ticked in
-        tick("r1", 2, ticked=0)
+        tick("r1", 2, ticked=1)
         tick("r1", 5)
         tick("r1", 1, ticked=0)
         assert decode(ResultWire, out.get(timeout=30)).k == 1
@@ -389,8 +389,8 @@ def test_unauthenticated_agent_keeps_its_run_clock_and_journal(tmp_path):
     assert agent.returncode == 0, text
     assert "this process is in run r1" in text and "not authenticated" in text
     assert "skips periods 1..999999999" in text and "is not k dt" not in text
-    assert "skips periods 1..1, in which the world says it ticked" in text
-    assert "skips periods 1..4" in text
+    assert "skips periods 1..1 but says this agent was last ticked in period 1" in text
+    assert "skips periods 1..4 but says this agent was last ticked in period -1" in text
     lines = journal.read_text().splitlines()
     assert json.loads(lines[0])["run"] == "r1" and [json.loads(x)["k"] for x in lines[1:]] == [
         0,

@@ -323,10 +323,12 @@ class AgentNode:
             log.debug("agent %s: stale tick %d ignored", self.id, tick.k)
             return
         if tick.k > self.last_k + 1 and self.last_k >= 0:
-            if not joined and tick.ticked >= tick.k - 1:
+            # The world ticks an agent that is up every period; it skips periods only of
+            # an agent it took for lost after it last ticked it (last_k <= ticked < k - 1).
+            if not joined and not self.last_k <= tick.ticked < tick.k - 1:
                 raise WireError(
-                    f"tick {tick.k} skips periods {self.last_k + 1}..{tick.k - 1}, in which "
-                    f"the world says it ticked this agent (ticked = {tick.ticked})"
+                    f"tick {tick.k} skips periods {self.last_k + 1}..{tick.k - 1} but says "
+                    f"this agent was last ticked in period {tick.ticked}"
                 )
             extra += self._silence(tick)
         inbox = self._collect(tick, stop)
