@@ -16,13 +16,19 @@ import signal
 import subprocess
 import time
 from dataclasses import fields
-from pathlib import Path
 
 import pytest
 
 from mascot.errors import MascotError
 from mascot.runfiles import load_run
-from mascot.runtime.auth import SECRET_ENV, load_secret, seal, unseal
+from mascot.runtime.auth import (
+    SECRET_ENV,
+    check_instance,
+    instance_name,
+    load_secret,
+    seal,
+    unseal,
+)
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.journal import Journal
 from mascot.runtime.keys import Keys
@@ -43,14 +49,14 @@ from .conftest import CASE_STUDY
 from .test_runtime_processes import (
     PY,
     RUN_TIMEOUT,
+    SECRET,
     Launch,
+    _secret_file,
     _wait_for,
     _wait_for_tokens,
     _watch,
     launches,  # noqa: F401 - the fixture
 )
-
-SECRET = "0123456789abcdef0123456789abcdef"
 
 # ----------------------------------------------------------------------- decoding
 
@@ -117,6 +123,11 @@ def test_seal_and_unseal():
     with pytest.raises(WireError, match="no mac"):
         unseal(SECRET.encode(), key, DEEP)
     assert unseal(None, key, body) == body  # no secret: nothing checked
+    name = instance_name(SECRET.encode(), "1")
+    assert check_instance(SECRET.encode(), "1", name)
+    assert not check_instance(SECRET.encode(), "2", name)  # another id's
+    assert not check_instance(SECRET.encode(), "1", name.split("-")[0] + "-" + "0" * 32)
+    assert check_instance(None, "1", "anything")
 
 
 def test_secret_sources(tmp_path):
@@ -212,14 +223,20 @@ def test_one_process_per_id_first_come_first_served(case_study, tmp_path):
     assert p.instance == "C" and node.refused["1"] == 2
 
 
+def test_a_token_without_the_secret_is_not_admitted(case_study, tmp_path):
+    from mascot.runtime.world_node import WorldNode
+
+    opts = WorldOptions(team="t", bus=BusConfig(), out=tmp_path, secret=SECRET.encode())
+    node = WorldNode(case_study, opts)
+    keys = Keys("t")
+    node._handle("alive", keys.alive("1", "squatter"), True)
+    node._handle("alive", keys.alive("1", instance_name(b"not the team's secret!", "1")), True)
+    assert not node.peers["1"].token and node.rejected["alive"] == 2
+    node._handle("alive", keys.alive("1", instance_name(SECRET.encode(), "1")), True)
+    assert node.peers["1"].token
+
+
 # ------------------------------------------------------------------ process tests
-
-
-def _secret_file(tmp_path: Path) -> Path:
-    f = tmp_path / "secret"
-    f.write_text(SECRET + "\n")
-    f.chmod(0o600)
-    return f
 
 
 @pytest.mark.slow

@@ -22,6 +22,7 @@ import pytest
 
 from mascot.protocol import Message
 from mascot.runfiles import load_run
+from mascot.runtime.auth import seal
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.keys import Keys
 from mascot.runtime.launch import die_with_parent, free_endpoint
@@ -166,6 +167,17 @@ def _wait_for_tokens(bus: Bus, keys: Keys, ids: list[str], timeout: float = 30.0
         time.sleep(0.05)
 
 
+SECRET = "0123456789abcdef0123456789abcdef"
+"""The team's secret of the tests that act as an insider (a process holding it)."""
+
+
+def _secret_file(tmp_path: Path) -> Path:
+    f = tmp_path / "secret"
+    f.write_text(SECRET + "\n")
+    f.chmod(0o600)
+    return f
+
+
 def _verify(run_dir: Path):
     try:
         from mascot.verify import verify_run
@@ -236,26 +248,36 @@ def _hostile_payloads(team: str) -> list[tuple[str, bytes]]:
         "goal": None,
     }
     return [
-        (keys.inbox("1", "2"), b"{this is not json"),
+        (keys.inbox("1", "2"), b"{this is not json}"),
         (keys.inbox("1", "2"), encode(message_payload(spoofed))),  # sender 3 on 2's key
         (keys.inbox("1", "3"), b'{"msg_id": "3:1", "t": NaN}'),
         (keys.inbox("1", "9"), encode(message_payload(spoofed))),  # an id outside the team
         (keys.out("2"), encode(result_of_3)),  # a result of 3 on 2's key
-        (keys.out("4"), b"\xff\xfe garbage"),
+        (keys.out("4"), b"\xff\xfe garbage}"),
         (keys.tick("2"), b'{"run": 1}'),
         ("mascot/other-team/agent/1/inbox/2", encode(message_payload(spoofed))),
     ]
 
 
 def test_twenty_percent_loss_and_hostile_input(tmp_path, launches, case_study):
-    launch = Launch(tmp_path / "run", "--drop-rate", "0.2", "--seed", "3", team="lossy")
+    secret = _secret_file(tmp_path)
+    launch = Launch(
+        tmp_path / "run",
+        "--drop-rate",
+        "0.2",
+        "--seed",
+        "3",
+        "--secret-file",
+        str(secret),
+        team="lossy",
+    )
     launches.append(launch)
     bus, q = _watch(launch.endpoint, Keys("lossy").status)
     try:
         _wait_for(q, StatusWire, lambda s: s.state == "running" and s.t > 0.5)
         _wait_for_tokens(bus, Keys("lossy"), ["1", "2", "3", "4"])  # connected to each
-        for key, payload in _hostile_payloads("lossy"):
-            bus.put(key, payload)
+        for key, payload in _hostile_payloads("lossy"):  # from an insider: sealed
+            bus.put(key, seal(SECRET.encode(), key, payload))
     finally:
         bus.close()
     assert launch.wait() == 0, launch.output

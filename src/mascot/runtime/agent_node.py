@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import logging
 import queue
-import secrets
 import threading
 import time
 from collections import Counter, defaultdict
@@ -36,7 +35,7 @@ from ..errors import MascotError
 from ..protocol import Message
 from ..scenario import Scenario
 from ..tolerances import TIME_EPS
-from .auth import NO_SECRET, Sealed, unseal
+from .auth import NO_SECRET, Sealed, instance_name, unseal
 from .bus import Bus, BusConfig
 from .journal import Journal
 from .keys import KeyExprError, Keys
@@ -119,7 +118,7 @@ class AgentNode:
         self._bus: Bus | None = None
         self._out: Sealed | None = None
         self._secret = options.secret
-        self.instance = secrets.token_hex(6)
+        self.instance = instance_name(self._secret, agent_id)
         """This process's name in its liveliness token (``agent/<id>/alive/<instance>``)."""
 
     def _fresh_agent(self) -> Agent:

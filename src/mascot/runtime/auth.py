@@ -42,6 +42,8 @@ __all__ = [
     "load_secret",
     "seal",
     "unseal",
+    "instance_name",
+    "check_instance",
     "Sealed",
 ]
 
@@ -139,6 +141,30 @@ def unseal(secret: bytes | None, key: str, payload: bytes) -> bytes:
     if not hmac.compare_digest(m.group(1), _mac(secret, key, body)):
         raise WireError("not authenticated: the mac does not match (wrong secret or key)")
     return body
+
+
+def instance_name(secret: bytes | None, agent: str) -> str:
+    """A fresh name for one process of ``agent`` (its liveliness token
+    ``agent/<id>/alive/<instance>``): 12 random hex digits, and with a secret a tag (32
+    hex digits of an HMAC of the id and those digits) that proves the process holds it."""
+    nonce = secrets.token_hex(6)
+    if secret is None:
+        return nonce
+    return f"{nonce}-{_tag(secret, agent, nonce)}"
+
+
+def check_instance(secret: bytes | None, agent: str, instance: str) -> bool:
+    """Whether ``instance`` is a name :func:`instance_name` made for ``agent`` with
+    ``secret`` (always true without a secret)."""
+    if secret is None:
+        return True
+    nonce, _, tag = instance.partition("-")
+    return hmac.compare_digest(tag.encode(), _tag(secret, agent, nonce).encode())
+
+
+def _tag(secret: bytes, agent: str, nonce: str) -> str:
+    msg = f"alive\n{agent}\n{nonce}".encode()
+    return hmac.new(secret, msg, hashlib.sha256).hexdigest()[:32]
 
 
 class Sealed:

@@ -47,7 +47,7 @@ from ..errors import MascotError
 from ..scenario import Scenario
 from ..sim.run import write_outputs
 from ..sim.world import RunResult, World
-from .auth import NO_SECRET, Sealed, unseal
+from .auth import NO_SECRET, Sealed, check_instance, unseal
 from .bus import Bus, BusConfig
 from .keys import KeyExprError, Keys
 from .options import CLOCKS, RunOptions
@@ -388,6 +388,8 @@ class WorldNode:
             if kind == "alive":
                 if info.channel != "alive" or info.instance is None:
                     raise WireError(f"unexpected key {key!r}")
+                if not check_instance(self.options.secret, aid, info.instance):
+                    raise WireError(f"token {key!r} is not of a process holding the secret")
                 self._on_liveliness(aid, info.instance, bool(payload))
                 return
             if info.channel != "out":
