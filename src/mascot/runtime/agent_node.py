@@ -5,18 +5,24 @@ position, the neighbours within range that are up, and the ``seq`` of the messag
 delivered on ``agent/<id>/inbox/<sender>``). The node waits until those messages are in,
 builds the :class:`~mascot.agent.Observation`, journals it, steps the agent and publishes
 the :class:`~mascot.agent.StepResult` on ``agent/<id>/out`` and its state on
-``agent/<id>/state``. Every payload passes the two gates of :mod:`mascot.runtime.wire`
-first; a payload that fails is logged, counted and dropped: nothing a peer sends can stop
-the process.
+``agent/<id>/state``. Every payload is unsealed with the team's secret
+(:mod:`mascot.runtime.auth`: only the world's ticks, status and inbox messages count) and
+passes the two gates of :mod:`mascot.runtime.wire`; a payload that fails, or provokes any
+exception, is logged, counted and dropped: nothing a peer sends can stop the process.
 
-Lifecycle: the node declares the liveliness token ``agent/<id>/alive`` (the world waits for
-every token before it starts and notices a process that dies by its token going); it
-refuses to start if another process already holds that token. On its first tick it
-replays its journal of the same run, if any (:mod:`mascot.runtime.journal`): a restarted
-process rejoins with the state it had. If it missed periods while it was down, it first
-steps once on what it observed meanwhile (nothing: no neighbours, no messages), so the
-agent's own formation timeout fires as its partner's did. It exits when the world reports
-the run finished or stopped, or on SIGINT / SIGTERM.
+Lifecycle: the node declares the liveliness token ``agent/<id>/alive/<instance>`` with a
+name of its own (the world waits for every agent's token before it starts, admits one
+process per id, the first whose token it sees, and notices a process that dies by its
+token going); it refuses to start if the world already sees a process of its id, and exits
+with :class:`DuplicateAgent` (status 2) when the world's ticks or status name another live
+process of its id. The first tick it accepts names its run for good: a tick of another run
+is rejected, as is a tick whose time is not ``k dt`` or that skips periods the world says
+it ticked. On that first tick it replays its journal of the same run, if any
+(:mod:`mascot.runtime.journal`): a restarted process rejoins with the state it had. If it
+missed periods while it was down, it first steps once on what it observed meanwhile
+(nothing: no neighbours, no messages), so the agent's own formation timeout fires as its
+partner's did. It exits when the world reports the run finished or stopped, or on SIGINT /
+SIGTERM (status 0).
 """
 
 from __future__ import annotations

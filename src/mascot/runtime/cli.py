@@ -3,7 +3,9 @@
 :mod:`mascot.cli` imports this module when it builds its parser and registers every entry
 of :data:`COMMANDS`, ``(name, help, configure(parser), handler(args) -> int)``. Bad input
 raises a :class:`~mascot.errors.MascotError` (one line, exit status 2); SIGINT and SIGTERM
-stop a command cleanly (exit status 130 when a run was cut short).
+stop a command cleanly (exit status 130 when a run was cut short; ``mascot agent`` exits 0).
+``mascot launch`` exits 3 when the world process died without finishing. Every status is
+listed in docs/runtime.md ("Exit statuses").
 """
 
 from __future__ import annotations

@@ -12,6 +12,12 @@ ids, for operators and tests). It waits for the world to finish, then ends the a
   rejoins from its journal (``OUT/journal/agent-<id>.jsonl``).
 * On Linux every child gets SIGTERM if the launcher itself dies (``PR_SET_PDEATHSIG``), so
   no process is left behind.
+* Every run gets a fresh secret (:mod:`mascot.runtime.auth`), handed to the children in
+  their environment: every payload of the run is authenticated.
+
+Exit status (docs/runtime.md): the world's (0 completed, 2 bad input, 130 interrupted), 2
+when an agent failed on its input, and :data:`WORLD_DIED` (3) when the world died without
+finishing (its last checkpoint is the run's files).
 """
 
 from __future__ import annotations

@@ -16,15 +16,21 @@ unchanged, with :class:`~mascot.runtime.radio.RadioTransport` as the world's tra
    deadline and uses the latest control of an agent that is late;
 3. ``World.advance`` with those results (an agent that is down holds still).
 
-Agents that die are noticed by their liveliness token going (or, for a hung process, no
-answer for ``answer_timeout`` s): the world records ``agent_lost``, leaves the agent out of
-everyone's neighbours and drops messages to and from it, so its partners' formation
-timeouts fire. A process that comes back (token again) is recorded as ``agent_rejoined``
-and ticked again.
+One process per agent id is admitted: the first whose liveliness token
+``agent/<id>/alive/<instance>`` the world sees holds the id while its token is there;
+ticks and the status name it, so a second process of the id learns it is refused and
+exits. Agents that die are noticed by their token going (or, for a hung process, by its
+own oldest unanswered tick being older than ``answer_timeout`` s, each agent judged by
+its own answers): the world records ``agent_lost``, leaves the agent out of everyone's
+neighbours and drops messages to and from it, so its partners' formation timeouts fire. A
+process that comes back (token again, or a late answer) is recorded as
+``agent_rejoined`` and ticked again. With a secret every payload is sealed and every
+result unsealed (:mod:`mascot.runtime.auth`).
 
-At the end of the horizon, or when stopped (SIGINT / SIGTERM), the node writes the run
-files with :func:`mascot.sim.run.write_outputs` (every file atomically) and publishes the
-run's status, which ends the agent processes.
+Every ``checkpoint`` wall seconds the node writes the run files of the part that ran (so a
+world killed outright leaves them); at the end of the horizon, or when stopped (SIGINT /
+SIGTERM), it writes the final run files with :func:`mascot.sim.run.write_outputs` (every
+file atomically) and publishes the run's status, which ends the agent processes.
 """
 
 from __future__ import annotations
