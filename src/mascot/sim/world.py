@@ -85,7 +85,7 @@ class World:
         self.neighbors = {a.id: tuple(a.cfg.neighbors) for a in self.agents}
         self.radius = scenario.comm_radius
         self.dt = scenario.controller.dt
-        self.transport = LoopbackTransport(self.radius)
+        self.transport: Transport = LoopbackTransport(self.radius)
         self.k = 0
         self.trajectory: list[tuple[float, str, float, float, str, str | None]] = []
         self.events: list[dict[str, Any]] = []
