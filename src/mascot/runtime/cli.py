@@ -338,6 +338,8 @@ def _report(out: Path, rc: int, wall: float) -> None:
     rt = summary.get("runtime", {})
     lost = rt.get("agents_lost") or []
     state = "completed" if rt.get("completed") else f"stopped at t = {rt.get('t_end', 0):.2f} s"
+    if rt.get("checkpoint"):
+        state += " (the world died: these are its last checkpoint's files)"
     console.print(
         f"{rt.get('clock', '?')} run {state} in {wall:.1f} s wall; "
         f"{len(lost)} agent losses; rejected payloads {rt.get('rejected_payloads') or 0}; "

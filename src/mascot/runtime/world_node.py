@@ -403,14 +403,13 @@ class WorldNode:
             w = decode(ResultWire, unseal(self.options.secret, key, payload))
             self.team.check_result(w, agent=aid)
             res = to_step_result(w)
+            self._on_result(aid, w, res)
         except Exception as err:  # WireError, KeyExprError, or worse: never fatal
             self.rejected[kind] += 1
             if not isinstance(err, (WireError, KeyExprError)):
                 log.exception("world: %s on %s failed", kind, key)
             elif should_log(self.rejected[kind]):
                 log.warning("world rejected %s on %s: %s", kind, key, err)
-            return
-        self._on_result(aid, w, res)
 
     def _on_result(self, aid: str, w: ResultWire, res: StepResult) -> None:
         p = self.peers[aid]
