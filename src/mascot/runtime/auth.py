@@ -56,7 +56,8 @@ NO_SECRET = (
     "on the network can control this process (docs/runtime.md, threat model)"
 )
 """The warning a process without a secret logs when it starts."""
-_TAIL = re.compile(rb',?"mac":"([0-9a-f]{64})"\}\Z')
+_TAIL = re.compile(rb'"mac":"([0-9a-f]{64})"\}')
+_TAIL_LEN = 73  # len('"mac":"') + 64 + len('"}')
 
 
 def new_secret() -> str:
@@ -134,10 +135,11 @@ def unseal(secret: bytes | None, key: str, payload: bytes) -> bytes:
         return payload
     if not isinstance(payload, bytes):
         payload = bytes(payload)
-    m = _TAIL.search(payload)
-    if m is None:
+    m = _TAIL.fullmatch(payload[-_TAIL_LEN:])
+    head = payload[:-_TAIL_LEN]
+    if m is None or (head != b"{" and not head.endswith(b",")):
         raise WireError("not authenticated: no mac (the sender does not hold the team's secret)")
-    body = payload[: m.start()] + b"}"
+    body = (head if head == b"{" else head[:-1]) + b"}"
     if not hmac.compare_digest(m.group(1), _mac(secret, key, body)):
         raise WireError("not authenticated: the mac does not match (wrong secret or key)")
     return body
