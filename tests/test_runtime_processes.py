@@ -489,6 +489,8 @@ def test_agent_process_rejects_bad_input_and_keeps_serving(tmp_path):
         (["launch", str(CASE_STUDY), "--out", "X", "--endpoint", "nowhere"], "Zenoh endpoint"),
         (["agent", str(CASE_STUDY), "--id", "9"], "no agent '9'"),
         (["world", str(CASE_STUDY), "--out", "X", "--horizon", "-1"], "--horizon"),
+        (["world", str(CASE_STUDY), "--out", "X", "--checkpoint", "-1"], "--checkpoint"),
+        (["agent", str(CASE_STUDY), "--id", "1", "--secret-file", "nope"], "--secret-file nope"),
     ],
 )
 def test_bad_arguments_are_one_line(args, fragment, tmp_path):
