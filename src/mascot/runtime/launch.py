@@ -12,6 +12,12 @@ ids, for operators and tests). It waits for the world to finish, then ends the a
   rejoins from its journal (``OUT/journal/agent-<id>.jsonl``).
 * On Linux every child gets SIGTERM if the launcher itself dies (``PR_SET_PDEATHSIG``), so
   no process is left behind.
+* Every run gets a fresh secret (:mod:`mascot.runtime.auth`), handed to the children in
+  their environment: every payload of the run is authenticated.
+
+Exit status (docs/runtime.md): the world's (0 completed, 2 bad input, 130 interrupted), 2
+when an agent failed on its input, and :data:`WORLD_DIED` (3) when the world died without
+finishing (its last checkpoint is the run's files).
 """
 
 from __future__ import annotations
@@ -25,13 +31,15 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
 from .. import runfiles
 from ..errors import MascotError
 from ..scenario import Scenario
+from .auth import SECRET_ENV, new_secret
+from .options import RunOptions
 
 __all__ = ["LaunchOptions", "Launcher", "free_endpoint", "die_with_parent", "check_endpoint"]
 
@@ -41,6 +49,16 @@ GRACE = 5.0
 """Seconds an agent gets between SIGTERM and SIGKILL."""
 WORLD_STOP_GRACE = 120.0
 """Seconds the world gets to write its files after SIGINT."""
+WORLD_DIED = 3
+"""Exit status of ``mascot launch`` when the world process died without finishing (killed
+by a signal, or an internal error): the run files are the world's last checkpoint."""
+
+
+def _signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
 
 
 def free_endpoint(host: str = "127.0.0.1") -> str:
@@ -61,26 +79,35 @@ def die_with_parent() -> None:  # pragma: no cover - runs in the child
         pass
 
 
-@dataclass(frozen=True)
-class LaunchOptions:
-    """Arguments of ``mascot launch`` (see :mod:`mascot.runtime.cli`)."""
+@dataclass(frozen=True, kw_only=True)
+class LaunchOptions(RunOptions):
+    """Arguments of ``mascot launch`` (see :mod:`mascot.runtime.cli`): the fields shared
+    with ``mascot world`` (:class:`~mascot.runtime.options.RunOptions`, passed on to the
+    world) and the launcher's own.
+
+    Attributes
+    ----------
+    scenario_path, out, team, endpoint
+        The scenario file, the run directory, the team namespace, and the endpoint the
+        world listens on and the agents connect to.
+    respawn
+        Seconds after which an agent process that died is restarted (None: never).
+    zenoh_config
+        Zenoh configuration file passed to every process.
+    verbose
+        Log level of the children (number of ``-v``).
+    secret
+        The team's secret handed to every process (None: a fresh one for this run).
+    """
 
     scenario_path: Path
     out: Path
     team: str
     endpoint: str
-    clock: str = "lockstep"
-    drop_rate: float = 0.0
-    delay: float = 0.0
-    seed: int = 0
-    horizon: float | None = None
-    figures: bool = True
     respawn: float | None = None
     zenoh_config: Path | None = None
-    answer_timeout: float | None = None
-    start_timeout: float = 60.0
-    pace: float | None = None
     verbose: int = 1
+    secret: bytes | None = field(default=None, repr=False)
 
 
 class Launcher:
@@ -96,6 +123,8 @@ class Launcher:
         self.agents: dict[str, subprocess.Popen[bytes]] = {}
         self.exits: list[dict[str, Any]] = []
         self._files: list[IO[bytes]] = []
+        # one per run unless given, to the children in their environment (not argv)
+        self._secret = options.secret.decode() if options.secret else new_secret()
 
     # ------------------------------------------------------------ commands
     def _base(self) -> list[str]:
@@ -122,25 +151,7 @@ class Launcher:
             o.endpoint,
         ]
         cmd += self._common()
-        cmd += [
-            "--clock",
-            o.clock,
-            "--drop-rate",
-            repr(o.drop_rate),
-            "--delay",
-            repr(o.delay),
-            "--seed",
-            str(o.seed),
-        ]
-        cmd += ["--start-timeout", repr(o.start_timeout)]
-        if o.horizon is not None:
-            cmd += ["--horizon", repr(o.horizon)]
-        if o.pace is not None:
-            cmd += ["--pace", repr(o.pace)]
-        if o.answer_timeout is not None:
-            cmd += ["--answer-timeout", repr(o.answer_timeout)]
-        if not o.figures:
-            cmd.append("--no-figures")
+        cmd += RunOptions(**o.run_fields()).to_argv()
         return cmd
 
     def agent_command(self, aid: str) -> list[str]:
@@ -156,6 +167,7 @@ class Launcher:
         fh.write(f"--- {time.strftime('%H:%M:%S')} {' '.join(cmd)}\n".encode())
         fh.flush()
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env[SECRET_ENV] = self._secret
         proc = subprocess.Popen(
             cmd,
             stdin=subprocess.DEVNULL,
@@ -192,7 +204,7 @@ class Launcher:
         ):
             (o.out / name).unlink(missing_ok=True)  # never mistake an old run for this one
         self.journals.mkdir(exist_ok=True)
-        for j in self.journals.glob("agent-*.jsonl"):
+        for j in self.journals.glob("agent-*.jsonl*"):  # journals and journals set aside
             j.unlink()
         try:
             self.world = self._spawn("world", self.world_command())
@@ -220,10 +232,18 @@ class Launcher:
             if rc is not None:
                 if failed is not None:
                     return 2
-                if rc not in (0, 130):
+                if rc < 0:
+                    log.error(
+                        "the world was killed (%s); the run files are its last checkpoint; see %s",
+                        _signal_name(-rc),
+                        self.logs / "world.log",
+                    )
+                    return WORLD_DIED
+                if rc not in (0, 2, 130):
                     log.error(
                         "the world exited with status %d; see %s", rc, self.logs / "world.log"
                     )
+                    return WORLD_DIED
                 return rc
             now = time.monotonic()
             if stop.is_set() and stopping_since is None:
