@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.protocol import Message
+from mascot.messages import Message, ServiceRequest
 from mascot.runfiles import load_run
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.keys import Keys
@@ -220,9 +220,7 @@ def test_lockstep_parity_with_the_simulator(tmp_path, launches, case_study):
 
 def _hostile_payloads(team: str) -> list[tuple[str, bytes]]:
     keys = Keys(team)
-    spoofed = Message(
-        "3:1", "3", "1", "request", "S31#1", 0.5, "", {"kind": "service", "task": "F(R1 & F R2)"}
-    )
+    spoofed = Message("3:1", "3", "1", "request", "S31#1", 0.5, "", ServiceRequest("F(R1 & F R2)"))
     result_of_3 = {
         "k": 1,
         "agent": "3",

@@ -7,7 +7,7 @@ from collections import Counter
 
 import pytest
 
-from mascot.protocol import Message
+from mascot.messages import Message, ServiceRequest
 from mascot.runtime.radio import DROP_DOWN, DROP_FAULT, RadioTransport
 from mascot.sim.run import request_timeline
 from mascot.sim.world import World
@@ -22,9 +22,7 @@ class _Clock:
 
 
 def _msg(i: int, to: str = "2") -> Message:
-    return Message(
-        f"1:{i}", "1", to, "request", "S12#1", 0.0, "", {"kind": "service", "task": "F R6"}
-    )
+    return Message(f"1:{i}", "1", to, "request", "S12#1", 0.0, "", ServiceRequest("F R6"))
 
 
 def test_range_delay_and_order():

@@ -110,6 +110,11 @@ def body_dict(body: MessageBody) -> dict[str, Any]:
     ----------
     body
         A typed body.
+
+    Raises
+    ------
+    TypeError
+        If ``body`` is not one of the body types (e.g. a plain dict).
     """
     if isinstance(body, ServiceRequest):
         return {"kind": body.kind, "task": body.task}
@@ -125,7 +130,9 @@ def body_dict(body: MessageBody) -> dict[str, Any]:
         }
     if isinstance(body, Denial):
         return {"reason": body.reason}
-    return {}
+    if isinstance(body, NoBody):
+        return {}
+    raise TypeError(f"not a message body: {body!r}")
 
 
 @dataclass(frozen=True)

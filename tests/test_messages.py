@@ -1,0 +1,51 @@
+"""Typed message bodies (messages.py) and their JSON form on the wire."""
+
+from __future__ import annotations
+
+import pytest
+
+from mascot.messages import (
+    NO_BODY,
+    Denial,
+    FormationRequest,
+    Message,
+    ServiceRequest,
+    body_dict,
+    request_body,
+)
+from mascot.scenario import parse_scenario
+from tests.test_protocol import SCENARIO
+
+
+def test_body_dicts_are_the_wire_format():
+    assert body_dict(ServiceRequest("F A")) == {"kind": "service", "task": "F A"}
+    f = FormationRequest("F B", (0.3, 0.0), 5.0, 0.01, 1.0, 2.0)
+    assert body_dict(f) == {
+        "kind": "formation",
+        "task": "F B",
+        "offset": [0.3, 0.0],
+        "rho0": 5.0,
+        "rho_inf": 0.01,
+        "rate": 1.0,
+        "gain": 2.0,
+    }
+    assert body_dict(Denial("busy")) == {"reason": "busy"} and body_dict(NO_BODY) == {}
+
+
+def test_a_plain_dict_is_not_a_body():
+    msg = Message("1:1", "1", "2", "request", "S#1", 0.0, body={"kind": "service"})  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="not a message body"):
+        msg.to_dict()
+
+
+def test_the_formation_request_takes_the_controller_gain_when_it_names_none():
+    sc = parse_scenario(SCENARIO)
+    spec = next(r for r in sc.requests if r.kind == "formation")
+    assert request_body(spec, 3.5) == FormationRequest("F B", (0.3, 0.0), 5.0, 0.01, 1.0, 3.5)
+    svc = next(r for r in sc.requests if r.kind == "service")
+    assert request_body(svc, 3.5) == ServiceRequest("F A")
+
+
+def test_again_keeps_the_id_and_moves_the_time():
+    m = Message("1:1", "1", "2", "done", "S#1", 0.0)
+    assert m.again(0.5) == Message("1:1", "1", "2", "done", "S#1", 0.5)
