@@ -363,7 +363,7 @@ class Agent:
             self._do(ctx, [ctx.event("plan_changed", plan=self.planner.cursor.remaining())])
 
         # (d) hybrid controller
-        control, goal = self._control(pos)
+        control, goal = self._control(ctx)
         return StepResult(
             control, tuple(ctx.outbox), tuple(ctx.events), self.mode, goal, self._plan_status()
         )
@@ -424,18 +424,25 @@ class Agent:
         return st
 
     # --------------------------------------------------------------- control
-    def _control(self, pos: tuple[float, float]) -> tuple[Velocity | Follow, str | None]:
+    def _control(self, ctx: Period) -> tuple[Velocity | Follow, str | None]:
         """The flow of the current Figure 2 mode."""
         match self.hybrid.mode:
             case Mode.FORM:
-                return self.form_control(), None
+                return self.form_control(ctx), None
             case Mode.NAV:
-                return self.nav_control(pos)
+                return self.nav_control(ctx.position)
 
-    def form_control(self) -> Follow:
+    def form_control(self, ctx: Period) -> Velocity | Follow:
         """``f(q_form)``: the follower law (13) of the formation followed, as a
-        :class:`Follow` command the world integrates (the one place the form mode's output
-        is made)."""
+        :class:`Follow` command the world integrates. This is the one place the form mode's
+        output is made: a follower controller that computes the velocity on the robot
+        returns a :class:`Velocity` here instead.
+
+        Parameters
+        ----------
+        ctx
+            The period (time, own position, the leader's position among the neighbours).
+        """
         law: FormationLaw | None = self.hybrid.law
         assert law is not None
         key = self.hybrid.key or ""
