@@ -6,18 +6,41 @@ Control of Multi-agent Systems with Contingent Temporal Tasks and Prescribed For
 Constraints": LTL planning on the product of a transition system and a Büchi automaton
 (Spot), online plan adaptation for service and formation requests, navigation-function and
 prescribed-performance control, a deterministic simulator and a Zenoh runtime.
+
+The common path is flat (docs/library.md)::
+
+    import mascot
+
+    sc = mascot.load_scenario("scenarios/paper_case_study.toml")  # or build_scenario(...)
+    plans = mascot.plan_scenario(sc)          # Section IV-D1, the scenario's objective
+    result = mascot.simulate(sc)              # in memory: a RunResult
+    report = mascot.verify_run(result)        # (7)-(9), no files needed
+    mascot.snapshot_panels(mascot.to_record(result), (4.2, 10.5))  # Figure 3
+    mascot.write_outputs(result, "out/run")   # the files of docs/outputs.md
+
+Every name is imported on first use (PEP 562), so ``import mascot`` loads neither numpy,
+pydantic, Spot nor matplotlib; only the exception classes are imported eagerly.
 """
 
 from __future__ import annotations
 
+import importlib
+import importlib.machinery
 import os
 import sys
 
 __version__ = "0.1.0"
 
-try:  # Spot is the one dependency pip cannot always provide; say so once, clearly.
-    import spot as _spot  # noqa: F401
-except ImportError as _err:
+
+def _spot_missing() -> bool:
+    """Whether ``import spot`` would fail to find Spot, without importing it (~0.3 s)."""
+    if "spot" in sys.modules:  # None there means "not importable" (as importlib.util says)
+        return sys.modules["spot"] is None
+    return importlib.machinery.PathFinder.find_spec("spot") is None
+
+
+# Spot is the one dependency pip cannot always provide: say so once, clearly, at import.
+if _spot_missing():
     from .spot_adapter import SPOT_INSTALL_HINT as _HINT
 
     if os.path.basename(sys.argv[0] if sys.argv else "") == "mascot":
@@ -25,8 +48,9 @@ except ImportError as _err:
         raise SystemExit(2) from None
     from .errors import SpotUnavailableError as _SpotErr
 
-    raise _SpotErr(_HINT) from _err
+    raise _SpotErr(_HINT)
 
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (~30 ms)
 from .errors import (  # noqa: E402
     BarrierViolationError,
     FormulaError,
@@ -37,11 +61,84 @@ from .errors import (  # noqa: E402
     ScenarioError,
     SpotUnavailableError,
 )
-from .scenario import Scenario, load_scenario, parse_scenario  # noqa: E402
-from .workspace import Region, Workspace  # noqa: E402
+
+if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
+    from .api import (
+        as_record,
+        build_scenario,
+        check_scenario,
+        load_case_study,
+        plan_agent,
+        plan_scenario,
+        render_all,
+        verify_run,
+    )
+    from .frames import RunFrames, to_pandas
+    from .planning import Plan, plan_task
+    from .runfiles import RunRecord, load_run
+    from .scenario import (
+        AgentSpec,
+        ControllerSpec,
+        PlannerSpec,
+        RegionSpec,
+        RequestSpec,
+        Scenario,
+        TriggerAt,
+        WorkspaceSpec,
+        load_scenario,
+        parse_scenario,
+    )
+    from .sim import RunResult, simulate, to_record, write_outputs
+    from .verify import Report
+    from .viz import animate, engagement_chart, formation_error, snapshot_panels
+    from .workspace import Region, Workspace
+
+# name -> module that defines it; imported by __getattr__ on first access.
+_LAZY: dict[str, str] = {
+    # building or loading a scenario (Section III, docs/scenario-format.md)
+    "Scenario": "scenario",
+    "WorkspaceSpec": "scenario",
+    "RegionSpec": "scenario",
+    "AgentSpec": "scenario",
+    "RequestSpec": "scenario",
+    "TriggerAt": "scenario",
+    "ControllerSpec": "scenario",
+    "PlannerSpec": "scenario",
+    "load_scenario": "scenario",
+    "parse_scenario": "scenario",
+    "build_scenario": "api",
+    "check_scenario": "api",
+    "load_case_study": "api",
+    "Region": "workspace",
+    "Workspace": "workspace",
+    # planning (Section IV-D1)
+    "plan_task": "planning",
+    "plan_agent": "api",
+    "plan_scenario": "api",
+    "Plan": "planning",
+    # simulating and writing
+    "simulate": "sim",
+    "RunResult": "sim",
+    "write_outputs": "sim",
+    "to_record": "sim",
+    # reading, verifying, drawing
+    "load_run": "runfiles",
+    "RunRecord": "runfiles",
+    "as_record": "api",
+    "verify_run": "api",
+    "Report": "verify",
+    "render_all": "api",
+    "snapshot_panels": "viz",
+    "engagement_chart": "viz",
+    "formation_error": "viz",
+    "animate": "viz",
+    "to_pandas": "frames",
+    "RunFrames": "frames",
+}
 
 __all__ = [
     "__version__",
+    # errors (imported eagerly)
     "MascotError",
     "ScenarioError",
     "SpotUnavailableError",
@@ -50,9 +147,55 @@ __all__ = [
     "BarrierViolationError",
     "ProtocolError",
     "RunDirError",
+    # the flat API (imported on first use)
     "Scenario",
+    "WorkspaceSpec",
+    "RegionSpec",
+    "AgentSpec",
+    "RequestSpec",
+    "TriggerAt",
+    "ControllerSpec",
+    "PlannerSpec",
     "load_scenario",
     "parse_scenario",
+    "build_scenario",
+    "check_scenario",
+    "load_case_study",
     "Region",
     "Workspace",
+    "plan_task",
+    "plan_agent",
+    "plan_scenario",
+    "Plan",
+    "simulate",
+    "RunResult",
+    "write_outputs",
+    "to_record",
+    "load_run",
+    "RunRecord",
+    "as_record",
+    "verify_run",
+    "Report",
+    "render_all",
+    "snapshot_panels",
+    "engagement_chart",
+    "formation_error",
+    "animate",
+    "to_pandas",
+    "RunFrames",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """Import a public name of the flat API on first access (PEP 562)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'mascot' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later accesses skip __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    """The public names, loaded or not (for ``dir()`` and tab completion)."""
+    return sorted(set(globals()) | set(__all__))

@@ -26,9 +26,11 @@ from .workspace import Region, Workspace
 
 __all__ = [
     "Scenario",
+    "WorkspaceSpec",
     "AgentSpec",
     "RegionSpec",
     "RequestSpec",
+    "TriggerAt",
     "ControllerSpec",
     "PlannerSpec",
     "load_scenario",
@@ -155,7 +157,14 @@ class PlannerSpec(_Model):
 
 
 class Scenario(_Model):
-    """A validated scenario. Build it with :func:`load_scenario` or :func:`parse_scenario`."""
+    """A validated scenario. Build it with :func:`load_scenario` or :func:`parse_scenario`.
+
+    In code, assemble it from the typed parts (:class:`WorkspaceSpec`, :class:`RegionSpec`,
+    :class:`AgentSpec`, :class:`RequestSpec`, ...) with :func:`mascot.build_scenario`, which
+    applies the same checks as a file; constructing ``Scenario(...)`` directly checks each
+    field alone, and :func:`mascot.check_scenario` adds the cross-field rules
+    (docs/library.md).
+    """
 
     name: str = "scenario"
     description: str = ""
