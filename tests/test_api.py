@@ -386,3 +386,39 @@ def test_to_pandas_without_pandas_says_how_to_install_it(short_dir):
     res = _fresh(code)
     assert res.returncode == 0, res.stderr
     assert "pip install 'mascot[pandas]'" in res.stdout
+
+
+# ------------------------------------------------------------------- the documentation
+
+
+def _python_blocks(path):
+    """The ```python blocks of a Markdown file (not the ``>>>`` transcripts)."""
+    text = path.read_text(encoding="utf-8")
+    blocks = [b.split("```", 1)[0] for b in text.split("```python\n")[1:]]
+    return [b for b in blocks if not b.lstrip().startswith(">>>")]
+
+
+@pytest.mark.slow
+def test_readme_and_library_doc_snippets_run(tmp_path, monkeypatch, case_study, capsys):
+    from .conftest import ROOT
+
+    full = mascot.simulate(case_study)  # one simulation for every snippet
+    real_write = mascot.write_outputs
+    monkeypatch.setattr(mascot, "simulate", lambda sc, **kw: full)
+    monkeypatch.setattr(  # figures have their own tests (test_viz)
+        mascot, "write_outputs", lambda r, d, **kw: real_write(r, d, **{**kw, "figures": False})
+    )
+    (tmp_path / "scenarios").symlink_to(ROOT / "scenarios")
+    monkeypatch.chdir(tmp_path)
+    readme = _python_blocks(ROOT / "README.md")
+    library = _python_blocks(ROOT / "docs" / "library.md")
+    assert len(readme) == 1 and len(library) >= 3
+    exec(readme[0], {})
+    out = capsys.readouterr().out.splitlines()
+    assert out[:2] == ["tau_1 = R2 R5 R6 (R3 R6)^w 17.640", "True"]
+    ns: dict[str, object] = {}
+    for block in library:
+        exec(block, ns)
+    assert (tmp_path / "out" / "run" / "summary.json").exists()
+    assert (tmp_path / "snapshots.png").exists() and (tmp_path / "F43.png").exists()
+    assert len(ns["family"]) == 3  # type: ignore[arg-type]
