@@ -120,5 +120,5 @@ def test_case_study_notebook_runs_headless(tmp_path):
     images = [o for o in outputs if "image/png" in o.get("data", {})]
     assert len(images) >= 5  # Figure 3, Figure 4 left, three formation errors
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
-    assert "(up to 20.00 s): OK" in text
+    assert "20.00 s" in text and "VIOLATED" not in text  # the cell also asserts report.ok
     assert not list(tmp_path.iterdir())  # drawn and verified from memory: nothing written
