@@ -1,5 +1,4 @@
-"""Navigation functions, Eq. (10)-(12), the law (11), Lemma 1, the validity check and the rule
-for k (mascot.control.navigation)."""
+"""Navigation functions, Eq. (10)-(12), the law (11), Lemma 1 (mascot.control.navigation)."""
 
 from __future__ import annotations
 
@@ -11,23 +10,15 @@ import pytest
 from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
 
-from mascot.control.navigation import (
-    NavigationField,
-    avoid_set,
-    check_workspace,
-    choose_k,
-    nav_velocity,
-    spurious_minima,
-)
-from mascot.errors import ScenarioError
+from mascot.control.navigation import NavigationField, avoid_set, nav_velocity
 from mascot.scenario import load_scenario
-from mascot.workspace import Region, Workspace
+from mascot.workspace import Workspace
 
 CASE = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case_study.toml"
 WS = load_scenario(CASE).workspace_geometry()
 M = len(WS.regions)
 SPEED, SLOW, DT, HORIZON = 1.0, 0.3, 0.01, 20.0
-K_CASE = 8.0  # choose_k(WS), asserted below
+K_CASE = 8.0  # choose_k(WS), asserted in test_control_k_rule.py
 
 FAST = settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -87,31 +78,7 @@ def fd_grad(fun, p: np.ndarray, h: float) -> np.ndarray:
     )
 
 
-# ----------------------------------------------------------------------------- validity
-
-
-def test_case_study_workspace_is_valid():
-    check_workspace(WS)
-
-
-@pytest.mark.parametrize(
-    "regions, fragment",
-    [
-        ((Region("A", (0.0, 0.0), 0.5), Region("B", (0.9, 0.0), 0.5)), "regions A and B overlap"),
-        ((Region("A", (0.0, 0.0), 0.5), Region("B", (1.0, 0.0), 0.5)), "overlap or touch"),
-        ((Region("A", (1.6, 0.0), 0.5),), "regions[0] (A): not strictly inside the workspace"),
-        ((Region("A", (0.0, 0.0), 0.0),), "radius must be > 0"),
-        ((), "at least one region"),
-    ],
-)
-def test_invalid_workspaces_are_rejected_with_the_reason(regions, fragment):
-    ws = Workspace((0.0, 0.0), 2.0, regions)
-    with pytest.raises(ScenarioError, match=r".*") as info:
-        check_workspace(ws)
-    assert fragment in str(info.value)
-    assert isinstance(info.value, ValueError)
-    with pytest.raises(ValueError):
-        NavigationField(ws, 0, (), 4.0)
+# ----------------------------------------------------------------------------- avoid sets
 
 
 def test_avoid_sets_of_eq_10_and_12():
@@ -246,36 +213,3 @@ def test_reaches_the_goal_from_inside_the_start_region(start, goal, a, b):
     r = WS.radii[start] * 0.95 * math.sqrt(a)
     p = WS.centers[start] + r * np.array([math.cos(2 * math.pi * b), math.sin(2 * math.pi * b)])
     run_to_goal(field(goal, start=start), p, start)
-
-
-# ----------------------------------------------------------------------------- rule for k
-
-
-def test_rule_for_k_on_the_case_study():
-    from mascot.control.navigation import _samples, _spurious_minima
-
-    assert choose_k(WS) == K_CASE
-    smp = _samples(WS)  # what spurious_minima builds on each call, built once
-    for g in range(M):
-        for s in [None, *[j for j in range(M) if j != g]]:
-            assert _spurious_minima(field(g, K_CASE, s), smp).size == 0
-    assert spurious_minima(field(0, K_CASE)).size == 0
-
-
-def test_spurious_minima_found_at_small_k_are_real_traps():
-    """The certificate can fail: at k = 2 it reports minima, and the law (11) started next to
-    one does not reach the goal."""
-    f = field(0, 2.0)
-    mins = spurious_minima(f)
-    assert mins.shape[0] >= 1
-    p = mins[0] + 1e-3 * np.array([0.6, 0.8])
-    q = p.copy()
-    for _ in range(2000):
-        q = q + DT * nav_velocity(f, q, SPEED, SLOW, dt=DT)
-    assert not WS.regions[0].contains(q)
-    assert np.linalg.norm(q - mins[0]) < 0.05
-
-
-def test_rule_for_k_raises_when_no_candidate_works():
-    with pytest.raises(ValueError, match="no k in"):
-        choose_k(WS, ladder=(2.0, 3.0))  # the case study has spurious minima at k = 2

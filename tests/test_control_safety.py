@@ -13,10 +13,11 @@ from hypothesis import strategies as st
 
 from mascot.control.formation import FormationLaw
 from mascot.control.integrate import integrate_follower
-from mascot.control.navigation import NavigationField, avoid_set, check_workspace, nav_velocity
+from mascot.control.navigation import NavigationField, avoid_set, nav_velocity
 from mascot.control.safety import SafetyFilter, inflate_for_follower
 from mascot.errors import BarrierViolationError
 from mascot.scenario import load_scenario
+from mascot.workspace import validate_geometry
 
 CASE = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case_study.toml"
 SC = load_scenario(CASE)
@@ -101,7 +102,7 @@ def test_prevention_the_leader_inflates_the_region_and_nothing_conflicts():
 def test_inflation_respects_validity_and_the_leader_position():
     offset = (2.0, 0.0)  # far more than the layout can give
     lws = inflate_for_follower(WS, range(len(WS.regions)), offset, margin=0.0, position=(2.0, 2.6))
-    check_workspace(lws)
+    validate_geometry(lws.center, lws.radius, lws.regions)  # still a valid workspace
     assert all(lws.radii >= WS.radii)
     assert math.dist((2.0, 2.6), lws.regions[R0].center) > lws.radii[R0]
     assert lws.names == WS.names and np.all(lws.centers == WS.centers)

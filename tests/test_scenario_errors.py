@@ -102,7 +102,7 @@ CASES = [
     (
         "wrong type",
         lambda s: s.replace("comm_radius = 1.0", 'comm_radius = "far"'),
-        "comm_radius: Input should be a valid number",
+        "comm_radius: must be a number, got str 'far'",
         None,
     ),
     (
@@ -231,7 +231,7 @@ CASES = [
     (
         "control period too long",
         lambda s: s + "\n[controller]\ndt = 0.05\n",
-        "controller.dt: Input should be less than or equal to 0.01",
+        "controller.dt: must be <= 0.01, got 0.05",
         None,
     ),
     (

@@ -251,17 +251,6 @@ TASKS = [
 NAMES = [f"R{i}" for i in range(7)]
 
 
-def test_trace_monitor_agrees_with_prefix_verdict() -> None:
-    rng = random.Random(7)
-    for f in TASKS:
-        mon = sa.trace_monitor(f)
-        for _ in range(4):
-            labels = [rng.choice([*NAMES, None]) for _ in range(rng.randint(0, 6))]
-            assert mon.verdict(labels) == sa.prefix_verdict(f, labels), (f, labels)
-            vs = mon.verdicts(labels)
-            assert vs == [sa.prefix_verdict(f, labels[: k + 1]) for k in range(len(labels))]
-
-
 def test_forbidden_by_safety_agrees_with_satisfiable_on() -> None:
     for f, first in zip(TASKS[:6], ["R2", "R3", "R5", "R6", None, "R1"], strict=True):
         if sa.satisfiable_on(f, first, NAMES):
@@ -721,8 +710,6 @@ def test_every_public_function_is_documented() -> None:
         "mp_class",
         "recurrence_body",
         "forbidden_by_safety",
-        "trace_monitor",
-        "TraceMonitor",
     ):
         assert getattr(sa, name).__doc__, name
     assert CASE_STUDY.exists()

@@ -16,7 +16,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from .control.navigation import NavigationField, avoid_set, choose_k, nav_velocity
+from .control.k_rule import choose_k
+from .control.navigation import NavigationField, avoid_set, nav_velocity
 from .errors import InfeasibleTaskError
 from .monitor import EventMonitor
 from .planning.adaptation import Finished, Planner

@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "MascotError",
     "ScenarioError",
+    "WorkspaceError",
     "SpotUnavailableError",
     "FormulaError",
     "InfeasibleTaskError",
@@ -42,6 +43,26 @@ class ScenarioError(MascotError, ValueError):
         self.reason = reason
         where = f"{self.path}: {field}: " if field else f"{self.path}: "
         super().__init__(where + reason)
+
+
+class WorkspaceError(MascotError, ValueError):
+    """A workspace that violates Section III-A (regions strictly inside ``pi_B``, disjoint).
+
+    Raised where a :class:`~mascot.workspace.Workspace` is made; a scenario file reports it
+    as a :class:`ScenarioError` naming the file.
+
+    Parameters
+    ----------
+    field
+        Where: ``workspace.radius``, ``regions[3] (R3)``, ``regions``.
+    reason
+        What is wrong, in one line.
+    """
+
+    def __init__(self, field: str, reason: str) -> None:
+        self.field = field
+        self.reason = reason
+        super().__init__(f"{field}: {reason}")
 
 
 class SpotUnavailableError(MascotError, ImportError):

@@ -12,7 +12,7 @@
   (``F(a & F b)``, with a final ``GF`` so the robot keeps moving) and safety (``G !c``);
 * service requests (``F a`` or ``F(a & F b)``) and formation requests between
   neighbours, each feasible with the local tasks of both sides;
-* the navigation exponent k of Eq. (10) by :func:`~mascot.control.navigation.choose_k`.
+* the navigation exponent k of Eq. (10) by :func:`~mascot.control.k_rule.choose_k`.
 
 Regions keep a 0.25 m gap (the benchmark's layouts keep 0.05): navigation functions need
 room between obstacles, and k grows fast as gaps shrink.
@@ -27,7 +27,7 @@ import random
 from collections.abc import Sequence
 from typing import Any
 
-from .control.navigation import choose_k
+from .control.k_rule import choose_k
 from .errors import InfeasibleTaskError
 from .planning import plan_task
 from .workspace import Region, Workspace

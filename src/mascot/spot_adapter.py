@@ -12,9 +12,10 @@ from __future__ import annotations
 import functools
 import itertools
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from types import ModuleType
-from typing import Literal
+from typing import Any, Literal
 
 from .automaton import Automaton
 from .errors import FormulaError, SpotUnavailableError
@@ -23,12 +24,20 @@ __all__ = [
     "require_spot",
     "check_formula",
     "formula_props",
+    "quote_props",
+    "parses_alone",
     "uses_next",
     "is_cosafe",
     "translate",
     "accepts_lasso",
     "prefix_verdict",
     "satisfiable_on",
+    "top_conjuncts",
+    "mp_class",
+    "recurrence_body",
+    "forbidden_by_safety",
+    "one_hot_tables",
+    "OneHotTable",
     "SPOT_INSTALL_HINT",
 ]
 
@@ -78,7 +87,7 @@ def _one_line(message: str) -> str:
     return f"{text} (column {column})" if column is not None else text
 
 
-def _parse(text: str):  # type: ignore[no-untyped-def]
+def _parse(text: str) -> Any:
     # A new formula object per call, never cached: spot.translate(f) replaces f in place
     # by its simplified form, so a shared object would read back rewritten.
     spot = require_spot()
@@ -86,6 +95,85 @@ def _parse(text: str):  # type: ignore[no-untyped-def]
         return spot.formula(text)
     except SyntaxError as err:
         raise FormulaError(f"Spot cannot parse '{text}': {_one_line(str(err))}") from None
+
+
+def _ap_names(f: Any) -> list[str]:
+    """The names of the atomic propositions of a Spot formula (unquoted), sorted."""
+    spot = require_spot()
+    return sorted(p.ap_name() for p in spot.atomic_prop_collect(f))
+
+
+# ------------------------------------------------------------------ propositions
+
+
+_TOKEN = re.compile(r'"[^"]*"|[A-Za-z_][A-Za-z0-9_]*')
+
+
+@functools.cache
+def _needs_quotes(name: str) -> bool:
+    """True when Spot does not read the bare ``name`` as the proposition ``name``.
+
+    ``Ftrue`` reads as ``F true``, ``FR2`` as ``F R2``, ``GR3`` as ``G R3``: Spot splits an
+    identifier that starts with an operator letter when the rest is an atom.
+    """
+    spot = require_spot()
+    try:
+        f = spot.formula(name)
+    except SyntaxError:
+        return True
+    return not (f.is_literal() and f._is(spot.op_ap) and f.ap_name() == name)
+
+
+def parses_alone(name: str) -> bool:
+    """True when Spot parses the bare identifier ``name`` as a formula at all.
+
+    ``GF`` or ``FGX`` do not (operators without an operand); such a name cannot be a
+    region, as quoting it would change how tasks that use those operators read.
+
+    Parameters
+    ----------
+    name
+        An identifier.
+    """
+    spot = require_spot()
+    try:
+        spot.formula(name)
+    except SyntaxError:
+        return False
+    return True
+
+
+def _atom(name: str) -> str:
+    """``name`` as Spot syntax for the proposition ``name`` (quoted only where needed)."""
+    return f'"{name}"' if _needs_quotes(name) else name
+
+
+def quote_props(text: str, names: Sequence[str]) -> str:
+    """``text`` with every bare occurrence of a name in ``names`` made to mean that name.
+
+    A maximal identifier of ``text`` equal to one of ``names`` that Spot would read as
+    something else (an operator applied to an atom, a constant) is wrapped in double
+    quotes, Spot's syntax for an arbitrary proposition, so ``GF Ftrue`` over a region
+    ``Ftrue`` becomes ``GF "Ftrue"`` (and not ``GF true``). Names Spot already reads as
+    themselves are left alone, so ordinary formulas come back unchanged; already quoted
+    parts are kept.
+
+    Parameters
+    ----------
+    text
+        LTL in Spot syntax.
+    names
+        The proposition (region) names.
+
+    Returns
+    -------
+    str
+        The formula text, equal to ``text`` unless a name needed quotes.
+    """
+    special = {n for n in names if _needs_quotes(n)}
+    if not special:
+        return text
+    return _TOKEN.sub(lambda m: f'"{m.group(0)}"' if m.group(0) in special else m.group(0), text)
 
 
 def check_formula(text: str) -> None:
@@ -96,9 +184,8 @@ def check_formula(text: str) -> None:
 
 
 def formula_props(text: str) -> tuple[str, ...]:
-    """The atomic propositions of ``text``, sorted."""
-    spot = require_spot()
-    return tuple(sorted(str(p) for p in spot.atomic_prop_collect(_parse(text))))
+    """The atomic propositions of ``text`` (their names, unquoted), sorted."""
+    return tuple(_ap_names(_parse(text)))
 
 
 def uses_next(text: str) -> bool:
@@ -106,7 +193,7 @@ def uses_next(text: str) -> bool:
     spot = require_spot()
     found = False
 
-    def visit(f) -> bool:  # type: ignore[no-untyped-def]
+    def visit(f: Any) -> bool:
         nonlocal found
         if f._is(spot.op_X) or (hasattr(spot, "op_strong_X") and f._is(spot.op_strong_X)):
             found = True
@@ -124,13 +211,99 @@ def is_cosafe(text: str) -> bool:
     syntactic sc-LTL fragment of Section II-A.
     """
     spot = require_spot()
-    return spot.mp_class(_parse(text)) in ("G", "B")
+    return bool(spot.mp_class(_parse(text)) in ("G", "B"))
+
+
+def top_conjuncts(text: str) -> tuple[str, ...]:
+    """The top-level conjuncts of ``text`` in Spot syntax (``(text,)`` if it is no ``&``).
+
+    E.g. ``GF R3 & F(R2 & F R5)`` gives ``("F(R2 & FR5)", "GFR3")``; every part parses
+    back. Sorted by their text: Spot orders the operands of ``&`` by creation, which depends
+    on everything parsed before in the process.
+    """
+    spot = require_spot()
+    f = _parse(text)
+    if f._is(spot.op_And):
+        return tuple(sorted(str(c) for c in f))
+    return (str(f),)
+
+
+def mp_class(text: str) -> str:
+    """Spot's Manna-Pnueli class of ``text``, as one letter.
+
+    ``"B"`` (bottom: safety and guarantee), ``"S"`` (safety), ``"G"`` (guarantee, i.e.
+    co-safe: every model has a good prefix), ``"O"`` (obligation), ``"R"`` (recurrence),
+    ``"P"`` (persistence) or ``"T"`` (top: reactivity).
+    """
+    spot = require_spot()
+    return str(spot.mp_class(_parse(text)))
+
+
+def recurrence_body(text: str) -> str | None:
+    """``psi`` when ``text`` is ``G F psi`` (a recurrence conjunct), else ``None``."""
+    spot = require_spot()
+    f = _parse(text)
+    if f._is(spot.op_G) and f[0]._is(spot.op_F):
+        return str(f[0][0])
+    return None
+
+
+# ------------------------------------------------------------------ one-hot letters
+
+
+def _minterm(var: Mapping[str, int], on: str | None) -> Any:
+    """The BDD of the one-hot letter "only ``on`` true" (``None``: none true) over ``var``.
+
+    ``var`` maps proposition names to BDD variable numbers; a name outside ``var`` reads
+    as "none true" (a region the formula does not mention).
+    """
+    buddy = _buddy()
+    m = buddy.bddtrue
+    for p, v in var.items():
+        m = m & (buddy.bdd_ithvar(v) if p == on else buddy.bdd_nithvar(v))
+    return m
+
+
+def _aut_vars(aut: Any, rename: Mapping[str, str] | None = None) -> dict[str, int]:
+    """Proposition name (after ``rename``) -> BDD variable of an automaton, in ``ap()`` order."""
+    bdict = aut.get_dict()
+    ren = rename or {}
+    return {ren.get(p.ap_name(), p.ap_name()): bdict.varnum(p) for p in aut.ap()}
+
+
+def _successor_table(aut: Any, props: Sequence[str], var: Mapping[str, int]) -> Any:
+    """``succ[q][c]``: sorted successors of state ``q`` under column ``c`` of ``props``.
+
+    Column 0 is "no proposition", column ``i + 1`` "only ``props[i]``" (the one-hot letters
+    of Section III-A, :mod:`mascot.automaton`).
+    """
+    buddy = _buddy()
+    minterms = [_minterm(var, None), *(_minterm(var, p) for p in props)]
+    succ: list[tuple[tuple[int, ...], ...]] = []
+    for s in range(aut.num_states()):
+        row: list[set[int]] = [set() for _ in minterms]
+        for e in aut.out(s):
+            for col, m in enumerate(minterms):
+                if (m & e.cond) != buddy.bddfalse:
+                    row[col].add(e.dst)
+        succ.append(tuple(tuple(sorted(t)) for t in row))
+    return tuple(succ)
+
+
+def _letter(label: str | None, props: Sequence[str]) -> str:
+    """A one-hot letter as a Spot Boolean formula over ``props``."""
+    if not props:
+        return "1"
+    return " & ".join(_atom(p) if p == label else f"!{_atom(p)}" for p in props)
+
+
+# ------------------------------------------------------------------ translation
 
 
 _fresh_counter = itertools.count()
 
 
-def _fresh_copy(text: str):  # type: ignore[no-untyped-def]
+def _fresh_copy(text: str) -> tuple[Any, dict[str, str]]:
     """Parse ``text`` with every proposition renamed to a name never used before.
 
     Spot hash-conses formulas and orders the operands of ``&`` and ``|`` by creation
@@ -141,18 +314,18 @@ def _fresh_copy(text: str):  # type: ignore[no-untyped-def]
     """
     spot = require_spot()
     f = _parse(text)
-    props = sorted(str(p) for p in spot.atomic_prop_collect(f))
+    props = _ap_names(f)
     if not props:
         return f, {}
     n = next(_fresh_counter)
     # Fresh names sort like the originals, and parsing creates them in textual order:
     # the two orders Spot's result depends on, as in a fresh process.
     fresh = {p: f"mascotap{n}x{i:04d}" for i, p in enumerate(props)}
-    longest_first = sorted(props, key=len, reverse=True)
-    pattern = re.compile(r"(?<![\w\"])(" + "|".join(map(re.escape, longest_first)) + r")(?![\w\"])")
-    g = spot.formula(pattern.sub(lambda m: fresh[m.group(1)], text))
-    if sorted(str(p) for p in spot.atomic_prop_collect(g)) != sorted(fresh.values()):
-        return f, {}  # unusual lexemes (quoted names): translate as is
+    longest_first = "|".join(map(re.escape, sorted(props, key=len, reverse=True)))
+    pattern = re.compile(rf'"({longest_first})"|(?<![\w"])({longest_first})(?![\w"])')
+    g = spot.formula(pattern.sub(lambda m: fresh[m.group(1) or m.group(2)], text))
+    if _ap_names(g) != sorted(fresh.values()):
+        return f, {}  # unusual lexemes: translate as is
     return g, {v: k for k, v in fresh.items()}
 
 
@@ -176,7 +349,6 @@ def translate(text: str, *, deterministic: bool = False, level: str = "low") -> 
         ``delta`` compiled into a successor table indexed by (state, one-hot label).
     """
     spot = require_spot()
-    buddy = _buddy()
     f, rename = _fresh_copy(text)
     opts = ["buchi", "sbacc", level]
     if deterministic:
@@ -187,39 +359,19 @@ def translate(text: str, *, deterministic: bool = False, level: str = "low") -> 
     aut = spot.translate(f, *opts, dict=spot.make_bdd_dict())
     if deterministic and not spot.is_deterministic(aut):
         raise FormulaError(f"Spot found no deterministic Büchi automaton for '{text}'")
-    props = tuple(rename.get(str(p), str(p)) for p in aut.ap())
-    bdict = aut.get_dict()
-    var = [bdict.varnum(p) for p in aut.ap()]
-    # Minterm of each column: "none of the props", then "exactly props[i]".
-    minterms = []
-    for col in range(len(props) + 1):
-        m = buddy.bddtrue
-        for i, v in enumerate(var):
-            m = m & (buddy.bdd_ithvar(v) if col == i + 1 else buddy.bdd_nithvar(v))
-        minterms.append(m)
-    succ: list[tuple[tuple[int, ...], ...]] = []
-    for s in range(aut.num_states()):
-        row: list[list[int]] = [[] for _ in minterms]
-        for e in aut.out(s):
-            for col, m in enumerate(minterms):
-                if (m & e.cond) != buddy.bddfalse and e.dst not in row[col]:
-                    row[col].append(e.dst)
-        succ.append(tuple(tuple(sorted(t)) for t in row))
+    var = _aut_vars(aut, rename)
+    props = tuple(var)
     accepting = frozenset(s for s in range(aut.num_states()) if aut.state_is_accepting(s))
     return Automaton(
         formula=text,
         props=props,
         initial=(aut.get_init_state_number(),),
         accepting=accepting,
-        succ=tuple(succ),
+        succ=_successor_table(aut, props, var),
     )
 
 
-def _letter(label: str | None, props: Sequence[str]) -> str:
-    """A one-hot letter as a Spot Boolean formula over ``props``."""
-    if not props:
-        return "1"
-    return " & ".join(p if p == label else f"!{p}" for p in props)
+# ------------------------------------------------------------------ judging words
 
 
 def accepts_lasso(formula: str, prefix: Sequence[str | None], loop: Sequence[str | None]) -> bool:
@@ -233,7 +385,7 @@ def accepts_lasso(formula: str, prefix: Sequence[str | None], loop: Sequence[str
     if not loop:
         raise ValueError("the loop of a lasso word must not be empty")
     f = _parse(formula)
-    props = sorted(str(p) for p in spot.atomic_prop_collect(f))
+    props = _ap_names(f)
     pre = "; ".join(_letter(x, props) for x in prefix)
     cyc = "; ".join(_letter(x, props) for x in loop)
     word = spot.parse_word((pre + "; " if pre else "") + f"cycle{{{cyc}}}")
@@ -248,28 +400,20 @@ def prefix_verdict(formula: str, labels: Sequence[str | None]) -> Verdict:
     otherwise. Labels are region names or ``None``.
     """
     spot = require_spot()
-    buddy = _buddy()
     f = _parse(formula)
-    props = sorted(str(p) for p in spot.atomic_prop_collect(f))
+    props = _ap_names(f)
     bdict = spot.make_bdd_dict()
     word = spot.make_twa_graph(bdict)
     var = {p: word.register_ap(p) for p in props}
-
-    def letter(label: str | None):  # type: ignore[no-untyped-def]
-        m = buddy.bddtrue
-        for p, v in var.items():
-            m = m & (buddy.bdd_ithvar(v) if p == label else buddy.bdd_nithvar(v))
-        return m
-
-    any_letter = letter(None)
+    any_letter = _minterm(var, None)
     for p in props:
-        any_letter = any_letter | letter(p)
+        any_letter = any_letter | _minterm(var, p)
     n = len(labels)
     word.set_buchi()
     word.new_states(n + 1)
     word.set_init_state(0)
     for i, lab in enumerate(labels):
-        word.new_edge(i, i + 1, letter(lab if lab in var else None))
+        word.new_edge(i, i + 1, _minterm(var, lab if lab in var else None))
     word.new_edge(n, n, any_letter, [0])
     pos = spot.translate(f, dict=bdict)
     neg = spot.translate(spot.formula_Not(f), dict=bdict)
@@ -282,73 +426,44 @@ def prefix_verdict(formula: str, labels: Sequence[str | None]) -> Verdict:
     return "pending"
 
 
-def satisfiable_on(formula: str, first: str | None, regions: Sequence[str]) -> bool:
+def _restricted_to_ts(
+    formula: str, first: str | None, regions: Sequence[str], *, any_first: bool
+) -> Any:
+    """``formula`` restricted to the traces ``first r1 r2 ...`` of Definition 2's system."""
+    spot = require_spot()
+    f = _parse(formula)
+    props = sorted(set(regions) | set(_ap_names(f)))
+    one_region = " | ".join(f"({_letter(r, props)})" for r in regions) or "0"
+    if any_first:
+        start = " | ".join(f"({_letter(r, props)})" for r in [None, *regions])
+    else:
+        start = _letter(first, props)
+    return spot.formula(f"({formula}) & ({start}) & X G({one_region})")
+
+
+def satisfiable_on(
+    formula: str, first: str | None, regions: Sequence[str], *, any_first: bool = False
+) -> bool:
     """Whether some trace ``first r1 r2 ...`` with every ``r_k`` in ``regions`` satisfies it.
 
     These are exactly the traces of Definition 2's transition system (the start label,
     then one region at a time), so this is the feasibility of a task judged by Spot alone.
+
+    Parameters
+    ----------
+    formula
+        LTL in Spot syntax.
+    first
+        The label of the start position (a region name or ``None``).
+    regions
+        The region names.
+    any_first
+        Let the first letter be any region or none (``first`` is then ignored): the
+        feasibility of a task whose start is not known, such as a service request's.
     """
     spot = require_spot()
-    f = _parse(formula)
-    props = sorted(set(regions) | {str(p) for p in spot.atomic_prop_collect(f)})
-    one_region = " | ".join(f"({_letter(r, props)})" for r in regions) or "0"
-    whole = f"({formula}) & ({_letter(first, props)}) & X G({one_region})"
+    whole = _restricted_to_ts(formula, first, regions, any_first=any_first)
     return not spot.translate(whole).is_empty()
-
-
-# ------------------------------------------------------------------ run verification
-# Helpers of mascot.verify (trajectory-level verification of a run, issue 6). Appended
-# here because this is the one module that imports Spot; they return plain data.
-
-from dataclasses import dataclass  # noqa: E402
-
-__all__ += [
-    "top_conjuncts",
-    "mp_class",
-    "recurrence_body",
-    "forbidden_by_safety",
-    "TraceMonitor",
-    "trace_monitor",
-]
-
-
-def _unshared(text: str):  # type: ignore[no-untyped-def]
-    """A parse of ``text`` of its own (errors as :func:`_parse`, which never shares one)."""
-    return _parse(text)
-
-
-def top_conjuncts(text: str) -> tuple[str, ...]:
-    """The top-level conjuncts of ``text`` in Spot syntax (``(text,)`` if it is no ``&``).
-
-    E.g. ``GF R3 & F(R2 & F R5)`` gives ``("F(R2 & FR5)", "GFR3")``; every part parses
-    back. Sorted by their text: Spot orders the operands of ``&`` by creation, which depends
-    on everything parsed before in the process.
-    """
-    spot = require_spot()
-    f = _unshared(text)
-    if f._is(spot.op_And):
-        return tuple(sorted(str(c) for c in f))
-    return (str(f),)
-
-
-def mp_class(text: str) -> str:
-    """Spot's Manna-Pnueli class of ``text``, as one letter.
-
-    ``"B"`` (bottom: safety and guarantee), ``"S"`` (safety), ``"G"`` (guarantee, i.e.
-    co-safe: every model has a good prefix), ``"O"`` (obligation), ``"R"`` (recurrence),
-    ``"P"`` (persistence) or ``"T"`` (top: reactivity).
-    """
-    spot = require_spot()
-    return str(spot.mp_class(_unshared(text)))
-
-
-def recurrence_body(text: str) -> str | None:
-    """``psi`` when ``text`` is ``G F psi`` (a recurrence conjunct), else ``None``."""
-    spot = require_spot()
-    f = _unshared(text)
-    if f._is(spot.op_G) and f[0]._is(spot.op_F):
-        return str(f[0][0])
-    return None
 
 
 def forbidden_by_safety(
@@ -367,26 +482,11 @@ def forbidden_by_safety(
     """
     spot = require_spot()
     buddy = _buddy()
-    f = _unshared(task)
-    props = sorted(set(regions) | {str(p) for p in spot.atomic_prop_collect(f)})
-    one_region = " | ".join(f"({_letter(r, props)})" for r in regions) or "0"
-    if any_first:
-        start = " | ".join(f"({_letter(r, props)})" for r in [None, *regions])
-    else:
-        start = _letter(first, props)
-    whole = spot.formula(f"({task}) & ({start}) & X G({one_region})")
+    whole = _restricted_to_ts(task, first, regions, any_first=any_first)
     aut = spot.translate(whole, dict=spot.make_bdd_dict())
     if aut.is_empty():
         return ()
-    bdict = aut.get_dict()
-    var = {str(p): bdict.varnum(p) for p in aut.ap()}
-
-    def minterm(region: str):  # type: ignore[no-untyped-def]
-        m = buddy.bddtrue
-        for p, v in var.items():
-            m = m & (buddy.bdd_ithvar(v) if p == region else buddy.bdd_nithvar(v))
-        return m
-
+    var = _aut_vars(aut)
     si = spot.scc_info(aut)
     init = aut.get_init_state_number()
     seen, stack = {init}, [init]
@@ -397,131 +497,63 @@ def forbidden_by_safety(
                 seen.add(e.dst)
                 stack.append(e.dst)
     edges = [e.cond for q in seen for e in aut.out(q) if si.is_useful_state(e.dst)]
-    return tuple(r for r in regions if not any((c & minterm(r)) != buddy.bddfalse for c in edges))
+    return tuple(
+        r for r in regions if not any((c & _minterm(var, r)) != buddy.bddfalse for c in edges)
+    )
+
+
+# ------------------------------------------------------------------ monitor tables
 
 
 @dataclass(frozen=True)
-class _Table:
-    """A Spot automaton compiled to one-hot columns, with its useful states."""
+class OneHotTable:
+    """An automaton compiled to one-hot columns, with its useful states (plain data).
+
+    Attributes
+    ----------
+    initial
+        The initial states.
+    succ
+        ``succ[q][c]``: the successors of ``q`` under column ``c``.
+    useful
+        States from which an accepting cycle is reachable.
+    """
 
     initial: frozenset[int]
     succ: tuple[tuple[frozenset[int], ...], ...]
     useful: frozenset[int]
 
-    def start(self) -> frozenset[int]:
-        return self.initial & self.useful
-
-    def step(self, states: frozenset[int], col: int) -> frozenset[int]:
-        out: set[int] = set()
-        for q in states:
-            out.update(self.succ[q][col])
-        return frozenset(out) & self.useful
-
-
-@dataclass(frozen=True)
-class TraceMonitor:
-    """Three-valued monitor of an LTL formula on finite one-hot traces.
-
-    The incremental form of :func:`prefix_verdict` (runtime verification of LTL, the
-    finite-trace semantics of Bauer, Leucker and Schallhart): Spot translates ``phi`` and
-    ``!phi``, each restricted to one-hot letters (at most one region proposition true,
-    Section III-A); a prefix is *violated* when no useful state of ``phi``'s automaton is
-    reached (no continuation satisfies), *satisfied* when none of ``!phi``'s is, and
-    *pending* otherwise. Each letter costs one table step, so a verdict after every
-    letter of a trace costs one pass. Build it with :func:`trace_monitor`.
-
-    Attributes
-    ----------
-    formula
-        The formula.
-    props
-        Its propositions; column ``i + 1`` is "only ``props[i]``", column 0 "none".
-    """
-
-    formula: str
-    props: tuple[str, ...]
-    pos: _Table
-    neg: _Table
-
-    def column(self, label: str | None) -> int:
-        """The column of a label (a region the formula does not mention reads as none)."""
-        try:
-            return self.props.index(label) + 1 if label is not None else 0
-        except ValueError:
-            return 0
-
-    def verdicts(self, labels: Sequence[str | None]) -> list[Verdict]:
-        """The verdict after each prefix ``labels[:k + 1]``, ``k = 0 .. len(labels) - 1``."""
-        p, n = self.pos.start(), self.neg.start()
-        out: list[Verdict] = []
-        for lab in labels:
-            c = self.column(lab)
-            p, n = self.pos.step(p, c), self.neg.step(n, c)
-            out.append("satisfied" if not n else "violated" if not p else "pending")
-        return out
-
-    def verdict(self, labels: Sequence[str | None]) -> Verdict:
-        """The verdict of the whole finite trace (that of :func:`prefix_verdict`)."""
-        if not labels:
-            p, n = self.pos.start(), self.neg.start()
-            return "satisfied" if not n else "violated" if not p else "pending"
-        return self.verdicts(labels)[-1]
-
-    def first(self, labels: Sequence[str | None], verdict: Verdict, start: int = 0) -> int | None:
-        """Smallest ``k >= start`` with ``labels[start:k + 1]`` judged ``verdict``, or ``None``.
-
-        The segment starts afresh at ``start`` (the monitor reads ``labels[start]`` first).
-        """
-        p, n = self.pos.start(), self.neg.start()
-        for k in range(start, len(labels)):
-            c = self.column(labels[k])
-            p, n = self.pos.step(p, c), self.neg.step(n, c)
-            v: Verdict = "satisfied" if not n else "violated" if not p else "pending"
-            if v == verdict:
-                return k
-            if v != "pending":
-                return None  # satisfied and violated are final
-        return None
-
 
 def _one_hot_constraint(props: Sequence[str]) -> str:
-    pairs = [f"!({a} & {b})" for a, b in itertools.combinations(props, 2)]
+    pairs = [f"!({_atom(a)} & {_atom(b)})" for a, b in itertools.combinations(props, 2)]
     return f"G({' & '.join(pairs)})" if pairs else "1"
 
 
-def _table(formula, props: Sequence[str]) -> _Table:  # type: ignore[no-untyped-def]
+def _monitor_table(formula: Any, props: Sequence[str]) -> OneHotTable:
     spot = require_spot()
-    buddy = _buddy()
     aut = spot.translate(formula, "sbacc", dict=spot.make_bdd_dict())
-    bdict = aut.get_dict()
-    var = {str(p): bdict.varnum(p) for p in aut.ap()}
-    minterms = []
-    for col in range(len(props) + 1):
-        m = buddy.bddtrue
-        for p, v in var.items():
-            on = col > 0 and props[col - 1] == p
-            m = m & (buddy.bdd_ithvar(v) if on else buddy.bdd_nithvar(v))
-        minterms.append(m)
-    succ = []
-    for s in range(aut.num_states()):
-        row: list[set[int]] = [set() for _ in minterms]
-        for e in aut.out(s):
-            for col, m in enumerate(minterms):
-                if (m & e.cond) != buddy.bddfalse:
-                    row[col].add(e.dst)
-        succ.append(tuple(frozenset(r) for r in row))
+    succ = _successor_table(aut, props, _aut_vars(aut))
     si = spot.scc_info(aut)
     useful = frozenset(s for s in range(aut.num_states()) if si.is_useful_state(s))
-    return _Table(frozenset({aut.get_init_state_number()}), tuple(succ), useful)
+    return OneHotTable(
+        frozenset({aut.get_init_state_number()}),
+        tuple(tuple(frozenset(t) for t in row) for row in succ),
+        useful,
+    )
 
 
-@functools.lru_cache(maxsize=512)
-def trace_monitor(formula: str) -> TraceMonitor:
-    """The :class:`TraceMonitor` of ``formula`` (cached per formula text)."""
+def one_hot_tables(formula: str) -> tuple[tuple[str, ...], OneHotTable, OneHotTable]:
+    """The propositions of ``formula`` and the tables of ``phi`` and ``!phi`` on one-hot words.
+
+    Each of ``phi`` and ``!phi`` is conjoined with "at most one proposition at a time"
+    (Section III-A) and translated; the columns follow the returned propositions (column 0
+    none, column ``i + 1`` only ``props[i]``). :mod:`mascot.verify.trace_monitor` builds
+    its three-valued monitor from them.
+    """
     spot = require_spot()
-    f = _unshared(formula)
-    props = tuple(sorted(str(p) for p in spot.atomic_prop_collect(f)))
+    f = _parse(formula)
+    props = tuple(_ap_names(f))
     one_hot = _one_hot_constraint(props)
-    pos = _table(spot.formula(f"({f}) & {one_hot}"), props)
-    neg = _table(spot.formula(f"!({f}) & {one_hot}"), props)
-    return TraceMonitor(formula=formula, props=props, pos=pos, neg=neg)
+    pos = _monitor_table(spot.formula(f"({f}) & {one_hot}"), props)
+    neg = _monitor_table(spot.formula(f"!({f}) & {one_hot}"), props)
+    return props, pos, neg

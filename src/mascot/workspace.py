@@ -2,16 +2,24 @@
 
 Each region ``pi_l = B(c_l, r_l)`` carries the atomic proposition named after it (``R0``,
 ``R1``, ...), so a position is labelled by at most one proposition (Eq. (2)).
+
+A :class:`Workspace` is valid by construction: making one checks, once, the conditions
+Section IV-A1 and the navigation functions of [24] assume (finite geometry, at least one
+region, unique names, every region strictly inside ``pi_B``, pairwise disjoint), and
+raises :class:`~mascot.errors.WorkspaceError` otherwise. Nothing downstream checks again.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Region", "Workspace"]
+from .errors import WorkspaceError
+
+__all__ = ["Region", "Workspace", "validate_geometry"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +57,7 @@ class Workspace:
     _by_name: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        validate_geometry(self.center, self.radius, self.regions)
         c = np.array([r.center for r in self.regions], dtype=float).reshape(-1, 2)
         rr = np.array([r.radius for r in self.regions], dtype=float)
         c.flags.writeable = False
@@ -95,3 +104,73 @@ class Workspace:
     def distances_from(self, p: Sequence[float]) -> np.ndarray:
         """Distances from the point ``p`` to every region centre."""
         return np.sqrt(np.sum((self.centers - np.asarray(p, dtype=float)) ** 2, axis=1))
+
+
+def _finite(x: object) -> bool:
+    return isinstance(x, int | float | np.floating | np.integer) and math.isfinite(float(x))
+
+
+def validate_geometry(center: Sequence[float], radius: float, regions: Sequence[Region]) -> None:
+    """Check the valid workspace of Section IV-A1 and [24]; raise on the first violation.
+
+    ``pi_m subset pi_B`` is read strictly (``||c_m - c_B|| + r_m < r_B``) and
+    ``pi_m cap pi_n = {}`` as "the closed disks do not touch" (``||c_m - c_n|| > r_m + r_n``),
+    so that ``beta > 0`` holds near every region boundary that is not an obstacle.
+    The checks run in the order a reader of the file meets them: the bounding disk, then
+    each region (finite, radius > 0, unique name, inside), then the pairs.
+
+    Parameters
+    ----------
+    center
+        ``c_B``, two finite coordinates.
+    radius
+        ``r_B``, finite and > 0.
+    regions
+        The regions ``pi_1 .. pi_M`` (at least one).
+
+    Raises
+    ------
+    WorkspaceError
+        Naming the field (``workspace.radius``, ``regions[3] (R3)``, ``regions``) and the
+        reason.
+    """
+    if not (_finite(radius) and float(radius) > 0):
+        raise WorkspaceError("workspace.radius", f"must be finite and > 0, got {radius}")
+    if len(center) != 2 or not all(_finite(x) for x in center):
+        raise WorkspaceError("workspace.center", f"must be two finite numbers, got {center}")
+    if not regions:
+        raise WorkspaceError("regions", "at least one region is required")
+    cbx, cby, rb = float(center[0]), float(center[1]), float(radius)
+    seen: dict[str, int] = {}
+    for i, r in enumerate(regions):
+        where = f"regions[{i}] ({r.name})"
+        if len(r.center) != 2 or not all(_finite(x) for x in r.center) or not _finite(r.radius):
+            raise WorkspaceError(where, "centre and radius must be finite")
+        if not float(r.radius) > 0:
+            raise WorkspaceError(where, f"radius must be > 0, got {r.radius}")
+        if r.name in seen:
+            raise WorkspaceError(where, f"duplicate region name (also regions[{seen[r.name]}])")
+        seen[r.name] = i
+        reach = math.hypot(float(r.center[0]) - cbx, float(r.center[1]) - cby) + float(r.radius)
+        if reach >= rb:
+            raise WorkspaceError(
+                where,
+                f"not strictly inside the workspace disk (|c - c_B| + r = {reach:.6g} >= "
+                f"r_B = {rb:.6g}); [24] requires pi_m inside pi_B",
+            )
+    m = len(regions)
+    if m > 1:
+        c = np.array([r.center for r in regions], dtype=float)
+        rr = np.array([r.radius for r in regions], dtype=float)
+        d = np.sqrt(np.sum((c[:, None, :] - c[None, :, :]) ** 2, axis=2))
+        gap = d - (rr[:, None] + rr[None, :])
+        gap[np.diag_indices(m)] = np.inf
+        ii, jj = np.nonzero(gap <= 0)
+        if ii.size:
+            a, b = int(ii[0]), int(jj[0])
+            raise WorkspaceError(
+                "regions",
+                f"regions {regions[a].name} and {regions[b].name} overlap or touch (centre "
+                f"distance {d[a, b]:.6g} <= r_a + r_b = {rr[a] + rr[b]:.6g}); [24] requires "
+                "disjoint regions",
+            )

@@ -3,7 +3,8 @@
 One module per concept; the public names are re-exported here:
 
 * :mod:`~mascot.control.navigation`: navigation functions, Eq. (10)-(12), the law (11),
-  Lemma 1, the validity check of [24] and the rule for k;
+  Lemma 1;
+* :mod:`~mascot.control.k_rule`: the rule for ``k = "auto"`` (spurious minima of Eq. (10));
 * :mod:`~mascot.control.formation`: prescribed-performance formation control,
   Eq. (3)-(6), (13), (14);
 * :mod:`~mascot.control.integrate`: the follower's closed loop over one control period,
@@ -36,22 +37,14 @@ from .hybrid import (
     transition,
 )
 from .integrate import FollowerStep, integrate_follower
-from .navigation import (
-    K_LADDER,
-    NavigationField,
-    avoid_set,
-    check_workspace,
-    choose_k,
-    nav_velocity,
-    spurious_minima,
-)
+from .k_rule import K_LADDER, choose_k, spurious_minima
+from .navigation import NavigationField, avoid_set, nav_velocity
 from .safety import SafetyFilter, inflate_for_follower
 
 __all__ = [
     "NavigationField",
     "avoid_set",
     "nav_velocity",
-    "check_workspace",
     "choose_k",
     "spurious_minima",
     "K_LADDER",

@@ -25,6 +25,7 @@ from .. import spot_adapter as sa
 from .context import RunContext
 from .report import CheckResult, Violation, status_of
 from .trace import runs_of
+from .trace_monitor import trace_monitor
 
 __all__ = ["check_local_task", "recurrence_count", "region_intrusions", "forbidden_regions"]
 
@@ -56,7 +57,7 @@ def recurrence_count(labels: Sequence[str | None], times: Sequence[float], psi: 
     list of float
         The time of each completion (its length is the count).
     """
-    mon = sa.trace_monitor(f"F({psi})")
+    mon = trace_monitor(f"F({psi})")
     out: list[float] = []
     s = 0
     while s < len(labels):
@@ -178,7 +179,7 @@ def check_local_task(ctx: RunContext, agent: str) -> CheckResult:
     conj_verdicts: dict[str, str] = {}
     recurrences: dict[str, int] = {}
     for part in sa.top_conjuncts(task):
-        mon = sa.trace_monitor(part)
+        mon = trace_monitor(part)
         v = mon.verdict(labels)
         conj_verdicts[part] = v
         body = sa.recurrence_body(part)
@@ -223,7 +224,7 @@ def check_local_task(ctx: RunContext, agent: str) -> CheckResult:
     data["recurrence_counts"] = recurrences
 
     if verdict == "violated":
-        k = sa.trace_monitor(task).first(labels, "violated")
+        k = trace_monitor(task).first(labels, "violated")
         k = len(labels) - 1 if k is None else k
         bad = [p for p, v in conj_verdicts.items() if v == "violated"]
         what = f"entering {labels[k]}" if k > 0 else f"starting in {labels[0]}"

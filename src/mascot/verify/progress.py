@@ -11,8 +11,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .. import spot_adapter as sa
 from .trace import RegionTrace
+from .trace_monitor import trace_monitor
 
 __all__ = ["TaskProgress", "task_progress", "distinct_times"]
 
@@ -48,7 +48,7 @@ class TaskProgress:
     def verdict_at(self, t: float, eps: float = 1e-9) -> str:
         """The verdict of the segment cut at ``t`` (letters up to ``t`` included)."""
         k = sum(1 for x in self.times if x <= t + eps)
-        return sa.trace_monitor(self.task).verdict(list(self.labels[: max(k, 1)]))
+        return trace_monitor(self.task).verdict(list(self.labels[: max(k, 1)]))
 
     def word(self) -> str:
         """The segment as text (``-`` for no region)."""
@@ -64,7 +64,7 @@ def task_progress(trace: RegionTrace, task: str, t0: float, *, eps: float = 1e-9
     trajectory ``p_i([t_0, t_f])`` satisfies it.
     """
     labels, times = trace.segment(t0, eps=eps)
-    vs = sa.trace_monitor(task).verdicts(labels)
+    vs = trace_monitor(task).verdicts(labels)
     met = next((times[k] for k, v in enumerate(vs) if v == "satisfied"), None)
     bad = next((times[k] for k, v in enumerate(vs) if v == "violated"), None)
     return TaskProgress(

@@ -1,0 +1,351 @@
+"""The rule for ``k = "auto"``: the "sufficiently large k" of Section IV-A1, measured.
+
+Eq. (10) is a navigation function (one minimum, at the goal) only for k large enough
+([24], Section IV-A1). The analytic bounds of [24] are valid but orders of magnitude
+larger than needed, so :func:`choose_k` searches the actual layout instead: for every goal
+(and start) the field of Eq. (10) is searched for spurious minima
+(:func:`spurious_minima`) along a ladder of k values (:data:`K_LADDER`).
+
+Everything here is pure and deterministic: no clock, no globals, no randomness.
+
+References
+----------
+Paper Section IV-A1, Eq. (10); E. Rimon and D. E. Koditschek, "Exact robot navigation
+using artificial potential functions", IEEE T-RA 8(5), 1992 (the paper's [24]);
+docs/control.md.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..workspace import Workspace
+from .navigation import NavigationField, _w_jac_batch, avoid_set
+
+__all__ = ["choose_k", "spurious_minima", "K_LADDER"]
+
+#: Candidate values of k tried, in order, by :func:`choose_k`.
+K_LADDER: tuple[float, ...] = (
+    2.0,
+    3.0,
+    4.0,
+    5.0,
+    6.0,
+    8.0,
+    10.0,
+    12.0,
+    16.0,
+    20.0,
+    24.0,
+    32.0,
+    48.0,
+    64.0,
+    96.0,
+    128.0,
+    192.0,
+    256.0,
+    384.0,
+    512.0,
+)
+
+
+_NEWTON_ITERS = 40
+_NEWTON_TRUST = 0.8
+
+# Phi = (1 + exp(psi))^(-1/k) with psi = log(beta) - k log(gamma), so Phi is a decreasing
+# function of psi and the local minima of Phi on the free space are exactly the local maxima
+# of psi (psi -> -inf on the boundary of the free space, +inf at the goal centre).
+# grad psi = -(k / gamma) w, so the critical points are the zeros of w as well.
+
+
+@dataclass(frozen=True)
+class _Samples:
+    """Sample points of a workspace for the search of spurious minima.
+
+    Polar rings around every region (radial offsets geometric from 1e-5 r_B, so narrow
+    channels between a region and the boundary or another region are resolved) and a
+    Cartesian grid of the workspace disk. ``log_all`` is ``log beta_B + sum_j log|beta_j|``
+    at every point; ``inside`` the region containing the point (-1 for none, -2 outside
+    pi_B).
+    """
+
+    polar: np.ndarray  # (M, R, A, 2)
+    grid: np.ndarray  # (G, G, 2)
+    log_polar: np.ndarray  # (M, R, A)
+    log_grid: np.ndarray  # (G, G)
+    in_polar: np.ndarray
+    in_grid: np.ndarray
+
+
+def _samples(ws: Workspace, rings: int = 32, angles: int = 96, grid: int = 160) -> _Samples:
+    c, r = ws.centers, ws.radii
+    rb = float(ws.radius)
+    cb = np.asarray(ws.center, dtype=float)
+    off = np.geomspace(1e-5 * rb, 0.4 * rb, rings)
+    th = np.linspace(0.0, 2 * np.pi, angles, endpoint=False)
+    rad = r[:, None] + off[None, :]  # (M, R)
+    polar = (
+        c[:, None, None, :]
+        + rad[:, :, None, None] * np.stack([np.cos(th), np.sin(th)], axis=1)[None, None, :, :]
+    )
+    xs = np.linspace(cb[0] - rb, cb[0] + rb, grid)
+    ys = np.linspace(cb[1] - rb, cb[1] + rb, grid)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    cart = np.stack([gx, gy], axis=2)
+
+    def logs(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        flat = pts.reshape(-1, 2)
+        out = np.empty(flat.shape[0])
+        ins = np.full(flat.shape[0], -1, dtype=int)
+        for a in range(0, flat.shape[0], 8192):
+            q = flat[a : a + 8192]
+            bb = rb * rb - np.sum((q - cb) ** 2, axis=1)
+            dd = np.sum((q[:, None, :] - c[None, :, :]) ** 2, axis=2) - (r * r)[None, :]
+            with np.errstate(divide="ignore"):
+                out[a : a + 8192] = np.log(np.abs(bb)) + np.sum(np.log(np.abs(dd)), axis=1)
+            neg = dd <= 0
+            blk = np.where(neg.any(axis=1), np.argmax(neg, axis=1), -1)
+            blk[bb <= 0] = -2
+            ins[a : a + 8192] = blk
+        return out.reshape(pts.shape[:-1]), ins.reshape(pts.shape[:-1])
+
+    lp, ip = logs(polar)
+    lg, ig = logs(cart)
+    return _Samples(polar, cart, lp, lg, ip, ig)
+
+
+def _local_max_mask(psi: np.ndarray, periodic_last: bool) -> np.ndarray:
+    """Points not lower than any of their (up to) 8 neighbours; -inf marks non-free points."""
+    pad = np.pad(psi, [(0, 0)] * (psi.ndim - 2) + [(1, 1), (0, 0)], constant_values=-np.inf)
+    if periodic_last:
+        pad = np.concatenate([pad[..., -1:], pad, pad[..., :1]], axis=-1)
+    else:
+        pad = np.pad(pad, [(0, 0)] * (psi.ndim - 1) + [(1, 1)], constant_values=-np.inf)
+    n0, n1 = psi.shape[-2], psi.shape[-1]
+    ok = np.isfinite(psi)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == 0 and dj == 0:
+                continue
+            nb = pad[..., 1 + di : 1 + di + n0, 1 + dj : 1 + dj + n1]
+            ok &= psi >= nb
+    return ok
+
+
+def _newton_critical(field: NavigationField, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Newton's method on ``w = 0`` from the rows of ``x``, with a backtracking line search on
+    ``||w||`` and a trust region of ``0.8 * clearance``; returns points and a converged mask."""
+    x = x.copy()
+    size = 2.0 * np.sqrt(np.sum((x - field._cg) ** 2, axis=1))
+    wx, _, cl = _w_jac_batch(field, x, jacobian=False)
+    nw = np.linalg.norm(wx, axis=1)
+    conv = (cl > 0) & np.isfinite(nw) & (nw <= 1e-8 * (1 + size))
+    active = (cl > 0) & np.isfinite(nw) & ~conv
+    for _ in range(_NEWTON_ITERS):
+        idx = np.nonzero(active)[0]
+        if idx.size == 0:
+            break
+        xa = x[idx]
+        wa, ja, ca = _w_jac_batch(field, xa)
+        na = np.linalg.norm(wa, axis=1)
+        det = ja[:, 0, 0] * ja[:, 1, 1] - ja[:, 0, 1] * ja[:, 1, 0]
+        good = np.isfinite(det) & (det != 0)
+        sd = np.where(good, det, 1.0)
+        step = -np.stack(
+            [
+                (ja[:, 1, 1] * wa[:, 0] - ja[:, 0, 1] * wa[:, 1]) / sd,
+                (-ja[:, 1, 0] * wa[:, 0] + ja[:, 0, 0] * wa[:, 1]) / sd,
+            ],
+            axis=1,
+        )
+        ln = np.linalg.norm(step, axis=1)
+        cap = _NEWTON_TRUST * ca
+        alpha = np.where(ln > cap, cap / np.where(ln > 0, ln, 1.0), 1.0)
+        pending = good.copy()
+        for _ in range(10):
+            if not pending.any():
+                break
+            pi = np.nonzero(pending)[0]
+            trial = xa[pi] + step[pi] * alpha[pi, None]
+            tw, _, tcl = _w_jac_batch(field, trial, jacobian=False)
+            tn = np.linalg.norm(tw, axis=1)
+            ok = (tcl > 0) & np.isfinite(tn) & (tn <= (1 - 1e-4 * alpha[pi]) * na[pi])
+            acc = pi[ok]
+            xa[acc] = trial[ok]
+            na[acc] = tn[ok]
+            pending[acc] = False
+            alpha[pi[~ok]] *= 0.5
+        x[idx] = xa
+        moved = good & ~pending
+        now_conv = moved & (na <= 1e-8 * (1 + size[idx]))
+        conv[idx[now_conv]] = True
+        active[idx[~moved | now_conv]] = False
+    return x, conv
+
+
+def _flow_reaches_goal(field: NavigationField, x: np.ndarray, steps: int = 4000) -> np.ndarray:
+    """Follow the direction field (the law (11)) from the rows of ``x``; True where it
+    reaches the goal disk. Steps are ``min(0.01 r_B, clearance / 2, distance to goal)``."""
+    x = x.copy()
+    cg = field._cg
+    rg = float(field.workspace.radii[field.goal])
+    rb = float(field.workspace.radius)
+    done = np.sum((x - cg) ** 2, axis=1) <= rg * rg
+    # a deterministic nudge off any stable manifold of a saddle, well inside the free space
+    _, _, cl0 = _w_jac_batch(field, x, jacobian=False)
+    x = x + (0.1 * np.minimum(np.maximum(cl0, 0.0), 1e-3 * rb))[:, None] * np.array([0.6, 0.8])
+    for _ in range(steps):
+        act = ~done
+        if not act.any():
+            break
+        w, _, cl = _w_jac_batch(field, x[act], jacobian=False)
+        n = np.linalg.norm(w, axis=1)
+        dist = np.sqrt(np.sum((x[act] - cg) ** 2, axis=1))
+        h = np.minimum(np.minimum(0.01 * rb, 0.5 * np.maximum(cl, 0.0)), dist)
+        d = -w / np.where(n > 0, n, 1.0)[:, None]
+        x[act] = x[act] + h[:, None] * d
+        done[act] = np.sum((x[act] - cg) ** 2, axis=1) <= rg * rg
+    return done
+
+
+def _spurious_minima(
+    field: NavigationField, smp: _Samples, *, first_only: bool = False
+) -> np.ndarray:
+    ws = field.workspace
+    g = field.goal
+    keep = set(field.avoid)
+    m = len(ws.regions)
+    missing = [j for j in range(m) if j != g and j not in keep]
+    cg = field._cg
+    rg = float(ws.radii[g])
+    found = []
+    for pts, logs, ins, periodic in (
+        (smp.polar, smp.log_polar, smp.in_polar, True),
+        (smp.grid, smp.log_grid, smp.in_grid, False),
+    ):
+        gam = np.sum((pts - cg) ** 2, axis=-1)
+        with np.errstate(divide="ignore"):
+            psi = logs - np.log(np.abs(gam - rg * rg)) - field.k * np.log(gam)
+            for j in missing:
+                psi = psi - np.log(
+                    np.abs(np.sum((pts - ws.centers[j]) ** 2, axis=-1) - ws.radii[j] ** 2)
+                )
+        free = (ins == -1) | (ins == g)
+        for j in missing:
+            free |= ins == j
+        psi = np.where(free & np.isfinite(psi), psi, -np.inf)
+        mask = _local_max_mask(psi, periodic) & (gam > rg * rg)
+        if periodic:  # the first and last ring lack a full neighbourhood
+            mask[:, 0, :] = False
+            mask[:, -1, :] = False
+        if mask.any():
+            found.append(pts[mask])
+    if not found:
+        return np.zeros((0, 2))
+    cand = np.concatenate(found)
+    x, conv = _newton_critical(field, cand)
+    _, jx, _ = _w_jac_batch(field, x)
+    eig = np.linalg.eigvalsh(0.5 * (jx + np.transpose(jx, (0, 2, 1))))
+    in_goal = np.sum((x - cg) ** 2, axis=1) <= rg * rg
+    minimum = conv & ~in_goal & (eig[:, 0] > 0)
+    unresolved = ~conv & ~in_goal
+    if first_only and minimum.any():
+        return x[minimum][:1]
+    if unresolved.any():  # settle the rest operationally: does the law (11) escape?
+        trapped = ~_flow_reaches_goal(field, cand[unresolved])
+        unresolved[np.nonzero(unresolved)[0][~trapped]] = False
+    pts = x[minimum | unresolved]
+    if pts.shape[0] > 1:  # merge duplicates
+        uniq: list[np.ndarray] = []
+        for q in pts:
+            if all(np.linalg.norm(q - u) > 1e-6 * ws.radius for u in uniq):
+                uniq.append(q)
+        pts = np.array(uniq)
+    return pts
+
+
+def spurious_minima(field: NavigationField) -> np.ndarray:
+    """Local minima of ``Phi`` other than the goal, as found by a sampled search.
+
+    ``Phi = (1 + e^psi)^(-1/k)`` with ``psi = log beta - k log gamma``, so the minima of
+    ``Phi`` are the maxima of the well-conditioned ``psi``. Candidates are the discrete local
+    maxima of ``psi`` on polar rings around every region (radial offsets from ``1e-5 r_B``,
+    which resolves narrow channels) and on a 160 x 160 grid of ``pi_B``; each is refined by
+    Newton's method on ``w = 0`` and kept unless it converges to a saddle (a negative
+    eigenvalue of ``Dw``, which is proportional to ``Hess Phi`` there) or into the goal disk.
+
+    Parameters
+    ----------
+    field
+        The navigation field.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n, 2)``: the spurious minima (or unresolved candidates) found; empty when
+        the field behaves as a navigation function on the samples.
+    """
+    return _spurious_minima(field, _samples(field.workspace))
+
+
+def choose_k(
+    workspace: Workspace,
+    *,
+    ladder: Sequence[float] = K_LADDER,
+    all_starts: bool | None = None,
+) -> float:
+    """The rule for ``k = "auto"``: the smallest k in ``ladder`` without spurious minima,
+    one rung up.
+
+    For every goal region ``g`` (and, when ``all_starts``, every start region ``s`` left out
+    of ``beta``) the field of Eq. (10) is searched for spurious minima
+    (:func:`spurious_minima`). ``k_0`` is the smallest ladder value for which none is found;
+    the result is the next ladder value (a margin: the minima of [24] turn into saddles as k
+    grows, and one rung more keeps the saddles away from degeneracy). This is the
+    "sufficiently large k" of Section IV-A1 measured on the actual layout; the analytic
+    bounds of [24] are valid but orders of magnitude larger.
+
+    Parameters
+    ----------
+    workspace
+        The workspace (valid by construction).
+    ladder
+        Candidate values, increasing.
+    all_starts
+        Also check every ``(goal, start)`` pair. Default: when there are at most 12 regions.
+
+    Returns
+    -------
+    float
+        The chosen k.
+
+    Raises
+    ------
+    ValueError
+        If no value in ``ladder`` (but the last) passes.
+    """
+    m = len(workspace.regions)
+    if all_starts is None:
+        all_starts = m <= 12
+    smp = _samples(workspace)
+    ks = [float(k) for k in ladder]
+    pairs = [
+        (g, s)
+        for g in range(m)
+        for s in ([None, *[j for j in range(m) if j != g]] if all_starts else [None])
+    ]
+    for i, k in enumerate(ks[:-1]):
+        for n, (g, s) in enumerate(pairs):
+            f = NavigationField(workspace, g, avoid_set(workspace, g, s), k)
+            if _spurious_minima(f, smp, first_only=True).size:
+                pairs.insert(0, pairs.pop(n))  # the hardest case first at the next k
+                break
+        else:
+            return ks[i + 1]
+    raise ValueError(
+        f"no k in {tuple(ks[:-1])} gives a field without spurious minima on this layout: "
+        "pass a larger k explicitly or give the regions more room"
+    )
