@@ -19,6 +19,15 @@ __all__ = [
 ]
 
 
+_MAX_PART = 2000
+
+
+def _one_line(text: str) -> str:
+    """``text`` on one line (line breaks become spaces), cut to a readable length."""
+    flat = " ".join(text.splitlines())
+    return flat if len(flat) <= _MAX_PART else flat[: _MAX_PART - 3] + "..."
+
+
 class MascotError(Exception):
     """Root of every error mascot raises on purpose."""
 
@@ -38,11 +47,11 @@ class ScenarioError(MascotError, ValueError):
     """
 
     def __init__(self, path: str, field: str, reason: str) -> None:
-        self.path = str(path)
-        self.field = field
-        self.reason = reason
-        where = f"{self.path}: {field}: " if field else f"{self.path}: "
-        super().__init__(where + reason)
+        self.path = _one_line(str(path))
+        self.field = _one_line(field)
+        self.reason = _one_line(reason)
+        where = f"{self.path}: {self.field}: " if field else f"{self.path}: "
+        super().__init__(where + self.reason)
 
 
 class WorkspaceError(MascotError, ValueError):

@@ -117,6 +117,7 @@ MAX_SPEED = 100.0
 # Names Spot reads as operators or constants, which a region (a proposition) cannot take.
 _RESERVED = {"G", "F", "X", "U", "R", "W", "M", "V", "true", "false", "xor", "TRUE", "FALSE"}
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_OPERATORS_ONLY = re.compile(r"^[FGXUWRM]+$")
 _ID = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 
 # A chain of more than MAX_KEY_PARTS dot-separated key parts (bare or quoted), anywhere.
@@ -178,11 +179,10 @@ class RegionSpec(_Model):
                 f"{v!r} cannot be a proposition: use letters, digits and '_' (not starting "
                 "with a digit) and none of Spot's operator names"
             )
-        from . import spot_adapter  # noqa: PLC0415  (Spot only once the file is valid TOML)
-
-        if not spot_adapter.parses_alone(v):
+        if _OPERATORS_ONLY.match(v):
             raise ValueError(
-                f"{v!r} cannot be a proposition: Spot reads it as operators without operand"
+                f"{v!r} cannot be a proposition: made of operator letters only, so Spot reads "
+                "it as operators next to an operand (GF R1 is G F R1)"
             )
         return v
 
@@ -482,7 +482,7 @@ def parse_scenario(data: Mapping[str, Any], *, source: str = "<scenario>") -> Sc
     try:
         sc = Scenario.model_validate({**data, "source": source})
     except ValidationError as err:
-        e = err.errors()[0]
+        e = _first_error(err.errors())
         raise ScenarioError(source, _loc(e["loc"], data), _pydantic_reason(e)) from None
     except RecursionError:
         raise ScenarioError(source, "", "nested too deeply") from None
@@ -510,8 +510,18 @@ def _check_sizes(data: Mapping[str, Any], source: str) -> None:
         )
 
 
-_BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
-_KEYS = {"greater_than": "gt", "greater_than_equal": "ge", "less_than": "lt", "less_than_equal": "le"}
+_BOUNDS = {
+    "greater_than": ">",
+    "greater_than_equal": ">=",
+    "less_than": "<",
+    "less_than_equal": "<=",
+}
+_KEYS = {
+    "greater_than": "gt",
+    "greater_than_equal": "ge",
+    "less_than": "lt",
+    "less_than_equal": "le",
+}
 _TYPES = {
     "float_type": "a number",
     "bool_type": "true or false",
@@ -530,6 +540,21 @@ def _show(value: Any) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
+def _is_union_tag(part: Any) -> bool:
+    return isinstance(part, str) and ("[" in part or "-" in part or part == "TriggerAt")
+
+
+def _first_error(errors: Sequence[Any]) -> Any:
+    """The error to report: the first, or, when it is one member of a union (``trigger``,
+    ``k``), the member that got furthest into the value (``{ at = nan }`` is about ``at``)."""
+    first = errors[0]
+    loc = tuple(first["loc"])
+    if not loc or not _is_union_tag(loc[-1]):
+        return first
+    same = [e for e in errors if tuple(e["loc"])[: len(loc) - 1] == loc[:-1]]
+    return max(same, key=lambda e: len(e["loc"]))  # max keeps the first of equals
+
+
 def _pydantic_reason(e: Mapping[str, Any]) -> str:
     kind = e.get("type", "")
     ctx = e.get("ctx") or {}
@@ -541,6 +566,12 @@ def _pydantic_reason(e: Mapping[str, Any]) -> str:
         bound = ctx[_KEYS[kind]]
         shown = f"{bound:g}" if isinstance(bound, float) else str(bound)
         return f"must be {_BOUNDS[kind]} {shown}, got {_show(e.get('input'))}"
+    if kind == "string_too_short":
+        return "must not be empty"
+    if kind == "string_too_long":
+        return f"longer than {ctx.get('max_length')} characters"
+    if kind == "too_long":
+        return f"more than {ctx.get('max_length')} items"
     if kind == "finite_number":
         return f"must be a finite number, got {_show(e.get('input'))}"
     if kind in _TYPES:

@@ -25,7 +25,6 @@ __all__ = [
     "check_formula",
     "formula_props",
     "quote_props",
-    "parses_alone",
     "uses_next",
     "is_cosafe",
     "translate",
@@ -122,25 +121,6 @@ def _needs_quotes(name: str) -> bool:
     except SyntaxError:
         return True
     return not (f.is_literal() and f._is(spot.op_ap) and f.ap_name() == name)
-
-
-def parses_alone(name: str) -> bool:
-    """True when Spot parses the bare identifier ``name`` as a formula at all.
-
-    ``GF`` or ``FGX`` do not (operators without an operand); such a name cannot be a
-    region, as quoting it would change how tasks that use those operators read.
-
-    Parameters
-    ----------
-    name
-        An identifier.
-    """
-    spot = require_spot()
-    try:
-        spot.formula(name)
-    except SyntaxError:
-        return False
-    return True
 
 
 def _atom(name: str) -> str:
