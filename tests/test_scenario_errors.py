@@ -666,8 +666,8 @@ def test_not_utf8(tmp_path, capsys):
         ("x = " + "[" * 100_000, "TOML nested too deeply"),
         ("x = " + "{a = " * 20_000, "TOML nested too deeply"),
         ("x = " + "9" * 4301, "TOML value cannot be read: "),
-        ("a" + ".a" * 50_000 + " = 1", "line 1: a dotted key of more than 4 parts"),
-        ('[a."b".c.d.e]\nx = 1', "line 1: a dotted key of more than 4 parts"),
+        ("a" + ".a" * 50_000 + " = 1", "line 1: a dotted key of more than 8 parts"),
+        ('x = 1\n[a."b".c.d.e.f.g.h.i]\nx = 1', "line 2: a dotted key of more than 8 parts"),
     ],
     ids=["brackets", "braces", "huge int", "dotted key", "dotted header"],
 )

@@ -86,7 +86,7 @@ __all__ = [
 MAX_FILE_BYTES = 1 << 20
 #: Most parts of a dotted key (``a.b.c`` has 3). tomllib's cost grows with the square of
 #: a key's depth; the format itself never needs more than 2.
-MAX_KEY_PARTS = 4
+MAX_KEY_PARTS = 8
 #: Most regions ``M``.
 MAX_REGIONS = 200
 #: Most agents ``N``.
