@@ -72,8 +72,14 @@ def main(argv: list[str] | None = None) -> int:
         database=None,
         suppress_health_check=list(HealthCheck),
     )
-    cfg(given(text_mutants())(texts.append))()
-    cfg(given(data_mutants())(datas.append))()
+    def keep_text(text: str) -> None:
+        texts.append(text)
+
+    def keep_data(data: dict[str, Any]) -> None:
+        datas.append(data)
+
+    cfg(given(text_mutants())(keep_text))()
+    cfg(given(data_mutants())(keep_data))()
 
     outcomes: Counter[str] = Counter()
     failures: list[dict[str, Any]] = []
