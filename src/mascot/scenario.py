@@ -679,55 +679,65 @@ def _check_agents(sc: Scenario, ws: Workspace) -> None:
 
 
 def _check_requests(sc: Scenario, ws: Workspace) -> None:
-    """Requests (Section III-B): unique names, between neighbours, a satisfiable sc-LTL
-    task; a formation's funnel of Eq. (5), gain of Eq. (13) and offset of Eq. (3).
+    """Requests (Section III-B), each by :func:`_check_request`, then rules across requests.
 
-    Rules that need more than one request's own fields (e.g. whether a formation can be
-    held along the leader's route) belong here, after the per-request checks.
+    A rule that needs more than one request's own fields, or a simulation of the leader's
+    route (e.g. whether a formation can be held along it), belongs after the loop.
     """
-    src = sc.source
-    ids = {a.id: a for a in sc.agents}
     seen: dict[str, int] = {}
     for i, req in enumerate(sc.requests):
-        where, who = f"requests[{i}]", f" (request {req.name})"
-        if req.name in seen:
-            raise ScenarioError(
-                src,
-                f"{where}.name{who}",
-                f"duplicate request name (also requests[{seen[req.name]}])",
-            )
-        seen[req.name] = i
-        for role, aid in (("from", req.from_), ("to", req.to)):
-            if aid not in ids:
-                raise ScenarioError(src, f"{where}.{role}{who}", f"agent '{aid}' does not exist")
-        if req.from_ == req.to:
-            raise ScenarioError(src, f"{where}.to{who}", "an agent cannot send a request to itself")
-        if req.to not in ids[req.from_].neighbors:
-            raise ScenarioError(
-                src, f"{where}{who}", f"agents '{req.from_}' and '{req.to}' are not neighbours"
-            )
-        _check_task(src, f"{where}.task{who}", req.task, ws.names, request=True)
-        if req.kind == "formation":
-            _check_formation(sc, ws, req, where, who)
-        else:
-            for key in ("offset", "rho0", "rho_inf", "rate", "gain"):
-                if getattr(req, key) is not None:
-                    raise ScenarioError(
-                        src, f"{where}.{key}{who}", "only a formation request takes this field"
-                    )
-        if isinstance(req.trigger, TriggerAt) and req.trigger.at > sc.horizon:
-            raise ScenarioError(
-                src,
-                f"{where}.trigger{who}",
-                f"time {req.trigger.at} lies after the horizon {sc.horizon}",
-            )
+        _check_request(sc, ws, i, req, seen)
+
+
+def _check_request(
+    sc: Scenario, ws: Workspace, i: int, req: RequestSpec, seen: dict[str, int]
+) -> None:
+    """One request: a unique name, between neighbours, a satisfiable sc-LTL task, the
+    fields of its kind (:func:`_check_formation`) and a trigger time within the horizon.
+    ``seen`` maps the names of earlier requests to their index; this one is added."""
+    src = sc.source
+    where, who = f"requests[{i}]", f" (request {req.name})"
+    if req.name in seen:
+        raise ScenarioError(
+            src, f"{where}.name{who}", f"duplicate request name (also requests[{seen[req.name]}])"
+        )
+    seen[req.name] = i
+    ids = {a.id: a for a in sc.agents}
+    for role, aid in (("from", req.from_), ("to", req.to)):
+        if aid not in ids:
+            raise ScenarioError(src, f"{where}.{role}{who}", f"agent '{aid}' does not exist")
+    if req.from_ == req.to:
+        raise ScenarioError(src, f"{where}.to{who}", "an agent cannot send a request to itself")
+    if req.to not in ids[req.from_].neighbors:
+        raise ScenarioError(
+            src, f"{where}{who}", f"agents '{req.from_}' and '{req.to}' are not neighbours"
+        )
+    _check_task(src, f"{where}.task{who}", req.task, ws.names, request=True)
+    if req.kind == "formation":
+        _check_formation(sc, ws, req, where, who)
+    else:
+        for key in ("offset", "rho0", "rho_inf", "rate", "gain"):
+            if getattr(req, key) is not None:
+                raise ScenarioError(
+                    src, f"{where}.{key}{who}", "only a formation request takes this field"
+                )
+    if isinstance(req.trigger, TriggerAt) and req.trigger.at > sc.horizon:
+        raise ScenarioError(
+            src,
+            f"{where}.trigger{who}",
+            f"time {req.trigger.at} lies after the horizon {sc.horizon}",
+        )
 
 
 def _check_formation(sc: Scenario, ws: Workspace, req: RequestSpec, where: str, who: str) -> None:
-    """Eq. (5): ``rho0 > rho_inf > 0``, ``rate > 0``; Eq. (3): an offset ``c_ij`` that a pair
-    of positions inside ``pi_B`` and within range can realise (issue of decidable fidelity:
-    ``|c_ij| < r``; the follower's place ``p_from - c_ij`` inside ``pi_B`` wherever the
-    leader's formation task must take it)."""
+    """One formation request: the funnel of Eq. (5) and the offset of Eq. (3).
+
+    Eq. (5) needs ``rho0 > rho_inf > 0`` and ``rate > 0``. The offset ``c_ij`` must be one a
+    pair of positions can realise, where that is decidable from the file alone
+    (docs/deviations.md, item 23): ``|c_ij| < r`` (the pair stays in range), and for every
+    region the leader's formation task must enter on every trace, some leader position in
+    it puts the follower's place ``p_from - c_ij`` inside ``pi_B``.
+    """
     src = sc.source
     for key in ("offset", "rho0", "rho_inf", "rate"):
         if getattr(req, key) is None:
