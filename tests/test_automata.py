@@ -62,3 +62,33 @@ def test_cosafe_and_next_detection():
     assert not spot_adapter.is_cosafe("GF r1")
     assert spot_adapter.uses_next("F(r1 & X r2)")
     assert not spot_adapter.uses_next("G(r1 -> F r2)")
+
+
+def test_has_accepting_run_agrees_with_spot_on_the_transition_system():
+    """The automaton's own emptiness check against Spot's translation of the task restricted
+    to the traces of Definition 2 (satisfiable_on with any start), an independent judge."""
+    from mascot import spot_adapter as sa
+
+    regions = ["R1", "R2", "R3"]
+    for f in [
+        "F R1",
+        "F R1 & G !R1",
+        "false",
+        "F(R1 & F R2) & G !R3",
+        "R1 U R2",
+        "!R1 U (R1 & !R1)",
+        "F R1 & F R2 & F R3 & G !R2",
+        "true",
+        "F(R4)",
+    ]:
+        aut = sa.translate(f)
+        later = {aut.column(n) for n in regions}
+        mine = aut.has_accepting_run(later | {NO_REGION}, later)
+        assert mine == sa.satisfiable_on(f, None, regions, any_first=True), f
+    # a region the task must reach: without it, no accepted trace
+    aut = sa.translate("F(R1 & F R2)")
+    c = aut.column("R1")
+    later = {aut.column(n) for n in regions}
+    assert not aut.has_accepting_run((later | {NO_REGION}) - {c}, later - {c})
+    c3 = aut.column("R3")
+    assert aut.has_accepting_run((later | {NO_REGION}) - {c3}, later - {c3})

@@ -115,6 +115,41 @@ class Automaton:
             succ=succ,
         )
 
+    def has_accepting_run(self, first: Iterable[int], later: Iterable[int]) -> bool:
+        """Whether some word ``c0 c1 c2 ...`` is accepted, ``c0`` in ``first`` and every later
+        letter in ``later`` (columns). Büchi acceptance: an accepting state on a cycle over
+        ``later`` is reachable after the first letter.
+
+        With ``later`` the columns of the regions and ``first`` those plus
+        :data:`NO_REGION`, these are the traces of Definition 2's transition system from an
+        unknown start: the feasibility of a task judged on its own automaton, without
+        building a product.
+
+        Parameters
+        ----------
+        first
+            Columns the first letter may take.
+        later
+            Columns every later letter may take.
+        """
+        cols = sorted(set(later))
+        after_first: set[int] = set()
+        for c in set(first):
+            after_first |= self.step(self.initial, c)
+        if not after_first:
+            return False
+        graph = self.graph(cols)
+        seen = set(after_first)
+        stack = list(after_first)
+        while stack:
+            q = stack.pop()
+            for t in graph[q]:
+                if t not in seen:
+                    seen.add(t)
+                    stack.append(t)
+        sub = {q: graph[q] & seen for q in seen}
+        return bool(_states_on_cycles(sub) & self.accepting)
+
     def universal_states(self) -> frozenset[int]:
         """States from which every word over the columns is accepted.
 

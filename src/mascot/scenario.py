@@ -47,6 +47,7 @@ from pydantic import (
     field_validator,
 )
 
+from .automaton import NO_REGION, Automaton
 from .errors import FormulaError, ScenarioError, WorkspaceError
 from .workspace import Region, Workspace
 
@@ -712,9 +713,10 @@ def _check_request(
         raise ScenarioError(
             src, f"{where}{who}", f"agents '{req.from_}' and '{req.to}' are not neighbours"
         )
-    _check_task(src, f"{where}.task{who}", req.task, ws.names, request=True)
+    aut = _check_task(src, f"{where}.task{who}", req.task, ws.names, request=True)
     if req.kind == "formation":
-        _check_formation(sc, ws, req, where, who)
+        assert aut is not None
+        _check_formation(sc, ws, req, aut, where, who)
     else:
         for key in ("offset", "rho0", "rho_inf", "rate", "gain"):
             if getattr(req, key) is not None:
@@ -729,7 +731,9 @@ def _check_request(
         )
 
 
-def _check_formation(sc: Scenario, ws: Workspace, req: RequestSpec, where: str, who: str) -> None:
+def _check_formation(
+    sc: Scenario, ws: Workspace, req: RequestSpec, aut: Automaton, where: str, who: str
+) -> None:
     """One formation request: the funnel of Eq. (5) and the offset of Eq. (3).
 
     Eq. (5) needs ``rho0 > rho_inf > 0`` and ``rate > 0``. The offset ``c_ij`` must be one a
@@ -757,14 +761,14 @@ def _check_formation(sc: Scenario, ws: Workspace, req: RequestSpec, where: str, 
             f"|offset| = {norm:.6g} >= comm_radius = {sc.comm_radius:g}: in formation the two "
             "agents would be out of communication range",
         )
-    from . import spot_adapter  # noqa: PLC0415
-
-    names = ws.names
     ox, oy = req.offset
-    for prop in spot_adapter.formula_props(req.task):
-        # A region the leader must enter on every trace of its formation task ...
-        must = f"({req.task}) & G !{spot_adapter.quote_props(prop, names)}"
-        if spot_adapter.satisfiable_on(must, None, names, any_first=True):
+    later = {aut.column(n) for n in ws.names}
+    first = later | {NO_REGION}
+    for prop in aut.props:
+        # A region the leader must enter on every trace of its formation task (the task
+        # and G !prop have no common trace) ...
+        c = aut.column(prop)
+        if aut.has_accepting_run(first - {c}, later - {c}):
             continue
         # ... where the follower's place p - offset must be inside pi_B for some p in it.
         reg = ws.regions[ws.index(prop)]
@@ -807,9 +811,12 @@ def _check_timing(sc: Scenario) -> None:
         )
 
 
-def _check_task(src: str, field: str, task: str, regions: Sequence[str], *, request: bool) -> None:
+def _check_task(
+    src: str, field: str, task: str, regions: Sequence[str], *, request: bool
+) -> Automaton | None:
     """An LTL task over region names without X (Section II-A); a request's is also co-safe
-    (sc-LTL) and satisfiable on the workspace (from any start)."""
+    (sc-LTL) and satisfiable on the workspace from some start (judged on its automaton,
+    which is returned)."""
     from . import spot_adapter  # noqa: PLC0415  (Spot only once the file is valid)
 
     try:
@@ -827,14 +834,17 @@ def _check_task(src: str, field: str, task: str, regions: Sequence[str], *, requ
             f"'{task}' uses the next operator X, which the paper excludes (Section II-A)",
         )
     if not request:
-        return
+        return None
     if not spot_adapter.is_cosafe(task):
         raise ScenarioError(
             src,
             field,
             f"'{task}' is not co-safe (sc-LTL): a request must be satisfiable in finite time",
         )
-    if not spot_adapter.satisfiable_on(task, None, regions, any_first=True):
+    aut = spot_adapter.translate(task)
+    later = {aut.column(n) for n in regions}
+    if not aut.has_accepting_run(later | {NO_REGION}, later):
         raise ScenarioError(
             src, field, f"'{task}' is unsatisfiable: no sequence of regions satisfies it"
         )
+    return aut
