@@ -13,6 +13,7 @@ with ``mascot run``. Prints a summary and writes ``benchmarks/results/scenario_f
 from __future__ import annotations
 
 import argparse
+import difflib
 import json
 import resource
 import subprocess
@@ -28,7 +29,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from hypothesis import HealthCheck, given, settings  # noqa: E402
-from tests.scenario_mutations import data_mutants, documented_invalid, text_mutants  # noqa: E402
+from tests.scenario_mutations import (  # noqa: E402
+    CASE_TEXT,
+    data_mutants,
+    documented_invalid,
+    text_mutants,
+)
 
 MASCOT = str(Path(sys.executable).parent / "mascot")
 
@@ -38,6 +44,12 @@ def _judge_text(text: str) -> str | None:
         return documented_invalid(tomllib.loads(text))
     except Exception:  # noqa: BLE001  (unparseable: the docs call it invalid)
         return "not TOML"
+
+
+def _diff(text: str) -> str:
+    """The mutation, as the changed lines of a unified diff against the case study."""
+    lines = difflib.unified_diff(CASE_TEXT.splitlines(), text.splitlines(), lineterm="", n=0)
+    return "\n".join(ln[:200] for ln in list(lines)[2:12])
 
 
 def _one(cmd: list[str], timeout: float) -> tuple[str, float, str]:
@@ -72,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         database=None,
         suppress_health_check=list(HealthCheck),
     )
+
     def keep_text(text: str) -> None:
         texts.append(text)
 
@@ -84,13 +97,15 @@ def main(argv: list[str] | None = None) -> int:
     outcomes: Counter[str] = Counter()
     failures: list[dict[str, Any]] = []
     slowest = 0.0
+    slowest_diff = ""
     accepted: list[Path] = []
     with tempfile.TemporaryDirectory() as tmp:
         for i, text in enumerate(texts):
             path = Path(tmp) / f"m{i}.toml"
             path.write_text(text, encoding="utf-8", errors="surrogateescape")
             kind, dt, msg = _one([MASCOT, "plan", str(path)], args.timeout)
-            slowest = max(slowest, dt)
+            if dt > slowest:
+                slowest, slowest_diff = dt, f"{kind}: {_diff(text)}"
             why = _judge_text(text) if kind == "exit 0" else None
             if kind == "exit 0" and why is not None:
                 kind = "exit 0 on invalid"
@@ -134,6 +149,7 @@ def main(argv: list[str] | None = None) -> int:
         "text_mutants": len(texts),
         "text_outcomes": dict(outcomes),
         "text_slowest_s": round(slowest, 2),
+        "text_slowest_mutation": slowest_diff,
         "child_peak_rss_mb": round(peak_mb, 1),
         "runs": dict(runs),
         "data_mutants": len(datas),
