@@ -40,7 +40,8 @@ from .control.hybrid import (
     initial_state,
     transition,
 )
-from .control.navigation import NavigationField, avoid_set, choose_k, nav_velocity
+from .control.k_rule import choose_k
+from .control.navigation import NavigationField, avoid_set, nav_velocity
 from .errors import InfeasibleTaskError
 from .events import Event
 from .messages import Message

@@ -9,6 +9,7 @@ from __future__ import annotations
 __all__ = [
     "MascotError",
     "ScenarioError",
+    "WorkspaceError",
     "SpotUnavailableError",
     "FormulaError",
     "InfeasibleTaskError",
@@ -16,6 +17,15 @@ __all__ = [
     "ProtocolError",
     "RunDirError",
 ]
+
+
+_MAX_PART = 2000
+
+
+def _one_line(text: str) -> str:
+    """``text`` on one line (line breaks become spaces), cut to a readable length."""
+    flat = " ".join(text.splitlines())
+    return flat if len(flat) <= _MAX_PART else flat[: _MAX_PART - 3] + "..."
 
 
 class MascotError(Exception):
@@ -37,11 +47,31 @@ class ScenarioError(MascotError, ValueError):
     """
 
     def __init__(self, path: str, field: str, reason: str) -> None:
-        self.path = str(path)
+        self.path = _one_line(str(path))
+        self.field = _one_line(field)
+        self.reason = _one_line(reason)
+        where = f"{self.path}: {self.field}: " if field else f"{self.path}: "
+        super().__init__(where + self.reason)
+
+
+class WorkspaceError(MascotError, ValueError):
+    """A workspace that violates Section III-A (regions strictly inside ``pi_B``, disjoint).
+
+    Raised where a :class:`~mascot.workspace.Workspace` is made; a scenario file reports it
+    as a :class:`ScenarioError` naming the file.
+
+    Parameters
+    ----------
+    field
+        Where: ``workspace.radius``, ``regions[3] (R3)``, ``regions``.
+    reason
+        What is wrong, in one line.
+    """
+
+    def __init__(self, field: str, reason: str) -> None:
         self.field = field
         self.reason = reason
-        where = f"{self.path}: {field}: " if field else f"{self.path}: "
-        super().__init__(where + reason)
+        super().__init__(f"{field}: {reason}")
 
 
 class SpotUnavailableError(MascotError, ImportError):
