@@ -25,6 +25,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import defaultdict
+from dataclasses import dataclass, field
 from typing import Any
 
 from ..scenario import agent_order_key
@@ -44,6 +45,86 @@ _SENDS = {  # event type -> (msg_type of message_dropped, what the message is)
 }
 _BEYOND = "message beyond the communication radius"
 _FORBIDDEN_SEND = "request sent when the protocol forbids it"
+
+
+@dataclass(frozen=True)
+class _Ev:
+    """The fields of one event the protocol rules read (``raw``: the event itself)."""
+
+    t: float
+    type: str
+    agent: str
+    peer: str | None
+    key: str
+    kind: str | None
+    raw: dict[str, Any]
+
+    @classmethod
+    def of(cls, e: dict[str, Any]) -> _Ev:
+        peer = e.get("peer")
+        kind = e.get("kind")
+        return cls(
+            t=float(e["t"]),
+            type=str(e["type"]),
+            agent=str(e["agent"]),
+            peer=None if peer is None else str(peer),
+            key=round_key(e),
+            kind=None if kind is None else str(kind),
+            raw=e,
+        )
+
+
+@dataclass(frozen=True)
+class _Follow:
+    """A follower's current formation: the round and its leader (``r^f`` of the follower)."""
+
+    round: str
+    leader: str
+
+
+@dataclass
+class _OwnRequest:
+    """One of an agent's own formation requests: to whom, when sent, when answered."""
+
+    peer: str
+    sent: float
+    answered: float | None = None
+
+
+@dataclass
+class _WalkState:
+    """The protocol variables of every agent, rebuilt event by event (Section IV-C).
+
+    Attributes
+    ----------
+    serving
+        ``server -> round -> requester`` of services confirmed and not yet done (``r^s``).
+    following
+        ``agent -> _Follow`` of the formation it follows, or ``None``.
+    last_request
+        ``(requester, receiver, round) -> t`` of the latest ``request_sent``.
+    unanswered
+        Requests delivered (not recorded as dropped) and not answered yet.
+    together
+        ``(receiver, t) -> replies`` given at one time stamp (for the priority rule).
+    form_replies
+        ``receiver -> [(t reply, t sent, round)]`` of formation replies (first come, first
+        served).
+    own
+        ``requester -> round -> _OwnRequest`` of its own formation requests.
+    """
+
+    serving: dict[str, dict[str, str]] = field(default_factory=lambda: defaultdict(dict))
+    following: dict[str, _Follow | None] = field(default_factory=dict)
+    last_request: dict[tuple[str, str, str], float] = field(default_factory=dict)
+    unanswered: list[_Ev] = field(default_factory=list)
+    together: dict[tuple[str, float], list[dict[str, Any]]] = field(
+        default_factory=lambda: defaultdict(list)
+    )
+    form_replies: dict[str, list[tuple[float, float, str]]] = field(
+        default_factory=lambda: defaultdict(list)
+    )
+    own: dict[str, dict[str, _OwnRequest]] = field(default_factory=lambda: defaultdict(dict))
 
 
 class ProtocolChecks:
@@ -172,172 +253,166 @@ class ProtocolChecks:
 
     # ------------------------------------------------------------------ rules
     def _walk(self) -> None:
-        ctx = self.ctx
-        eps = ctx.tol.time_eps
-        lat = ctx.tol.lat
-        serving: dict[str, dict[str, str]] = defaultdict(dict)  # server -> round -> requester
-        following: dict[str, tuple[str, str] | None] = defaultdict(
-            lambda: None
-        )  # -> (round, leader)
-        last_request: dict[tuple[str, str, str], float] = {}  # (requester, receiver, round) -> t
-        unanswered: list[dict[str, Any]] = []
-        together: dict[tuple[str, float], list[dict[str, Any]]] = defaultdict(list)
-        form_replies: dict[str, list[tuple[float, float, str]]] = defaultdict(list)
-        # own formation requests: requester -> round -> [peer, sent, answered or None]
-        own: dict[str, dict[str, list[Any]]] = defaultdict(dict)
+        """Replay events.jsonl once, one handler per event type, over a :class:`_WalkState`."""
+        st = _WalkState()
+        for raw in self.ctx.run.events:
+            e = _Ev.of(raw)
+            match e.type:
+                case "request_sent" if e.peer is not None:
+                    self._on_request_sent(st, e)
+                case "request_confirmed" | "request_denied" if e.peer is not None:
+                    self._on_reply(st, e)
+                case "service_done":
+                    st.serving[e.agent].pop(e.key, None)
+                case "release_received" | "formation_abandoned":
+                    self._on_formation_end(st, e)
+                case _:
+                    pass
+        self._unanswered(st)
+        self._priorities(st.together)
+        self._first_come(st.form_replies)
 
-        for e in ctx.run.events:
-            typ, a = e["type"], e["agent"]
-            p = str(e.get("peer")) if e.get("peer") is not None else None
-            key = round_key(e)
-            t = e["t"]
-            if typ == "request_sent" and p is not None:
-                self.counts[a]["requests"] += 1
-                kind = e.get("kind")
-                if kind == "service":
-                    prev = [r for r, who in serving[p].items() if who == a and r != key]
-                    if prev:
-                        self.sent[a].append(
-                            Violation(
-                                a,
-                                t,
-                                _FORBIDDEN_SEND,
-                                None,
-                                f"service {key} to {p} while {p} still serves {a}'s service "
-                                f"{prev[0]} (r^s_{p}{a} true, Section IV-C)",
-                            )
-                        )
-                elif kind == "formation":
-                    mine = following[a]
-                    if mine is not None:
-                        self.sent[a].append(
-                            Violation(
-                                a,
-                                t,
-                                _FORBIDDEN_SEND,
-                                None,
-                                f"formation {key} to {p} while {a} follows formation {mine[0]} "
-                                f"of {mine[1]} (Section IV-C)",
-                            )
-                        )
-                    theirs = following[p]
-                    if theirs is not None and theirs[1] == a and theirs[0] != key:
-                        self.sent[a].append(
-                            Violation(
-                                a,
-                                t,
-                                _FORBIDDEN_SEND,
-                                None,
-                                f"formation {key} to {p} while {p} still holds {a}'s formation "
-                                f"{theirs[0]} (r^f_{a}{p} true, Section IV-C)",
-                            )
-                        )
-                last_request[(a, p, key)] = t
-                if kind == "formation":
-                    own[a][key] = [p, t, None]
-                if not self._was_dropped(t, a, p, "request"):
-                    unanswered.append(e)
-            elif typ in ("request_confirmed", "request_denied") and p is not None:
-                self.counts[a]["replies"] += 1
-                kind = e.get("kind")
-                t_sent = last_request.get((p, a, key))
-                if t_sent is None:
-                    self.replies[a].append(
-                        Violation(
-                            a,
-                            t,
-                            "reply without a request",
-                            None,
-                            f"{typ.replace('_', ' ')} {key} from {p}: no request_sent of it before",
-                        )
-                    )
-                answered = [
-                    u
-                    for u in unanswered
-                    if u["agent"] == p
-                    and str(u.get("peer")) == a
-                    and round_key(u) == key
-                    and u["t"] < t + eps
-                ]
-                for u in answered:
-                    if t - u["t"] > lat + eps:
-                        self.replies[a].append(
-                            Violation(
-                                a,
-                                t,
-                                "request answered late",
-                                t - u["t"],
-                                f"{kind} request {key} from {p} sent at {u['t']:.3f} s, answered "
-                                f"at {t:.3f} s (latency {lat:.3f} s; Section III-B: replies "
-                                "are immediate)",
-                            )
-                        )
-                unanswered = [u for u in unanswered if not any(u is x for x in answered)]
-                if kind == "formation" and key in own[p]:
-                    own[p][key][2] = t
-                # formation requests of a's own still awaiting their reply (a hears a reply
-                # one latency after it is logged)
-                waiting = [
-                    v[0]
-                    for v in own[a].values()
-                    if v[1] <= t + eps and (v[2] is None or t <= v[2] + lat + eps)
-                ]
-                busy = None
-                if following[a] is not None:
-                    busy = f"follows formation {following[a][0]} of {following[a][1]}"
-                elif (lead := self._leads(a, t)) is not None:
-                    busy = f"leads its own formation {lead}"
-                if typ == "request_confirmed" and busy is not None:
-                    self.replies[a].append(
-                        Violation(
-                            a,
-                            t,
-                            "request confirmed while in a formation",
-                            None,
-                            f"confirmed {kind} {key} from {p} while it {busy}; "
-                            "Section IV-C requires a denial",
-                        )
-                    )
-                if typ == "request_denied" and busy is None:
-                    why = self._unjustified(e, a, p, waiting)
-                    if why is not None:
-                        self.replies[a].append(
-                            Violation(a, t, "request denied while free", None, why)
-                        )
-                together[(a, t)].append(e)
-                if kind == "formation":
-                    form_replies[a].append((t, t_sent if t_sent is not None else t, key))
-                if typ == "request_confirmed":
-                    if kind == "formation":
-                        following[a] = (key, p)
-                    elif kind == "service":
-                        serving[a][key] = p
-            elif typ == "service_done":
-                serving[a].pop(key, None)
-            elif typ == "release_received" or (
-                typ == "formation_abandoned" and following[a] is not None
-            ):
-                cur = following[a]
-                if cur is not None and (
-                    typ == "formation_abandoned" or cur[0] == key or cur[1] == p
-                ):
-                    following[a] = None
+    def _forbid(self, e: _Ev, detail: str) -> None:
+        self.sent[e.agent].append(Violation(e.agent, e.t, _FORBIDDEN_SEND, None, detail))
 
-        for u in unanswered:
-            if u["t"] + lat + eps < ctx.t_end:
-                recv = str(u["peer"])
+    def _on_request_sent(self, st: _WalkState, e: _Ev) -> None:
+        """``request_sent``: allowed by ``r^s`` / ``r^f`` (Section IV-C)? Then in flight."""
+        a, p, key = e.agent, str(e.peer), e.key
+        self.counts[a]["requests"] += 1
+        if e.kind == "service":
+            prev = [r for r, who in st.serving[p].items() if who == a and r != key]
+            if prev:
+                self._forbid(
+                    e,
+                    f"service {key} to {p} while {p} still serves {a}'s service {prev[0]} "
+                    f"(r^s_{p}{a} true, Section IV-C)",
+                )
+        elif e.kind == "formation":
+            mine = st.following.get(a)
+            if mine is not None:
+                self._forbid(
+                    e,
+                    f"formation {key} to {p} while {a} follows formation {mine.round} of "
+                    f"{mine.leader} (Section IV-C)",
+                )
+            theirs = st.following.get(p)
+            if theirs is not None and theirs.leader == a and theirs.round != key:
+                self._forbid(
+                    e,
+                    f"formation {key} to {p} while {p} still holds {a}'s formation "
+                    f"{theirs.round} (r^f_{a}{p} true, Section IV-C)",
+                )
+            st.own[a][key] = _OwnRequest(peer=p, sent=e.t)
+        st.last_request[(a, p, key)] = e.t
+        if not self._was_dropped(e.t, a, p, "request"):
+            st.unanswered.append(e)
+
+    def _answer_latency(self, st: _WalkState, e: _Ev) -> None:
+        """The requests this reply answers, each answered within one latency."""
+        a, p, key, t = e.agent, str(e.peer), e.key, e.t
+        eps, lat = self.ctx.tol.time_eps, self.ctx.tol.lat
+        answered = [
+            u
+            for u in st.unanswered
+            if u.agent == p and u.peer == a and u.key == key and u.t < t + eps
+        ]
+        for u in answered:
+            if t - u.t > lat + eps:
+                self.replies[a].append(
+                    Violation(
+                        a,
+                        t,
+                        "request answered late",
+                        t - u.t,
+                        f"{e.kind} request {key} from {p} sent at {u.t:.3f} s, answered at "
+                        f"{t:.3f} s (latency {lat:.3f} s; Section III-B: replies are immediate)",
+                    )
+                )
+        st.unanswered = [u for u in st.unanswered if not any(u is x for x in answered)]
+
+    def _busy(self, st: _WalkState, agent: str, t: float) -> str | None:
+        """Why ``agent`` is in a formation at ``t`` (follows or leads one), or ``None``."""
+        cur = st.following.get(agent)
+        if cur is not None:
+            return f"follows formation {cur.round} of {cur.leader}"
+        lead = self._leads(agent, t)
+        return None if lead is None else f"leads its own formation {lead}"
+
+    def _on_reply(self, st: _WalkState, e: _Ev) -> None:
+        """``request_confirmed`` / ``request_denied``: the rules for replies (Section IV-C)."""
+        a, p, key, t = e.agent, str(e.peer), e.key, e.t
+        eps, lat = self.ctx.tol.time_eps, self.ctx.tol.lat
+        self.counts[a]["replies"] += 1
+        t_sent = st.last_request.get((p, a, key))
+        if t_sent is None:
+            self.replies[a].append(
+                Violation(
+                    a,
+                    t,
+                    "reply without a request",
+                    None,
+                    f"{e.type.replace('_', ' ')} {key} from {p}: no request_sent of it before",
+                )
+            )
+        self._answer_latency(st, e)
+        if e.kind == "formation" and key in st.own[p]:
+            st.own[p][key].answered = t
+        # a's own formation requests still awaiting their reply (a hears a reply one
+        # latency after it is logged)
+        waiting = [
+            o.peer
+            for o in st.own[a].values()
+            if o.sent <= t + eps and (o.answered is None or t <= o.answered + lat + eps)
+        ]
+        busy = self._busy(st, a, t)
+        if e.type == "request_confirmed" and busy is not None:
+            self.replies[a].append(
+                Violation(
+                    a,
+                    t,
+                    "request confirmed while in a formation",
+                    None,
+                    f"confirmed {e.kind} {key} from {p} while it {busy}; "
+                    "Section IV-C requires a denial",
+                )
+            )
+        if e.type == "request_denied" and busy is None:
+            why = self._unjustified(e.raw, a, p, waiting)
+            if why is not None:
+                self.replies[a].append(Violation(a, t, "request denied while free", None, why))
+        st.together[(a, t)].append(e.raw)
+        if e.kind == "formation":
+            st.form_replies[a].append((t, t_sent if t_sent is not None else t, key))
+        if e.type == "request_confirmed":
+            if e.kind == "formation":
+                st.following[a] = _Follow(round=key, leader=p)
+            elif e.kind == "service":
+                st.serving[a][key] = p
+
+    def _on_formation_end(self, st: _WalkState, e: _Ev) -> None:
+        """``release_received`` / ``formation_abandoned``: the follower is free again."""
+        cur = st.following.get(e.agent)
+        if cur is None:
+            return
+        if e.type == "formation_abandoned" or cur.round == e.key or cur.leader == e.peer:
+            st.following[e.agent] = None
+
+    def _unanswered(self, st: _WalkState) -> None:
+        """Delivered requests with no reply within one latency before the end of the run."""
+        eps, lat = self.ctx.tol.time_eps, self.ctx.tol.lat
+        for u in st.unanswered:
+            if u.t + lat + eps < self.ctx.t_end:
+                recv = str(u.peer)
                 self.replies[recv].append(
                     Violation(
                         recv,
-                        u["t"],
+                        u.t,
                         "request not answered",
                         None,
-                        f"{u.get('kind')} request {round_key(u)} from {u['agent']} sent at "
-                        f"{u['t']:.3f} s and not recorded as dropped: no reply within {lat:.3f} s",
+                        f"{u.kind} request {u.key} from {u.agent} sent at {u.t:.3f} s and "
+                        f"not recorded as dropped: no reply within {lat:.3f} s",
                     )
                 )
-        self._priorities(together)
-        self._first_come(form_replies)
 
     def _unjustified(self, e: dict[str, Any], a: str, p: str, waiting: list[str]) -> str | None:
         """Why a denial by a free receiver does not hold, or ``None`` when it does."""

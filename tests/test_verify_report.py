@@ -1,0 +1,77 @@
+"""mascot.verify.report and the package surface: values, JSON, docstrings."""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+import mascot.verify as verify_pkg
+from mascot import spot_adapter as sa
+from mascot.verify import Report, Tolerances, Violation
+from mascot.verify.report import CheckResult
+
+from .conftest import CASE_STUDY
+from .verify_helpers import (
+    no_fsync,  # noqa: F401 (autouse fixture)
+    tiny_run,
+)
+
+
+def test_values_validate() -> None:
+    with pytest.raises(ValueError, match="not finite"):
+        Violation("1", math.nan, "x", None, "")
+    with pytest.raises(ValueError, match="status"):
+        CheckResult("c", "pass", "s", violations=(Violation("1", 0.0, "x", None, ""),))
+    with pytest.raises(ValueError, match="ok"):
+        Report(ok=True, agents=(), violations=[Violation("1", 0.0, "x", 1.0, "")])
+    with pytest.raises(ValueError, match="latency"):
+        Tolerances(latency=-1.0)
+    assert Tolerances().resolved(0.02).finish_slack == pytest.approx(0.020001)
+
+
+def test_json_of_a_failing_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tiny_run(tmp_path, [], tasks={"1": "F R1"})
+    assert verify_pkg.main_verify(run, as_json=True) == verify_pkg.EXIT_VIOLATED
+    data = json.loads(capsys.readouterr().out)
+    assert data["ok"] is False
+    assert data["violations"][0]["what"] == "co-safe obligation pending at the end"
+    assert data["violations"][0]["amount"] is None
+
+
+def test_every_public_function_is_documented() -> None:
+
+    mods = [verify_pkg] + [
+        getattr(verify_pkg, m)
+        for m in (
+            "consistency",
+            "context",
+            "formations",
+            "local",
+            "progress",
+            "protocol",
+            "report",
+            "run",
+            "services",
+            "trace",
+        )
+    ]
+    for mod in mods:
+        assert mod.__doc__, mod.__name__
+        for name in mod.__all__:
+            obj = getattr(mod, name)
+            if inspect.isfunction(obj) or inspect.isclass(obj):
+                assert obj.__doc__ and obj.__doc__.strip(), f"{mod.__name__}.{name}"
+    for name in (
+        "top_conjuncts",
+        "mp_class",
+        "recurrence_body",
+        "forbidden_by_safety",
+        "trace_monitor",
+        "TraceMonitor",
+    ):
+        assert getattr(sa, name).__doc__, name
+    assert CASE_STUDY.exists()
