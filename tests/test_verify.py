@@ -206,8 +206,9 @@ def test_sample_in_forbidden_region(tmp_path: Path, case_run: Path, ctx: RunCont
 
     report = verify_run(_tamper(case_run, tmp_path / "run", trajectories=move))
     assert not report.ok
-    assert _kinds(report) == {"sample in forbidden region"}
-    (v,) = report.violations
+    # the moved sample is also a jump of about 0.8 m in one period, there and back
+    assert _kinds(report) == {"sample in forbidden region", "speed above the robot's cap"}
+    (v,) = report.of("sample in forbidden region")
     assert (v.agent, v.t) == ("3", pytest.approx(t))
     assert v.amount == pytest.approx(0.35 - 0.1)
     assert "R0" in v.detail and "1 sample" in v.detail
@@ -329,8 +330,17 @@ def test_request_sent_beyond_radius(tmp_path: Path, case_run: Path, ctx: RunCont
     assert v.amount == pytest.approx(dist - 1.0)
     assert "request of S12#9 (request_sent) from 1 to 2" in v.detail
     assert report.agent("1").check("messages").status == "fail"
-    # the receiver never answered it either (it was never delivered)
-    assert _kinds(report) <= {"message beyond the communication radius", "request not answered"}
+    # the receiver never answered it either (it was never delivered); and the round is a
+    # second one of a `once` request that summary.json does not list
+    assert _kinds(report) <= {
+        "message beyond the communication radius",
+        "request not answered",
+        "request sent when the protocol forbids it",
+        "log inconsistency",
+    }
+    assert any(
+        "allows one" in v.detail for v in report.of("request sent when the protocol forbids it")
+    )
 
 
 def test_release_before_leader_task_met(tmp_path: Path, case_run: Path) -> None:

@@ -52,7 +52,11 @@ def _formation_run(tmp_path: Path, release: float, follower_dx: float = 0.0) -> 
         ev(round(release + DT, 6), "release_received", "1", peer="2", request="F21", round="F21#1"),
     ]
     rounds = [summary_round("F21", "2", "1", "formation", 0.1, 0.11, release)]
-    return tiny_run(tmp_path, events, path=path, requests=rounds, formation_rows=rows)
+
+    def mode(a: str, t: float) -> str:  # the follower follows until it hears the release
+        return "form" if a == "1" and 0.11 - 1e-9 <= t < release + DT - 1e-9 else "nav"
+
+    return tiny_run(tmp_path, events, path=path, requests=rounds, formation_rows=rows, mode=mode)
 
 
 def test_formation_clean(tmp_path: Path) -> None:

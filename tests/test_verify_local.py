@@ -60,8 +60,10 @@ def test_clean_tiny_run(tmp_path: Path) -> None:
 
 def test_cosafe_pending_at_the_end(tmp_path: Path) -> None:
     report = verify_run(tiny_run(tmp_path, [], tasks={"1": "F R1 & G !R0"}))
-    assert kinds(report) == ["co-safe obligation pending at the end"]
-    assert report.violations[0].agent == "1" and report.violations[0].t == pytest.approx(T_END)
+    assert report.ok and kinds(report) == []
+    assert [v.what for v in report.pending] == ["co-safe obligation pending at the end"]
+    assert report.pending[0].agent == "1" and report.pending[0].t == pytest.approx(T_END)
+    assert report.agent("1").check("local task").status == "pending"
 
 
 def test_entering_a_forbidden_region(tmp_path: Path) -> None:

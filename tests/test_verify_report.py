@@ -16,6 +16,7 @@ from mascot.verify.report import CheckResult
 
 from .conftest import CASE_STUDY
 from .verify_helpers import (
+    HOME,
     no_fsync,  # noqa: F401 (autouse fixture)
     tiny_run,
 )
@@ -34,12 +35,23 @@ def test_values_validate() -> None:
 
 
 def test_json_of_a_failing_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    run = tiny_run(tmp_path, [], tasks={"1": "F R1"})
+    run = tiny_run(tmp_path, [], path=lambda a, t: (2.0, 0.9) if a == "1" else HOME[a])
     assert verify_pkg.main_verify(run, as_json=True) == verify_pkg.EXIT_VIOLATED
     data = json.loads(capsys.readouterr().out)
-    assert data["ok"] is False
-    assert data["violations"][0]["what"] == "co-safe obligation pending at the end"
-    assert data["violations"][0]["amount"] is None
+    assert data["ok"] is False and data["status"] == "fail"
+    (v,) = data["violations"]
+    assert v["what"] == "trajectory does not start at the scenario's start"
+    assert (v["agent"], v["amount"]) == ("1", pytest.approx(0.1))
+
+
+def test_pending_exits_0_unless_strict(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tiny_run(tmp_path, [], tasks={"1": "F R1"})
+    assert verify_pkg.main_verify(run, as_json=True) == verify_pkg.EXIT_OK
+    data = json.loads(capsys.readouterr().out)
+    assert data["ok"] is True and data["status"] == "pending"
+    assert [p["what"] for p in data["pending"]] == ["co-safe obligation pending at the end"]
+    assert verify_pkg.main_verify(run, as_json=False, strict=True) == verify_pkg.EXIT_VIOLATED
+    assert "1 obligation(s) PENDING at the horizon" in capsys.readouterr().out
 
 
 def test_every_public_function_is_documented() -> None:

@@ -67,7 +67,11 @@ def test_service_never_finished(tmp_path: Path) -> None:
             requests=[summary_round("S12", "1", "2", "service", 0.1, 0.11, None)],
         )
     )
-    assert kinds(report) == ["service not finished by the end"]
+    # open at the horizon: pending (Item 13), not a violation; --strict makes it one
+    assert report.ok and kinds(report) == []
+    assert [v.what for v in report.pending] == ["service not finished by the end"]
+    assert report.status == "pending"
+    assert report.agent("2").check("service S12#1").status == "pending"
 
 
 def test_service_met_but_not_reported(tmp_path: Path) -> None:

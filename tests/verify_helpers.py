@@ -51,7 +51,14 @@ def tiny_scenario(tasks: dict[str, str] | None = None) -> dict[str, Any]:
         for b in ids:
             if a != b:
                 reqs.append(
-                    {"name": f"S{a}{b}", "from": a, "to": b, "kind": "service", "task": "F R1"}
+                    {
+                        "name": f"S{a}{b}",
+                        "from": a,
+                        "to": b,
+                        "kind": "service",
+                        "task": "F R1",
+                        "trigger": "repeat",
+                    }
                 )
                 reqs.append(
                     {
@@ -60,6 +67,7 @@ def tiny_scenario(tasks: dict[str, str] | None = None) -> dict[str, Any]:
                         "to": b,
                         "kind": "formation",
                         "task": "F R2",
+                        "trigger": "repeat",
                         **FORMATION,
                     }
                 )
@@ -80,6 +88,8 @@ def tiny_scenario(tasks: dict[str, str] | None = None) -> dict[str, Any]:
             for a in ids
         ],
         "requests": reqs,
+        # the small runs teleport between regions: no speed cap worth the name
+        "controller": {"speed": 1000.0, "k": 6.0},
     }
     return parse_scenario(data).resolved()
 
@@ -114,15 +124,17 @@ def tiny_run(
     tasks: dict[str, str] | None = None,
     requests: Sequence[dict[str, Any]] = (),
     formation_rows: Sequence[tuple[Any, ...]] = (),
+    mode: Callable[[str, float], str] | None = None,
 ) -> Path:
-    """Three agents, 1 s at 0.01 s; positions from ``path`` (default: standing at HOME)."""
+    """Three agents, 1 s at 0.01 s; positions from ``path`` (default: standing at HOME),
+    hybrid modes from ``mode`` (default: ``nav``)."""
     out = tmp_path / "run"
     times = [round(k * DT, 6) for k in range(int(round(T_END / DT)) + 1)]
     rows = []
     for t in times:
         for a in ("1", "2", "3"):
             x, y = path(a, t) if path else HOME[a]
-            rows.append((t, a, x, y, "nav", ""))
+            rows.append((t, a, x, y, mode(a, t) if mode else "nav", ""))
     write_trajectory(out / TRAJECTORY_FILE, rows)
     write_events(out / EVENTS_FILE, sorted(events, key=lambda e: e["t"]))
     write_formation(out / FORMATION_FILE, formation_rows)

@@ -165,7 +165,7 @@ def run_scenario(scenario: Scenario, out: Path, *, figures: bool) -> dict[str, A
     wall = time.perf_counter() - t0
     summary = write_outputs(result, out, figures=figures, progress=True)
     report = verify_run(out)
-    summary["verdict"] = {"ok": report.ok, "violations": len(report.violations)}
+    summary["verdict"] = report.verdict()
     runfiles.write_summary(out / runfiles.SUMMARY_FILE, summary)
     summary["wall_s"] = wall
     summary["report"] = report
@@ -235,6 +235,8 @@ def _configure_verify(p: argparse.ArgumentParser) -> None:
         "run_dir", type=Path, help="a run directory (mascot run, mascot launch, or robot logs)"
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--scenario", type=Path, help="original scenario file to judge against")
+    p.add_argument("--strict", action="store_true", help="obligations pending at the end fail")
 
 
 @command(
@@ -243,7 +245,7 @@ def _configure_verify(p: argparse.ArgumentParser) -> None:
 def cmd_verify(args: argparse.Namespace) -> int:
     from .verify import main_verify
 
-    return main_verify(args.run_dir, args.json)
+    return main_verify(args.run_dir, args.json, scenario=args.scenario, strict=args.strict)
 
 
 def _configure_figures(p: argparse.ArgumentParser) -> None:

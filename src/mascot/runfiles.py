@@ -19,6 +19,7 @@ import json
 import logging
 import math
 import os
+import stat
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,6 +62,13 @@ TRAJECTORY_COLUMNS = ("t", "agent", "x", "y", "mode", "goal")
 FORMATION_COLUMNS = ("t", "leader", "follower", "mu", "rho", "h", "request")
 MODES = ("nav", "form")
 _REQUEST_TIMES = ("sent_at", "confirmed_at", "finished_at")
+
+MAX_SUMMARY_BYTES = 16 * 2**20
+"""Largest summary.json :func:`load_run` reads (16 MiB); larger is a :class:`RunDirError`."""
+MAX_EVENTS_BYTES = 64 * 2**20
+"""Largest events.jsonl :func:`load_run` reads (64 MiB)."""
+MAX_CSV_BYTES = 128 * 2**20
+"""Largest trajectory.csv / formation.csv :func:`load_run` reads (128 MiB)."""
 
 PathLike = str | os.PathLike[str]
 
@@ -497,20 +505,61 @@ class _Where:
         where = f"{self.path}: line {line}: " if line is not None else f"{self.path}: "
         raise RunDirError(where + reason) from None
 
-    def text(self) -> str:
+    def text(self, limit: int) -> str:
+        """The file as text: a regular file (a symlink to one is followed) of at most
+        ``limit`` bytes, UTF-8. Devices, FIFOs and sockets are refused before reading, so
+        that neither ``/dev/zero`` nor a FIFO without a writer can hang or exhaust memory."""
         try:
-            data = self.path.read_bytes()
+            st = os.stat(self.path)
         except FileNotFoundError:
             self.fail("file not found")
-        except IsADirectoryError:
-            self.fail("is a directory, not a file")
         except OSError as err:
             self.fail(f"cannot be read ({err.strerror or err})")
+        if stat.S_ISDIR(st.st_mode):
+            self.fail("is a directory, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            self.fail("not a regular file (a device, FIFO or socket)")
+        if st.st_size > limit:
+            self.fail(f"{st.st_size} bytes, more than the limit of {limit} bytes")
+        try:
+            fd = os.open(self.path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+            with os.fdopen(fd, "rb") as fh:
+                if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+                    self.fail("not a regular file (a device, FIFO or socket)")
+                data = fh.read(limit + 1)
+        except FileNotFoundError:
+            self.fail("file not found")
+        except OSError as err:
+            self.fail(f"cannot be read ({err.strerror or err})")
+        if len(data) > limit:
+            self.fail(f"more than the limit of {limit} bytes")
         try:
             return data.decode("utf-8")
         except UnicodeDecodeError as err:
             line = data[: err.start].count(b"\n") + 1
             self.fail(f"not UTF-8 text (byte {err.start})", line)
+
+    def json(self, text: str, line: int | None = None) -> Any:
+        """Parse ``text`` as strict JSON: ``NaN`` / ``Infinity``, nesting too deep for the
+        parser, and numbers Python cannot hold are one-line errors, never a traceback."""
+        try:
+            return json.loads(text, parse_constant=_reject_constant)
+        except json.JSONDecodeError as err:
+            self.fail(f"not valid JSON ({err.msg} at column {err.colno})", line or err.lineno)
+        except _NonFinite as err:
+            self.fail(f"not valid JSON ({err} is not a finite number)", line)
+        except RecursionError:
+            self.fail("not valid JSON (nested too deeply)", line)
+        except ValueError as err:
+            self.fail(f"not valid JSON ({str(err)[:80]})", line)
+
+
+class _NonFinite(ValueError):
+    """A JSON ``NaN``, ``Infinity`` or ``-Infinity``."""
+
+
+def _reject_constant(name: str) -> NoReturn:
+    raise _NonFinite(name)
 
 
 def _parse_float(s: str, column: str, where: _Where, line: int) -> float:
@@ -525,7 +574,7 @@ def _parse_float(s: str, column: str, where: _Where, line: int) -> float:
 
 def _csv_rows(where: _Where, columns: Sequence[str]) -> Iterator[tuple[int, list[str]]]:
     """Yield ``(line number, fields)`` of each data row after checking the header."""
-    reader = csv.reader(io.StringIO(where.text(), newline=""))
+    reader = csv.reader(io.StringIO(where.text(MAX_CSV_BYTES), newline=""))
     want = ",".join(columns)
     try:
         header = next(reader, None)
@@ -545,10 +594,7 @@ def _csv_rows(where: _Where, columns: Sequence[str]) -> Iterator[tuple[int, list
 
 
 def _load_summary(where: _Where) -> dict[str, Any]:
-    try:
-        data = json.loads(where.text())
-    except json.JSONDecodeError as err:
-        where.fail(f"not valid JSON ({err.msg} at column {err.colno})", err.lineno)
+    data = where.json(where.text(MAX_SUMMARY_BYTES))
     if not isinstance(data, dict):
         where.fail(f"expected a JSON object, got {type(data).__name__}")
     for key, typ in (("scenario", dict), ("requests", list), ("agents", list)):
@@ -614,16 +660,16 @@ def _load_trajectory(where: _Where, known: Sequence[str]) -> dict[str, AgentTraj
     if not any(c[0] for c in cols.values()):
         where.fail("no data rows")
     out = {}
-    for agent, (t, x, y, mode, goal) in cols.items():
-        if not t:
+    for agent, (ts, xs, ys, modes, goals) in cols.items():
+        if not ts:
             where.fail(f"no rows for agent {agent}")
         out[agent] = AgentTrajectory(
             agent=agent,
-            t=_frozen_array(t, float),
-            x=_frozen_array(x, float),
-            y=_frozen_array(y, float),
-            mode=_frozen_array(mode, str),
-            goal=_frozen_array(goal, str),
+            t=_frozen_array(ts, float),
+            x=_frozen_array(xs, float),
+            y=_frozen_array(ys, float),
+            mode=_frozen_array(modes, str),
+            goal=_frozen_array(goals, str),
         )
     return out
 
@@ -631,13 +677,10 @@ def _load_trajectory(where: _Where, known: Sequence[str]) -> dict[str, AgentTraj
 def _load_events(where: _Where, known: Sequence[str]) -> tuple[dict[str, Any], ...]:
     events = []
     t_prev = -math.inf
-    for line, raw in enumerate(where.text().split("\n"), start=1):
+    for line, raw in enumerate(where.text(MAX_EVENTS_BYTES).split("\n"), start=1):
         if not raw.strip():
             continue
-        try:
-            ev = json.loads(raw)
-        except json.JSONDecodeError as err:
-            where.fail(f"not valid JSON ({err.msg} at column {err.colno})", line)
+        ev = where.json(raw, line)
         if not isinstance(ev, dict):
             where.fail(f"expected a JSON object, got {type(ev).__name__}", line)
         for key in ("t", "type", "agent"):

@@ -9,9 +9,11 @@ is the user's guide.
 Modules, one job each: :mod:`~mascot.verify.trace` (samples to region trace),
 :mod:`~mascot.verify.progress` (when a task was met), :mod:`~mascot.verify.local`,
 :mod:`~mascot.verify.services`, :mod:`~mascot.verify.formations`,
-:mod:`~mascot.verify.protocol` (checks 1-4), :mod:`~mascot.verify.consistency` (files
-against each other), :mod:`~mascot.verify.report` (the result values),
-:mod:`~mascot.verify.run` (the driver).
+:mod:`~mascot.verify.protocol` (checks 1-4), :mod:`~mascot.verify.kinematics` (the
+trajectory against the scenario), :mod:`~mascot.verify.consistency` (files against each
+other), :mod:`~mascot.verify.specification` (summary.json's scenario against the original
+file), :mod:`~mascot.verify.report` (the result values), :mod:`~mascot.verify.run` (the
+driver).
 """
 
 from __future__ import annotations
@@ -39,14 +41,16 @@ __all__ = [
 ]
 
 EXIT_OK = 0
-"""Everything holds."""
+"""Nothing violated (obligations open at the horizon are pending, not violated)."""
 EXIT_VIOLATED = 1
-"""At least one violation (the report lists them)."""
+"""At least one violation (the report lists them); with ``--strict`` also a pending one."""
 EXIT_UNREADABLE = 2
 """Unreadable input: the CLI's status for a :class:`~mascot.errors.RunDirError`."""
 
 
-def main_verify(run_dir: Path, as_json: bool) -> int:
+def main_verify(
+    run_dir: Path, as_json: bool, *, scenario: Path | None = None, strict: bool = False
+) -> int:
     """Verify ``run_dir``, print the report (text, or one JSON object) and return the status.
 
     Parameters
@@ -55,20 +59,28 @@ def main_verify(run_dir: Path, as_json: bool) -> int:
         The run directory.
     as_json
         Print :meth:`Report.to_dict` as one JSON object instead of the text report.
+    scenario
+        The original scenario file (``mascot verify --scenario``): differences from
+        summary.json's scenario are findings, and the run is judged against the original.
+    strict
+        Treat obligations pending at the horizon as failures (``--strict``).
 
     Returns
     -------
     int
-        :data:`EXIT_OK` (0) when everything holds, :data:`EXIT_VIOLATED` (1) otherwise.
+        :data:`EXIT_OK` (0) when nothing is violated (obligations may be pending),
+        :data:`EXIT_VIOLATED` (1) otherwise, or with ``strict`` when one is pending.
 
     Raises
     ------
     RunDirError
         Unreadable input; the CLI turns it into one line and exit status 2.
     """
-    report = verify_run(run_dir)
+    report = verify_run(run_dir, scenario=scenario)
     if as_json:
         sys.stdout.write(json.dumps(report.to_dict(), allow_nan=False) + "\n")
     else:
         sys.stdout.write(report.format_text() + "\n")
-    return EXIT_OK if report.ok else EXIT_VIOLATED
+    if not report.ok or (strict and report.pending):
+        return EXIT_VIOLATED
+    return EXIT_OK

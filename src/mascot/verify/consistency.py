@@ -9,7 +9,12 @@ files is wrong (a recorder bug, an edited file, clocks out of step). Per agent:
 * for each formation it led, formation.csv's ``mu``, ``rho`` and ``h`` against their
   recomputation (Eq. (3)-(6)), and that the file has rows for it;
 * summary.json's ``sent_at`` / ``confirmed_at`` / ``finished_at`` of its requests against
-  the events.
+  the events, and every round it sent or had confirmed listed there exactly once;
+* formation.csv's rows of its formations inside their confirmed rounds, one per period;
+* trajectory.csv's ``mode`` (``form`` exactly while it follows) and ``goal``.
+
+:func:`check_reported_faults` turns the agent's own ``task_violated`` / ``agent_error``
+events into findings.
 """
 
 from __future__ import annotations
@@ -19,11 +24,12 @@ from typing import Any
 
 import numpy as np
 
-from .context import RunContext, same_round
+from ..runfiles import FormationTrace
+from .context import RunContext, round_key, same_round
 from .formations import FormationWindow, formation_error, performance
 from .report import CheckResult, Violation, status_of
 
-__all__ = ["check_consistency"]
+__all__ = ["check_consistency", "check_reported_faults"]
 
 log = logging.getLogger(__name__)
 
@@ -99,8 +105,15 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
     out = []
     num = ctx.tol.numeric
     eps = ctx.tol.time_eps
-    for q in ctx.rounds("formation"):
-        if q.get("from") != agent or q.get("confirmed_at") is None:
+    windows: dict[str, list[FormationWindow]] = {}
+    for q in ctx.obligations("formation"):
+        w = FormationWindow(ctx, q)
+        windows.setdefault(w.name, []).append(w)
+    for name, rows_of in ctx.run.formations.items():
+        if rows_of.leader == agent:
+            out += _formation_rows(ctx, agent, rows_of, windows.get(name, []))
+    for q in ctx.obligations("formation"):
+        if q.get("from") != agent:
             continue
         w = FormationWindow(ctx, q)
         ft = ctx.run.formations.get(w.name)
@@ -142,6 +155,146 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
     return out
 
 
+def _formation_rows(
+    ctx: RunContext, agent: str, ft: FormationTrace, windows: list[FormationWindow]
+) -> list[Violation]:
+    """formation.csv's rows of one request: each inside a confirmed round of it, with that
+    round's leader and follower, one per log period over the whole round."""
+    eps = ctx.tol.time_eps
+    inside = np.zeros(len(ft), dtype=bool)
+    out = []
+    for w in windows:
+        rows = (ft.t >= w.t_c - eps) & (ft.t <= w.end + eps)
+        inside |= rows
+        if (w.leader, w.follower) != (ft.leader, ft.follower) and rows.any():
+            out.append(
+                Violation(
+                    agent,
+                    w.t_c,
+                    _DISAGREE,
+                    None,
+                    f"formation.csv rows of {w.key} name leader {ft.leader}, follower "
+                    f"{ft.follower}; the round's are {w.leader} and {w.follower}",
+                )
+            )
+        expected = int(round((w.end - w.t_c) / ctx.dt)) + 1
+        if 0 < int(rows.sum()) < expected:
+            out.append(
+                Violation(
+                    agent,
+                    w.t_c,
+                    _DISAGREE,
+                    float(expected - int(rows.sum())),
+                    f"formation.csv has {int(rows.sum())} row(s) for {w.key} on "
+                    f"[{w.t_c:.3f}, {w.end:.3f}] s, one per period gives {expected}",
+                )
+            )
+    if not inside.all():
+        k = int(np.argmin(inside))
+        out.append(
+            Violation(
+                agent,
+                float(ft.t[k]),
+                _DISAGREE,
+                None,
+                f"formation.csv has {int((~inside).sum())} row(s) of {ft.request} outside "
+                f"every confirmed round of it, the first at {ft.t[k]:.3f} s",
+            )
+        )
+    return out
+
+
+def _following(ctx: RunContext, agent: str) -> list[tuple[float, float]]:
+    """``[from, until)`` intervals in which ``agent`` follows a formation: from its
+    confirmation to its ``release_received`` / ``formation_abandoned``."""
+    out: list[tuple[float, float]] = []
+    start: float | None = None
+    for e in ctx.run.events:
+        if e["agent"] != agent:
+            continue
+        if e["type"] == "request_confirmed" and e.get("kind") == "formation":
+            start = float(e["t"]) if start is None else start
+        elif e["type"] in ("release_received", "formation_abandoned") and start is not None:
+            out.append((start, float(e["t"])))
+            start = None
+    if start is not None:
+        out.append((start, np.inf))
+    return out
+
+
+def _modes(ctx: RunContext, agent: str) -> list[Violation]:
+    """trajectory.csv's ``mode`` is ``form`` exactly while the agent follows a formation
+    (Figure 2), and ``goal`` names a region of the scenario (or none) in ``nav``, none in
+    ``form``."""
+    tr = ctx.run.trajectories[agent]
+    eps = ctx.tol.time_eps
+    follows = np.zeros(len(tr), dtype=bool)
+    for t0, t1 in _following(ctx, agent):
+        follows |= (tr.t >= t0 - eps) & (tr.t < t1 - eps)
+    form = tr.mode == "form"
+    out = []
+    bad = form != follows
+    if bad.any():
+        k = int(np.argmax(bad))
+        out.append(
+            Violation(
+                agent,
+                float(tr.t[k]),
+                _DISAGREE,
+                None,
+                f"trajectory.csv logs mode {tr.mode[k]} on {int(bad.sum())} sample(s), the first "
+                f"at {tr.t[k]:.3f} s, where the events show the agent "
+                + ("following a formation" if follows[k] else "following no formation"),
+            )
+        )
+    names = set(ctx.regions.names)
+    goal_ok = np.where(form, tr.goal == "", np.isin(tr.goal, sorted(names | {""})))
+    if not goal_ok.all():
+        k = int(np.argmin(goal_ok))
+        out.append(
+            Violation(
+                agent,
+                float(tr.t[k]),
+                _DISAGREE,
+                None,
+                f"trajectory.csv goal {str(tr.goal[k])!r} in mode {tr.mode[k]} at {tr.t[k]:.3f} s "
+                f"({int((~goal_ok).sum())} sample(s)): a navigating agent's goal is a region "
+                "of the scenario (or none), a follower has none",
+            )
+        )
+    return out
+
+
+def _unlisted(ctx: RunContext, agent: str) -> list[Violation]:
+    """Rounds ``agent`` sent or confirmed per events.jsonl that summary.json does not list,
+    and rounds summary.json lists twice."""
+    out = []
+    seen: set[str] = set()
+    for e in ctx.run.events:
+        if e["type"] not in ("request_sent", "request_confirmed") or e.get("peer") is None:
+            continue
+        requester = e["agent"] if e["type"] == "request_sent" else str(e["peer"])
+        key = round_key(e)
+        if requester != agent or key in seen:
+            continue
+        seen.add(key)
+        if not any(same_round(q, e) for q in ctx.run.requests):
+            out.append(
+                Violation(
+                    agent,
+                    float(e["t"]),
+                    _DISAGREE,
+                    None,
+                    f"events.jsonl shows {key} {e['type'].split('_')[1]} at {e['t']:.3f} s; "
+                    "summary.json lists no such round",
+                )
+            )
+    keys = [round_key(q) for q in ctx.run.requests if q.get("from") == agent]
+    for key in sorted({k for k in keys if keys.count(k) > 1}):
+        out.append(Violation(agent, 0.0, _DISAGREE, None, f"summary.json lists round {key} twice"))
+    return out
+
+
 _FINISH = {"service": ("service_done",), "formation": ("formation_done", "release_sent")}
 
 
@@ -175,7 +328,7 @@ def _summary(ctx: RunContext, agent: str) -> list[Violation]:
                 out.append(
                     Violation(
                         agent,
-                        float(v if v is not None else first),
+                        float(v) if v is not None else float(first or 0.0),
                         _DISAGREE,
                         None,
                         f"summary.json {name}.{field} = {v}, events.jsonl gives "
@@ -192,9 +345,11 @@ def check_consistency(ctx: RunContext, agent: str) -> CheckResult:
         _regions(ctx, agent)
         + _distances(ctx, agent)
         + _formation_csv(ctx, agent)
+        + _modes(ctx, agent)
         + _summary(ctx, agent)
+        + _unlisted(ctx, agent)
     )
-    parts = ["region events", "event distances", "formation.csv", "summary.json"]
+    parts = ["region events", "event distances", "formation.csv", "modes", "summary.json"]
     return CheckResult(
         "log consistency",
         status_of(v, True),
@@ -202,4 +357,32 @@ def check_consistency(ctx: RunContext, agent: str) -> CheckResult:
         + ", ".join(parts)
         + " against the trajectories and events",
         violations=tuple(sorted(v, key=lambda x: x.t)),
+    )
+
+
+_FAULTS = {
+    "task_violated": "agent reported its task violated",
+    "agent_error": "agent reported an error",
+}
+
+
+def check_reported_faults(ctx: RunContext, agent: str) -> CheckResult:
+    """The ``reported faults`` check: every ``task_violated`` or ``agent_error`` event the
+    agent logged is a finding (the agent itself says it could not keep its specification)."""
+    v = [
+        Violation(
+            agent,
+            float(e["t"]),
+            _FAULTS[e["type"]],
+            None,
+            f"{e['type']} at {e['t']:.3f} s: {e.get('reason', 'no reason given')}",
+        )
+        for e in ctx.run.events
+        if e["agent"] == agent and e["type"] in _FAULTS
+    ]
+    return CheckResult(
+        "reported faults",
+        status_of(v, True),
+        f"{len(v)} task_violated / agent_error event(s)" if v else "none logged",
+        violations=tuple(v),
     )

@@ -3,15 +3,27 @@
 :class:`Tolerances` holds the slack each comparison allows; :class:`RunContext` wraps a
 :class:`~mascot.runfiles.RunRecord` with the scenario's parameters (``r``, ``delta_d``,
 the regions), every agent's :class:`~mascot.verify.trace.RegionTrace`, positions at
-arbitrary times, and the request rounds of summary.json with their events.
+arbitrary times, and the request rounds with their events.
+
+Two rules keep a doctored file from loosening its own judgement (docs/verification.md):
+
+* **Tolerances never come from the file being judged.** The log period is the scenario's
+  ``controller.dt``, bounded by the scenario format (at most :data:`LOG_PERIOD_BOUND`);
+  summary.json's ``dt`` is only cross-checked against it and against the samples. A
+  message delay claimed by a distributed run (``runtime.delay``) widens the latency only
+  when the run bears it out: the radio delays every message, so no reply can come sooner
+  than the delay (:func:`plausible_delay`).
+* **Obligations come from the events.** Every round that events.jsonl shows confirmed is
+  an obligation (:meth:`RunContext.obligations`), whatever summary.json lists; the two are
+  compared by :mod:`~mascot.verify.consistency`.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, replace
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -20,9 +32,23 @@ from ..errors import RunDirError
 from ..runfiles import RunRecord
 from .trace import Regions, RegionTrace, positions_at, region_trace, sample_labels
 
-__all__ = ["Tolerances", "RunContext", "round_key", "same_round"]
+__all__ = [
+    "Tolerances",
+    "RunContext",
+    "round_key",
+    "same_round",
+    "plausible_delay",
+    "check_scenario_fields",
+    "LOG_PERIOD_BOUND",
+    "DEFAULT_SPEED",
+]
 
 log = logging.getLogger(__name__)
+
+LOG_PERIOD_BOUND = 0.01
+"""The largest control and log period the scenario format allows (``controller.dt``, s)."""
+DEFAULT_SPEED = 0.8
+"""The scenario format's default speed cap ``controller.speed`` (m/s)."""
 
 
 @dataclass(frozen=True)
@@ -39,12 +65,19 @@ class Tolerances:
     latency
         Message latency: a reply or delivery may follow its message by this much, and a
         leader learns of a confirmation this much later (s). ``None``: one log period (the
-        simulator delivers in the next period).
+        simulator delivers in the next period), plus a plausible ``runtime.delay``.
     distance
         Slack on the communication radius (m).
     numeric
         Agreement required between a logged number and its recomputation (absolute, and
         relative for larger values), for the log-consistency checks.
+    speed
+        Relative slack on the speed cap ``controller.speed`` between two samples: the
+        sampled speed may exceed the cap by this fraction (the first-order step of the
+        integrator, docs/verification.md).
+    follower_speed
+        The speed bound of a formation step, as a multiple of ``controller.speed``: the
+        formation law (13) has no cap; 10 is twice the fastest follower of the golden runs.
     """
 
     time_eps: float = 1e-6
@@ -52,20 +85,25 @@ class Tolerances:
     latency: float | None = None
     distance: float = 1e-9
     numeric: float = 1e-6
+    speed: float = 0.05
+    follower_speed: float = 10.0
 
     def __post_init__(self) -> None:
         for name, v in asdict(self).items():
             if v is not None and (not math.isfinite(v) or v < 0):
                 raise ValueError(f"tolerance `{name}` must be a finite number >= 0, got {v}")
 
-    def resolved(self, dt: float) -> Tolerances:
-        """These tolerances with the ``None`` ones filled in from the log period ``dt``."""
+    def resolved(self, dt: float, delay: float = 0.0) -> Tolerances:
+        """These tolerances with the ``None`` ones filled in from the log period ``dt`` and
+        a message ``delay`` already judged plausible."""
         return Tolerances(
             time_eps=self.time_eps,
             finish_slack=dt + self.time_eps if self.finish_slack is None else self.finish_slack,
-            latency=dt if self.latency is None else self.latency,
+            latency=dt + delay if self.latency is None else self.latency,
             distance=self.distance,
             numeric=self.numeric,
+            speed=self.speed,
+            follower_speed=self.follower_speed,
         )
 
     @property
@@ -93,13 +131,161 @@ def same_round(entry: Mapping[str, Any], event: Mapping[str, Any]) -> bool:
     return str(entry.get("name")) == str(event.get("request"))
 
 
+# ---------------------------------------------------------------------- scenario fields
+
+
+def _fail(where: str, field: str, reason: str) -> RunDirError:
+    return RunDirError(f"{where}: {field}: {reason}")
+
+
+def _number(v: Any, where: str, field: str, *, positive: bool = True) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise _fail(where, field, f"expected a number, got {v!r}")
+    f = float(v)
+    if not math.isfinite(f):
+        raise _fail(where, field, f"{v!r} is not a finite number")
+    if positive and f <= 0:
+        raise _fail(where, field, f"expected a number > 0, got {v!r}")
+    return f
+
+
+def _point(v: Any, where: str, field: str) -> tuple[float, float]:
+    if not isinstance(v, list | tuple) or len(v) != 2:
+        raise _fail(where, field, f"expected [x, y], got {v!r}")
+    return (
+        _number(v[0], where, f"{field}[0]", positive=False),
+        _number(v[1], where, f"{field}[1]", positive=False),
+    )
+
+
+def _obj(v: Any, where: str, field: str) -> Mapping[str, Any]:
+    if not isinstance(v, dict):
+        raise _fail(where, field, "missing" if v is None else "expected an object")
+    return v
+
+
+def check_scenario_fields(sc: Mapping[str, Any], where: str) -> None:
+    """Check that the resolved scenario has every field the checks need, each finite.
+
+    Parameters
+    ----------
+    sc
+        summary.json's ``scenario`` (or the resolved original of ``--scenario``).
+    where
+        The file and key, for the message (e.g. ``run/summary.json: scenario``).
+
+    Raises
+    ------
+    RunDirError
+        One line naming the field and the reason: a missing ``workspace``, a non-finite or
+        non-positive radius, an empty agent list, a formation without ``rho0``...
+    """
+    for key in ("comm_radius", "dwell_time", "horizon"):
+        if key not in sc:
+            raise _fail(where, key, "missing")
+        _number(sc[key], where, key)
+    ws = _obj(sc.get("workspace"), where, "workspace")
+    _point(ws.get("center"), where, "workspace.center")
+    _number(ws.get("radius"), where, "workspace.radius")
+    regions = sc.get("regions")
+    if not isinstance(regions, list):
+        raise _fail(where, "regions", "expected a list")
+    names: set[str] = set()
+    for k, r in enumerate(regions):
+        f = f"regions[{k}]"
+        r = _obj(r, where, f)
+        if not isinstance(r.get("name"), str) or not r["name"] or r["name"] in names:
+            raise _fail(where, f"{f}.name", f"expected a new non-empty name, got {r.get('name')!r}")
+        names.add(r["name"])
+        _point(r.get("center"), where, f"{f}.center")
+        _number(r.get("radius"), where, f"{f}.radius")
+    agents = sc.get("agents")
+    if not isinstance(agents, list) or not agents:
+        raise _fail(where, "agents", "expected a non-empty list of agents")
+    ids = {str(a.get("id")) for a in agents if isinstance(a, dict)}
+    for k, a in enumerate(agents):
+        f = f"agents[{k}]"
+        a = _obj(a, where, f)
+        if not isinstance(a.get("task"), str):
+            raise _fail(where, f"{f}.task", f"expected a formula, got {a.get('task')!r}")
+        _point(a.get("start"), where, f"{f}.start")
+        nb = a.get("neighbors")
+        if not isinstance(nb, list) or not all(isinstance(n, str) and n in ids for n in nb):
+            raise _fail(where, f"{f}.neighbors", f"expected a list of agent ids, got {nb!r}")
+    ctl = sc.get("controller")
+    if ctl is not None:
+        ctl = _obj(ctl, where, "controller")
+        for key in ("dt", "speed"):
+            if key in ctl:
+                _number(ctl[key], where, f"controller.{key}")
+        if float(ctl.get("dt", LOG_PERIOD_BOUND)) > LOG_PERIOD_BOUND:
+            raise _fail(
+                where, "controller.dt", f"{ctl['dt']!r} exceeds the bound {LOG_PERIOD_BOUND} s"
+            )
+    reqs = sc.get("requests", [])
+    if not isinstance(reqs, list):
+        raise _fail(where, "requests", "expected a list")
+    for k, q in enumerate(reqs):
+        f = f"requests[{k}]"
+        q = _obj(q, where, f)
+        for key in ("name", "from", "to", "task"):
+            if not isinstance(q.get(key), str):
+                raise _fail(where, f"{f}.{key}", f"expected a string, got {q.get(key)!r}")
+        if q.get("kind") == "formation":
+            _point(q.get("offset", [0.0, 0.0]), where, f"{f}.offset")
+            for key in ("rho0", "rho_inf", "rate"):
+                _number(q.get(key), where, f"{f}.{key}")
+
+
+def plausible_delay(claimed: Any, reply_gaps: Sequence[float], eps: float) -> float | None:
+    """The message delay of a distributed run, if the run bears it out.
+
+    Parameters
+    ----------
+    claimed
+        summary.json's ``runtime.delay`` (anything; a non-number counts as none).
+    reply_gaps
+        Every answered request's time from ``request_sent`` to its reply (s).
+    eps
+        Time comparison slack (s).
+
+    Returns
+    -------
+    float or None
+        ``0.0`` when nothing is claimed, the delay when it is a finite number ``>= 0`` and
+        no reply came sooner than it (the radio delays every message by at least the delay,
+        docs/runtime.md), ``None`` when the claim is implausible (the caller reports it and
+        uses no delay).
+    """
+    if claimed is None:
+        return 0.0
+    if isinstance(claimed, bool) or not isinstance(claimed, int | float):
+        return None
+    d = float(claimed)
+    if not math.isfinite(d) or d < 0:
+        return None
+    if reply_gaps and min(reply_gaps) < d - eps:
+        return None
+    return d
+
+
+@dataclass(frozen=True)
+class Plausibility:
+    """What the context found implausible in the run's own claims (reported by the run
+    checks): ``(field, detail)`` pairs."""
+
+    findings: tuple[tuple[str, str], ...] = ()
+
+
 @dataclass(frozen=True, eq=False)
 class RunContext:
     """A run with everything the checks share.
 
-    Build it with :meth:`of`. Attributes mirror the scenario in summary.json: ``comm_radius``
-    (``r`` of Section III-A), ``dwell`` (``delta_d`` of Section IV-B), ``regions``,
-    ``tasks`` (``phi_i^1`` per agent), ``specs`` (request name -> the scenario's request).
+    Build it with :meth:`of`. Attributes mirror the scenario judged against (summary.json's,
+    or the original file's with ``--scenario``): ``comm_radius`` (``r`` of Section III-A),
+    ``dwell`` (``delta_d`` of Section IV-B), ``regions``, ``tasks`` (``phi_i^1`` per agent),
+    ``specs`` (request name -> the scenario's request), ``starts`` and ``neighbors``, the
+    ``horizon`` and the speed cap ``speed``; ``claims`` lists run-level implausibilities.
     """
 
     run: RunRecord
@@ -107,32 +293,50 @@ class RunContext:
     dt: float
     comm_radius: float
     dwell: float
+    horizon: float
+    speed: float
     regions: Regions
     tasks: Mapping[str, str]
+    starts: Mapping[str, tuple[float, float]]
+    neighbors: Mapping[str, frozenset[str]]
     specs: Mapping[str, Mapping[str, Any]]
     traces: Mapping[str, RegionTrace]
+    scenario: Mapping[str, Any]
+    claims: Plausibility
 
     @classmethod
-    def of(cls, run: RunRecord, tol: Tolerances | None = None) -> RunContext:
+    def of(
+        cls,
+        run: RunRecord,
+        tol: Tolerances | None = None,
+        *,
+        scenario: Mapping[str, Any] | None = None,
+    ) -> RunContext:
         """Derive the context of ``run`` (labels every sample, traces with the dwell rule).
+
+        Parameters
+        ----------
+        run
+            The loaded run.
+        tol
+            Tolerances; ``None`` fields are resolved from the scenario's log period.
+        scenario
+            The resolved scenario to judge against (default: summary.json's).
 
         Raises
         ------
         RunDirError
-            summary.json's scenario lacks a parameter the checks need.
+            The scenario lacks a parameter the checks need, or has a non-finite one.
         """
-        sc = run.scenario
-        where = f"{run.run_dir / 'summary.json'}: scenario"
-        for key in ("comm_radius", "dwell_time", "regions", "agents"):
-            if key not in sc:
-                raise RunDirError(f"{where}: missing key {key!r}")
-        try:
-            regions = Regions.from_scenario(sc)
-            r = float(sc["comm_radius"])
-            dwell = float(sc["dwell_time"])
-            tasks = {str(a["id"]): str(a["task"]) for a in sc["agents"]}
-        except (KeyError, TypeError, ValueError) as err:
-            raise RunDirError(f"{where}: malformed regions, agents or parameters ({err})") from None
+        sc = run.scenario if scenario is None else scenario
+        where = f"{run.run_dir / 'summary.json'}: scenario" if scenario is None else "scenario"
+        check_scenario_fields(sc, where)
+        regions = Regions.from_scenario(sc)
+        agents = sc["agents"]
+        tasks = {str(a["id"]): str(a["task"]) for a in agents}
+        for agent in run.trajectories:
+            if agent not in tasks:
+                raise RunDirError(f"{where}: agents: no agent {agent!r}, which trajectory.csv logs")
         for k, q in enumerate(run.requests):
             for role in ("from", "to"):
                 if q[role] not in run.trajectories:
@@ -140,28 +344,54 @@ class RunContext:
                         f"{run.run_dir / 'summary.json'}: requests[{k}].{role}: "
                         f"{q[role]!r} is not an agent of the run"
                     )
-        dt = run.dt
+        ctl = sc.get("controller") or {}
+        dt = float(ctl.get("dt", LOG_PERIOD_BOUND))
+        dwell = float(sc["dwell_time"])
         traces = {}
         for agent, traj in run.trajectories.items():
             lab = sample_labels(traj.x, traj.y, regions)
             traces[agent] = region_trace(traj, regions, dwell, labels=lab)
-        specs = {str(q["name"]): q for q in sc.get("requests", []) if isinstance(q, dict)}
+        specs = {str(q["name"]): q for q in sc.get("requests", [])}
         tolerances = tol or Tolerances()
-        delay = _runtime_delay(run.summary)
-        if tolerances.latency is None and delay > 0:
-            # a distributed run with an injected message delay (mascot launch --delay):
-            # replies may follow their request by one period plus that delay
-            tolerances = replace(tolerances, latency=dt + delay)
+        findings: list[tuple[str, str]] = []
+        logged_dt = run.summary.get("dt")
+        if logged_dt is not None and abs(float(logged_dt) - dt) > tolerances.time_eps:
+            findings.append(
+                (
+                    "dt",
+                    f"summary.json dt = {logged_dt!r} s, but the scenario's log period "
+                    f"controller.dt is {dt:g} s (tolerances use the scenario's)",
+                )
+            )
+        rt = run.summary.get("runtime")
+        claimed = rt.get("delay") if isinstance(rt, dict) else None
+        delay = plausible_delay(claimed, _reply_gaps(run), tolerances.time_eps)
+        if delay is None:
+            findings.append(
+                (
+                    "runtime.delay",
+                    f"summary.json runtime.delay = {claimed!r} s is not borne out by the run: "
+                    f"the fastest reply took {min(_reply_gaps(run), default=math.nan):.3f} s "
+                    "(the radio delays every message); latency is one period",
+                )
+            )
+            delay = 0.0
         return cls(
             run=run,
-            tol=tolerances.resolved(dt),
+            tol=tolerances.resolved(dt, delay),
             dt=dt,
-            comm_radius=r,
+            comm_radius=float(sc["comm_radius"]),
             dwell=dwell,
+            horizon=float(sc["horizon"]),
+            speed=float(ctl.get("speed", DEFAULT_SPEED)),
             regions=regions,
             tasks=tasks,
+            starts={str(a["id"]): (float(a["start"][0]), float(a["start"][1])) for a in agents},
+            neighbors={str(a["id"]): frozenset(map(str, a["neighbors"])) for a in agents},
             specs=specs,
             traces=traces,
+            scenario=sc,
+            claims=Plausibility(tuple(findings)),
         )
 
     # ------------------------------------------------------------------ look-ups
@@ -197,10 +427,55 @@ class RunContext:
         """summary.json's request rounds of ``kind`` (``service`` / ``formation``)."""
         return [q for q in self.run.requests if q.get("kind") == kind]
 
+    def obligations(self, kind: str) -> list[dict[str, Any]]:
+        """Every confirmed round of ``kind``: each round events.jsonl shows confirmed (its
+        first ``request_confirmed``), then each summary.json round with a ``confirmed_at``
+        that no event shows (so that neither file can hide an obligation).
+
+        Returns
+        -------
+        list of dict
+            Entries shaped like summary.json's (``name``, ``round``, ``from``, ``to``,
+            ``kind``, ``task``, ``sent_at``, ``confirmed_at``, ``finished_at``): the
+            summary's own entry where it lists the round (with ``confirmed_at`` from the
+            event), else one built from the events and the scenario's request.
+        """
+        out: list[dict[str, Any]] = []
+        seen: set[str] = set()
+        for e in self.run.events:
+            if e["type"] != "request_confirmed" or e.get("peer") is None:
+                continue
+            name = str(e.get("request"))
+            spec = self.specs.get(name, {})
+            if str(e.get("kind") or spec.get("kind")) != kind:
+                continue
+            key = round_key(e)
+            if key in seen:
+                continue
+            seen.add(key)
+            entry = next((q for q in self.run.requests if same_round(q, e)), None)
+            q: dict[str, Any] = {
+                "name": name,
+                "round": e.get("round") or None,
+                "from": str(e["peer"]),
+                "to": str(e["agent"]),
+                "kind": kind,
+                "task": (entry or {}).get("task") or spec.get("task", ""),
+                "sent_at": (entry or {}).get("sent_at"),
+                "confirmed_at": float(e["t"]),
+                "finished_at": (entry or {}).get("finished_at"),
+            }
+            out.append(q)
+        for q in self.rounds(kind):
+            if q.get("confirmed_at") is not None and round_key(q) not in seen:
+                seen.add(round_key(q))
+                out.append(q)
+        return out
+
     def events_of_round(
         self, entry: Mapping[str, Any], type_: str, agent: str | None = None
     ) -> list[dict[str, Any]]:
-        """Events of one type concerning a summary request round (:func:`same_round`)."""
+        """Events of one type concerning a request round (:func:`same_round`)."""
         return [
             e
             for e in self.run.events
@@ -210,10 +485,17 @@ class RunContext:
         ]
 
 
-def _runtime_delay(summary: Any) -> float:
-    """The message delay a distributed run injected (``summary["runtime"]["delay"]``), or 0."""
-    rt = summary.get("runtime") if isinstance(summary, dict) else None
-    try:
-        return max(0.0, float(rt.get("delay", 0.0))) if isinstance(rt, dict) else 0.0
-    except (TypeError, ValueError):
-        return 0.0
+def _reply_gaps(run: RunRecord) -> list[float]:
+    """Time from each ``request_sent`` to its reply, for every answered request."""
+    sent: dict[tuple[str, str, str], float] = {}
+    gaps = []
+    for e in run.events:
+        if e.get("peer") is None:
+            continue
+        if e["type"] == "request_sent":
+            sent[(str(e["agent"]), str(e["peer"]), round_key(e))] = float(e["t"])
+        elif e["type"] in ("request_confirmed", "request_denied"):
+            t0 = sent.get((str(e["peer"]), str(e["agent"]), round_key(e)))
+            if t0 is not None:
+                gaps.append(float(e["t"]) - t0)
+    return gaps

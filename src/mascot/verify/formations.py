@@ -13,8 +13,8 @@ For each summary.json round of kind ``formation`` with a ``confirmed_at`` (its l
   must be met at the release (the release ``z_ij`` is sent when it was met, not before and
   not more than ``finish_slack`` after). The leader hears of the confirmation up to one
   ``latency`` later, so the trace may start at either time; both are accepted.
-* A confirmed formation must be released by the end of the run; an abandoned one
-  (``formation_abandoned``) breaks ``h U z``.
+* A confirmed formation not released by the end of the run (and not yet met) is an open
+  obligation (``pending``); an abandoned one (``formation_abandoned``) breaks ``h U z``.
 """
 
 from __future__ import annotations
@@ -125,12 +125,9 @@ class FormationWindow:
 
 
 def check_formations(ctx: RunContext, agent: str) -> list[CheckResult]:
-    """One :func:`check_formation` per confirmed formation round ``agent`` led."""
-    return [
-        check_formation(ctx, q)
-        for q in ctx.rounds("formation")
-        if q.get("from") == agent and q.get("confirmed_at") is not None
-    ]
+    """One :func:`check_formation` per confirmed formation round ``agent`` led (every round
+    events.jsonl or summary.json shows confirmed, :meth:`RunContext.obligations`)."""
+    return [check_formation(ctx, q) for q in ctx.obligations("formation") if q.get("from") == agent]
 
 
 def _funnel(ctx: RunContext, w: FormationWindow) -> tuple[list[Violation], dict[str, Any]]:
@@ -179,6 +176,7 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
     w = FormationWindow(ctx, q)
     tol = ctx.tol
     v: list[Violation] = []
+    opened: list[Violation] = []
     data: dict[str, Any] = {
         "round": w.key,
         "leader": w.leader,
@@ -258,7 +256,7 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
                 "(h U z of Eq. (9) not met)",
             )
         )
-    elif met_lo is not None:
+    elif met_lo is not None and met_lo < ctx.t_end - tol.slack - tol.lat:
         v.append(
             Violation(
                 w.leader,
@@ -269,7 +267,7 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
             )
         )
     else:
-        v.append(
+        opened.append(
             Violation(
                 w.leader,
                 ctx.t_end,
@@ -284,10 +282,11 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
     rel_txt = f"release at {w.release:.2f} s" if w.release is not None else "no release"
     return CheckResult(
         name=f"formation {w.key}",
-        status=status_of(v, True),
+        status=status_of(v, True, opened),
         summary=f"follower {w.follower} on [{w.t_c:.2f}, {w.end:.2f}] s: "
         f"{funnel_txt}; {met_txt}; {rel_txt}",
         details=(f"leader's trace since confirmation: {progs[0].word()}",),
         violations=tuple(sorted(v, key=lambda x: x.t)),
         data=data,
+        open=tuple(opened),
     )

@@ -7,8 +7,10 @@
   Every logged sample inside such a region is checked, not only dwell-time entries, and
   so is every sample outside the workspace ``pi_B``; each maximal run of such samples is
   one violation with its deepest penetration (m) as the amount.
-* Co-safe top-level conjuncts (Manna-Pnueli class guarantee) must be met by the end of
-  the run; pending ones are violations.
+* Co-safe top-level conjuncts (Manna-Pnueli class guarantee) not met by the end of the run
+  are open obligations (``pending``, not violations: the finite run cannot decide them).
+* No step between two samples passes through a forbidden region
+  (:func:`segment_intrusions`).
 * Recurrence conjuncts ``G F psi``: how many times ``psi`` was completed on the horizon,
   restarting after each completion (:func:`recurrence_count`).
 """
@@ -26,7 +28,13 @@ from .context import RunContext
 from .report import CheckResult, Violation, status_of
 from .trace import runs_of
 
-__all__ = ["check_local_task", "recurrence_count", "region_intrusions", "forbidden_regions"]
+__all__ = [
+    "check_local_task",
+    "recurrence_count",
+    "region_intrusions",
+    "segment_intrusions",
+    "forbidden_regions",
+]
 
 log = logging.getLogger(__name__)
 
@@ -101,6 +109,35 @@ def forbidden_regions(task: str, start: str | None, regions: tuple[str, ...]) ->
     return found
 
 
+def segment_intrusions(
+    x: np.ndarray, y: np.ndarray, center: Sequence[float], radius: float
+) -> list[tuple[int, int, float, int]]:
+    """Runs of steps whose segment ``p_k p_k+1`` enters the open disk ``B(center, radius)``
+    while neither end lies in the closed disk (a jump across a region between two samples;
+    samples inside are :func:`region_intrusions`).
+
+    Returns
+    -------
+    list of (start, end, depth, deepest)
+        Step index range ``[start, end)`` (step ``k`` joins samples ``k`` and ``k + 1``),
+        the largest depth ``radius - (closest distance)`` (m) and the step where it is.
+    """
+    if x.shape[0] < 2:
+        return []
+    px, py = x[:-1] - center[0], y[:-1] - center[1]
+    dx, dy = np.diff(x), np.diff(y)
+    ll = dx * dx + dy * dy
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.where(ll > 0, np.clip(-(px * dx + py * dy) / ll, 0.0, 1.0), 0.0)
+    closest = np.hypot(px + s * dx, py + s * dy)
+    ends_out = (np.hypot(px, py) > radius) & (np.hypot(px + dx, py + dy) > radius)
+    out = []
+    for a, b in runs_of((closest < radius) & ends_out):
+        k = a + int(np.argmin(closest[a:b]))
+        out.append((a, b, float(radius - closest[k]), k))
+    return out
+
+
 def _outside_bound(ctx: RunContext, agent: str) -> list[Violation]:
     tr = ctx.run.trajectories[agent]
     cx, cy = ctx.regions.bound_center
@@ -142,6 +179,18 @@ def _forbidden_samples(ctx: RunContext, agent: str, forbidden: Sequence[str]) ->
                     f"{tr.t[k]:.3f} s, mode {tr.mode[k]}",
                 )
             )
+        for s, e, depth, k in segment_intrusions(tr.x, tr.y, c, r):
+            out.append(
+                Violation(
+                    agent,
+                    float(tr.t[s]),
+                    "segment through forbidden region",
+                    depth,
+                    f"{e - s} step(s) between samples outside {name} pass through it (the "
+                    f"task implies G !{name}), the first from {tr.t[s]:.3f} s; deepest "
+                    f"{depth:.4f} m from {tr.t[k]:.3f} to {tr.t[k + 1]:.3f} s",
+                )
+            )
     return out
 
 
@@ -160,8 +209,9 @@ def check_local_task(ctx: RunContext, agent: str) -> CheckResult:
     CheckResult
         ``local task``: ``pass`` when the trace is a good prefix of the task, ``pending``
         when nothing is violated but the finite trace cannot decide it (e.g. ``GF``), and
-        ``fail`` with the violations: a bad prefix, samples in forbidden regions or outside
-        the workspace, co-safe conjuncts pending at the end.
+        ``fail`` with the violations: a bad prefix, samples in (or steps through) forbidden
+        regions, samples outside the workspace. Co-safe conjuncts not met at the end are
+        ``open`` (status ``pending``).
 
     References
     ----------
@@ -172,6 +222,7 @@ def check_local_task(ctx: RunContext, agent: str) -> CheckResult:
     labels, times = trace.letters()
     verdict = sa.prefix_verdict(task, labels)
     violations: list[Violation] = []
+    opened: list[Violation] = []
     details: list[str] = []
     data: dict[str, object] = {"task": task, "trace": list(labels), "times": list(times)}
 
@@ -199,7 +250,7 @@ def check_local_task(ctx: RunContext, agent: str) -> CheckResult:
                 details.append(f"co-safe {part}: violated")
             else:
                 details.append(f"co-safe {part}: PENDING at the end")
-                violations.append(
+                opened.append(
                     Violation(
                         agent,
                         ctx.t_end,
@@ -255,9 +306,10 @@ def check_local_task(ctx: RunContext, agent: str) -> CheckResult:
     summary = f"{task}: {verdict} on the trace {word}"
     return CheckResult(
         name="local task",
-        status=status_of(violations, verdict == "satisfied"),
+        status=status_of(violations, verdict == "satisfied", opened),
         summary=summary,
         details=tuple(details),
         violations=tuple(sorted(violations, key=lambda v: v.t)),
         data=data,
+        open=tuple(opened),
     )

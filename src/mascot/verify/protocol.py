@@ -112,6 +112,10 @@ class _WalkState:
         served).
     own
         ``requester -> round -> _OwnRequest`` of its own formation requests.
+    rounds_sent
+        ``request name -> rounds sent`` (for the trigger rule).
+    confirmed
+        ``round -> t`` of its first confirmation.
     """
 
     serving: dict[str, dict[str, str]] = field(default_factory=lambda: defaultdict(dict))
@@ -125,6 +129,8 @@ class _WalkState:
         default_factory=lambda: defaultdict(list)
     )
     own: dict[str, dict[str, _OwnRequest]] = field(default_factory=lambda: defaultdict(dict))
+    rounds_sent: dict[str, set[str]] = field(default_factory=lambda: defaultdict(set))
+    confirmed: dict[str, float] = field(default_factory=dict)
 
 
 class ProtocolChecks:
@@ -246,6 +252,19 @@ class ProtocolChecks:
             p = str(p)
             if typ in _SENDS:
                 self._send_ok(e, a, p, *_SENDS[typ])
+                nbrs = self.ctx.neighbors.get(a, frozenset())
+                if p not in nbrs:
+                    self.messages[a].append(
+                        Violation(
+                            a,
+                            e["t"],
+                            "message to a non-neighbour",
+                            None,
+                            f"{_SENDS[typ][1]} of {round_key(e)} ({typ}) from {a} to {p}, who is "
+                            f"not in N_{a} = {{{', '.join(sorted(nbrs))}}} "
+                            "of the scenario (Section III-A)",
+                        )
+                    )
             if typ in ("request_confirmed", "request_denied"):
                 self._delivery_ok(e, p, a, "request")
             elif typ == "release_received":
@@ -275,10 +294,35 @@ class ProtocolChecks:
     def _forbid(self, e: _Ev, detail: str) -> None:
         self.sent[e.agent].append(Violation(e.agent, e.t, _FORBIDDEN_SEND, None, detail))
 
+    def _against_scenario(self, st: _WalkState, e: _Ev) -> None:
+        """A request the scenario defines, between its two agents, as often as its trigger
+        allows (``once`` and ``at``: one round; ``repeat``: any number)."""
+        a, p, key = e.agent, str(e.peer), e.key
+        name = str(e.raw.get("request"))
+        spec = self.ctx.specs.get(name)
+        if spec is None:
+            self._forbid(e, f"{key} to {p}: the scenario defines no request {name!r}")
+            return
+        if (str(spec.get("from")), str(spec.get("to"))) != (a, p):
+            self._forbid(
+                e,
+                f"{key} from {a} to {p}: the scenario's request {name} is from "
+                f"{spec.get('from')} to {spec.get('to')}",
+            )
+        rounds = st.rounds_sent[name]
+        rounds.add(key)
+        if spec.get("trigger", "once") != "repeat" and len(rounds) > 1:
+            self._forbid(
+                e,
+                f"{key}: round {len(rounds)} of {name}, whose trigger "
+                f"{spec.get('trigger', 'once')!r} allows one",
+            )
+
     def _on_request_sent(self, st: _WalkState, e: _Ev) -> None:
         """``request_sent``: allowed by ``r^s`` / ``r^f`` (Section IV-C)? Then in flight."""
         a, p, key = e.agent, str(e.peer), e.key
         self.counts[a]["requests"] += 1
+        self._against_scenario(st, e)
         if e.kind == "service":
             prev = [r for r, who in st.serving[p].items() if who == a and r != key]
             if prev:
@@ -343,6 +387,19 @@ class ProtocolChecks:
         a, p, key, t = e.agent, str(e.peer), e.key, e.t
         eps, lat = self.ctx.tol.time_eps, self.ctx.tol.lat
         self.counts[a]["replies"] += 1
+        if e.type == "request_confirmed":
+            if key in st.confirmed:
+                self.replies[a].append(
+                    Violation(
+                        a,
+                        t,
+                        "round confirmed twice",
+                        None,
+                        f"{key} from {p} confirmed again at {t:.3f} s "
+                        f"(first at {st.confirmed[key]:.3f} s)",
+                    )
+                )
+            st.confirmed.setdefault(key, t)
         t_sent = st.last_request.get((p, a, key))
         if t_sent is None:
             self.replies[a].append(

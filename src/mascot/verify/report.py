@@ -26,7 +26,8 @@ class Violation:
     Attributes
     ----------
     agent
-        The agent whose specification (7)-(9) or protocol duty is concerned.
+        The agent whose specification (7)-(9) or protocol duty is concerned (``""`` for a
+        finding about the run as a whole, e.g. a claim of summary.json).
     t
         When (s from the start of the run).
     what
@@ -62,14 +63,20 @@ class Violation:
     def format_line(self) -> str:
         """``agent 3  t = 7.250 s  sample in forbidden region  by 0.1200  (detail)``."""
         by = "" if self.amount is None else f"  by {self.amount:.4g}"
-        return f"agent {self.agent}  t = {self.t:.3f} s  {self.what}{by}  ({self.detail})"
+        who = f"agent {self.agent}" if self.agent else "run"
+        return f"{who}  t = {self.t:.3f} s  {self.what}{by}  ({self.detail})"
 
 
-def status_of(violations: tuple[Violation, ...] | list[Violation], decided: bool) -> Status:
-    """``fail`` with violations, else ``pass`` when ``decided``, else ``pending``."""
+def status_of(
+    violations: tuple[Violation, ...] | list[Violation],
+    decided: bool,
+    open_: tuple[Violation, ...] | list[Violation] = (),
+) -> Status:
+    """``fail`` with violations, else ``pending`` with open obligations or when not
+    ``decided``, else ``pass``."""
     if violations:
         return "fail"
-    return "pass" if decided else "pending"
+    return "pass" if decided and not open_ else "pending"
 
 
 @dataclass(frozen=True)
@@ -91,6 +98,10 @@ class CheckResult:
         The violations this check found.
     data
         JSON-ready facts (times, counts, maxima) for scripts.
+    open
+        Obligations still open at the horizon (a confirmed service not finished yet, a
+        formation not released yet, a co-safe conjunct not met yet): neither met nor
+        violated on the finite run, so ``pending`` (docs/verification.md, "Pending").
     """
 
     name: str
@@ -99,6 +110,7 @@ class CheckResult:
     details: tuple[str, ...] = ()
     violations: tuple[Violation, ...] = ()
     data: Mapping[str, Any] = field(default_factory=dict)
+    open: tuple[Violation, ...] = ()
 
     def __post_init__(self) -> None:
         if self.status not in ("pass", "fail", "pending"):
@@ -107,6 +119,8 @@ class CheckResult:
             raise ValueError(
                 f"check {self.name}: status {self.status} with {len(self.violations)} violations"
             )
+        if self.open and self.status == "pass":
+            raise ValueError(f"check {self.name}: status pass with {len(self.open)} open")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -117,6 +131,7 @@ class CheckResult:
             "details": list(self.details),
             "violations": [v.to_dict() for v in self.violations],
             "data": dict(self.data),
+            "open": [v.to_dict() for v in self.open],
         }
 
 
@@ -152,7 +167,8 @@ class Report:
     Attributes
     ----------
     ok
-        No violation at all (the exit status 0 of ``mascot verify``).
+        No violation at all (the exit status 0 of ``mascot verify``; pending obligations
+        do not make it false).
     agents
         Per-agent results, in scenario order.
     violations
@@ -163,6 +179,10 @@ class Report:
         The last logged time (the horizon the verdicts refer to).
     tolerances
         The tolerances used (s, m), JSON-ready.
+    pending
+        Every obligation open at the horizon, ordered by time, then agent.
+    run_checks
+        Checks of the run as a whole (its claims about itself, the scenario it names).
     """
 
     ok: bool
@@ -171,10 +191,28 @@ class Report:
     run_dir: str = ""
     t_end: float = 0.0
     tolerances: Mapping[str, float] = field(default_factory=dict)
+    pending: list[Violation] = field(default_factory=list)
+    run_checks: tuple[CheckResult, ...] = ()
 
     def __post_init__(self) -> None:
         if self.ok != (not self.violations):
             raise ValueError(f"ok = {self.ok} with {len(self.violations)} violations")
+
+    @property
+    def status(self) -> Status:
+        """The three-valued verdict: ``fail`` with a violation, else ``pending`` with an
+        open obligation, else ``pass``."""
+        return status_of(self.violations, True, self.pending)
+
+    def verdict(self) -> dict[str, Any]:
+        """summary.json's ``verdict`` object: ``ok`` and ``violations`` (as before), and
+        ``pending`` (the number of open obligations) and ``status``."""
+        return {
+            "ok": self.ok,
+            "violations": len(self.violations),
+            "pending": len(self.pending),
+            "status": self.status,
+        }
 
     def agent(self, agent_id: str) -> AgentResult:
         """The results of one agent (``KeyError`` if none)."""
@@ -191,20 +229,32 @@ class Report:
         """The report as one JSON-ready object (``mascot verify --json``)."""
         return {
             "ok": self.ok,
+            "status": self.status,
             "run_dir": self.run_dir,
             "t_end": self.t_end,
             "tolerances": dict(self.tolerances),
             "violations": [v.to_dict() for v in self.violations],
+            "pending": [v.to_dict() for v in self.pending],
+            "run_checks": [c.to_dict() for c in self.run_checks],
             "agents": [a.to_dict() for a in self.agents],
         }
 
     def format_text(self) -> str:
         """A human report: per agent each check with its verdict, then one line per violation."""
-        lines = [
-            f"verification of {self.run_dir or 'run'} (up to {self.t_end:.2f} s): "
-            + ("OK" if self.ok else f"{len(self.violations)} violation(s)")
-        ]
-        width = max((len(c.name) for a in self.agents for c in a.checks), default=10)
+        head = "OK" if self.ok else f"{len(self.violations)} violation(s)"
+        if self.pending:
+            head += f", {len(self.pending)} obligation(s) PENDING at the horizon"
+        lines = [f"verification of {self.run_dir or 'run'} (up to {self.t_end:.2f} s): {head}"]
+        checks = [c for a in self.agents for c in a.checks] + list(self.run_checks)
+        width = max((len(c.name) for c in checks), default=10)
+        if self.run_checks:
+            lines.append("")
+            lines.append(
+                "run: " + ("ok" if all(c.status != "fail" for c in self.run_checks) else "VIOLATED")
+            )
+            for c in self.run_checks:
+                lines.append(f"  {c.name:<{width}}  {c.status.upper():<7}  {c.summary}")
+                lines.extend(f"  {'':<{width}}           {d}" for d in c.details)
         for a in self.agents:
             lines.append("")
             lines.append(f"agent {a.agent}: {'ok' if a.ok else 'VIOLATED'}")
@@ -215,4 +265,8 @@ class Report:
             lines.append("")
             lines.append("violations:")
             lines.extend(f"  {v.format_line()}" for v in self.violations)
+        if self.pending:
+            lines.append("")
+            lines.append("pending at the horizon (neither met nor violated):")
+            lines.extend(f"  {v.format_line()}" for v in self.pending)
         return "\n".join(lines)

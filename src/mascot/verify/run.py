@@ -5,46 +5,126 @@ from __future__ import annotations
 import logging
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import asdict
+from typing import Any
+
+import numpy as np
 
 from ..runfiles import RunRecord, load_run
-from .consistency import check_consistency
+from .consistency import check_consistency, check_reported_faults
 from .context import RunContext, Tolerances
 from .formations import check_formations
+from .kinematics import check_trajectory
 from .local import check_local_task
 from .protocol import ProtocolChecks, check_protocol
-from .report import AgentResult, Report, Violation
+from .report import AgentResult, CheckResult, Report, Violation, status_of
 from .services import check_services
+from .specification import check_specification, load_original
 
-__all__ = ["verify_run", "verify_record"]
+__all__ = ["verify_run", "verify_record", "check_claims"]
 
 log = logging.getLogger(__name__)
 
+_CLAIM = "run's claim about itself implausible"
 
-def verify_record(run: RunRecord, *, tolerances: Tolerances | None = None) -> Report:
-    """Judge an already loaded run (see :func:`verify_run`)."""
+
+def check_claims(ctx: RunContext) -> CheckResult:
+    """The run check ``claims``: what summary.json says of the run as a whole against the
+    scenario and the samples: its ``dt`` and ``runtime.delay`` (never used as tolerances,
+    :mod:`~mascot.verify.context`), its ``horizon``, and the log period the samples show
+    (a ``dt`` larger than the sample spacing is a finding).
+
+    Parameters
+    ----------
+    ctx
+        The run.
+
+    Returns
+    -------
+    CheckResult
+        ``pass``, or ``fail`` with one finding per implausible claim.
+    """
+    findings = list(ctx.claims.findings)
+    eps = ctx.tol.time_eps
+    h = ctx.run.summary.get("horizon")
+    if h is not None and abs(float(h) - ctx.horizon) > eps:
+        findings.append(
+            ("horizon", f"summary.json horizon = {h!r} s, the scenario's is {ctx.horizon:g} s")
+        )
+    steps = [np.diff(tr.t) for tr in ctx.run.trajectories.values() if len(tr) > 1]
+    spacing = float(np.median(np.concatenate(steps))) if steps else ctx.dt
+    if abs(spacing - ctx.dt) > eps:
+        findings.append(
+            (
+                "controller.dt",
+                f"the log period is {ctx.dt:g} s but the samples are {spacing:g} s apart (median)",
+            )
+        )
+    v = tuple(Violation("", 0.0, _CLAIM, None, f"{k}: {d}") for k, d in findings)
+    return CheckResult(
+        "claims",
+        status_of(v, True),
+        "dt, runtime.delay, horizon and the sample spacing agree with the scenario"
+        if not v
+        else f"{len(v)} implausible claim(s)",
+        violations=v,
+        data={"sample_spacing": spacing, "log_period": ctx.dt, "latency": ctx.tol.lat},
+    )
+
+
+def verify_record(
+    run: RunRecord,
+    *,
+    tolerances: Tolerances | None = None,
+    scenario: Mapping[str, Any] | None = None,
+    run_checks: tuple[CheckResult, ...] = (),
+) -> Report:
+    """Judge an already loaded run (see :func:`verify_run`).
+
+    Parameters
+    ----------
+    run
+        The loaded run.
+    tolerances
+        Slack of the comparisons; default :class:`Tolerances`.
+    scenario
+        The resolved scenario to judge against (default: summary.json's).
+    run_checks
+        Run checks already made (e.g. the scenario comparison), reported first.
+
+    Returns
+    -------
+    Report
+    """
     t0 = time.perf_counter()
-    ctx = RunContext.of(run, tolerances)
+    ctx = RunContext.of(run, tolerances, scenario=scenario)
     proto = ProtocolChecks(ctx)
     agents = []
     for a in ctx.agents:
-        checks = [check_local_task(ctx, a)]
+        checks = [check_local_task(ctx, a), check_trajectory(ctx, a)]
         checks += check_services(ctx, a)
         checks += check_formations(ctx, a)
         checks += check_protocol(ctx, a, proto)
         checks.append(check_consistency(ctx, a))
+        checks.append(check_reported_faults(ctx, a))
         agents.append(AgentResult(a, tuple(checks)))
+    runs = (*run_checks, check_claims(ctx))
     order = {a: k for k, a in enumerate(ctx.agents)}
-    violations: list[Violation] = sorted(
-        (v for ar in agents for c in ar.checks for v in c.violations),
-        key=lambda v: (v.t, order.get(v.agent, len(order)), v.what),
-    )
+
+    def key(v: Violation) -> tuple[float, int, str]:
+        return (v.t, order.get(v.agent, -1), v.what)
+
+    every = [c for ar in agents for c in ar.checks] + list(runs)
+    violations = sorted((v for c in every for v in c.violations), key=key)
+    pending = sorted((v for c in every for v in c.open), key=key)
     tol = {k: float(v) for k, v in asdict(ctx.tol).items() if v is not None}
     log.info(
-        "verified %s in %.3f s: %d violation(s)",
+        "verified %s in %.3f s: %d violation(s), %d pending",
         run.run_dir,
         time.perf_counter() - t0,
         len(violations),
+        len(pending),
     )
     return Report(
         ok=not violations,
@@ -53,17 +133,25 @@ def verify_record(run: RunRecord, *, tolerances: Tolerances | None = None) -> Re
         run_dir=str(run.run_dir),
         t_end=ctx.t_end,
         tolerances=tol,
+        pending=pending,
+        run_checks=runs,
     )
 
 
-def verify_run(run_dir: str | os.PathLike[str], *, tolerances: Tolerances | None = None) -> Report:
+def verify_run(
+    run_dir: str | os.PathLike[str],
+    *,
+    tolerances: Tolerances | None = None,
+    scenario: str | os.PathLike[str] | None = None,
+) -> Report:
     """Judge a run from its files alone: summary.json, trajectory.csv, events.jsonl and
     formation.csv (docs/outputs.md, read with :func:`mascot.runfiles.load_run`).
 
-    Per agent ``i``: the local task ``phi_i^1`` on its region trace (check 1), every
-    service it confirmed (Eq. (8), check 2), every formation it led (Eq. (9), check 3), the
-    protocol of Section IV-C (check 4), and the agreement of the files with each other.
-    docs/verification.md describes each check.
+    Per agent ``i``: the local task ``phi_i^1`` on its region trace (check 1), its
+    trajectory against the scenario (start, coverage, speed), every service it confirmed
+    (Eq. (8), check 2), every formation it led (Eq. (9), check 3), the protocol of Section
+    IV-C (check 4), the agreement of the files with each other, and its reported faults;
+    for the run, its claims about itself. docs/verification.md describes each check.
 
     Parameters
     ----------
@@ -71,15 +159,25 @@ def verify_run(run_dir: str | os.PathLike[str], *, tolerances: Tolerances | None
         The run directory (simulated, distributed, or logged from robots).
     tolerances
         Slack of the comparisons; default :class:`Tolerances` (one log period).
+    scenario
+        The original scenario file: summary.json's scenario is compared with it (each
+        difference a finding) and the run is judged against the original.
 
     Returns
     -------
     Report
-        ``ok`` when nothing is violated.
+        ``ok`` when nothing is violated; ``pending`` lists the obligations open at the
+        horizon.
 
     Raises
     ------
     RunDirError
         A file is missing or unreadable, or summary.json lacks what the checks need.
     """
-    return verify_record(load_run(run_dir), tolerances=tolerances)
+    run = load_run(run_dir)
+    if scenario is None:
+        return verify_record(run, tolerances=tolerances)
+    spec = check_specification(run.scenario, scenario)
+    return verify_record(
+        run, tolerances=tolerances, scenario=load_original(scenario), run_checks=(spec,)
+    )

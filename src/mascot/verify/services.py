@@ -6,8 +6,9 @@ Section IV-B (c)) must satisfy the service task, and the reported finish (summar
 ``finished_at`` and the server's ``service_done`` event) must be the first time it did,
 to within ``finish_slack`` (one log period plus the time rounding): earlier means a
 finish was claimed that the trajectory does not support, later means it was missed.
-A confirmed service never finished by the end of the run is a pending obligation of
-Eq. (8) and reported as a violation.
+A confirmed service neither finished nor violated by the end of the run is an open
+obligation of Eq. (8): ``pending``, not a violation (so is one met within a period of the
+end, whose finish the log cannot show yet).
 """
 
 from __future__ import annotations
@@ -25,12 +26,10 @@ log = logging.getLogger(__name__)
 
 
 def check_services(ctx: RunContext, agent: str) -> list[CheckResult]:
-    """One :func:`check_service` per confirmed service round ``agent`` served."""
-    return [
-        check_service(ctx, q)
-        for q in ctx.rounds("service")
-        if q.get("to") == agent and q.get("confirmed_at") is not None
-    ]
+    """One :func:`check_service` per confirmed service round ``agent`` served: every round
+    events.jsonl shows confirmed, and every one summary.json does
+    (:meth:`~mascot.verify.context.RunContext.obligations`)."""
+    return [check_service(ctx, q) for q in ctx.obligations("service") if q.get("to") == agent]
 
 
 def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
@@ -60,6 +59,7 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
             reported.append(("service_done event", float(e["t"])))
     reported = distinct_times(reported, tol.time_eps)
     v: list[Violation] = []
+    opened: list[Violation] = []
     ctx_text = f"{key} ({task}) from {q.get('from')}, confirmed at {t_c:.3f} s"
     if prog.violated_at is not None and (prog.met_at is None or prog.violated_at < prog.met_at):
         v.append(
@@ -106,7 +106,7 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
                 )
             )
     if not reported:
-        if prog.met_at is not None:
+        if prog.met_at is not None and prog.met_at < ctx.t_end - tol.slack - tol.lat:
             v.append(
                 Violation(
                     server,
@@ -116,8 +116,8 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
                     f"{ctx_text}: the trace meets it at {prog.met_at:.3f} s; no finish is logged",
                 )
             )
-        else:
-            v.append(
+        elif prog.violated_at is None:
+            opened.append(
                 Violation(
                     server,
                     ctx.t_end,
@@ -130,7 +130,7 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
     rep = ", ".join(f"{src} {t:.2f} s" for src, t in reported) or "no finish reported"
     return CheckResult(
         name=f"service {key}",
-        status=status_of(v, True),
+        status=status_of(v, True, opened),
         summary=f"{task} for {q.get('from')} from {t_c:.2f} s: {met}; {rep}",
         details=(f"trace since confirmation: {prog.word()}",),
         violations=tuple(v),
@@ -143,4 +143,5 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
             "reported": [t for _, t in reported],
             "trace": list(prog.labels),
         },
+        open=tuple(opened),
     )

@@ -1,0 +1,147 @@
+"""The ``trajectory`` check: the logged motion is one the robots of the scenario can make.
+
+Per agent, against the scenario (never against what the run says of itself):
+
+* **start**: the first sample is the scenario's start ``p_i(0)`` (Section III-A), within
+  ``numeric`` metres; a consistent swap of two agents' ids in every run file shows here.
+* **coverage**: the samples cover ``[0, horizon]`` of the scenario without a gap: the first
+  at ``t = 0``, the last within half a period of the horizon, consecutive samples at most one
+  period ``controller.dt`` apart.
+* **speed**: between consecutive samples the speed ``||p(t_k+1) - p(t_k)|| / (t_k+1 - t_k)``
+  is at most the navigation law's cap ``controller.speed`` times ``1 + speed`` (Section
+  IV-A); on a step where the agent follows a formation (either end logged ``form``) the
+  formation law (13) has no cap of its own, and the bound is ``follower_speed`` times the cap
+  (docs/verification.md states the figure and why).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from .context import RunContext
+from .report import CheckResult, Violation, status_of
+from .trace import runs_of
+
+__all__ = ["check_trajectory"]
+
+log = logging.getLogger(__name__)
+
+
+def _start(ctx: RunContext, agent: str) -> list[Violation]:
+    tr = ctx.run.trajectories[agent]
+    sx, sy = ctx.starts[agent]
+    d = float(np.hypot(tr.x[0] - sx, tr.y[0] - sy))
+    if d <= ctx.tol.numeric:
+        return []
+    return [
+        Violation(
+            agent,
+            float(tr.t[0]),
+            "trajectory does not start at the scenario's start",
+            d,
+            f"first sample ({tr.x[0]:.4f}, {tr.y[0]:.4f}) at {tr.t[0]:.3f} s, the scenario "
+            f"starts agent {agent} at ({sx:g}, {sy:g}): {d:.4f} m away",
+        )
+    ]
+
+
+def _coverage(ctx: RunContext, agent: str) -> list[Violation]:
+    tr = ctx.run.trajectories[agent]
+    eps, dt, horizon = ctx.tol.time_eps, ctx.dt, ctx.horizon
+    out = []
+    if abs(float(tr.t[0])) > eps:
+        out.append(
+            Violation(
+                agent,
+                float(tr.t[0]),
+                "log does not cover the horizon",
+                float(tr.t[0]),
+                f"the first sample is at {tr.t[0]:.3f} s, not at 0",
+            )
+        )
+    end = float(tr.t[-1])
+    if abs(end - horizon) > dt / 2 + eps:
+        out.append(
+            Violation(
+                agent,
+                end,
+                "log does not cover the horizon",
+                abs(end - horizon),
+                f"the last sample is at {end:.3f} s, the scenario's horizon is {horizon:g} s",
+            )
+        )
+    gaps = np.diff(tr.t) > dt + eps
+    for s, e in runs_of(gaps)[:1]:
+        worst = s + int(np.argmax(np.diff(tr.t)[s:e]))
+        out.append(
+            Violation(
+                agent,
+                float(tr.t[s]),
+                "gap in the log",
+                float(tr.t[worst + 1] - tr.t[worst]),
+                f"{int(gaps.sum())} step(s) longer than the period {dt:g} s, the first from "
+                f"{tr.t[s]:.3f} s; the longest {tr.t[worst + 1] - tr.t[worst]:.3f} s from "
+                f"{tr.t[worst]:.3f} s",
+            )
+        )
+    return out
+
+
+def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float]:
+    tr = ctx.run.trajectories[agent]
+    if len(tr) < 2:
+        return [], 0.0
+    v = np.hypot(np.diff(tr.x), np.diff(tr.y)) / np.diff(tr.t)
+    form = (tr.mode[:-1] == "form") | (tr.mode[1:] == "form")
+    cap = np.where(form, ctx.speed * ctx.tol.follower_speed, ctx.speed * (1.0 + ctx.tol.speed))
+    out = []
+    for s, e in runs_of(v > cap):
+        k = s + int(np.argmax(v[s:e] / cap[s:e]))
+        out.append(
+            Violation(
+                agent,
+                float(tr.t[k]),
+                "speed above the robot's cap",
+                float(v[k]),
+                f"{e - s} step(s) from {tr.t[s]:.3f} s; fastest {v[k]:.4g} m/s from "
+                f"{tr.t[k]:.3f} to {tr.t[k + 1]:.3f} s ({'formation' if form[k] else 'navigation'}"
+                f" cap {cap[k]:.4g} m/s: controller.speed = {ctx.speed:g} m/s)",
+            )
+        )
+    return out, float(v.max())
+
+
+def check_trajectory(ctx: RunContext, agent: str) -> CheckResult:
+    """The ``trajectory`` check of ``agent`` (see the module docstring).
+
+    Parameters
+    ----------
+    ctx
+        The run.
+    agent
+        The agent id.
+
+    Returns
+    -------
+    CheckResult
+        ``pass``, or ``fail`` with each finding (start, coverage, speed).
+
+    References
+    ----------
+    Section III-A (starts, the horizon) and Section IV-A (the speed cap of the navigation
+    law, Eq. (10)-(12)); Eq. (13) for formations.
+    """
+    v = _start(ctx, agent) + _coverage(ctx, agent)
+    fast, vmax = _speed(ctx, agent)
+    v += fast
+    tr = ctx.run.trajectories[agent]
+    return CheckResult(
+        "trajectory",
+        status_of(v, True),
+        f"{len(tr)} samples on [{tr.t[0]:.2f}, {tr.t[-1]:.2f}] s (horizon {ctx.horizon:g} s); "
+        f"fastest {vmax:.3f} m/s (cap {ctx.speed:g} m/s)",
+        violations=tuple(sorted(v, key=lambda x: x.t)),
+        data={"samples": len(tr), "max_speed": vmax, "t_first": float(tr.t[0])},
+    )
