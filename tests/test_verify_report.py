@@ -62,12 +62,14 @@ def test_every_public_function_is_documented() -> None:
             "consistency",
             "context",
             "formations",
+            "kinematics",
             "local",
             "progress",
             "protocol",
             "report",
             "run",
             "services",
+            "specification",
             "trace",
         )
     ]

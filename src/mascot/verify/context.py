@@ -187,7 +187,13 @@ def check_scenario_fields(sc: Mapping[str, Any], where: str) -> None:
     ws = _obj(sc.get("workspace"), where, "workspace")
     _point(ws.get("center"), where, "workspace.center")
     _number(ws.get("radius"), where, "workspace.radius")
-    regions = sc.get("regions")
+    _check_regions(sc.get("regions"), where)
+    _check_agents(sc.get("agents"), where)
+    _check_controller(sc.get("controller"), where)
+    _check_requests(sc.get("requests", []), where)
+
+
+def _check_regions(regions: Any, where: str) -> None:
     if not isinstance(regions, list):
         raise _fail(where, "regions", "expected a list")
     names: set[str] = set()
@@ -199,7 +205,9 @@ def check_scenario_fields(sc: Mapping[str, Any], where: str) -> None:
         names.add(r["name"])
         _point(r.get("center"), where, f"{f}.center")
         _number(r.get("radius"), where, f"{f}.radius")
-    agents = sc.get("agents")
+
+
+def _check_agents(agents: Any, where: str) -> None:
     if not isinstance(agents, list) or not agents:
         raise _fail(where, "agents", "expected a non-empty list of agents")
     ids = {str(a.get("id")) for a in agents if isinstance(a, dict)}
@@ -212,17 +220,20 @@ def check_scenario_fields(sc: Mapping[str, Any], where: str) -> None:
         nb = a.get("neighbors")
         if not isinstance(nb, list) or not all(isinstance(n, str) and n in ids for n in nb):
             raise _fail(where, f"{f}.neighbors", f"expected a list of agent ids, got {nb!r}")
-    ctl = sc.get("controller")
-    if ctl is not None:
-        ctl = _obj(ctl, where, "controller")
-        for key in ("dt", "speed"):
-            if key in ctl:
-                _number(ctl[key], where, f"controller.{key}")
-        if float(ctl.get("dt", LOG_PERIOD_BOUND)) > LOG_PERIOD_BOUND:
-            raise _fail(
-                where, "controller.dt", f"{ctl['dt']!r} exceeds the bound {LOG_PERIOD_BOUND} s"
-            )
-    reqs = sc.get("requests", [])
+
+
+def _check_controller(ctl: Any, where: str) -> None:
+    if ctl is None:
+        return
+    ctl = _obj(ctl, where, "controller")
+    for key in ("dt", "speed"):
+        if key in ctl:
+            _number(ctl[key], where, f"controller.{key}")
+    if float(ctl.get("dt", LOG_PERIOD_BOUND)) > LOG_PERIOD_BOUND:
+        raise _fail(where, "controller.dt", f"{ctl['dt']!r} exceeds the bound {LOG_PERIOD_BOUND} s")
+
+
+def _check_requests(reqs: Any, where: str) -> None:
     if not isinstance(reqs, list):
         raise _fail(where, "requests", "expected a list")
     for k, q in enumerate(reqs):

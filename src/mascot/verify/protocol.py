@@ -1,23 +1,27 @@
 """Check 4: the protocol invariants of Section IV-C, from events.jsonl and the trajectories.
 
-* **messages**: no message crosses more than the communication radius ``r`` (Section
-  III-A). Distances are recomputed from the trajectories, never read from the events. A
-  *send* (``request_sent``, the reply of ``request_confirmed`` / ``request_denied``,
+* **messages**: every message goes to a neighbour of the scenario (``N_i``, Section
+  III-A), and no message crosses more than the communication radius ``r``. Distances are
+  recomputed from the trajectories, never read from the events. A *send*
+  (``request_sent``, the reply of ``request_confirmed`` / ``request_denied``,
   ``service_done``, ``release_sent``) is judged at its time unless a ``message_dropped``
   record says it was not delivered; a *delivery* (the request a reply answers, a
   ``release_received``) is judged over ``[t - latency, t]``, when it was in flight.
-* **requests sent**: a service to ``j`` only if ``j`` does not still serve ``i``'s
-  previous service (``r_ji^s = false``); a formation only if ``i`` follows nobody and
-  ``j`` does not still hold ``i``'s previous formation (``r_ij^f = false``).
+* **requests sent**: a request the scenario defines, between its two agents, in no more
+  rounds than its trigger allows (``once``, ``at``: one); a service to ``j`` only if ``j``
+  does not still serve ``i``'s previous service (``r_ji^s = false``); a formation only if
+  ``i`` follows nobody and ``j`` does not still hold ``i``'s previous formation
+  (``r_ij^f = false``).
 * **replies**: a receiver that follows or leads a formation denies (it leads from the
   confirmation plus one ``latency``, when it can know); a free receiver confirms unless it
   states a reason that holds (an infeasible service, an initial error ``mu >= rho0``, a
-  leader out of range); every delivered request is answered within one ``latency``;
-  formation requests are answered first come, first served; requests answered together
-  go formations first, then the larger sender id first.
+  leader out of range); every delivered request is answered within one ``latency``; a
+  round is confirmed once; formation requests are answered first come, first served;
+  requests answered together go formations first, then the larger sender id first.
 
-The protocol variables are rebuilt by walking events.jsonl in its order, which within a
-time stamp is the order in which the agent acted.
+The protocol variables are rebuilt by walking events.jsonl once in its order (which within
+a time stamp is the order in which the agent acted), one handler per event type over a
+:class:`_WalkState`.
 """
 
 from __future__ import annotations
@@ -374,6 +378,23 @@ class ProtocolChecks:
                 )
         st.unanswered = [u for u in st.unanswered if not any(u is x for x in answered)]
 
+    def _once_confirmed(self, st: _WalkState, e: _Ev) -> None:
+        """A round is confirmed once: a second confirmation of it is a finding."""
+        first = st.confirmed.setdefault(e.key, e.t)
+        same_time = st.together.get((e.agent, e.t), [])
+        again = any(x["type"] == "request_confirmed" and round_key(x) == e.key for x in same_time)
+        if first != e.t or again:
+            self.replies[e.agent].append(
+                Violation(
+                    e.agent,
+                    e.t,
+                    "round confirmed twice",
+                    None,
+                    f"{e.key} from {e.peer} confirmed again at {e.t:.3f} s "
+                    f"(first at {first:.3f} s)",
+                )
+            )
+
     def _busy(self, st: _WalkState, agent: str, t: float) -> str | None:
         """Why ``agent`` is in a formation at ``t`` (follows or leads one), or ``None``."""
         cur = st.following.get(agent)
@@ -388,18 +409,7 @@ class ProtocolChecks:
         eps, lat = self.ctx.tol.time_eps, self.ctx.tol.lat
         self.counts[a]["replies"] += 1
         if e.type == "request_confirmed":
-            if key in st.confirmed:
-                self.replies[a].append(
-                    Violation(
-                        a,
-                        t,
-                        "round confirmed twice",
-                        None,
-                        f"{key} from {p} confirmed again at {t:.3f} s "
-                        f"(first at {st.confirmed[key]:.3f} s)",
-                    )
-                )
-            st.confirmed.setdefault(key, t)
+            self._once_confirmed(st, e)
         t_sent = st.last_request.get((p, a, key))
         if t_sent is None:
             self.replies[a].append(
