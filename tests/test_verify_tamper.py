@@ -504,6 +504,19 @@ BAD_INPUT: dict[str, tuple[Callable[[Path], None], str]] = {
         lambda d: ((d / TRAJECTORY_FILE).unlink(), os.mkfifo(d / TRAJECTORY_FILE)),
         "trajectory.csv: not a regular file (a device, FIFO or socket)",
     ),
+    "task Spot cannot parse": (
+        _summary_edit(lambda s: s["scenario"]["agents"][0].__setitem__("task", "F (")),
+        "summary.json: scenario: agents[0].task: Spot cannot parse 'F ('",
+    ),
+    "event peer a list": (
+        lambda d: (d / EVENTS_FILE).write_text(
+            (d / EVENTS_FILE)
+            .read_text()
+            .replace('"peer": "', '"peer": ["', 1)
+            .replace('", "request"', '"], "request"', 1)
+        ),
+        "peer: expected a string, got [",
+    ),
     "deep JSON event": (
         lambda d: (d / EVENTS_FILE).write_text("[" * 200_000 + "\n"),
         "events.jsonl: line 1: not valid JSON (nested too deeply)",
@@ -608,3 +621,59 @@ def test_repeat_requests_to_46_s_is_pending_not_violated(tmp_path: Path) -> None
     )
     assert main_verify(out, as_json=False) == EXIT_OK
     assert main_verify(out, as_json=False, strict=True) == EXIT_VIOLATED
+
+
+# ---------------------------------------------------------------------- no traceback
+
+_JUNK: list[Any] = [None, "x", "", -1, 0, 1e308, -1e308, [], {}, True, [1.0], {"a": 1}, [[0, 0]]]
+
+
+def _paths(obj: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    out = [prefix] if prefix else []
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            out += _paths(v, (*prefix, k))
+    elif isinstance(obj, list):
+        for k, v in enumerate(obj[:3]):
+            out += _paths(v, (*prefix, k))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(int(os.environ.get("JUNK_SEEDS", "4"))))
+def test_junk_in_summary_is_a_report_or_one_line(seed: int, tmp_path: Path) -> None:
+    """Any field of summary.json or of an event replaced by junk (of any JSON type): verify
+    returns a report or raises RunDirError with one line, never another exception."""
+    import random
+
+    from .verify_helpers import ev, reply, req, summary_round, tiny_run
+
+    events = [req(0.1, "1", "2", "service", "S12"), reply(0.11, "2", "1", "service", "S12")]
+    base = tiny_run(
+        tmp_path / "base",
+        events + [ev(0.2, "service_done", "2", peer="1", request="S12", round="S12#1")],
+        requests=[summary_round("S12", "1", "2", "service", 0.1, 0.11, 0.2, task="true")],
+    )
+    good = json.loads((base / SUMMARY_FILE).read_text())
+    lines = (base / EVENTS_FILE).read_text().splitlines()
+    rng = random.Random(seed)
+    for n in range(40):
+        d = tmp_path / f"m{n}"
+        shutil.copytree(base, d)
+        if n % 4 == 3:  # an event's field
+            k = rng.randrange(len(lines))
+            e = json.loads(lines[k])
+            e[rng.choice(sorted(e))] = rng.choice(_JUNK)
+            text = "\n".join([*lines[:k], json.dumps(e), *lines[k + 1 :]]) + "\n"
+            (d / EVENTS_FILE).write_text(text)
+        else:  # a field of summary.json, at any depth
+            data = json.loads(json.dumps(good))
+            path = rng.choice(_paths(good))
+            node = data
+            for key in path[:-1]:
+                node = node[key]
+            node[path[-1]] = rng.choice(_JUNK)
+            (d / SUMMARY_FILE).write_text(json.dumps(data))
+        try:
+            verify_run(d)
+        except RunDirError as err:
+            assert "\n" not in str(err), str(err)

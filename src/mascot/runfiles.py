@@ -63,6 +63,7 @@ FORMATION_COLUMNS = ("t", "leader", "follower", "mu", "rho", "h", "request")
 MODES = ("nav", "form")
 _REQUEST_TIMES = ("sent_at", "confirmed_at", "finished_at")
 
+_EVENT_STRINGS = ("peer", "request", "round", "kind", "region", "msg_type", "reason", "mode")
 MAX_SUMMARY_BYTES = 16 * 2**20
 """Largest summary.json :func:`load_run` reads (16 MiB); larger is a :class:`RunDirError`."""
 MAX_EVENTS_BYTES = 64 * 2**20
@@ -693,6 +694,9 @@ def _load_events(where: _Where, known: Sequence[str]) -> tuple[dict[str, Any], .
             where.fail(f"type: expected a non-empty string, got {ev['type']!r}", line)
         if not isinstance(ev["agent"], str):
             where.fail(f"agent: expected a string, got {ev['agent']!r}", line)
+        for key in _EVENT_STRINGS:
+            if ev.get(key) is not None and not isinstance(ev[key], str):
+                where.fail(f"{key}: expected a string, got {ev[key]!r}"[:200], line)
         if known and ev["agent"] not in known:
             where.fail(f"agent {ev['agent']!r} is not an agent of summary.json's scenario", line)
         if t < t_prev:

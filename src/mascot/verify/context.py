@@ -191,6 +191,21 @@ def check_scenario_fields(sc: Mapping[str, Any], where: str) -> None:
     _check_agents(sc.get("agents"), where)
     _check_controller(sc.get("controller"), where)
     _check_requests(sc.get("requests", []), where)
+    for k, a in enumerate(sc["agents"]):
+        _formula(a["task"], where, f"agents[{k}].task")
+    for k, q in enumerate(sc.get("requests", [])):
+        _formula(q["task"], where, f"requests[{k}].task")
+
+
+def _formula(task: str, where: str, field: str) -> None:
+    """A task Spot can parse (one line naming the field otherwise)."""
+    from .. import spot_adapter as sa
+    from ..errors import FormulaError
+
+    try:
+        sa.top_conjuncts(task)
+    except FormulaError as err:
+        raise _fail(where, field, str(err)) from None
 
 
 def _check_regions(regions: Any, where: str) -> None:
@@ -447,9 +462,9 @@ class RunContext:
         -------
         list of dict
             Entries shaped like summary.json's (``name``, ``round``, ``from``, ``to``,
-            ``kind``, ``task``, ``sent_at``, ``confirmed_at``, ``finished_at``): the
-            summary's own entry where it lists the round (with ``confirmed_at`` from the
-            event), else one built from the events and the scenario's request.
+            ``kind``, ``task``, ``sent_at``, ``confirmed_at``, ``finished_at``), built from
+            the confirming event: ``task`` is the scenario's (the specification, not the
+            run's copy of it), ``sent_at`` and ``finished_at`` the summary entry's claims.
         """
         out: list[dict[str, Any]] = []
         seen: set[str] = set()
@@ -471,7 +486,7 @@ class RunContext:
                 "from": str(e["peer"]),
                 "to": str(e["agent"]),
                 "kind": kind,
-                "task": (entry or {}).get("task") or spec.get("task", ""),
+                "task": spec.get("task") or (entry or {}).get("task", ""),
                 "sent_at": (entry or {}).get("sent_at"),
                 "confirmed_at": float(e["t"]),
                 "finished_at": (entry or {}).get("finished_at"),

@@ -88,7 +88,7 @@ class FormationWindow:
         self.leader = str(q["from"])
         self.follower = str(q["to"])
         spec = ctx.specs.get(self.name, {})
-        self.task = str(q.get("task") or spec.get("task", ""))
+        self.task = str(spec.get("task") or q.get("task") or "")
         off = spec.get("offset") or (0.0, 0.0)
         self.offset = (float(off[0]), float(off[1]))
         self.rho0 = float(spec.get("rho0", math.nan))

@@ -47,7 +47,7 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
     """
     server = str(q["to"])
     key = str(q.get("round") or q["name"])
-    task = str(q.get("task") or ctx.specs.get(str(q["name"]), {}).get("task", ""))
+    task = str(ctx.specs.get(str(q["name"]), {}).get("task") or q.get("task") or "")
     t_c = float(q["confirmed_at"])
     tol = ctx.tol
     prog = task_progress(ctx.traces[server], task, t_c, eps=tol.time_eps)

@@ -91,7 +91,8 @@ def sample_labels(x: np.ndarray, y: np.ndarray, regions: Regions) -> np.ndarray:
         return np.full(x.shape, -1, dtype=np.intp)
     dx = x[:, None] - regions.centers[None, :, 0]
     dy = y[:, None] - regions.centers[None, :, 1]
-    inside = dx * dx + dy * dy <= regions.radii[None, :] ** 2
+    with np.errstate(over="ignore"):  # absurd but finite sizes: inf <= inf is still inside
+        inside = dx * dx + dy * dy <= regions.radii[None, :] ** 2
     lab = np.argmax(inside, axis=1).astype(np.intp)
     lab[~inside.any(axis=1)] = -1
     return lab
