@@ -411,7 +411,7 @@ RANGE_CASES = [
     ),
     ("speed 0", _controller("speed = 0.0"), "controller.speed: must be > 0, got 0.0"),
     ("speed inf", _controller("speed = inf"), "controller.speed: must be a finite number"),
-    ("speed absurd", _controller("speed = 1e9"), "controller.speed: must be <= 100"),
+    ("speed absurd", _controller("speed = 1e9"), "controller.speed: must be <= 1000"),
     (
         "slow_radius nan",
         _controller("slow_radius = nan"),

@@ -115,7 +115,7 @@ MAX_RATE = 1e3
 #: Largest navigation exponent k of Eq. (10).
 MAX_K = 1e3
 #: Largest speed cap (m/s).
-MAX_SPEED = 100.0
+MAX_SPEED = 1000.0
 
 # Names Spot reads as operators or constants, which a region (a proposition) cannot take.
 _RESERVED = {"G", "F", "X", "U", "R", "W", "M", "V", "true", "false", "xor", "TRUE", "FALSE"}
