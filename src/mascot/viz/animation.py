@@ -1,26 +1,27 @@
 """The whole run as an animation: the snapshot scene of Figure 3, frame by frame.
 
 Frames are subsampled from the log (``speed`` simulated seconds per second of playback at
-``fps`` frames per second, at most ``max_frames``), so a 20 s run renders in a few
-seconds. GIF through Pillow (:class:`~matplotlib.animation.PillowWriter`); MP4 through
-ffmpeg (:class:`~matplotlib.animation.FFMpegWriter`) only when ``ffmpeg`` is on the PATH.
-Each file is rendered to a temporary name in the same directory (``NAME.tmp.gif``: the
-writers choose the format from the extension) and renamed when complete.
+``fps`` frames per second, at most ``max_frames``). The static scene (workspace, regions,
+axes, legend) is drawn once and only what moves is redrawn per frame (blitting on the Agg
+canvas), and every frame is rendered once for both files: the GIF through Pillow (octree
+palette), the MP4 (H.264) through the ffmpeg binary that the ``imageio-ffmpeg`` package
+ships, so no system ffmpeg is needed. When no ffmpeg can be had the MP4 is skipped with a
+warning that says why. Each file is written under a temporary name in the same directory
+(``NAME.tmp.gif``) and renamed when complete.
 """
 
 from __future__ import annotations
 
-import io
 import logging
 import math
 import os
-import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Generator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from matplotlib.animation import AbstractMovieWriter, FFMpegWriter, PillowWriter
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 from rich.console import Console
@@ -28,11 +29,13 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from ..runfiles import RunRecord
 from .common import new_figure
-from .snapshots import Scene
+from .snapshots import Scene, legend_handles
 
-__all__ = ["animate", "frame_times"]
+__all__ = ["animate", "frame_times", "ffmpeg_exe"]
 
 log = logging.getLogger(__name__)
+
+_BLOCK = 16  # frame sizes are multiples of this (H.264 macro blocks, no rescaling)
 
 
 def frame_times(
@@ -61,119 +64,131 @@ def frame_times(
     return np.linspace(run.t_start, run.t_end, n)
 
 
-class _GifWriter(PillowWriter):
-    """PillowWriter fed with ready images, palettised by Pillow's fast octree quantiser.
+def ffmpeg_exe() -> tuple[str | None, str]:
+    """The ffmpeg binary for the MP4, and where it comes from (or why there is none).
 
-    Its frames come from :class:`_Blitter` (:meth:`add_image`) rather than from a full
-    redraw per frame; the default median-cut palettes (about 30 ms a frame) are replaced by
-    the octree (about 3 ms), which loses nothing visible on these flat-colour figures.
+    ``imageio_ffmpeg.get_ffmpeg_exe()`` honours ``IMAGEIO_FFMPEG_EXE``, then the binary in
+    the wheel, then an ``ffmpeg`` on the PATH.
+
+    Returns
+    -------
+    tuple
+        ``(path, note)``: the executable (``None`` when there is none) and a short note for
+        the log.
     """
-
-    def setup(self, fig: Figure, outfile: str, dpi: float | None = None) -> None:
-        super().setup(fig, outfile, dpi=dpi)
-        self._images: list[Image.Image] = []
-
-    def add_image(self, im: Image.Image) -> None:
-        """Append one RGB frame."""
-        self._images.append(
-            im.quantize(255, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
-        )
-
-    def grab_frame(self, **savefig_kwargs: object) -> None:
-        buf = io.BytesIO()
-        self.fig.savefig(buf, **{**savefig_kwargs, "format": "rgba", "dpi": self.dpi})
-        im = Image.frombuffer("RGBA", self.frame_size, buf.getbuffer(), "raw", "RGBA", 0, 1)
-        self.add_image(im.convert("RGB"))
-
-    def finish(self) -> None:
-        first, *rest = self._images
-        first.save(
-            self.outfile,
-            format="GIF",
-            save_all=True,
-            append_images=rest,
-            duration=int(round(1000 / self.fps)),
-            loop=0,
-        )
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None, "the imageio-ffmpeg package is not installed (pip install imageio-ffmpeg)"
+    try:
+        exe = imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError as err:
+        return None, f"imageio-ffmpeg found no ffmpeg binary ({err})"
+    return str(exe), f"ffmpeg {exe}"
 
 
 class _Blitter:
-    """Draws the static scene (workspace, regions, axes) once, then only what moves."""
+    """Draws the static scene (workspace, regions, axes, legend) once, then only what moves."""
 
     def __init__(self, fig: Figure, scene: Scene, dpi: float) -> None:
         self.fig, self.scene = fig, scene
         fig.set_dpi(dpi)
+        canvas = fig.canvas
+        assert isinstance(canvas, FigureCanvasAgg)
+        self.canvas = canvas
         self.moving = scene.moving_artists()
         for a in self.moving:
             a.set_animated(True)
-        fig.canvas.draw()
-        self.background = fig.canvas.copy_from_bbox(fig.bbox)
+        canvas.draw()
+        self.background = canvas.copy_from_bbox(fig.bbox)
 
-    def render(self, t: float) -> Image.Image:
-        """The frame at time ``t`` as an RGB image."""
-        canvas = self.fig.canvas
+    @property
+    def size(self) -> tuple[int, int]:
+        """Frame width and height in pixels."""
+        w, h = self.canvas.get_width_height()
+        return int(w), int(h)
+
+    def render(self, t: float) -> np.ndarray:
+        """The frame at time ``t`` as an ``(h, w, 3)`` uint8 RGB array."""
         self.scene.update(t)
-        canvas.restore_region(self.background)
+        self.canvas.restore_region(self.background)
         for a in self.moving:
             if a.get_visible():
                 self.fig.draw_artist(a)
-        w, h = canvas.get_width_height()
-        return Image.frombuffer("RGBA", (w, h), canvas.buffer_rgba(), "raw", "RGBA", 0, 1).convert(
-            "RGB"
-        )
+        rgba = np.asarray(self.canvas.buffer_rgba())
+        return np.ascontiguousarray(rgba[:, :, :3])
 
     def close(self) -> None:
         for a in self.moving:
             a.set_animated(False)
 
 
-def _replace_when_done(path: Path, write: Callable[[Path], None]) -> Path:
-    """Run ``write(tmp)`` on a temporary name beside ``path``, then rename it to ``path``."""
-    tmp = path.with_name(f"{path.stem}.tmp{path.suffix}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    log.info("wrote %s", path)
-    return path
+_ROW_IN = 0.2  # height of one legend row (inches) at the animation's font size
 
 
-def _write_gif(
-    fig: Figure,
-    scene: Scene,
-    times: np.ndarray,
-    fps: float,
-    dpi: float,
-    tick: Callable[[], None],
-    tmp: Path,
-) -> None:
-    writer = _GifWriter(fps=fps)
-    blit = _Blitter(fig, scene, dpi)
-    try:
-        with writer.saving(fig, str(tmp), dpi):
-            for t in times:
-                writer.add_image(blit.render(float(t)))
-                tick()
-    finally:
-        blit.close()
+def _frame_size(n_legend_rows: int, dpi: float) -> tuple[float, float]:
+    """Figure size (inches) whose pixel size is a multiple of 16 in both directions."""
+    w_px = _BLOCK * round(6.4 * dpi / _BLOCK)
+    h_px = _BLOCK * math.ceil((6.6 + _ROW_IN * n_legend_rows) * dpi / _BLOCK)
+    return w_px / dpi, h_px / dpi
 
 
-def _write_movie(
-    fig: Figure,
-    scene: Scene,
-    times: np.ndarray,
-    writer: AbstractMovieWriter,
-    dpi: float,
-    tick: Callable[[], None],
-    tmp: Path,
-) -> None:
-    with writer.saving(fig, str(tmp), dpi):
-        for t in times:
-            scene.update(float(t))
-            writer.grab_frame()
-            tick()
+def _figure(run: RunRecord, dpi: float, fontsize: float) -> tuple[Figure, Scene]:
+    """The animation's figure: one scene with a legend of markers and agents below it."""
+    n_agents = len(run.agents)
+    agent_cols = 6
+    agent_rows = math.ceil(n_agents / agent_cols)
+    marker_rows = math.ceil(len(legend_handles(0.0)) / 3)
+    fig = new_figure(_frame_size(agent_rows + marker_rows, dpi), dpi=dpi)
+    height = fig.get_figheight()
+    legend_h = (_ROW_IN * (agent_rows + marker_rows) + 0.1) / height
+    # A fixed layout: a layout engine would re-measure every text on every frame.
+    fig.subplots_adjust(left=0.11, right=0.97, bottom=legend_h + 0.5 / height, top=0.95)
+    scene = Scene(fig.add_subplot(), run, fontsize=fontsize, time_format="{:.1f}")
+    agents = fig.legend(
+        handles=list(scene.trails.values()),
+        loc="lower center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncols=min(agent_cols, max(n_agents, 1)),
+        fontsize=fontsize - 1,
+        frameon=False,
+        columnspacing=1.0,
+        handlelength=1.5,
+        borderaxespad=0.2,
+    )
+    markers = fig.legend(
+        handles=legend_handles(scene.window),
+        loc="lower center",
+        bbox_to_anchor=(0.5, (_ROW_IN * agent_rows + 0.05) / height),
+        ncols=3,
+        fontsize=fontsize - 1,
+        frameon=False,
+        columnspacing=1.0,
+        borderaxespad=0.2,
+    )
+    fig.add_artist(agents)
+    fig.add_artist(markers)
+    return fig, scene
+
+
+def _mp4_writer(path: Path, size: tuple[int, int], fps: float) -> Generator[None, Any, None]:
+    """An imageio-ffmpeg frame sink writing H.264 (yuv420p, playable everywhere)."""
+    import imageio_ffmpeg
+
+    gen: Generator[None, Any, None] = imageio_ffmpeg.write_frames(
+        str(path),
+        size,
+        fps=fps,
+        codec="libx264",
+        pix_fmt_in="rgb24",
+        pix_fmt_out="yuv420p",
+        quality=7,
+        macro_block_size=_BLOCK,
+        ffmpeg_log_level="error",
+        output_params=["-movflags", "+faststart"],
+    )
+    gen.send(None)
+    return gen
 
 
 def animate(
@@ -184,10 +199,11 @@ def animate(
     *,
     speed: float = 2.0,
     max_frames: int = 200,
-    dpi: float = 80,
+    dpi: float = 100,
+    fontsize: float = 10,
     progress: bool = True,
 ) -> list[Path]:
-    """Write the run as an animated GIF (and an MP4 when ffmpeg is available).
+    """Write the run as an animated GIF and, when asked, an MP4.
 
     Parameters
     ----------
@@ -196,7 +212,8 @@ def animate(
     path_gif
         The GIF to write.
     path_mp4
-        The MP4 to write; skipped (with a log message) when ``ffmpeg`` is not on the PATH.
+        The MP4 to write (``None``: no MP4). Skipped, with a warning saying why, when no
+        ffmpeg can be had (:func:`ffmpeg_exe`).
     fps
         Playback frames per second.
     speed
@@ -204,53 +221,84 @@ def animate(
     max_frames
         Upper bound on the number of frames.
     dpi
-        Resolution (the figure is 5 x 5.3 inches: 400 x 424 pixels at 80 dpi).
+        Resolution: the frame is 640 pixels wide at 100 dpi, its height grows with the
+        legend (multiples of 16 pixels).
+    fontsize
+        Base font size (points).
     progress
         Show a rich progress bar on a terminal while rendering.
 
     Returns
     -------
     list of Path
-        The files written.
+        The files written (the GIF, then the MP4 when written).
     """
     times = frame_times(run, fps=fps, speed=speed, max_frames=max_frames)
-    # A fixed layout: a layout engine would re-measure every text on every frame.
-    fig = new_figure((5.0, 5.3))
-    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.07, top=0.93)
-    scene = Scene(fig.add_subplot(), run)
-    jobs: list[tuple[Path, Callable[[Path, Callable[[], None]], None]]] = [
-        (Path(path_gif), lambda tmp, tick: _write_gif(fig, scene, times, fps, dpi, tick, tmp))
-    ]
-    if path_mp4 is not None and shutil.which("ffmpeg"):
-        jobs.append(
-            (
-                Path(path_mp4),
-                lambda tmp, tick: _write_movie(
-                    fig, scene, times, FFMpegWriter(fps=fps), dpi, tick, tmp
-                ),
-            )
-        )
-    elif path_mp4 is not None:
-        log.info("ffmpeg not found: skipping %s", path_mp4)
+    fig, scene = _figure(run, dpi, fontsize)
+    gif = Path(path_gif)
+    mp4 = Path(path_mp4) if path_mp4 is not None else None
+    exe = None
+    if mp4 is not None:
+        exe, note = ffmpeg_exe()
+        if exe is None:
+            log.warning("%s not written: %s", mp4, note)
+            mp4 = None
+        else:
+            log.debug("MP4 through %s", note)
+    targets = [gif] + ([mp4] if mp4 is not None else [])
+    tmps = {p: p.with_name(f"{p.stem}.tmp{p.suffix}") for p in targets}
+    for p in targets:
+        p.parent.mkdir(parents=True, exist_ok=True)
     console = Console(stderr=True)
-    out = []
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TimeRemainingColumn(),
-        console=console,
-        transient=True,
-        disable=not (progress and console.is_terminal),
-    ) as bar:
-        for path, job in jobs:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            task = bar.add_task(f"rendering {path.name}", total=len(times))
-            t0 = time.perf_counter()
-            out.append(
-                _replace_when_done(
-                    path, lambda tmp, job=job, task=task: job(tmp, lambda: bar.advance(task))
+    blit = _Blitter(fig, scene, dpi)
+    frames: list[Image.Image] = []
+    sink = None
+    t0 = time.perf_counter()
+    try:
+        if mp4 is not None and exe is not None:
+            sink = _mp4_writer(tmps[mp4], blit.size, fps)
+        with Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total}"),
+            TimeRemainingColumn(),
+            console=console,
+            transient=True,
+            disable=not (progress and console.is_terminal),
+        ) as bar:
+            names = ", ".join(p.name for p in targets)
+            task = bar.add_task(f"rendering {names}", total=len(times))
+            for t in times:
+                rgb = blit.render(float(t))
+                im = Image.fromarray(rgb, "RGB")
+                frames.append(
+                    im.quantize(255, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
                 )
-            )
-            log.debug("%s: %d frames in %.2f s", path, len(times), time.perf_counter() - t0)
-    return out
+                if sink is not None:
+                    sink.send(rgb.tobytes())
+                bar.advance(task)
+        first, *rest = frames
+        first.save(
+            tmps[gif],
+            format="GIF",
+            save_all=True,
+            append_images=rest,
+            duration=int(round(1000 / fps)),
+            loop=0,
+        )
+        if sink is not None:
+            sink.close()
+            sink = None
+        for p in targets:
+            os.replace(tmps[p], p)
+            log.info("wrote %s", p)
+    except BaseException:
+        if sink is not None:
+            sink.close()
+        for tmp in tmps.values():
+            tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        blit.close()
+    log.debug("%d frames in %.2f s", len(times), time.perf_counter() - t0)
+    return targets

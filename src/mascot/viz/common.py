@@ -14,8 +14,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from matplotlib import patheffects
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import hsv_to_rgb, to_hex
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
@@ -23,6 +25,8 @@ from ..runfiles import RunRecord, atomic_write_bytes
 
 __all__ = [
     "PALETTE",
+    "X_LABEL",
+    "Y_LABEL",
     "new_figure",
     "save_figure",
     "agent_colors",
@@ -33,7 +37,10 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-# matplotlib's tab10 without grey, so region fills (grey) never look like an agent.
+# matplotlib's tab10 without grey, so region fills (grey) never look like an agent; then nine
+# more chosen greedily for the largest CIELAB distance to every colour before them (and to
+# white, the region grey and black), so up to 18 agents get colours at least as far apart as
+# tab10's own closest pair. Beyond 18, evenly spaced hues (see agent_colors).
 PALETTE = (
     "#1f77b4",
     "#d62728",
@@ -44,7 +51,20 @@ PALETTE = (
     "#e377c2",
     "#bcbd22",
     "#17becf",
+    "#ff00ff",
+    "#7fff00",
+    "#000080",
+    "#556b2f",
+    "#00ff7f",
+    "#ff1493",
+    "#8b008b",
+    "#f4a460",
+    "#1e90ff",
 )
+
+#: Axis labels of the workspace plots: positions are metres in the workspace frame.
+X_LABEL = "x (m)"
+Y_LABEL = "y (m)"
 
 
 def new_figure(figsize: tuple[float, float], **kw: Any) -> Figure:
@@ -69,8 +89,30 @@ def save_figure(fig: Figure, path: str | Path, *, dpi: float = 150) -> Path:
 
 
 def agent_colors(agents: Sequence[str]) -> dict[str, str]:
-    """One colour per agent, by position in scenario order (the same in every figure)."""
-    return {a: PALETTE[k % len(PALETTE)] for k, a in enumerate(agents)}
+    """One colour per agent, by position in scenario order (the same in every figure).
+
+    Parameters
+    ----------
+    agents
+        Agent ids in scenario order.
+
+    Returns
+    -------
+    dict
+        ``agent -> colour``. The first 18 agents take :data:`PALETTE` in order; when there
+        are more, every agent gets a distinct hue, spaced evenly around the colour wheel and
+        alternating between two lightnesses, so no two agents share a colour.
+    """
+    n = len(agents)
+    if n <= len(PALETTE):
+        return {a: PALETTE[k] for k, a in enumerate(agents)}
+    out = {}
+    for k, a in enumerate(agents):
+        hue = (k * 0.618033988749895) % 1.0  # golden-ratio steps: neighbours far apart
+        value = 0.85 if k % 2 == 0 else 0.55
+        r, g, b = (float(v) for v in hsv_to_rgb((hue, 0.9, value)))
+        out[a] = to_hex((r, g, b))
+    return out
 
 
 def workspace_of(
@@ -90,7 +132,7 @@ def workspace_of(
             )
         except (KeyError, TypeError, IndexError, ValueError):
             log.warning("summary.json: skipping a region without name, center and radius")
-    ws = sc.get("workspace")
+    ws: Any = sc.get("workspace")
     try:
         center = (float(ws["center"][0]), float(ws["center"][1]))
         radius = float(ws["radius"])
@@ -103,17 +145,41 @@ def workspace_of(
 
 
 def draw_workspace(ax: Axes, run: RunRecord, *, fontsize: float = 8) -> None:
-    """Draw the workspace circle and the regions as labelled grey disks; fix the limits."""
+    """Draw the workspace circle and the regions as grey disks labelled above; fix the limits.
+
+    Parameters
+    ----------
+    ax
+        The axes.
+    run
+        The run (its summary's workspace and regions).
+    fontsize
+        Font size of the region labels and axis labels (ticks one point smaller).
+    """
     center, radius, regions = workspace_of(run)
     ax.add_patch(Circle(center, radius, fill=False, lw=1.5, ec="0.25", gid="workspace"))
     for name, c, r in regions:
         ax.add_patch(Circle(c, r, fc="0.88", ec="0.45", lw=0.8, gid=f"region:{name}"))
-        ax.text(c[0], c[1], name, ha="center", va="center", fontsize=fontsize, color="0.3")
+        # above the disk, not at its centre, where agents stop and would hide it
+        ax.annotate(
+            name,
+            (c[0], c[1] + r),
+            xytext=(0, 4.5),  # clear of an agent marker (7 points wide) at the centre
+            textcoords="offset points",
+            ha="center",
+            va="bottom",
+            fontsize=fontsize,
+            color="0.3",
+            gid=f"region_label:{name}",
+            path_effects=[patheffects.withStroke(linewidth=2.0, foreground="white")],
+        )
     pad = radius * 1.04
     ax.set_xlim(center[0] - pad, center[0] + pad)
     ax.set_ylim(center[1] - pad, center[1] + pad)
     ax.set_aspect("equal")
     ax.tick_params(labelsize=fontsize - 1)
+    ax.set_xlabel(X_LABEL, fontsize=fontsize)
+    ax.set_ylabel(Y_LABEL, fontsize=fontsize)
 
 
 def format_time(t: float) -> str:

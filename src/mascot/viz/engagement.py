@@ -6,30 +6,60 @@ service of agent ``i``, ``F_ij`` on the row of the follower ``j`` of a formation
 ``i``. The leader's own formation task (it must reach its formation task while ``j``
 follows) is shown on the leader's row as a lighter, hatched bar. A round not finished by
 the end of the run is drawn to the end with a dashed outline and a ``...`` label.
-Bars are coloured by the requesting agent (the colours of the snapshots).
+Bars are coloured by the requesting agent ``i`` (the colours of the snapshots), as the
+legend says. A request that was sent but never confirmed (denied, or unanswered by the end)
+is marked by a cross at its sending time on the row of the agent it was sent to; requests
+that were never sent are listed under the chart.
 
 Bars carry ``gid`` tags ``engagement:<request>:<round>:<role>`` with role ``server``,
-``follower`` or ``leader``.
+``follower`` or ``leader``; the crosses ``unconfirmed:<request>:<round>``; the list of
+requests never sent ``never_sent``.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+from matplotlib.artist import Artist
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
 from ..runfiles import RunRecord
+from ..tolerances import TIME_EPS
 from .common import agent_colors, new_figure, save_figure
 from .intervals import Engagement, engagements
 
-__all__ = ["engagement_chart", "engagement_label"]
+__all__ = ["engagement_chart", "engagement_label", "request_label"]
 
 
 def engagement_label(e: Engagement, *, math: bool = True) -> str:
-    """``S_ij`` / ``F_ij`` for an engagement (mathtext when ``math`` and ids allow it)."""
-    letter = "S" if e.kind == "service" else "F"
-    i, j = e.requester, e.server
+    """``S_ij`` / ``F_ij`` for an engagement (mathtext when ``math`` and ids allow it).
+
+    Parameters
+    ----------
+    e
+        The engagement.
+    math
+        Use mathtext subscripts when both ids are alphanumeric.
+    """
+    return request_label(e.kind, e.requester, e.server, math=math)
+
+
+def request_label(kind: str, i: str, j: str, *, math: bool = True) -> str:
+    """``S_ij`` (service) or ``F_ij`` (formation) of agent ``i`` to agent ``j``.
+
+    Parameters
+    ----------
+    kind
+        ``service`` or ``formation``.
+    i, j
+        The requester and the agent asked.
+    math
+        Use mathtext subscripts when both ids are alphanumeric.
+    """
+    letter = "S" if kind == "service" else "F"
     sub = f"{i}{j}" if len(i) == 1 and len(j) == 1 else f"{i},{j}"
     if math and (i + j).isalnum():
         return f"${letter}_{{{sub}}}$"
@@ -43,7 +73,7 @@ def _lanes(bars: list[tuple[float, float]]) -> list[int]:
     for k in sorted(range(len(bars)), key=lambda k: bars[k][0]):
         s, e = bars[k]
         for lane, end in enumerate(ends):
-            if s >= end - 1e-9:
+            if s >= end - TIME_EPS:
                 ends[lane], lanes[k] = e, lane
                 break
         else:
@@ -74,13 +104,17 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
     colors = agent_colors(agents)
     row_of = {a: len(agents) - 1 - k for k, a in enumerate(agents)}
     per_row: dict[str, list[tuple[Engagement, str]]] = {a: [] for a in agents}
-    for e in engagements(run):
+    engaged = engagements(run)
+    for e in engaged:
         if e.server in per_row:
             per_row[e.server].append((e, "server" if e.kind == "service" else "follower"))
         if e.kind == "formation" and e.requester in per_row:
             per_row[e.requester].append((e, "leader"))
 
-    fig = new_figure((8.0, 0.65 * len(agents) + 1.6), layout="constrained")
+    n_legend = 4 + len(agents)
+    fig = new_figure(
+        (8.0, 0.65 * len(agents) + 1.9 + 0.2 * math.ceil(n_legend / 4)), layout="constrained"
+    )
     ax = fig.add_subplot()
     for a, items in per_row.items():
         lanes = _lanes([(e.start, e.end) for e, _ in items])
@@ -113,25 +147,88 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
                 fontsize=9 if n == 1 else 7,
                 color="0.2" if leader else "k",
             )
+    # requests that never led to a bar: sent and not confirmed, or never sent at all
+    denied = {(ev.get("request"), ev.get("agent")) for ev in run.events_of("request_denied")}
+    never_sent = []
+    rounds: dict[str, int] = {}
+    marks = 0
+    for req in run.requests:
+        name = str(req.get("name"))
+        k = rounds[name] = rounds.get(name, -1) + 1
+        if req.get("confirmed_at") is not None:
+            continue
+        i, j = str(req.get("from")), str(req.get("to"))
+        label = request_label(str(req.get("kind")), i, j)
+        if req.get("sent_at") is None:
+            never_sent.append(label)
+            continue
+        if j not in row_of:
+            continue
+        t = float(req["sent_at"])
+        why = "denied" if (name, j) in denied else "unanswered"
+        ax.plot(
+            [t],
+            [row_of[j]],
+            "x",
+            color=colors.get(i, "0.5"),
+            ms=9,
+            mew=2,
+            gid=f"unconfirmed:{name}:{k}",
+            zorder=5,
+        )
+        ax.text(t, row_of[j] + 0.2, f"{label} {why}", ha="center", va="bottom", fontsize=7)
+        marks += 1
     t_end = max(run.t_end, float(run.summary.get("horizon") or 0.0))
     ax.set_xlim(min(0.0, run.t_start), t_end)
     ax.set_ylim(-0.6, len(agents) - 0.4)
     ax.set_yticks([row_of[a] for a in agents], [f"agent {a}" for a in agents])
     ax.set_xlabel("t (s)")
     ax.grid(axis="x", lw=0.4, alpha=0.6)
-    ax.set_title("Engagement: agent j carries out request S_ij / F_ij of agent i", fontsize=10)
+    ax.set_title(
+        "Engagement: the row of agent j shows when it carries out request "
+        "$S_{ij}$ / $F_{ij}$ of agent i\nbar colour = the requesting agent i",
+        fontsize=10,
+    )
+    kinds: list[Artist] = [
+        Patch(fc="0.5", ec="k", alpha=0.85, label="serving / following"),
+        Patch(fc="0.5", ec="0.5", alpha=0.3, hatch="///", label="leader's formation task"),
+        Patch(fc="0.5", ec="k", alpha=0.55, ls="--", label="unfinished at end of run"),
+    ]
+    if marks:
+        kinds.append(
+            Line2D([], [], ls="", marker="x", color="0.3", ms=8, mew=2, label="sent, not confirmed")
+        )
     ax.legend(
-        handles=[
-            Patch(fc="0.5", ec="k", alpha=0.85, label="serving / following"),
-            Patch(fc="0.5", ec="0.5", alpha=0.3, hatch="///", label="leader's formation task"),
-            Patch(fc="0.5", ec="k", alpha=0.55, ls="--", label="unfinished at end of run"),
-        ],
+        handles=kinds,
         loc="upper center",
-        bbox_to_anchor=(0.5, -0.18),
-        ncols=3,
+        bbox_to_anchor=(0.5, -0.14),
+        ncols=min(len(kinds), 4),
         fontsize=8,
         frameon=False,
     )
+    requesters = [a for a in agents if any(e.requester == a for e in engaged)]
+    if requesters:
+        fig.legend(
+            handles=[
+                Patch(fc=colors[a], ec="k", alpha=0.85, label=f"agent {a}") for a in requesters
+            ],
+            loc="outside right upper",
+            ncols=1 if len(requesters) <= 12 else 2,
+            fontsize=8,
+            title="bar colour:\nrequested by",
+            title_fontsize=8,
+            frameon=False,
+        )
+    if never_sent:
+        fig.text(
+            0.01,
+            0.005,
+            "never sent: " + ", ".join(never_sent),
+            fontsize=8,
+            ha="left",
+            va="bottom",
+            gid="never_sent",
+        )
     if path is not None:
         save_figure(fig, path, dpi=dpi)
     return fig

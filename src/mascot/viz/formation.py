@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 
 from ..errors import RunDirError
 from ..runfiles import FORMATION_FILE, RunRecord
+from ..tolerances import TIME_EPS
 from .common import agent_colors, new_figure, save_figure
 
 __all__ = ["formation_error"]
@@ -27,7 +28,7 @@ def _with_gaps(t: np.ndarray, *ys: np.ndarray, dt: float) -> tuple[np.ndarray, .
     if t.size < 2:
         return (t, *ys)
     step = dt if dt > 0 else float(np.median(np.diff(t)))
-    cut = np.nonzero(np.diff(t) > 1.5 * step + 1e-9)[0] + 1
+    cut = np.nonzero(np.diff(t) > 1.5 * step + TIME_EPS)[0] + 1
     if not cut.size:
         return (t, *ys)
     ins = lambda a: np.insert(a.astype(float), cut, np.nan)  # noqa: E731
@@ -125,7 +126,7 @@ def formation_error(
     low = np.nanmin(mu) if np.isfinite(mu).any() else np.nanmin(rho)
     ax.set_ylim(bottom=max(low, np.nanmin(rho) * 1e-6) / 2)  # not 30 empty decades
     ax.set_xlabel("t (s)")
-    ax.set_ylabel("formation error / performance")
+    ax.set_ylabel(r"$\mu_{ij}$ and $\rho_{ij}$ (m$^2$)")
     ax.set_title(f"Formation {request}: leader {tr.leader}, follower {tr.follower}", fontsize=10)
     ax.grid(which="major", lw=0.4, alpha=0.6)
     ax.legend(fontsize=8, loc="best")

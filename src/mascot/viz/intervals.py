@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..runfiles import RunRecord
+from ..tolerances import TIME_EPS
 
 __all__ = ["Engagement", "engagements", "active_formations"]
 
@@ -139,4 +140,8 @@ def active_formations(run: RunRecord, t: float, *, items: Any = None) -> list[En
         Precomputed :func:`engagements` of ``run`` (to avoid recomputing per frame).
     """
     eng = engagements(run) if items is None else items
-    return [e for e in eng if e.kind == "formation" and e.start <= t + 1e-9 and t <= e.end + 1e-9]
+    return [
+        e
+        for e in eng
+        if e.kind == "formation" and e.start <= t + TIME_EPS and t <= e.end + TIME_EPS
+    ]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import re
-import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -12,7 +11,7 @@ from ..runfiles import RunRecord
 from .animation import animate
 from .engagement import engagement_chart
 from .formation import formation_error
-from .snapshots import SNAPSHOT_TIMES, snapshot_panels
+from .snapshots import snapshot_panels, snapshot_times
 
 __all__ = ["render_all", "FIGURES_DIR"]
 
@@ -28,7 +27,7 @@ def _safe(name: str) -> str:
 def render_all(
     run: RunRecord,
     out_dir: str | Path,
-    times: Sequence[float] = SNAPSHOT_TIMES,
+    times: Sequence[float] | None = None,
     animation: bool = True,
     *,
     max_frames: int = 200,
@@ -39,8 +38,8 @@ def render_all(
 
     Files: ``snapshots.png`` (Figure 3), ``engagement.png`` (Figure 4 left),
     ``formation_<request>.png`` for every formation request with rows in formation.csv
-    (Figure 4 right), and with ``animation``, ``animation.gif`` (plus ``animation.mp4`` when
-    ffmpeg is on the PATH).
+    (Figure 4 right), and with ``animation``, ``animation.gif`` and ``animation.mp4`` (the
+    MP4 through imageio-ffmpeg's ffmpeg; skipped with a warning when there is none).
 
     Parameters
     ----------
@@ -49,7 +48,8 @@ def render_all(
     out_dir
         The run directory (figures go to its ``figures/`` subdirectory).
     times
-        Snapshot times (s).
+        Snapshot times (s); by default the paper's 4.2, 10.5, 17 and 20 s for the case study
+        and times spread over the run otherwise (:func:`~mascot.viz.snapshots.snapshot_times`).
     animation
         Also write the animation.
     max_frames
@@ -57,7 +57,7 @@ def render_all(
     progress
         Show a progress bar on a terminal while the animation renders.
     dpi
-        Resolution of the PNG figures (the animation keeps its own, 80 dpi).
+        Resolution of the PNG figures (the animation keeps its own, 100 dpi).
 
     Returns
     -------
@@ -67,7 +67,7 @@ def render_all(
     fig_dir = Path(out_dir) / FIGURES_DIR
     fig_dir.mkdir(parents=True, exist_ok=True)
     out = [fig_dir / "snapshots.png", fig_dir / "engagement.png"]
-    snapshot_panels(run, times, out[0], dpi=dpi)
+    snapshot_panels(run, snapshot_times(run) if times is None else times, out[0], dpi=dpi)
     engagement_chart(run, out[1], dpi=dpi)
     for name, trace in run.formations.items():
         if len(trace):
@@ -75,9 +75,12 @@ def render_all(
             formation_error(run, name, p, dpi=dpi)
             out.append(p)
     if animation:
-        mp4 = fig_dir / "animation.mp4" if shutil.which("ffmpeg") else None
         out += animate(
-            run, fig_dir / "animation.gif", mp4, max_frames=max_frames, progress=progress
+            run,
+            fig_dir / "animation.gif",
+            fig_dir / "animation.mp4",
+            max_frames=max_frames,
+            progress=progress,
         )
     log.info("figures of %s: %d files in %s", run.run_dir, len(out), fig_dir)
     return out

@@ -1,11 +1,15 @@
 """Snapshot panels of a run, like the paper's Figure 3.
 
 Each panel shows the workspace circle, the regions as labelled disks, every agent's
-trajectory from the start up to the panel's time, the agents at that time with their ids,
-and a dashed line from leader to follower of each formation active at that time.
+trajectory from the start up to the panel's time (the last ``trail_window`` seconds solid,
+what came before faded), the agents at that time with their ids, a dashed line from leader
+to follower of each formation active at that time, and in the upper left corner the list of
+requests being carried out at that time. A legend explains the markers.
 
 Artists carry ``gid`` tags so tests and scripts can find them without reading pixels:
-``trajectory:<agent>``, ``agent:<agent>``, ``start:<agent>``, ``formation:<request>:<round>``.
+``trajectory:<agent>`` (the whole trail so far), ``trail:<agent>`` (its recent window),
+``agent:<agent>``, ``label:<agent>``, ``start:<agent>``, ``formation:<request>:<round>``
+and ``active`` (the list of active requests).
 """
 
 from __future__ import annotations
@@ -15,26 +19,148 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+from matplotlib import patheffects
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.text import Text
+from matplotlib.text import Annotation, Text
 
+from ..errors import ScenarioError
 from ..runfiles import RunRecord
-from .common import agent_colors, draw_workspace, format_time, new_figure, save_figure
+from ..tolerances import TIME_EPS
+from .common import (
+    agent_colors,
+    draw_workspace,
+    format_time,
+    new_figure,
+    save_figure,
+    workspace_of,
+)
 from .intervals import Engagement, engagements
 
-__all__ = ["SNAPSHOT_TIMES", "Scene", "snapshot_panels", "clamp_time"]
+__all__ = [
+    "SNAPSHOT_TIMES",
+    "CASE_STUDY_NAME",
+    "Scene",
+    "snapshot_panels",
+    "snapshot_times",
+    "parse_snapshot_times",
+    "trail_window",
+    "legend_handles",
+    "clamp_time",
+]
 
 log = logging.getLogger(__name__)
 
 SNAPSHOT_TIMES: tuple[float, ...] = (4.2, 10.5, 17.0, 20.0)
 """The times of the paper's Figure 3 (s)."""
 
+CASE_STUDY_NAME = "paper_case_study"
+"""The scenario name of the case study (Section V), whose snapshots keep the paper's times."""
+
+MAX_SNAPSHOTS = 12
+"""At most this many panels in one snapshot figure."""
+
+_TRAIL_ALPHA = 0.25  # opacity of the part of a trail older than the window
+_LABEL_OFFSET = 5.0  # points from the agent's centre to its label, along each axis
+_ACTIVE_PER_ROW, _ACTIVE_ROWS = 5, 2  # the list of active requests: at most 2 rows of 5
+
+
+def snapshot_times(run: RunRecord, n: int = 4) -> tuple[float, ...]:
+    """The default snapshot times of a run.
+
+    The case study (scenario ``paper_case_study`` with its 20 s horizon) keeps the paper's
+    :data:`SNAPSHOT_TIMES`; any other run gets ``n`` times spread evenly over its logged
+    interval, the last one at its end, rounded to 0.1 s.
+
+    Parameters
+    ----------
+    run
+        A run read by :func:`mascot.runfiles.load_run`.
+    n
+        Number of panels (at least 1).
+
+    Returns
+    -------
+    tuple of float
+        Times in seconds, increasing.
+    """
+    if n < 1:
+        raise ValueError(f"snapshot_times: need `n` >= 1, got {n}")
+    horizon = run.summary.get("horizon")
+    if run.scenario.get("name") == CASE_STUDY_NAME and horizon == SNAPSHOT_TIMES[-1]:
+        return SNAPSHOT_TIMES
+    t0, t1 = run.t_start, run.t_end
+    times = [round(t0 + (t1 - t0) * k / n, 1) for k in range(1, n + 1)]
+    times[-1] = round(t1, 3)
+    return tuple(dict.fromkeys(times))  # a very short run: no repeated panel
+
+
+def parse_snapshot_times(text: str) -> tuple[float, ...]:
+    """Read the value of ``--snapshots``: times in seconds separated by commas.
+
+    Parameters
+    ----------
+    text
+        For example ``"5,10,30"``.
+
+    Returns
+    -------
+    tuple of float
+        The times, in the order given.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming ``--snapshots`` and what is wrong (not a number, negative, not
+        finite, none given, more than :data:`MAX_SNAPSHOTS`).
+    """
+    parts = [p.strip() for p in text.split(",")]
+    if not any(parts):
+        raise ScenarioError("--snapshots", "", "give times in seconds, e.g. --snapshots 5,10,30")
+    out = []
+    for p in parts:
+        try:
+            t = float(p)
+        except ValueError:
+            raise ScenarioError(
+                "--snapshots", "", f"{p!r} is not a time in seconds (e.g. --snapshots 5,10,30)"
+            ) from None
+        if not math.isfinite(t) or t < 0:
+            raise ScenarioError("--snapshots", "", f"{p!r}: times must be finite and >= 0")
+        out.append(t)
+    if len(out) > MAX_SNAPSHOTS:
+        raise ScenarioError(
+            "--snapshots", "", f"{len(out)} times given, at most {MAX_SNAPSHOTS} panels"
+        )
+    return tuple(out)
+
+
+def trail_window(run: RunRecord) -> float:
+    """How many seconds of each trail are drawn solid (the rest is faded).
+
+    An eighth of the run, at least 5 s: the case study's 20 s keep 5 s, a 300 s run 37.5 s.
+
+    Parameters
+    ----------
+    run
+        The run.
+    """
+    return max(5.0, (run.t_end - run.t_start) / 8)
+
 
 def clamp_time(run: RunRecord, t: float) -> float:
-    """``t`` clamped to the logged interval ``[run.t_start, run.t_end]``."""
+    """``t`` clamped to the logged interval ``[run.t_start, run.t_end]``.
+
+    Parameters
+    ----------
+    run
+        The run.
+    t
+        Time (s).
+    """
     c = min(max(float(t), run.t_start), run.t_end)
     if c != t:
         log.info(
@@ -45,6 +171,40 @@ def clamp_time(run: RunRecord, t: float) -> float:
             c,
         )
     return c
+
+
+def legend_handles(window: float) -> list[Artist]:
+    """Proxy artists explaining the markers of a snapshot (and the animation).
+
+    Parameters
+    ----------
+    window
+        The trail window (s), quoted in the legend.
+    """
+    grey = "0.3"
+    return [
+        Line2D([], [], ls="", marker="x", color=grey, ms=6, label="start"),
+        Line2D([], [], ls="", marker="o", mfc="0.75", mec="k", ms=7, label="navigating (nav)"),
+        Line2D([], [], ls="", marker="s", mfc="0.75", mec="k", ms=7, label="in formation (form)"),
+        Line2D([], [], ls="--", color="k", lw=1.0, label="formation: leader - follower"),
+        Line2D([], [], ls="-", color=grey, lw=1.6, label=f"trail: last {round(window, 1):g} s"),
+        Line2D([], [], ls="-", color=grey, lw=1.0, alpha=_TRAIL_ALPHA, label="earlier trail"),
+    ]
+
+
+_SUBSCRIPT = str.maketrans(
+    "0123456789,", "\u2080\u2081\u2082\u2083\u2084\u2085\u2086\u2087\u2088\u2089,"
+)
+
+
+def _short_label(e: Engagement) -> str:
+    """``S₁₂`` with Unicode subscripts: no mathtext to parse on every frame."""
+    letter = "S" if e.kind == "service" else "F"
+    i, j = e.requester, e.server
+    sub = f"{i}{j}" if len(i) == 1 and len(j) == 1 else f"{i},{j}"
+    if sub.replace(",", "").isdigit():
+        return letter + sub.translate(_SUBSCRIPT)
+    return f"{letter}_{sub}"
 
 
 class Scene:
@@ -60,6 +220,11 @@ class Scene:
         The run's :func:`~mascot.viz.intervals.engagements` (computed when omitted).
     fontsize
         Base font size.
+    window
+        Seconds of trail drawn solid (:func:`trail_window` when omitted).
+    time_format
+        Format of the time in the title, e.g. ``"{:.1f}"`` (default: as
+        :func:`~mascot.viz.common.format_time`, up to 3 decimals).
     """
 
     def __init__(
@@ -69,26 +234,49 @@ class Scene:
         items: list[Engagement] | None = None,
         *,
         fontsize: float = 8,
+        window: float | None = None,
+        time_format: str | None = None,
     ) -> None:
         self.ax = ax
+        self.time_format = time_format
         self.run = run
         self.items = engagements(run) if items is None else items
-        colors = agent_colors(run.agents)
+        self.window = trail_window(run) if window is None else float(window)
+        self.colors = colors = agent_colors(run.agents)
         draw_workspace(ax, run, fontsize=fontsize)
+        # where the region names sit (just above each disk): agent ids keep clear of them
+        self._region_labels = np.array(
+            [(c[0], c[1] + r) for _, c, r in workspace_of(run)[2]], dtype=float
+        ).reshape(-1, 2)
+        self.history: dict[str, Line2D] = {}
         self.trails: dict[str, Line2D] = {}
         self.markers: dict[str, Line2D] = {}
-        self.labels: dict[str, Text] = {}
+        self.labels: dict[str, Annotation] = {}
+        outline = [patheffects.withStroke(linewidth=2.5, foreground="white")]
         for a, tr in run.trajectories.items():
             c = colors[a]
-            ax.plot([tr.x[0]], [tr.y[0]], "x", color=c, ms=4, gid=f"start:{a}")
+            ax.plot([tr.x[0]], [tr.y[0]], "x", color=c, ms=5, gid=f"start:{a}")
+            (self.history[a],) = ax.plot(
+                [], [], "-", color=c, lw=1.0, alpha=_TRAIL_ALPHA, gid=f"trajectory:{a}"
+            )
             (self.trails[a],) = ax.plot(
-                [], [], "-", color=c, lw=1.2, gid=f"trajectory:{a}", label=f"agent {a}"
+                [], [], "-", color=c, lw=1.6, gid=f"trail:{a}", label=f"agent {a}"
             )
             (self.markers[a],) = ax.plot(
                 [], [], "o", color=c, ms=7, mec="k", mew=0.6, gid=f"agent:{a}", zorder=5
             )
-            self.labels[a] = ax.text(
-                0, 0, a, fontsize=fontsize + 1, fontweight="bold", color=c, zorder=6
+            self.labels[a] = ax.annotate(
+                a,
+                (float(tr.x[0]), float(tr.y[0])),
+                xytext=(_LABEL_OFFSET, _LABEL_OFFSET),
+                textcoords="offset points",
+                fontsize=fontsize + 1,
+                fontweight="bold",
+                color=c,
+                zorder=6,
+                gid=f"label:{a}",
+                path_effects=outline,
+                annotation_clip=False,
             )
         self.links: dict[Engagement, Line2D] = {}
         for e in self.items:
@@ -103,37 +291,106 @@ class Scene:
                     gid=f"formation:{e.name}:{e.round}",
                     zorder=4,
                 )
+        self.active: Text = ax.text(
+            0.015,
+            0.985,
+            "",
+            transform=ax.transAxes,
+            ha="left",
+            va="top",
+            fontsize=fontsize,
+            gid="active",
+            zorder=7,
+            bbox={"boxstyle": "round,pad=0.25", "fc": "white", "ec": "0.7", "alpha": 0.85},
+        )
         self.title = ax.set_title("", fontsize=fontsize + 2)
 
     def moving_artists(self) -> list[Artist]:
-        """The artists :meth:`update` changes (trails, agents, labels, links, title)."""
+        """The artists :meth:`update` changes (trails, agents, labels, links, lists, title)."""
         return [
+            *self.history.values(),
             *self.trails.values(),
             *self.links.values(),
             *self.markers.values(),
             *self.labels.values(),
+            self.active,
             self.title,
         ]
 
+    def active_at(self, t: float) -> list[Engagement]:
+        """The request rounds being carried out at ``t`` (confirmed, not yet finished).
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        """
+        return [e for e in self.items if e.start <= t + TIME_EPS and t <= e.end + TIME_EPS]
+
     def update(self, t: float) -> None:
-        """Show the run at time ``t``: trails up to ``t``, agents and formations at ``t``."""
+        """Show the run at time ``t``: trails up to ``t``, agents and requests at ``t``.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        """
         pos = {}
         for a, tr in self.run.trajectories.items():
-            k = tr.index_at(t) if tr.t[0] <= t + 1e-9 else -1
-            self.trails[a].set_data(tr.x[: k + 1], tr.y[: k + 1])
+            k = tr.index_at(t) if tr.t[0] <= t + TIME_EPS else -1
+            self.history[a].set_data(tr.x[: k + 1], tr.y[: k + 1])
+            k0 = int(np.searchsorted(tr.t, t - self.window - TIME_EPS, side="left"))
+            k0 = min(k0, max(k, 0))
+            self.trails[a].set_data(tr.x[k0 : k + 1], tr.y[k0 : k + 1])
             kk = max(k, 0)
             pos[a] = (float(tr.x[kk]), float(tr.y[kk]))
             self.markers[a].set_data([pos[a][0]], [pos[a][1]])
             self.markers[a].set_marker("s" if tr.mode[kk] == "form" else "o")
-            self.labels[a].set_position((pos[a][0] + 0.07, pos[a][1] + 0.07))
+        self._place_labels(pos)
+        active = self.active_at(t)
         for e, line in self.links.items():
-            on = e.start <= t + 1e-9 and t <= e.end + 1e-9
-            on = on and e.requester in pos and e.server in pos
+            on = e in active and e.requester in pos and e.server in pos
             line.set_visible(on)
             if on:
                 (xl, yl), (xf, yf) = pos[e.requester], pos[e.server]
                 line.set_data([xl, xf], [yl, yf])
-        self.title.set_text(format_time(t))
+        names = [_short_label(e) for e in active]
+        shown = names[: _ACTIVE_PER_ROW * _ACTIVE_ROWS]
+        rows = [
+            " ".join(shown[k : k + _ACTIVE_PER_ROW]) for k in range(0, len(shown), _ACTIVE_PER_ROW)
+        ]
+        if len(names) > len(shown):
+            rows[-1] += f" +{len(names) - len(shown)} more"
+        self.active.set_text("active: " + ("\n".join(rows) if rows else "none"))
+        if self.time_format is None:
+            self.title.set_text(format_time(t))
+        else:
+            self.title.set_text(f"t = {self.time_format.format(t)} s")
+
+    def _place_labels(self, pos: dict[str, tuple[float, float]]) -> None:
+        """Put each id at the diagonal offset farthest from other markers and region names."""
+        agents = list(pos)
+        if not agents:
+            return
+        xy = np.array([pos[a] for a in agents])
+        px = self.ax.transData.transform(xy)  # pixels
+        fixed = self.ax.transData.transform(self._region_labels).reshape(-1, 2)
+        scale = self.ax.figure.dpi / 72.0
+        offsets = [(1, 1), (-1, 1), (1, -1), (-1, -1)]
+        for n, a in enumerate(agents):
+            others = np.vstack((np.delete(px, n, axis=0), fixed))
+            best, best_d = offsets[0], -1.0
+            for sx, sy in offsets:
+                # the label's centre, roughly: offset plus half a character box
+                c = px[n] + scale * np.array([sx * (_LABEL_OFFSET + 4), sy * (_LABEL_OFFSET + 4)])
+                d = float(np.min(np.hypot(*(others - c).T))) if len(others) else math.inf
+                if d > best_d + 1.0:
+                    best, best_d = (sx, sy), d
+            label = self.labels[a]
+            label.xy = pos[a]
+            label.set_position((best[0] * _LABEL_OFFSET, best[1] * _LABEL_OFFSET))
+            label.set_horizontalalignment("left" if best[0] > 0 else "right")
+            label.set_verticalalignment("bottom" if best[1] > 0 else "top")
 
 
 def _grid(n: int) -> tuple[int, int]:
@@ -143,7 +400,7 @@ def _grid(n: int) -> tuple[int, int]:
 
 def snapshot_panels(
     run: RunRecord,
-    times: Sequence[float] = SNAPSHOT_TIMES,
+    times: Sequence[float] | None = None,
     path: str | Path | None = None,
     *,
     dpi: float = 150,
@@ -155,7 +412,9 @@ def snapshot_panels(
     run
         A run read by :func:`mascot.runfiles.load_run`.
     times
-        Panel times (s). Times beyond the run's end (or before its start) are clamped to it.
+        Panel times (s); :func:`snapshot_times` when omitted (the paper's times for the case
+        study, times spread over the run otherwise). Times beyond the run's end (or before
+        its start) are clamped to it.
     path
         When given, the figure is written there (atomically; format from the extension).
     dpi
@@ -166,10 +425,13 @@ def snapshot_panels(
     Figure
         One axes per time, in order; see the module docstring for the artists' ``gid``.
     """
+    if times is None:
+        times = snapshot_times(run)
     if not times:
         raise ValueError("snapshot_panels: `times` is empty")
     rows, cols = _grid(len(times))
-    fig = new_figure((3.6 * cols, 3.6 * rows + 0.5), layout="constrained")
+    agent_cols = 1 if len(run.agents) <= 12 else 2
+    fig = new_figure((3.8 * cols + 0.9 * agent_cols, 3.8 * rows + 0.6), layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
     items = engagements(run)
     scene = None
@@ -179,12 +441,18 @@ def snapshot_panels(
     for ax in axes[len(times) :]:
         ax.set_visible(False)
     if scene is not None:
-        handles = list(scene.trails.values())
+        handles: list[Artist] = list(scene.trails.values())
         fig.legend(
-            handles,
-            [h.get_label() for h in handles],
+            handles=handles,
+            loc="outside right upper",
+            ncols=agent_cols,
+            fontsize=8,
+            frameon=False,
+        )
+        fig.legend(
+            handles=legend_handles(scene.window),
             loc="outside lower center",
-            ncols=min(len(handles), 6),
+            ncols=3,
             fontsize=8,
             frameon=False,
         )
