@@ -143,7 +143,9 @@ class _LazyProgress:
             self.bar.stop()
 
 
-def run_scenario(scenario: Scenario, out: Path, *, figures: bool) -> dict[str, Any]:
+def run_scenario(
+    scenario: Scenario, out: Path, *, figures: bool, snapshots: Sequence[float] | None = None
+) -> dict[str, Any]:
     """Simulate, write the output files (and figures), verify them; return the summary.
 
     The verdict of :func:`mascot.verify.verify_run` on the written files is added to
@@ -163,7 +165,11 @@ def run_scenario(scenario: Scenario, out: Path, *, figures: bool) -> dict[str, A
     finally:
         bar.close()
     wall = time.perf_counter() - t0
-    summary = write_outputs(result, out, figures=figures, progress=True)
+    summary = write_outputs(result, out, figures=figures and snapshots is None, progress=True)
+    if figures and snapshots is not None:
+        from .viz import render_all
+
+        render_all(runfiles.load_run(out), out, times=snapshots, progress=True)
     report = verify_run(out)
     summary["verdict"] = {"ok": report.ok, "violations": len(report.violations)}
     runfiles.write_summary(out / runfiles.SUMMARY_FILE, summary)
@@ -182,6 +188,7 @@ def _configure_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--no-figures", action="store_true", help="skip figures and animation")
+    p.add_argument("--snapshots", metavar="T1,T2,...", help="snapshot times (s), e.g. 5,10,30")
 
 
 def print_requests(
@@ -213,7 +220,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     sc = load_scenario(args.scenario)
-    summary = run_scenario(sc, args.out, figures=not args.no_figures)
+    snapshots = None
+    if args.snapshots is not None:
+        from .viz.snapshots import parse_snapshot_times
+
+        snapshots = parse_snapshot_times(args.snapshots)
+    summary = run_scenario(sc, args.out, figures=not args.no_figures, snapshots=snapshots)
     console = Console()
     print_requests(summary, console)
     console.print(f"simulated {sc.horizon:.1f} s in {summary['wall_s']:.2f} s; files in {args.out}")
@@ -249,16 +261,32 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def _configure_figures(p: argparse.ArgumentParser) -> None:
     p.add_argument("run_dir", type=Path, help="a run directory written by mascot run")
     p.add_argument("--no-animation", action="store_true", help="skip the animation")
+    p.add_argument("--snapshots", metavar="T1,T2,...", help="snapshot times (s), e.g. 5,10,30")
 
 
 @command("figures", "draw the figures of an existing run directory", _configure_figures)
 def cmd_figures(args: argparse.Namespace) -> int:
     from .runfiles import load_run
-    from .viz import render_all
+    from .viz import parse_snapshot_times, render_all
 
-    paths = render_all(load_run(args.run_dir), args.run_dir, animation=not args.no_animation)
+    times = None if args.snapshots is None else parse_snapshot_times(args.snapshots)
+    run = load_run(args.run_dir)
+    paths = render_all(run, args.run_dir, times=times, animation=not args.no_animation)
     for p in paths:
         print(p)
+    return 0
+
+
+def _configure_export(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run_dir", type=Path, help="a run directory (mascot run, mascot launch)")
+    p.add_argument("--mcap", type=Path, required=True, help="ROS 2 bag to write (MCAP file)")
+
+
+@command("export", "write a run as a ROS 2 bag in MCAP (docs/export.md)", _configure_export)
+def cmd_export(args: argparse.Namespace) -> int:
+    from .export import export_mcap
+
+    print(export_mcap(args.run_dir, args.mcap))
     return 0
 
 
