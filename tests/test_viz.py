@@ -6,23 +6,29 @@ import dataclasses
 import re
 from pathlib import Path
 
+import imageio_ffmpeg
 import numpy as np
 import pytest
 from PIL import Image
 
 import mascot
-from mascot.errors import RunDirError
+from mascot.errors import RunDirError, ScenarioError
 from mascot.runfiles import load_run
 from mascot.viz import (
     Engagement,
+    agent_colors,
     animate,
+    animation,
     engagement_chart,
     engagement_label,
     engagements,
+    ffmpeg_exe,
     formation_error,
     frame_times,
+    parse_snapshot_times,
     render_all,
     snapshot_panels,
+    snapshot_times,
 )
 
 try:  # tests/ is a package in some checkouts and not in others
@@ -96,6 +102,116 @@ def test_snapshot_without_a_workspace_in_the_summary(run):
     assert hi >= max(tr.x.max() for tr in run.trajectories.values())
 
 
+def test_default_snapshot_times(run):
+    assert snapshot_times(run) == (4.2, 10.5, 17.0, 20.0)  # the case study: the paper's
+    other = dataclasses.replace(
+        run, summary={**run.summary, "scenario": {**run.scenario, "name": "g6"}}
+    )
+    assert snapshot_times(other) == (5.0, 10.0, 15.0, 20.0)
+    assert snapshot_times(other, 3) == (6.7, 13.3, 20.0)
+    longer = dataclasses.replace(run, summary={**run.summary, "horizon": 45.0})
+    assert snapshot_times(longer)[-1] == run.t_end  # the case study run for longer
+    titles = [ax.get_title() for ax in snapshot_panels(other).axes if ax.get_visible()]
+    assert titles == ["t = 5 s", "t = 10 s", "t = 15 s", "t = 20 s"]
+
+
+def test_parse_snapshot_times():
+    assert parse_snapshot_times("5,10,30") == (5.0, 10.0, 30.0)
+    assert parse_snapshot_times(" 4.2, 0 ") == (4.2, 0.0)
+    for text, reason in [
+        ("", "give times in seconds"),
+        ("5,x", "'x' is not a time in seconds"),
+        ("5,-1", "'-1': times must be finite and >= 0"),
+        ("nan", "'nan': times must be finite"),
+        (",".join(["1"] * 13), "13 times given, at most 12 panels"),
+    ]:
+        with pytest.raises(ScenarioError, match=rf"^--snapshots: {re.escape(reason)}"):
+            parse_snapshot_times(text)
+
+
+def test_cli_snapshots_option(run, tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    d = tmp_path / "run"
+    shutil.copytree(run.run_dir, d, ignore=shutil.ignore_patterns("figures"))
+    base = [sys.executable, "-m", "mascot.cli", "figures", str(d), "--no-animation"]
+    ok = subprocess.run([*base, "--snapshots", "2,4,6"], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    with Image.open(d / "figures" / "snapshots.png") as im:
+        w, h = im.size
+    assert w > 2 * h  # one row of three panels
+    bad = subprocess.run([*base, "--snapshots", "2,soon"], capture_output=True, text=True)
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == (
+        "mascot: error: --snapshots: 'soon' is not a time in seconds (e.g. --snapshots 5,10,30)"
+    )
+
+
+def test_snapshot_legend_units_and_faded_trails(run):
+    fig = snapshot_panels(run)
+    texts = {t.get_text() for lg in fig.legends for t in lg.get_texts()}
+    assert {f"agent {a}" for a in run.agents} <= texts
+    assert {"start", "navigating (nav)", "in formation (form)"} <= texts
+    assert {"formation: leader - follower", "trail: last 5 s", "earlier trail"} <= texts
+    ax = fig.axes[2]  # t = 17 s
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x (m)", "y (m)")
+    tr = run.trajectories["1"]
+    recent = _by_gid(ax, "trail:")["trail:1"]
+    whole = _by_gid(ax, "trajectory:")["trajectory:1"]
+    keep = (tr.t <= 17.0) & (tr.t >= 12.0 - 1e-9)
+    np.testing.assert_array_equal(recent.get_xdata(), tr.x[keep])
+    assert whole.get_alpha() < 0.5 and recent.get_alpha() in (None, 1.0)
+
+
+def test_agent_labels_clear_of_every_marker(run):
+    fig = snapshot_panels(run, times=(0.1, 4.2, 8.0, 12.0, 17.0, 20.0))
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes[:6]:
+        centres = [
+            ax.transData.transform((m.get_xdata()[0], m.get_ydata()[0]))
+            for m in _by_gid(ax, "agent:").values()
+        ]
+        labels = [t for t in ax.texts if (t.get_gid() or "").startswith("label:")]
+        assert len(labels) == len(run.agents)
+        for label in labels:
+            box = label.get_window_extent(renderer)
+            for c in centres:
+                assert not box.contains(*c), (ax.get_title(), label.get_text())
+
+
+def test_snapshots_list_the_active_requests(run):
+    fig = snapshot_panels(run, times=(4.2, 12.0))
+    active = [next(t for t in ax.texts if t.get_gid() == "active") for ax in fig.axes[:2]]
+    assert active[0].get_text() == "active: F\u2084\u2083 S\u2081\u2082 S\u2083\u2081"
+    assert active[1].get_text() == "active: S\u2081\u2083"  # unfinished at the end
+
+
+def _lab(color):
+    from matplotlib.colors import to_rgb
+
+    c = np.array(to_rgb(color))
+    c = np.where(c > 0.04045, ((c + 0.055) / 1.055) ** 2.4, c / 12.92)
+    m = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
+    xyz = m @ c / np.array([0.95047, 1.0, 1.08883])
+    f = np.where(xyz > 0.008856, np.cbrt(xyz), 7.787 * xyz + 16 / 116)
+    return np.array([116 * f[1] - 16, 500 * (f[0] - f[1]), 200 * (f[1] - f[2])])
+
+
+def test_agent_colours_stay_distinct_beyond_ten_agents():
+    four = agent_colors(["1", "2", "3", "4"])
+    assert list(four.values()) == ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e"]  # unchanged
+    ids = [str(k) for k in range(1, 17)]
+    c16 = agent_colors(ids)
+    assert len(set(c16.values())) == 16 and c16["1"] != c16["10"]
+    labs = [_lab(c) for c in agent_colors([str(k) for k in range(18)]).values()]
+    closest = min(np.linalg.norm(a - b) for k, a in enumerate(labs) for b in labs[k + 1 :])
+    assert closest > 25  # CIE76: clearly different colours
+    assert len(set(agent_colors([str(k) for k in range(40)]).values())) == 40
+
+
 # ---------------------------------------------------------------------- engagement
 
 
@@ -132,6 +248,28 @@ def test_engagement_chart_rows_bars_and_labels(run):
     texts = {t.get_text() for t in ax.texts}
     assert {"$S_{12}$", "$S_{31}$", "$F_{43}$", "$F_{24}$", "$S_{13}$ ..."} <= texts
     assert [t.get_text() for t in ax.get_yticklabels()] == [f"agent {a}" for a in run.agents]
+
+
+def test_engagement_chart_explains_colour_and_marks_requests_without_a_bar(run):
+    fig = engagement_chart(run)
+    ax = fig.axes[0]
+    assert "colour" in ax.get_title() and "requesting agent" in ax.get_title()
+    (who,) = fig.legends
+    assert who.get_title().get_text() == "bar colour:\nrequested by"
+    requesters = {e.requester for e in engagements(run)}
+    assert [t.get_text() for t in who.get_texts()] == [
+        f"agent {a}" for a in run.agents if a in requesters
+    ]
+    # F31 was sent at 14.8 s and denied by agent 1: a cross on agent 1's row
+    cross = next(line for line in ax.lines if line.get_gid() == "unconfirmed:F31:0")
+    row = {a: 3 - k for k, a in enumerate(run.agents)}
+    assert (cross.get_xdata()[0], cross.get_ydata()[0]) == pytest.approx((14.8, row["1"]))
+    assert any(t.get_text() == "$F_{31}$ denied" for t in ax.texts)
+    never = {**run.requests[0], "name": "S42", "from": "4", "to": "2", "kind": "service"}
+    never.update(sent_at=None, confirmed_at=None, finished_at=None)
+    more = dataclasses.replace(run, summary={**run.summary, "requests": [*run.requests, never]})
+    note = next(t for t in engagement_chart(more).texts if t.get_gid() == "never_sent")
+    assert note.get_text() == "never sent: $S_{42}$"
 
 
 def test_overlapping_rounds_on_one_row_get_separate_lanes(run):
@@ -176,6 +314,7 @@ def test_formation_error_plots_mu_and_rho_on_a_log_axis(run):
     ax = formation_error(run, "F24").axes[0]
     tr = run.formations["F24"]
     assert ax.get_yscale() == "log"
+    assert ax.get_ylabel().endswith("(m$^2$)") and ax.get_xlabel() == "t (s)"
     lines = _by_gid(ax, "")
     np.testing.assert_array_equal(lines["rho"].get_ydata(), tr.rho)
     np.testing.assert_array_equal(lines["mu"].get_xdata(), tr.t)
@@ -211,8 +350,7 @@ def test_formation_error_of_an_unknown_request(run):
 # ---------------------------------------------------------------- files, animation
 
 
-def test_render_all_writes_valid_files_atomically(run, tmp_path, monkeypatch):
-    monkeypatch.setattr("shutil.which", lambda name: None)  # no ffmpeg: GIF only
+def test_render_all_writes_valid_files_atomically(run, tmp_path):
     paths = render_all(run, tmp_path, max_frames=12, progress=False, dpi=80)
     fig_dir = tmp_path / "figures"
     assert [p.name for p in paths] == [
@@ -221,29 +359,58 @@ def test_render_all_writes_valid_files_atomically(run, tmp_path, monkeypatch):
         "formation_F43.png",
         "formation_F24.png",
         "animation.gif",
+        "animation.mp4",
     ]
     assert sorted(p.name for p in fig_dir.iterdir()) == sorted(p.name for p in paths)
-    for p in paths[:-1]:
+    for p in paths[:-2]:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert 5_000 < p.stat().st_size < 2_000_000
         with Image.open(p) as im:
             assert im.format == "PNG" and min(im.size) > 250
-    gif = paths[-1]
+    gif, mp4 = paths[-2:]
     assert gif.read_bytes()[:6] == b"GIF89a" and 5_000 < gif.stat().st_size < 5_000_000
     with Image.open(gif) as im:
-        assert im.n_frames == 12 and im.size == (400, 424)
+        assert im.n_frames == 12 and im.size == (640, 720)
+    assert mp4.read_bytes()[4:8] == b"ftyp"
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(mp4))  # decoded by ffmpeg
+    assert frames == 12
 
 
-def test_animate_frames_and_missing_ffmpeg(run, tmp_path, monkeypatch):
+def test_animate_frames_and_missing_ffmpeg(run, tmp_path, monkeypatch, caplog):
     times = frame_times(run)
     assert times[0] == run.t_start and times[-1] == run.t_end and len(times) == 101
     assert len(frame_times(run, fps=50, speed=0.5)) == 200  # capped by max_frames
     with pytest.raises(ValueError, match="`fps` > 0"):
         frame_times(run, fps=0)
-    monkeypatch.setattr("shutil.which", lambda name: None)
-    out = animate(run, tmp_path / "a.gif", tmp_path / "a.mp4", fps=5, max_frames=3, progress=False)
+    monkeypatch.setattr(
+        "mascot.viz.animation.ffmpeg_exe", lambda: (None, "imageio-ffmpeg found no ffmpeg")
+    )
+    with caplog.at_level("WARNING", logger="mascot.viz.animation"):
+        out = animate(
+            run, tmp_path / "a.gif", tmp_path / "a.mp4", fps=5, max_frames=3, progress=False
+        )
     assert out == [tmp_path / "a.gif"] and not (tmp_path / "a.mp4").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"]
+    (rec,) = [r for r in caplog.records if r.levelname == "WARNING"]
+    assert rec.getMessage() == f"{tmp_path / 'a.mp4'} not written: imageio-ffmpeg found no ffmpeg"
+
+
+def test_ffmpeg_comes_with_the_package():
+    exe, note = ffmpeg_exe()
+    assert exe is not None and Path(exe).exists(), note
+
+
+def test_animation_has_a_legend_and_readable_fonts(run):
+    fig, scene = animation._figure(run, 100, 10)
+    texts = [t.get_text() for lg in fig.legends for t in lg.get_texts()]
+    assert {f"agent {a}" for a in run.agents} <= set(texts)
+    assert {"start", "navigating (nav)", "in formation (form)"} <= set(texts)
+    assert min(t.get_fontsize() for lg in fig.legends for t in lg.get_texts()) >= 9
+    w, h = fig.get_size_inches() * fig.dpi
+    assert round(w) % 16 == 0 and round(h) % 16 == 0  # H.264 macro blocks, no rescale
+    scene.update(8.0)
+    assert scene.title.get_text() == "t = 8.0 s"
+    assert scene.active.get_text() == "active: S\u2081\u2083 F\u2082\u2084"
 
 
 def test_matplotlib_stays_inside_viz_and_pyplot_is_never_used():
