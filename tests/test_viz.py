@@ -268,7 +268,8 @@ def test_engagement_chart_explains_colour_and_marks_requests_without_a_bar(run):
     never = {**run.requests[0], "name": "S42", "from": "4", "to": "2", "kind": "service"}
     never.update(sent_at=None, confirmed_at=None, finished_at=None)
     more = dataclasses.replace(run, summary={**run.summary, "requests": [*run.requests, never]})
-    note = next(t for t in engagement_chart(more).texts if t.get_gid() == "never_sent")
+    texts = engagement_chart(more).findobj(lambda a: a.get_gid() == "never_sent")
+    (note,) = texts
     assert note.get_text() == "never sent: $S_{42}$"
 
 

@@ -18,7 +18,6 @@ requests never sent ``never_sent``.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from matplotlib.artist import Artist
@@ -111,10 +110,7 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
         if e.kind == "formation" and e.requester in per_row:
             per_row[e.requester].append((e, "leader"))
 
-    n_legend = 4 + len(agents)
-    fig = new_figure(
-        (8.0, 0.65 * len(agents) + 1.9 + 0.2 * math.ceil(n_legend / 4)), layout="constrained"
-    )
+    fig = new_figure((8.0, 0.65 * len(agents) + 2.0), layout="constrained")
     ax = fig.add_subplot()
     for a, items in per_row.items():
         lanes = _lanes([(e.start, e.end) for e, _ in items])
@@ -198,7 +194,10 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
         kinds.append(
             Line2D([], [], ls="", marker="x", color="0.3", ms=8, mew=2, label="sent, not confirmed")
         )
-    ax.legend(
+    note = "never sent: " + ", ".join(never_sent)
+    if never_sent:  # a legend row of its own: the layout keeps it clear of everything
+        kinds.append(Line2D([], [], ls="", label=note))
+    legend = ax.legend(
         handles=kinds,
         loc="upper center",
         bbox_to_anchor=(0.5, -0.14),
@@ -206,6 +205,9 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
         fontsize=8,
         frameon=False,
     )
+    for text in legend.get_texts():
+        if never_sent and text.get_text() == note:
+            text.set_gid("never_sent")
     requesters = [a for a in agents if any(e.requester == a for e in engaged)]
     if requesters:
         fig.legend(
@@ -218,16 +220,6 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
             title="bar colour:\nrequested by",
             title_fontsize=8,
             frameon=False,
-        )
-    if never_sent:
-        fig.text(
-            0.01,
-            0.005,
-            "never sent: " + ", ".join(never_sent),
-            fontsize=8,
-            ha="left",
-            va="bottom",
-            gid="never_sent",
         )
     if path is not None:
         save_figure(fig, path, dpi=dpi)
