@@ -254,7 +254,7 @@ def test_engagement_chart_explains_colour_and_marks_requests_without_a_bar(run):
     fig = engagement_chart(run)
     ax = fig.axes[0]
     assert "colour" in ax.get_title() and "requesting agent" in ax.get_title()
-    (who,) = fig.legends
+    (who,) = [lg for lg in fig.legends if lg.get_title().get_text()]
     assert who.get_title().get_text() == "bar colour:\nrequested by"
     requesters = {e.requester for e in engagements(run)}
     assert [t.get_text() for t in who.get_texts()] == [

@@ -110,7 +110,8 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
         if e.kind == "formation" and e.requester in per_row:
             per_row[e.requester].append((e, "leader"))
 
-    fig = new_figure((8.0, 0.65 * len(agents) + 2.0), layout="constrained")
+    wide = len(agents) > 12  # the colour legend takes two columns
+    fig = new_figure((9.5 if wide else 8.0, 0.65 * len(agents) + 2.0), layout="constrained")
     ax = fig.add_subplot()
     for a, items in per_row.items():
         lanes = _lanes([(e.start, e.end) for e, _ in items])
@@ -197,10 +198,9 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
     note = "never sent: " + ", ".join(never_sent)
     if never_sent:  # a legend row of its own: the layout keeps it clear of everything
         kinds.append(Line2D([], [], ls="", label=note))
-    legend = ax.legend(
+    legend = fig.legend(
         handles=kinds,
-        loc="upper center",
-        bbox_to_anchor=(0.5, -0.14),
+        loc="outside lower center",
         ncols=min(len(kinds), 4),
         fontsize=8,
         frameon=False,
@@ -215,7 +215,7 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
                 Patch(fc=colors[a], ec="k", alpha=0.85, label=f"agent {a}") for a in requesters
             ],
             loc="outside right upper",
-            ncols=1 if len(requesters) <= 12 else 2,
+            ncols=2 if wide else 1,
             fontsize=8,
             title="bar colour:\nrequested by",
             title_fontsize=8,
