@@ -3,18 +3,12 @@
 Topics (``<agent>`` and ``<request>`` made valid ROS names, e.g. agent ``1`` ->
 ``agent_1``):
 
-==================================  ===================================  ====================
-topic                               type                                 one message per
-==================================  ===================================  ====================
-``/<agent>/pose``                   ``geometry_msgs/msg/PoseStamped``    row of trajectory.csv
-``/<agent>/plan``                   ``nav_msgs/msg/Path``                ``plan_initial`` and
-                                                                         ``plan_changed`` event
-``/regions``                        ``visualization_msgs/msg/MarkerArray``  run (at its start)
-``/formation/<request>/mu``         ``std_msgs/msg/Float64``             row of formation.csv
-``/formation/<request>/rho``        ``std_msgs/msg/Float64``             row of formation.csv
-``/formation/<request>/h``          ``std_msgs/msg/Bool``                row of formation.csv
-``/events``                         ``std_msgs/msg/String``              line of events.jsonl
-==================================  ===================================  ====================
+- ``/<agent>/pose``: ``geometry_msgs/msg/PoseStamped``, one per row of trajectory.csv;
+- ``/<agent>/plan``: ``nav_msgs/msg/Path``, one per ``plan_initial`` / ``plan_changed`` event;
+- ``/regions``: ``visualization_msgs/msg/MarkerArray``, once, at the start of the run;
+- ``/formation/<request>/mu``, ``.../rho``: ``std_msgs/msg/Float64``, and ``.../h``:
+  ``std_msgs/msg/Bool``, one per row of formation.csv (Eqs. (3), (5), (6));
+- ``/events``: ``std_msgs/msg/String``, one per line of events.jsonl.
 
 Every message is stamped (log time, publish time and ``header.stamp``) with the simulated
 time of its row: ``t`` seconds after the epoch, so a run starts at 1970-01-01 00:00:00.
@@ -30,6 +24,7 @@ The bag is written to ``NAME.mcap.tmp`` and renamed when complete.
 from __future__ import annotations
 
 import csv
+import heapq
 import json
 import logging
 import math
@@ -149,20 +144,18 @@ def _headings(run: RunRecord) -> dict[str, np.ndarray]:
     return {a: np.asarray(v) for a, v in rows.items() if v}
 
 
-def _poses(run: RunRecord) -> Iterator[_Msg]:
-    theta = _headings(run)
-    for a, tr in run.trajectories.items():
-        topic = topic_name(_agent_ns(a), "pose")
-        th = theta.get(a)
-        for k in range(len(tr)):
-            q = quaternion_from_yaw(float(th[k])) if th is not None else _IDENTITY
-            ns = _ns(float(tr.t[k]))
-            yield _Msg(
-                ns,
-                topic,
-                "geometry_msgs/msg/PoseStamped",
-                _pose(ns, float(tr.x[k]), float(tr.y[k]), q),
-            )
+def _poses(run: RunRecord, agent: str, theta: np.ndarray | None) -> Iterator[_Msg]:
+    tr = run.trajectories[agent]
+    topic = topic_name(_agent_ns(agent), "pose")
+    for k in range(len(tr)):
+        q = quaternion_from_yaw(float(theta[k])) if theta is not None else _IDENTITY
+        ns = _ns(float(tr.t[k]))
+        yield _Msg(
+            ns,
+            topic,
+            "geometry_msgs/msg/PoseStamped",
+            _pose(ns, float(tr.x[k]), float(tr.y[k]), q),
+        )
 
 
 def _region_centres(run: RunRecord) -> dict[str, tuple[float, float]]:
@@ -275,14 +268,14 @@ def _regions(run: RunRecord) -> Iterator[_Msg]:
     yield _Msg(ns, "/regions", "visualization_msgs/msg/MarkerArray", {"markers": markers})
 
 
-def _formations(run: RunRecord) -> Iterator[_Msg]:
-    for name, tr in run.formations.items():
-        mu, rho, h = (topic_name("formation", name, v) for v in ("mu", "rho", "h"))
-        for k in range(len(tr)):
-            ns = _ns(float(tr.t[k]))
-            yield _Msg(ns, mu, "std_msgs/msg/Float64", {"data": float(tr.mu[k])})
-            yield _Msg(ns, rho, "std_msgs/msg/Float64", {"data": float(tr.rho[k])})
-            yield _Msg(ns, h, "std_msgs/msg/Bool", {"data": bool(tr.h[k])})
+def _formation(run: RunRecord, name: str) -> Iterator[_Msg]:
+    tr = run.formations[name]
+    mu, rho, h = (topic_name("formation", name, v) for v in ("mu", "rho", "h"))
+    for k in range(len(tr)):
+        ns = _ns(float(tr.t[k]))
+        yield _Msg(ns, mu, "std_msgs/msg/Float64", {"data": float(tr.mu[k])})
+        yield _Msg(ns, rho, "std_msgs/msg/Float64", {"data": float(tr.rho[k])})
+        yield _Msg(ns, h, "std_msgs/msg/Bool", {"data": bool(tr.h[k])})
 
 
 def _events(run: RunRecord) -> Iterator[_Msg]:
@@ -295,10 +288,22 @@ def _events(run: RunRecord) -> Iterator[_Msg]:
         yield _Msg(_ns(ev["t"]), "/events", "std_msgs/msg/String", {"data": line})
 
 
-def _messages(run: RunRecord) -> list[_Msg]:
-    msgs = [*_regions(run), *_plans(run), *_poses(run), *_formations(run), *_events(run)]
-    msgs.sort(key=lambda m: m.ns)  # stable: same-time messages keep the order above
-    return msgs
+def _messages(run: RunRecord) -> Iterator[_Msg]:
+    """Every message in time order, generated lazily (a long run has millions of rows).
+
+    Each source is already in time order; :func:`heapq.merge` interleaves them and keeps
+    same-time messages in the order of the sources (regions, plans, poses, formation
+    errors, events).
+    """
+    theta = _headings(run)
+    sources = [
+        _regions(run),
+        _plans(run),
+        *(_poses(run, a, theta.get(a)) for a in run.trajectories),
+        *(_formation(run, name) for name in run.formations),
+        _events(run),
+    ]
+    return heapq.merge(*sources, key=lambda m: m.ns)
 
 
 def export_mcap(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]) -> Path:
@@ -346,7 +351,8 @@ def export_mcap(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]) -
                 },
             )
             for m in msgs:
-                seq = counts[m.topic] = counts.get(m.topic, -1) + 1
+                seq = counts.get(m.topic, 0)
+                counts[m.topic] = seq + 1
                 writer.write_message(
                     m.topic,
                     schemas[m.datatype],
@@ -362,5 +368,5 @@ def export_mcap(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]) -
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    log.info("wrote %s: %d messages on %d topics", out, len(msgs), len(counts))
+    log.info("wrote %s: %d messages on %d topics", out, sum(counts.values()), len(counts))
     return out
