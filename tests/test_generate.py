@@ -15,17 +15,17 @@ from mascot.sim.world import simulate
 from mascot.verify import verify_run
 
 
+def _gen(*args: str) -> list[str]:
+    return ["generate", "--agents", "3", "--regions", "6", "--no-check", *args]
+
+
 def test_same_seed_same_file(tmp_path, capsys):
     a, b = tmp_path / "a.toml", tmp_path / "b.toml"
-    assert (
-        main(["generate", "--agents", "3", "--regions", "6", "--seed", "7", "--out", str(a)]) == 0
-    )
-    assert (
-        main(["generate", "--agents", "3", "--regions", "6", "--seed", "7", "--out", str(b)]) == 0
-    )
+    assert main(_gen("--seed", "7", "--out", str(a))) == 0
+    assert main(_gen("--seed", "7", "--out", str(b))) == 0
     assert a.read_bytes() == b.read_bytes()
     c = tmp_path / "c.toml"
-    main(["generate", "--agents", "3", "--regions", "6", "--seed", "8", "--out", str(c)])
+    main(_gen("--seed", "8", "--out", str(c)))
     assert c.read_bytes() != a.read_bytes()
     sc = load_scenario(a)
     assert len(sc.agents) == 3 and len(sc.regions) == 6
@@ -78,3 +78,72 @@ def test_generated_scenarios_run_and_verify_clean(tmp_path, seed):
     assert report.ok, "\n".join(v.format_line() for v in report.violations)
     run = load_run(tmp_path)
     assert run.t_end == pytest.approx(40.0)
+
+
+@pytest.mark.parametrize(
+    "flag, value, reason",
+    [
+        ("--services", "1.5", "not a probability"),
+        ("--formations", "x", "not a number"),
+        ("--horizon", "soon", "neither 'auto' nor a number"),
+        ("--horizon", "-3", "not a horizon"),
+    ],
+)
+def test_bad_options_are_one_line(tmp_path, capsys, flag, value, reason):
+    with pytest.raises(SystemExit) as e:
+        main(_gen("--seed", "1", flag, value, "--out", str(tmp_path / "x.toml")))
+    assert e.value.code == 2
+    assert reason in capsys.readouterr().err
+
+
+def test_forbidden_followers_option_draws_formations_to_constrained_followers():
+    def constrained(data):
+        bad = {a["id"] for a in data["agents"] if "G !" in a["task"]}
+        return [r for r in data["requests"] if r["kind"] == "formation" and r["to"] in bad]
+
+    default = [constrained(generate(8, 20, s)) for s in range(6)]
+    assert not any(default), "by default no formation goes to a follower with G !"
+    opened = [constrained(generate(8, 20, s, forbidden_followers=1.0)) for s in range(6)]
+    assert any(opened)
+
+
+def test_default_draw_is_unchanged_by_the_new_option():
+    # forbidden_followers = 0 consumes no random numbers: the golden scenarios stay valid
+    from pathlib import Path
+
+    golden = Path(__file__).parent / "golden" / "scenarios" / "gen_s1.toml"
+    assert to_toml(generate(8, 30, 1)) == golden.read_text()
+
+
+@pytest.mark.slow
+def test_screening_drops_requests_that_can_never_be_sent():
+    from mascot.sim.screen import screen
+
+    data = generate(2, 6, 4, comm_radius=0.05)
+    assert data["requests"], "the draw should ask for something"
+    s = screen(data, horizon=20.0)
+    assert s.clean
+    assert s.data["requests"] == []
+    assert set(s.dropped) == {r["name"] for r in data["requests"]}
+    assert all("never sent" in why for why in s.dropped.values())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("agents, regions, seed", [(3, 8, 1), (4, 12, 2)])
+def test_checked_scenario_is_clean_when_simulated_again(tmp_path, agents, regions, seed):
+    """The independent judge: the written file, simulated afresh and verified from its files."""
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    args = ["generate", "--agents", str(agents), "--regions", str(regions), "--seed", str(seed)]
+    assert main([*args, "--out", str(a)]) == 0
+    assert main([*args, "--out", str(b)]) == 0
+    assert a.read_bytes() == b.read_bytes()
+    sc = load_scenario(a)
+    write_outputs(simulate(sc), tmp_path / "run", figures=False)
+    report = verify_run(tmp_path / "run")
+    assert report.ok, "\n".join(v.format_line() for v in report.violations)
+    run = load_run(tmp_path / "run")
+    for entry in run.requests:
+        assert entry["finished_at"] is not None, entry
+        assert entry["finished_at"] <= sc.horizon
+    for key, worst in run.summary["max_normalised_error"].items():
+        assert worst < 1.0, key

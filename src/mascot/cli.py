@@ -265,31 +265,110 @@ def cmd_figures(args: argparse.Namespace) -> int:
 # -------------------------------------------------------------------------- generate
 
 
+def _horizon(text: str) -> float | str:
+    if text == "auto":
+        return "auto"
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is neither 'auto' nor a number") from None
+    if not (value > 0.0 and value < 1e6):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a horizon in (0, 1e6) s")
+    return value
+
+
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a probability in [0, 1]")
+    return value
+
+
 def _configure_generate(p: argparse.ArgumentParser) -> None:
+    p.description = (
+        "Write a random scenario in which every request happens: the scenario is drawn "
+        "(every task feasible), simulated with the deterministic world, requests that were "
+        "not sent, confirmed and finished or whose funnel did not hold are removed and the "
+        "rest simulated again, until the run is clean and verify reports no violation; a "
+        "candidate that does not get there is replaced by the next draw. Same arguments, "
+        "same file. --no-check skips the simulation (only static validity)."
+    )
     p.add_argument("--agents", type=int, required=True, help="number of agents N")
     p.add_argument("--regions", type=int, required=True, help="number of regions M")
     p.add_argument("--seed", type=int, required=True, help="random seed")
-    p.add_argument("--horizon", type=float, default=60.0, help="horizon (s)")
+    p.add_argument(
+        "--horizon",
+        type=_horizon,
+        default="auto",
+        help="horizon (s), or auto (default): the last request's finish plus 5 s, rounded up",
+    )
     p.add_argument(
         "--comm-radius", type=float, default=None, help="communication radius (m); default 0.45 R"
+    )
+    p.add_argument(
+        "--services",
+        type=_probability,
+        default=0.6,
+        help="probability of a service request per neighbour pair and direction (0.6)",
+    )
+    p.add_argument(
+        "--formations",
+        type=_probability,
+        default=0.3,
+        help="probability of a formation request per neighbour pair and direction (0.3)",
+    )
+    p.add_argument(
+        "--forbidden-followers",
+        type=_probability,
+        default=0.0,
+        help="probability that a formation may go to a follower whose task forbids a region",
+    )
+    p.add_argument(
+        "--no-check",
+        action="store_true",
+        help="do not simulate: statically valid only (horizon auto becomes 60 s)",
     )
     p.add_argument("--out", type=Path, required=True, help="scenario file to write")
 
 
-@command("generate", "write a random valid scenario (same seed, same file)", _configure_generate)
+@command("generate", "write a random scenario in which every request happens", _configure_generate)
 def cmd_generate(args: argparse.Namespace) -> int:
+    import tomllib
+
     from .generate import generate, to_toml
     from .runfiles import atomic_write_text
     from .scenario import parse_scenario
 
     if args.agents < 1 or args.regions < 4:
         raise ScenarioError(str(args.out), "", "need --agents >= 1 and --regions >= 4")
-    data = generate(
-        args.agents, args.regions, args.seed, horizon=args.horizon, comm_radius=args.comm_radius
-    )
-    text = to_toml(data)
-    import tomllib
+    options = {
+        "comm_radius": args.comm_radius,
+        "service_probability": args.services,
+        "formation_probability": args.formations,
+        "forbidden_followers": args.forbidden_followers,
+    }
+    if args.no_check:
+        horizon = 60.0 if args.horizon == "auto" else args.horizon
+        data = generate(args.agents, args.regions, args.seed, horizon=horizon, **options)
+    else:
+        from .sim.screen import ScreeningError, generate_checked
 
+        try:
+            data = generate_checked(
+                args.agents,
+                args.regions,
+                args.seed,
+                horizon=args.horizon,
+                progress=lambda line: print(line, file=sys.stderr),
+                **options,
+            )
+        except ScreeningError as e:
+            print(f"mascot generate: {e}", file=sys.stderr)
+            return 1
+    text = to_toml(data)
     parse_scenario(tomllib.loads(text), source=str(args.out))  # what we write is valid
     atomic_write_text(args.out, text)
     print(args.out)

@@ -85,14 +85,52 @@ def generate(
     comm_radius: float | None = None,
     service_probability: float = 0.6,
     formation_probability: float = 0.3,
+    forbidden_followers: float = 0.0,
     gap: float = 0.25,
 ) -> dict[str, Any]:
-    """A random valid scenario as TOML-ready data (see the module docstring).
+    """A random statically valid scenario as TOML-ready data (see the module docstring).
 
-    ``comm_radius`` defaults to 0.45 R, so that agents of a larger workspace still meet.
+    Every task is feasible for the agents involved; whether every request also *happens*
+    in a run is decided by simulation in :func:`mascot.sim.screen.generate_checked`, which
+    is what ``mascot generate`` calls.
+
+    Parameters
+    ----------
+    agents
+        Number of agents N (at least 1).
+    regions
+        Number of regions M (at least 4).
+    seed
+        Seed of the only random generator used.
+    horizon
+        Horizon written into the scenario (s).
+    comm_radius
+        Communication radius r (m); default 0.45 R, so that agents of a larger workspace
+        still meet.
+    service_probability
+        Probability of a service request in each direction of each neighbour pair.
+    formation_probability
+        Probability of a formation request in each direction of each neighbour pair.
+    forbidden_followers
+        Probability that a formation may go towards a follower whose local task forbids a
+        region (0: never, the default, since safety then may break the funnel).
+    gap
+        Clearance between regions (m).
+
+    Returns
+    -------
+    dict
+        The scenario, ready for :func:`to_toml`.
     """
     if agents < 1 or regions < 4:
         raise ValueError("need at least 1 agent and 4 regions")
+    for name, p in (
+        ("service_probability", service_probability),
+        ("formation_probability", formation_probability),
+        ("forbidden_followers", forbidden_followers),
+    ):
+        if not 0.0 <= p <= 1.0:
+            raise ValueError(f"{name} must be in [0, 1], got {p}")
     rng = random.Random(seed)
     radius = round(2.35 * math.sqrt(max(regions, 7) / 7.0), 4)
     regs = _regions(rng, regions, radius, gap)
@@ -143,10 +181,15 @@ def generate(
                 requests.append(
                     {"name": f"S{frm}_{to}", "from": frm, "to": to, "kind": "service", "task": task}
                 )
-            # A formation only towards a follower whose task forbids no region: where the
-            # leader's path passes a region the follower may not enter, safety wins over the
-            # funnel (docs/control.md) and the run reports h_ij violated.
-            if not forbidden[to] and rng.random() < formation_probability:
+            # By default a formation only towards a follower whose task forbids no region:
+            # where the leader's path passes a region the follower may not enter, safety
+            # wins over the funnel (docs/control.md).
+            # (the option draws only when it is on, so that the default draws what earlier
+            # versions drew)
+            allowed = not forbidden[to] or (
+                forbidden_followers > 0.0 and rng.random() < forbidden_followers
+            )
+            if allowed and rng.random() < formation_probability:
                 ok = [n for n in names if n not in forbidden[frm]]
                 ang = rng.uniform(0, 2 * math.pi)
                 requests.append(
