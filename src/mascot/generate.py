@@ -124,13 +124,13 @@ def generate(
     """
     if agents < 1 or regions < 4:
         raise ValueError("need at least 1 agent and 4 regions")
-    for name, p in (
+    for option, value in (
         ("service_probability", service_probability),
         ("formation_probability", formation_probability),
         ("forbidden_followers", forbidden_followers),
     ):
-        if not 0.0 <= p <= 1.0:
-            raise ValueError(f"{name} must be in [0, 1], got {p}")
+        if not 0.0 <= value <= 1.0:
+            raise ValueError(f"{option} must be in [0, 1], got {value}")
     rng = random.Random(seed)
     radius = round(2.35 * math.sqrt(max(regions, 7) / 7.0), 4)
     regs = _regions(rng, regions, radius, gap)
@@ -144,7 +144,8 @@ def generate(
         for i in range(agents):
             j = (i + 1) % agents
             if i != j:
-                edges.add(tuple(sorted((ids[i], ids[j]), key=int)))  # type: ignore[arg-type]
+                lo, hi = sorted((ids[i], ids[j]), key=int)
+                edges.add((lo, hi))
         # chords with probability min(0.2, 2 / N): about one more neighbour per agent on
         # average, whatever N, so that the work of an agent does not grow with the team
         p_chord = min(0.2, 2.0 / agents)
@@ -168,9 +169,9 @@ def generate(
                 continue
             tasks[a], forbidden[a] = f, bad
             break
-    requests = []
-    for i, j in sorted(edges, key=lambda e: (int(e[0]), int(e[1]))):
-        for frm, to in ((i, j), (j, i)):
+    requests: list[dict[str, Any]] = []
+    for u, v in sorted(edges, key=lambda e: (int(e[0]), int(e[1]))):
+        for frm, to in ((u, v), (v, u)):
             if rng.random() < service_probability:
                 ok = [n for n in names if n not in forbidden[to]]
                 if rng.random() < 0.5:
