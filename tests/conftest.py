@@ -28,3 +28,16 @@ def case_study_run(tmp_path_factory, case_study):
     out = tmp_path_factory.mktemp("case_study")
     write_outputs(simulate(case_study), out, figures=False)
     return out
+
+
+@pytest.fixture(scope="session")
+def case_study_exclusive_run(tmp_path_factory):
+    """scenarios/paper_case_study_exclusive.toml, simulated once per test session."""
+    from mascot.scenario import load_scenario
+    from mascot.sim.run import write_outputs
+    from mascot.sim.world import simulate
+
+    out = tmp_path_factory.mktemp("case_study_exclusive")
+    sc = load_scenario(ROOT / "scenarios" / "paper_case_study_exclusive.toml")
+    write_outputs(simulate(sc), out, figures=False)
+    return out

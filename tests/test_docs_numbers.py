@@ -10,17 +10,24 @@ sys.path.insert(0, str(ROOT / "tools"))
 import case_study_numbers  # noqa: E402
 
 
-def test_case_study_doc_numbers_match_a_fresh_run(case_study_run):
+def _numbers(run, exclusive):
+    numbers = case_study_numbers.compute(run)
+    numbers.update(case_study_numbers.compute_exclusive(exclusive))
+    return numbers
+
+
+def test_case_study_doc_numbers_match_a_fresh_run(case_study_run, case_study_exclusive_run):
     text = case_study_numbers.DOC.read_text()
-    _, stale = case_study_numbers.substitute(text, case_study_numbers.compute(case_study_run))
+    numbers = _numbers(case_study_run, case_study_exclusive_run)
+    _, stale = case_study_numbers.substitute(text, numbers)
     assert not stale, (
         "docs/case-study.md is stale; run `python tools/case_study_numbers.py RUN --write`: "
         + "; ".join(stale)
     )
 
 
-def test_every_marked_key_is_computed(case_study_run):
-    numbers = case_study_numbers.compute(case_study_run)
+def test_every_marked_key_is_computed(case_study_run, case_study_exclusive_run):
+    numbers = _numbers(case_study_run, case_study_exclusive_run)
     text = case_study_numbers.DOC.read_text()
     keys = case_study_numbers._INLINE.findall(text) + case_study_numbers._BLOCK.findall(text)
     assert keys, "the doc marks no numbers"

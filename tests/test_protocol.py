@@ -8,7 +8,7 @@ import pytest
 from mascot.control.formation import FormationLaw
 from mascot.control.hybrid import FormationConfirmed, initial_state, transition
 from mascot.messages import NO_BODY, Denial, FormationRequest, Message, ServiceRequest
-from mascot.period import AddTask, DropTask, Log, Period, Pulse, Send, StartFollowing, StopFollowing
+from mascot.period import AddTask, DropTask, Log, Period, Send, StartFollowing, StopFollowing
 from mascot.planning.adaptation import Finished
 from mascot.protocol import Protocol, Timing, reply_order
 from mascot.scenario import parse_scenario
@@ -111,7 +111,7 @@ def test_a_denied_request_waits_then_a_fresh_message_is_sent():
     p = requester("S12")
     (req,) = messages(p.send_requests(period(0.0, "1"), NAV))
     deny = Message("2:1", "2", "1", "deny", "S12#1", 0.01, "1:1", Denial("busy"))
-    assert p.receive(deny, period(0.01, "1"), NAV) == []
+    assert events(p.receive(deny, period(0.01, "1"), NAV)) == ["deny_received"]
     assert p.send_requests(period(0.2, "1"), NAV) == []  # retry_after_denial = 0.5 s
     (fresh,) = messages(p.send_requests(period(0.6, "1"), NAV))
     assert fresh.msg_id != req.msg_id and fresh.key == "S12#1"
@@ -123,7 +123,7 @@ def test_a_denied_request_waits_then_a_fresh_message_is_sent():
 def test_a_feasible_service_request_is_confirmed_and_handed_to_the_planner():
     p = Protocol("2")
     acts = p.receive(service_request(), period(0.01), NAV)
-    assert kinds(acts) == ["Send", "Log", "Pulse", "AddTask"]
+    assert kinds(acts) == ["Send", "Log", "AddTask"]
     (conf,) = messages(acts)
     assert (conf.type, conf.ref, conf.body) == ("confirm", "1:1", NO_BODY)
     assert acts[-1] == AddTask("S12#1", "S12", "service", "1", "F A")
@@ -171,9 +171,9 @@ def test_the_release_stops_following_and_is_acknowledged():
     p.receive(formation_request(), period(0.0), NAV)
     rel = Message("1:5", "1", "2", "release", "F12#1", 1.0)
     acts = p.receive(rel, period(1.0), FOLLOWING)
-    assert kinds(acts) == ["Send", "Log", "Pulse", "StopFollowing"]
+    assert kinds(acts) == ["Send", "Log", "StopFollowing"]
     assert acts[0].msg.type == "ack" and acts[0].msg.ref == "1:5"
-    assert acts[2] == Pulse("z_12") and "F12#1" not in p.served
+    assert acts[1].event.type == "release_received" and "F12#1" not in p.served
     # a duplicate release (no longer following) is only acknowledged
     assert kinds(p.receive(rel, period(1.1), NAV)) == ["Send"]
 
@@ -184,6 +184,7 @@ def test_a_confirmation_while_following_is_answered_with_a_release():
     conf = Message("2:1", "2", "1", "confirm", "F12#1", 0.01, "1:1")
     acts = p.receive(conf, period(0.01, "1"), FOLLOWING)
     assert [m.type for m in messages(acts)] == ["release"]
+    assert events(acts) == ["confirm_received", "release_sent"]
     assert acts[-1].event.data["reason"] == "already following"
     assert not p.leading
 
@@ -193,9 +194,48 @@ def test_a_confirmed_formation_is_led_and_handed_to_the_planner():
     p.send_requests(period(0.0, "1"), NAV)
     conf = Message("2:1", "2", "1", "confirm", "F12#1", 0.01, "1:1")
     acts = p.receive(conf, period(0.01, "1"), NAV)
-    assert acts == [AddTask("F12#1", "F12", "formation", "2", "F B")]
+    assert events(acts) == ["confirm_received"]  # o^f_21 at the leader, logged
+    assert acts[0].event.data["round"] == "F12#1" and acts[0].event.t == 0.01
+    assert acts[1:] == [AddTask("F12#1", "F12", "formation", "2", "F B")]
     assert p.leading == {"F12#1"} and p.busy_reason() is not None
     assert p.receive(conf, period(0.02, "1"), NAV) == []  # duplicate
+
+
+def test_a_denial_is_logged_once_where_it_is_received():
+    p = requester("S12")
+    p.send_requests(period(0.0, "1"), NAV)
+    deny = Message("2:1", "2", "1", "deny", "S12#1", 0.01, "1:1", Denial("busy"))
+    acts = p.receive(deny, period(0.01, "1"), NAV)
+    assert events(acts) == ["deny_received"]
+    assert acts[0].event.data["reason"] == "busy"
+    assert p.receive(deny, period(0.02, "1"), NAV) == []  # the same reply again
+
+
+# ----------------------------------------------------------------- engagement
+
+
+def test_literal_reading_serves_several_services_at_once():
+    p = Protocol("2")
+    p.receive(service_request(), period(0.01), NAV)
+    assert p.busy_reason() is None  # "may confirm and serve multiple service requests"
+
+
+def test_exclusive_reading_denies_while_serving_a_service():
+    p = Protocol("2", engagement="exclusive")
+    p.receive(service_request(), period(0.01), NAV)
+    assert p.busy_reason() == "serving S12#1 (exclusive engagement)"
+    (deny,) = messages(p.receive(formation_request(), period(0.02), NAV))
+    assert deny.type == "deny" and "exclusive" in deny.body.reason
+
+
+def test_exclusive_reading_sends_no_formation_request_while_engaged():
+    p = Protocol("1", (SPECS["F12"],), Timing(dwell=0.1), engagement="exclusive")
+    p.served["S21#1"] = ("2", "service")  # 1 serves 2's service
+    assert not p.may_send("formation", "2")
+    assert p.send_requests(period(0.0, "1"), NAV) == []
+    p.served.clear()
+    assert p.may_send("formation", "2")
+    assert events(p.send_requests(period(0.1, "1"), NAV)) == ["request_sent"]
 
 
 def test_reply_order_formations_first_then_larger_id():

@@ -1,7 +1,10 @@
 """The numbers docs/case-study.md quotes, computed from a run of the case study.
 
-    python tools/case_study_numbers.py RUN_DIR --check    # exit 1 if the doc is stale
-    python tools/case_study_numbers.py RUN_DIR --write    # rewrite the marked numbers
+    python tools/case_study_numbers.py RUN_DIR --exclusive EXCL_RUN_DIR --check
+    python tools/case_study_numbers.py RUN_DIR --exclusive EXCL_RUN_DIR --write
+
+RUN_DIR is a run of scenarios/paper_case_study.toml, EXCL_RUN_DIR one of
+scenarios/paper_case_study_exclusive.toml.
 
 docs/case-study.md marks every number it takes from a run: inline as
 ``<!--n:KEY-->VALUE<!--/n-->`` and whole tables as ``<!--block:KEY-->`` ... ``<!--/block-->``.
@@ -170,6 +173,15 @@ def substitute(text: str, numbers: dict[str, str]) -> tuple[str, list[str]]:
     return _INLINE.sub(inline, _BLOCK.sub(block, text)), stale
 
 
+def compute_exclusive(run_dir: Path) -> dict[str, str]:
+    """The keys of the exclusive case study (``exclusive_*``)."""
+    base = compute(run_dir)
+    out = {"exclusive_order": base["order"], "exclusive_timeline": base["timeline"]}
+    out["exclusive_f31_confirmed"] = base["f31_confirmed"]
+    out["exclusive_f31_finished"] = base["f31_finished"]
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path, help="a run of scenarios/paper_case_study.toml")
@@ -177,9 +189,18 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--check", action="store_true", help="exit 1 if the doc is stale")
     mode.add_argument("--write", action="store_true", help="rewrite the marked numbers")
     ap.add_argument("--doc", type=Path, default=DOC, help="the document (docs/case-study.md)")
+    ap.add_argument(
+        "--exclusive",
+        type=Path,
+        default=None,
+        help="a run of scenarios/paper_case_study_exclusive.toml (its section's numbers)",
+    )
     args = ap.parse_args(argv)
     text = args.doc.read_text()
-    new, stale = substitute(text, compute(args.run_dir))
+    numbers = compute(args.run_dir)
+    if args.exclusive is not None:
+        numbers.update(compute_exclusive(args.exclusive))
+    new, stale = substitute(text, numbers)
     if args.write:
         args.doc.write_text(new)
         print(f"{args.doc}: {len(stale)} number(s) updated")

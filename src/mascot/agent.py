@@ -52,13 +52,12 @@ from .period import (
     DropTask,
     Log,
     Period,
-    Pulse,
     Send,
     StartFollowing,
     StopFollowing,
 )
 from .planning.adaptation import Planner
-from .protocol import Protocol, Timing, reply_order
+from .protocol import Engagement, Protocol, Timing, reply_order
 from .scenario import ControllerSpec, PlannerSpec, RequestSpec, Scenario
 from .workspace import Workspace
 
@@ -191,6 +190,8 @@ class AgentConfig:
     remeet_after: float = 1.0
     """Seconds out of range after which coming back in range is "a later meeting" (trigger
     ``repeat``); it keeps a pair hovering at the radius from re-sending every period."""
+    engagement: Engagement = "literal"
+    """How Section IV-C is read: ``literal`` or ``exclusive`` (see ``Protocol``)."""
 
 
 def agent_config(
@@ -231,6 +232,7 @@ def agent_config(
         controller=ctl,
         planner=scenario.planner,
         k=k,
+        engagement=scenario.engagement,
     )
 
 
@@ -301,6 +303,7 @@ class Agent:
                 remeet_after=config.remeet_after,
             ),
             formation_gain=config.controller.formation_gain,
+            engagement=config.engagement,
         )
         self.hybrid: HybridState = initial_state(ws.index(self.planner.next_goal()))
         """The Figure 2 automaton's state (changed only by :func:`transition`)."""
@@ -386,8 +389,6 @@ class Agent:
                 case DropTask(key):
                     drop = partial(self.planner.drop_task, key, ctx.position, self.monitor.current)
                     self._plan(ctx, drop)
-                case Pulse(name):
-                    self.monitor.pulse(name, ctx.t)
                 case StartFollowing(key, law, request):
                     self._switch(
                         ctx, FormationConfirmed(law, key), request=request, peer=law.leader

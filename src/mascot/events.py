@@ -48,6 +48,8 @@ EVENT_FIELDS: Mapping[str, tuple[str, ...]] = MappingProxyType(
         "request_sent": (*_ROUND, "distance"),
         "request_confirmed": (*_ROUND, "reason", "distance"),
         "request_denied": (*_ROUND, "reason", "distance"),
+        "confirm_received": (*_ROUND, "distance"),
+        "deny_received": (*_ROUND, "reason", "distance"),
         "done_received": (*_ROUND, "distance"),
         "release_received": (*_ROUND, "distance"),
         "service_done": _ROUND,

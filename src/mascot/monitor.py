@@ -8,8 +8,11 @@ out Zeno behaviour (Remark 2). Sampling: positions are seen once per control per
 crossing is timed to within one period.
 
 Events (b)-(d) (requests and replies, service and formation finish) come from the
-protocol and the planner; the observational and releasing propositions ``o`` and ``z``
-hold for ``delta_d`` after a confirmation or a release (:meth:`EventMonitor.holds`).
+protocol and the planner. The observational and releasing propositions ``o`` and ``z`` of
+Section IV-B are not kept as separate state: the record's events carry them at both ends
+(``o_ji``: ``request_confirmed`` at the confirmer, ``confirm_received`` at the requester;
+``z_ij``: ``release_sent`` at the leader, ``release_received`` at the follower), which is
+what ``mascot verify`` reads (docs/deviations.md).
 """
 
 from __future__ import annotations
@@ -56,7 +59,6 @@ class EventMonitor:
     """The region the agent is in, as far as events go (entered and not left)."""
     _candidate: str | None = field(init=False, default=None)
     _since: float = field(init=False, default=0.0)
-    _pulses: dict[str, float] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         i = self.workspace.region_at(self.start)
@@ -79,13 +81,3 @@ class EventMonitor:
                 events.append(RegionEvent("enter", here, t, self._since))
             self.current = here
         return events
-
-    # ---------------------------------------------------- o and z propositions
-    def pulse(self, name: str, t: float) -> None:
-        """Make proposition ``name`` (an ``o_ij`` or ``z_ij``) true on ``[t, t + delta_d)``."""
-        self._pulses[name] = t
-
-    def holds(self, name: str, t: float) -> bool:
-        """Whether proposition ``name`` holds at ``t`` (Section IV-B (b))."""
-        t0 = self._pulses.get(name)
-        return t0 is not None and t0 <= t < t0 + self.dwell

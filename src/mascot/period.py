@@ -24,7 +24,6 @@ __all__ = [
     "Log",
     "AddTask",
     "DropTask",
-    "Pulse",
     "StartFollowing",
     "StopFollowing",
     "Action",
@@ -64,13 +63,6 @@ class DropTask:
 
 
 @dataclass(frozen=True)
-class Pulse:
-    """Event monitor: make proposition ``name`` (``o_ij``, ``z_ij``) true (Section IV-B)."""
-
-    name: str
-
-
-@dataclass(frozen=True)
 class StartFollowing:
     """Hybrid controller: ``o2``, follow ``law`` for round ``key`` (Figure 2)."""
 
@@ -86,7 +78,7 @@ class StopFollowing:
     reason: str
 
 
-Action = Send | Log | AddTask | DropTask | Pulse | StartFollowing | StopFollowing
+Action = Send | Log | AddTask | DropTask | StartFollowing | StopFollowing
 
 
 @dataclass

@@ -55,7 +55,6 @@ from .period import (
     AddTask,
     DropTask,
     Period,
-    Pulse,
     Send,
     StartFollowing,
     StopFollowing,
@@ -64,7 +63,11 @@ from .planning.adaptation import Finished
 from .scenario import RequestSpec, TriggerAt, agent_order_key
 from .tolerances import TIME_EPS
 
+Engagement = Literal["literal", "exclusive"]
+"""How the receiving rule of Section IV-C is read (:class:`Protocol`)."""
+
 __all__ = [
+    "Engagement",
     "Message",
     "MessageType",
     "RequestRound",
@@ -173,12 +176,20 @@ class Protocol:
         The protocol's times.
     formation_gain
         The controller's formation gain, for formation requests that name none.
+    engagement
+        How the receiving rule is read. ``literal`` (the default) follows the text of
+        Section IV-C: an agent denies every request while it leads or follows, and "may
+        confirm and serve multiple service requests simultaneously". ``exclusive`` reads
+        it as the paper's case study behaves: an agent that serves, follows or leads
+        takes no other contingent engagement (it denies every request) and sends no
+        formation request while so engaged (docs/case-study.md).
     """
 
     agent: str
     requests: tuple[RequestSpec, ...] = ()
     timing: Timing = field(default_factory=Timing)
     formation_gain: float = 2.0
+    engagement: Engagement = "literal"
     rounds: dict[str, RequestRound] = field(default_factory=dict)
     """Rounds this agent requested, by key."""
     replies: dict[str, Message] = field(default_factory=dict)
@@ -230,7 +241,13 @@ class Protocol:
             return False  # peer still serves our previous request of this kind
         if kind == "formation" and following is not None:
             return False  # we serve somebody's formation
+        if kind == "formation" and self.engagement == "exclusive" and self._engaged():
+            return False  # exclusive: no formation request while engaged
         return True
+
+    def _engaged(self) -> bool:
+        """Serving a request (a service, or a formation as follower) or leading one."""
+        return bool(self.served) or bool(self.leading)
 
     def awaiting_reply(self, key: str) -> bool:
         """Sent, and neither confirmed nor denied yet.
@@ -260,6 +277,8 @@ class Protocol:
             return f"serving formation {following}"
         if self.leading:
             return f"executing own formation task {sorted(self.leading)[0]}"
+        if self.engagement == "exclusive" and self.served:
+            return f"serving {min(self.served)} (exclusive engagement)"
         return None
 
     def _spec(self, name: str) -> RequestSpec:
@@ -312,7 +331,6 @@ class Protocol:
         if reason is not None:
             return acts
         self.served[msg.key] = (msg.sender, body.kind)
-        acts.append(Pulse(f"o_{self.agent}{msg.sender}"))
         if isinstance(body, ServiceRequest):
             acts.append(AddTask(msg.key, msg.request, "service", msg.sender, body.task))
         else:
@@ -367,21 +385,47 @@ class Protocol:
         if rnd is None or rnd.confirmed_at is not None or rnd.msg_id != msg.ref:
             return []  # duplicate or stale
         rnd.confirmed_at = ctx.t
+        # o_ji at the requester: the moment it learns of the confirmation (t_0 of (8)/(9))
+        received = ctx.event(
+            "confirm_received",
+            peer=msg.sender,
+            request=msg.request,
+            round=msg.key,
+            kind=rnd.kind,
+            distance=ctx.distance(msg.sender),
+        )
         if rnd.kind != "formation":
-            return []
+            return [received]
         if following is not None:
             # We yielded to a crossing request meanwhile: we cannot lead while we follow.
             rnd.finished_at = None
             self.leading.discard(msg.key)
-            return self._release(msg.sender, msg.key, rnd.name, ctx, reason="already following")
+            release = self._release(msg.sender, msg.key, rnd.name, ctx, reason="already following")
+            return [received, *release]
         self.leading.add(msg.key)
-        return [AddTask(msg.key, rnd.name, "formation", msg.sender, self._spec(rnd.name).task)]
+        task = self._spec(rnd.name).task
+        return [received, AddTask(msg.key, rnd.name, "formation", msg.sender, task)]
 
     def _on_deny(self, msg: Message, ctx: Period) -> list[Action]:
         rnd = self.rounds.get(msg.key)
-        if rnd is not None and rnd.msg_id == msg.ref and rnd.confirmed_at is None:
-            rnd.denied_at = ctx.t  # retried at a later meeting with a fresh message
-        return []
+        if rnd is None or rnd.msg_id != msg.ref or rnd.confirmed_at is not None:
+            return []  # duplicate or stale
+        first = rnd.denied_at is None  # a duplicate of the reply is not logged again
+        rnd.denied_at = ctx.t  # retried at a later meeting with a fresh message
+        if not first:
+            return []
+        reason = msg.body.reason if isinstance(msg.body, Denial) else None
+        return [
+            ctx.event(
+                "deny_received",
+                peer=msg.sender,
+                request=msg.request,
+                round=msg.key,
+                kind=rnd.kind,
+                reason=reason,
+                distance=ctx.distance(msg.sender),
+            )
+        ]
 
     def _on_done(self, msg: Message, ctx: Period) -> list[Action]:
         acts: list[Action] = [Send(self._msg(msg.sender, "ack", msg.key, ctx.t, ref=msg.msg_id))]
@@ -415,7 +459,6 @@ class Protocol:
                 kind="formation",
                 distance=ctx.distance(msg.sender),
             ),
-            Pulse(f"z_{msg.sender}{self.agent}"),
             StopFollowing(f"released from {msg.request}"),
         ]
         return acts
@@ -463,7 +506,6 @@ class Protocol:
                     )
                 )
                 acts += self._release(f.peer, f.key, f.name, ctx)
-                acts.append(Pulse(f"z_{self.agent}{f.peer}"))
         return acts
 
     def _release(

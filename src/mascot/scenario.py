@@ -310,6 +310,9 @@ class Scenario(_Model):
     requests: tuple[RequestSpec, ...] = ()
     controller: ControllerSpec = ControllerSpec()
     planner: PlannerSpec = PlannerSpec()
+    engagement: Literal["literal", "exclusive"] = "literal"
+    """How the receiving rule of Section IV-C is read (:class:`mascot.protocol.Protocol`):
+    ``literal`` follows the text, ``exclusive`` takes one contingent engagement at a time."""
     source: str = Field(default="<scenario>", exclude=True)
     _geometry: Workspace | None = PrivateAttr(default=None)
 
@@ -367,6 +370,7 @@ class Scenario(_Model):
             "requests": reqs,
             "controller": self.controller.model_dump(),
             "planner": self.planner.model_dump(),
+            "engagement": self.engagement,
         }
 
 

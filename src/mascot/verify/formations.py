@@ -9,10 +9,12 @@ For each summary.json round of kind ``formation`` with a ``confirmed_at`` (its l
   the rate ``l`` of the scenario in summary.json and ``t0`` the confirmation time. Every
   maximal run of samples with ``mu >= rho`` is one violation (amount: the largest
   ``mu / rho``); the largest ``mu / rho`` is reported either way.
-* The leader's formation task ``phi_ij^f`` on the leader's trace from the confirmation
+* The leader's formation task ``phi_ij^f`` on the leader's trace from the moment it
+  received the confirmation (``confirm_received``, its ``o^f_ji``, exact in any runtime)
   must be met at the release (the release ``z_ij`` is sent when it was met, not before and
-  not more than ``finish_slack`` after). The leader hears of the confirmation up to one
-  ``latency`` later, so the trace may start at either time; both are accepted.
+  not more than ``finish_slack`` after); a receipt outside ``[confirmation, release]`` is a
+  finding. Records written before ``confirm_received`` was logged start the trace at the
+  confirmation or one ``latency`` later; both are accepted.
 * A confirmed formation not released by the end of the run (and not yet met) is an open
   obligation (``pending``); an abandoned one (``formation_abandoned``) breaks ``h U z``.
 """
@@ -102,6 +104,10 @@ class FormationWindow:
             if e["t"] >= self.t_c - eps
         ]
         self.release: float | None = min(rel) if rel else None
+        got = [e["t"] for e in ctx.events_of_round(q, "confirm_received", agent=self.leader)]
+        self.received: float | None = min(got) if got else None
+        """When the leader received the confirmation (its ``o^f_ji``; ``None`` in records
+        written before ``confirm_received`` was logged)."""
         ab = [
             e["t"]
             for e in ctx.run.events
@@ -203,14 +209,34 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
         data.update(samples=0, max_mu_over_rho=None)
 
     lead = ctx.traces[w.leader]
-    progs = [task_progress(lead, w.task, w.t_c, eps=tol.time_eps)]
-    if tol.lat > 0:
-        progs.append(task_progress(lead, w.task, w.t_c + tol.lat, eps=tol.time_eps))
+    head = f"{w.key} ({w.task}) with follower {w.follower}, confirmed at {w.t_c:.3f} s"
+    if w.received is not None:
+        # Eq. (9) from the leader's own o^f_ji: the moment it received the confirmation,
+        # logged as confirm_received, whatever the delay of the runtime.
+        data["received_at"] = w.received
+        last = w.release if w.release is not None else ctx.t_end
+        if not w.t_c - tol.time_eps <= w.received <= last + tol.time_eps:
+            v.append(
+                Violation(
+                    w.leader,
+                    w.received,
+                    "confirmation received out of order",
+                    None,
+                    f"{head}: the leader logs its receipt at {w.received:.3f} s, outside "
+                    f"[confirmation, {'release' if w.release is not None else 'end'}] = "
+                    f"[{w.t_c:.3f}, {last:.3f}] s",
+                )
+            )
+        progs = [task_progress(lead, w.task, w.received, eps=tol.time_eps)]
+    else:
+        # older records: the leader heard of it between the confirmation and one latency
+        progs = [task_progress(lead, w.task, w.t_c, eps=tol.time_eps)]
+        if tol.lat > 0:
+            progs.append(task_progress(lead, w.task, w.t_c + tol.lat, eps=tol.time_eps))
     mets = [p.met_at for p in progs if p.met_at is not None]
     met_lo = min(mets) if mets else None
     met_hi = max(mets) if mets else None
     data["met_at"] = met_lo
-    head = f"{w.key} ({w.task}) with follower {w.follower}, confirmed at {w.t_c:.3f} s"
     if w.release is not None:
         r = w.release
         if met_lo is None:

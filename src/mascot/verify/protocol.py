@@ -350,6 +350,14 @@ class ProtocolChecks:
                     f"formation {key} to {p} while {p} still holds {a}'s formation "
                     f"{theirs.round} (r^f_{a}{p} true, Section IV-C)",
                 )
+            if self._exclusive:
+                busy = self._busy(st, a, e.t)
+                if busy is not None:
+                    self._forbid(
+                        e,
+                        f"formation {key} to {p} while {a} {busy} (exclusive engagement: no "
+                        "formation request while engaged)",
+                    )
             st.own[a][key] = _OwnRequest(peer=p, sent=e.t)
         st.last_request[(a, p, key)] = e.t
         if not self._was_dropped(e.t, a, p, "request"):
@@ -396,12 +404,22 @@ class ProtocolChecks:
             )
 
     def _busy(self, st: _WalkState, agent: str, t: float) -> str | None:
-        """Why ``agent`` is in a formation at ``t`` (follows or leads one), or ``None``."""
+        """Why ``agent`` must deny at ``t``, or ``None``: it follows or leads a formation
+        (Section IV-C); under the ``exclusive`` reading (the scenario's ``engagement``) also
+        while it serves a service."""
         cur = st.following.get(agent)
         if cur is not None:
             return f"follows formation {cur.round} of {cur.leader}"
         lead = self._leads(agent, t)
-        return None if lead is None else f"leads its own formation {lead}"
+        if lead is not None:
+            return f"leads its own formation {lead}"
+        if self._exclusive and st.serving[agent]:
+            return f"serves service {min(st.serving[agent])} (exclusive engagement)"
+        return None
+
+    @property
+    def _exclusive(self) -> bool:
+        return self.ctx.scenario.get("engagement", "literal") == "exclusive"
 
     def _on_reply(self, st: _WalkState, e: _Ev) -> None:
         """``request_confirmed`` / ``request_denied``: the rules for replies (Section IV-C)."""
