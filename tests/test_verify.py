@@ -24,19 +24,12 @@ from mascot.verify import EXIT_OK, EXIT_VIOLATED, Report, main_verify, verify_ru
 from mascot.verify.context import RunContext
 from mascot.verify.formations import performance
 
-from .conftest import CASE_STUDY
-
 
 @pytest.fixture(scope="session")
-def case_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The case study of Section V, simulated once and written (no figures)."""
-    from mascot.scenario import load_scenario
-    from mascot.sim.run import write_outputs
-    from mascot.sim.world import simulate
-
-    out = tmp_path_factory.mktemp("case_study")
-    write_outputs(simulate(load_scenario(CASE_STUDY)), out, figures=False)
-    return out
+def case_run(case_study_run: Path) -> Path:
+    """The case study of Section V, simulated once per session and written (no figures);
+    the tests only read it (tampered copies go elsewhere)."""
+    return case_study_run
 
 
 @pytest.fixture(scope="session")

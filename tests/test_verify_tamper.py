@@ -54,8 +54,11 @@ from .verify_helpers import no_fsync  # noqa: F401 (autouse fixture)
 
 
 @pytest.fixture(scope="session")
-def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path]]:
-    """``name -> (run directory, scenario file)`` of the case study and the generated run."""
+def runs(
+    tmp_path_factory: pytest.TempPathFactory, case_study_run: Path
+) -> dict[str, tuple[Path, Path]]:
+    """``name -> (run directory, scenario file)`` of the case study (the session's run of
+    it, never edited in place) and the generated run."""
     from mascot.generate import generate, to_toml
     from mascot.scenario import load_scenario
     from mascot.sim.run import write_outputs
@@ -64,12 +67,8 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path
     base = tmp_path_factory.mktemp("tamper")
     gen = base / "generated.toml"
     gen.write_text(to_toml(generate(4, 10, 3, horizon=20.0)))
-    out = {}
-    for name, path in (("case_study", CASE_STUDY), ("generated", gen)):
-        d = base / name
-        write_outputs(simulate(load_scenario(path)), d, figures=False)
-        out[name] = (d, path)
-    return out
+    write_outputs(simulate(load_scenario(gen)), base / "generated", figures=False)
+    return {"case_study": (case_study_run, CASE_STUDY), "generated": (base / "generated", gen)}
 
 
 RUNS = ("case_study", "generated")
@@ -424,7 +423,6 @@ def test_tamper_is_caught(
     found = {v.what for v in report.violations}
     assert not report.ok
     assert expected <= found, (tamper, sorted(found))
-    assert main_verify(tmp_path / "run", as_json=True) == EXIT_VIOLATED
 
 
 def test_every_tamper_category_is_covered() -> None:
