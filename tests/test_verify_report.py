@@ -89,3 +89,14 @@ def test_every_public_function_is_documented() -> None:
     ):
         assert getattr(sa, name).__doc__, name
     assert CASE_STUDY.exists()
+
+
+def test_cli_flags_scenario_and_strict(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``mascot verify RUN [--strict] [--scenario FILE]`` through the command line."""
+    from mascot.cli import main
+
+    run = tiny_run(tmp_path, [], tasks={"1": "F R1"})
+    assert main(["verify", str(run)]) == verify_pkg.EXIT_OK
+    assert main(["verify", str(run), "--strict"]) == verify_pkg.EXIT_VIOLATED
+    assert main(["verify", str(run), "--scenario", str(tmp_path / "none.toml")]) == 2
+    assert "none.toml" in capsys.readouterr().err
