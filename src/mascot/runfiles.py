@@ -28,6 +28,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from .errors import RunDirError
+from .tolerances import TIME_EPS
 
 __all__ = [
     "TRAJECTORY_FILE",
@@ -115,7 +116,7 @@ class AgentTrajectory:
 
     def index_at(self, t: float) -> int:
         """Index of the last sample at or before ``t`` (0 when ``t`` precedes the first)."""
-        k = int(np.searchsorted(self.t, t + 1e-9, side="right")) - 1
+        k = int(np.searchsorted(self.t, t + TIME_EPS, side="right")) - 1
         return max(k, 0)
 
     def position_at(self, t: float) -> tuple[float, float]:

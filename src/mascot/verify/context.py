@@ -30,6 +30,7 @@ import numpy as np
 
 from ..errors import RunDirError
 from ..runfiles import RunRecord
+from ..tolerances import LENGTH_EPS
 from .trace import Regions, RegionTrace, positions_at, region_trace, sample_labels
 
 __all__ = [
@@ -83,7 +84,7 @@ class Tolerances:
     time_eps: float = 1e-6
     finish_slack: float | None = None
     latency: float | None = None
-    distance: float = 1e-9
+    distance: float = LENGTH_EPS
     numeric: float = 1e-6
     speed: float = 0.05
     follower_speed: float = 10.0

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .. import spot_adapter as sa
+from ..tolerances import TIME_EPS
 from .trace import RegionTrace
 
 __all__ = ["TaskProgress", "task_progress", "distinct_times"]
@@ -45,7 +46,7 @@ class TaskProgress:
     violated_at: float | None
     verdict: str
 
-    def verdict_at(self, t: float, eps: float = 1e-9) -> str:
+    def verdict_at(self, t: float, eps: float = TIME_EPS) -> str:
         """The verdict of the segment cut at ``t`` (letters up to ``t`` included)."""
         k = sum(1 for x in self.times if x <= t + eps)
         return sa.trace_monitor(self.task).verdict(list(self.labels[: max(k, 1)]))
@@ -55,7 +56,9 @@ class TaskProgress:
         return " ".join("-" if x is None else x for x in self.labels)
 
 
-def task_progress(trace: RegionTrace, task: str, t0: float, *, eps: float = 1e-9) -> TaskProgress:
+def task_progress(
+    trace: RegionTrace, task: str, t0: float, *, eps: float = TIME_EPS
+) -> TaskProgress:
     """Judge ``task`` on ``trace`` from ``t0`` (letter by letter, one Spot monitor pass).
 
     References

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..runfiles import AgentTrajectory
+from ..tolerances import TIME_EPS
 
 __all__ = [
     "Regions",
@@ -31,7 +32,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-DWELL_EPS = 1e-9
+DWELL_EPS = TIME_EPS
 """The float tolerance of the dwell comparison, as in :class:`~mascot.monitor.EventMonitor`."""
 
 
@@ -158,7 +159,7 @@ class RegionTrace:
         leaving counts)."""
         current = self.start
         for c in self.crossings:
-            if c.t > t + 1e-9:
+            if c.t > t + TIME_EPS:
                 break
             if c.kind == "enter":
                 current = c.region
@@ -167,7 +168,7 @@ class RegionTrace:
         return current
 
     def segment(
-        self, t_from: float, t_to: float = np.inf, *, eps: float = 1e-9
+        self, t_from: float, t_to: float = np.inf, *, eps: float = TIME_EPS
     ) -> tuple[list[str | None], list[float]]:
         """The trace of a task received at ``t_from``: the label there, then the regions
         entered after ``t_from`` up to ``t_to`` (Section IV-B (c)-(d)), with their times.
