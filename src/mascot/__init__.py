@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import sys
 
-__version__ = "0.1.0"
+__version__ = __import__("importlib.metadata").metadata.version(__name__)  # pyproject's
 
 try:  # Spot is the one dependency pip cannot always provide; say so once, clearly.
     import spot as _spot  # noqa: F401

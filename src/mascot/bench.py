@@ -166,12 +166,30 @@ def bench_replan(
     return rows
 
 
-def bench_sim(scenarios: Sequence[Any], *, runs: int = 3) -> list[dict[str, Any]]:
-    """Wall time and real-time factor of whole runs (no files, no figures)."""
+def bench_sim(
+    scenarios: Sequence[Any],
+    *,
+    runs: int = 3,
+    on_scenario: Callable[[int, Any], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Wall time and real-time factor of whole runs (no files, no figures).
+
+    Parameters
+    ----------
+    scenarios
+        The scenarios to simulate.
+    runs
+        Timed runs per scenario (the median is reported), after one warm-up.
+    on_scenario
+        Called as ``on_scenario(k, scenario)`` before the ``k``-th scenario starts (the
+        command line prints a status line).
+    """
     from .sim.world import simulate
 
     rows = []
-    for sc in scenarios:
+    for k, sc in enumerate(scenarios):
+        if on_scenario is not None:
+            on_scenario(k, sc)
         ms, _ = _median_ms(lambda sc=sc: simulate(sc), runs)
         rows.append(
             {
@@ -194,7 +212,7 @@ def replan_cases(
     instances_path: str | Path,
 ) -> list[tuple[str, Any, tuple[float, float], str, list[str]]]:
     """The case study's four agents and the M = 30 benchmark layouts, with services."""
-    from .cli import CASE_STUDY
+    from .data import CASE_STUDY
     from .scenario import load_scenario
 
     cases = []
@@ -222,7 +240,7 @@ def sim_scenarios(
     """The case study and generated scenarios with N agents, M regions, 60 s."""
     import tomllib
 
-    from .cli import CASE_STUDY
+    from .data import CASE_STUDY
     from .generate import generate, to_toml
     from .scenario import load_scenario, parse_scenario
 

@@ -1,7 +1,8 @@
 """The runtime's sub-commands: ``mascot agent``, ``mascot world`` and ``mascot launch``.
 
-:mod:`mascot.cli` imports this module when it builds its parser and registers every entry
-of :data:`COMMANDS`, ``(name, help, configure(parser), handler(args) -> int)``. Bad input
+They are registered in :data:`mascot.cli.registry.COMMANDS` (``configure_*`` adds a
+command's arguments, ``cmd_*`` runs it); this module is imported only when one of them is
+chosen. ``world`` and ``agent`` log at INFO by default (their start-up lines). Bad input
 raises a :class:`~mascot.errors.MascotError` (one line, exit status 2); SIGINT and SIGTERM
 stop a command cleanly (exit status 130 when a run was cut short).
 """
@@ -14,15 +15,25 @@ import logging
 import signal
 import threading
 import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import MascotError
-from ..scenario import Scenario, load_scenario
+from ..scenario import load_scenario
 from .keys import KeyExprError, check_segment
 
-__all__ = ["COMMANDS", "DEFAULT_ENDPOINT"]
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+
+__all__ = [
+    "DEFAULT_ENDPOINT",
+    "configure_agent",
+    "configure_world",
+    "configure_launch",
+    "cmd_agent",
+    "cmd_world",
+    "cmd_launch",
+]
 
 log = logging.getLogger(__name__)
 
@@ -185,7 +196,8 @@ def _check_world_args(args: argparse.Namespace) -> None:
 # ----------------------------------------------------------------------- agent
 
 
-def _configure_agent(p: argparse.ArgumentParser) -> None:
+def configure_agent(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``mascot agent``."""
     p.add_argument("scenario", type=Path, help="scenario TOML file (the same for every process)")
     p.add_argument("--id", required=True, help="the agent this process runs")
     p.add_argument(
@@ -203,17 +215,24 @@ def cmd_agent(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     bus = _bus_config(args, listen_default=None, connect_default=DEFAULT_ENDPOINT)
-    node = AgentNode(
-        sc, str(args.id), AgentOptions(team=_team(args, sc), bus=bus, journal=args.journal)
-    )
+    team = _team(args, sc)
+    node = AgentNode(sc, str(args.id), AgentOptions(team=team, bus=bus, journal=args.journal))
     _timestamped_logs()
+    log.info(
+        "agent %s of %s: team %s, connecting to %s",
+        args.id,
+        args.scenario,
+        team,
+        ", ".join(bus.connect) or "(listening only)",
+    )
     return node.run(_stop_on_signals())
 
 
 # ----------------------------------------------------------------------- world
 
 
-def _configure_world(p: argparse.ArgumentParser) -> None:
+def configure_world(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``mascot world``."""
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     _world_args(p)
@@ -224,8 +243,11 @@ def cmd_world(args: argparse.Namespace) -> int:
     """``mascot world SCENARIO --out DIR``."""
     from .world_node import WorldNode, WorldOptions
 
+    from ..runfiles import check_destination
+
     _check_world_args(args)
     sc = load_scenario(args.scenario)
+    check_destination(args.out)
     bus = _bus_config(args, listen_default=DEFAULT_ENDPOINT, connect_default=None)
     opts = WorldOptions(
         team=_team(args, sc),
@@ -242,13 +264,23 @@ def cmd_world(args: argparse.Namespace) -> int:
         pace=args.pace,
     )
     _timestamped_logs()
+    log.info(
+        "world of %s: team %s, %s clock, %d agents, listening on %s; files to %s",
+        args.scenario,
+        opts.team,
+        opts.clock,
+        len(sc.agents),
+        ", ".join(bus.listen) or "(connecting only)",
+        args.out,
+    )
     return WorldNode(sc, opts).run(_stop_on_signals())
 
 
 # ---------------------------------------------------------------------- launch
 
 
-def _configure_launch(p: argparse.ArgumentParser) -> None:
+def configure_launch(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``mascot launch``."""
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     _world_args(p)
@@ -275,10 +307,16 @@ def _configure_launch(p: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="Zenoh configuration file passed to every process (docs/runtime.md)",
     )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object: the files written, the runtime's record and the verdict",
+    )
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
     """``mascot launch SCENARIO --out DIR``."""
+    from ..runfiles import check_destination
     from .launch import Launcher, LaunchOptions, check_endpoint, free_endpoint
 
     _check_world_args(args)
@@ -287,6 +325,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
     if args.zenoh_config is not None and not args.zenoh_config.is_file():
         raise MascotError(f"--zenoh-config {args.zenoh_config}: no such file")
     sc = load_scenario(args.scenario)
+    check_destination(args.out)
     from .wire import Team
 
     try:
@@ -309,20 +348,47 @@ def cmd_launch(args: argparse.Namespace) -> int:
         answer_timeout=args.answer_timeout,
         start_timeout=args.start_timeout,
         pace=args.pace,
-        verbose=max(1, getattr(args, "verbose", 0)),
+        # world and agent log at INFO by default; -v more (launch -vv: their debug lines)
+        verbose=max(0, getattr(args, "verbose", 0) - 1),
     )
     t0 = time.perf_counter()
     rc = Launcher(sc, opts).run(_stop_on_signals())
-    _report(opts.out, rc, time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    if getattr(args, "json", False):
+        print(json.dumps(_json_report(opts.out, rc, wall), indent=2))
+    else:
+        _report(opts.out, rc, wall, quiet=bool(getattr(args, "quiet", 0)))
     return rc
 
 
-def _report(out: Path, rc: int, wall: float) -> None:
-    from rich.console import Console
+def _json_report(out: Path, rc: int, wall: float) -> dict[str, Any]:
+    """``mascot launch --json``: what was written, the runtime's record and the verdict."""
+    from ..errors import RunDirError
 
-    from ..cli import print_requests
+    summary_path = out / "summary.json"
+    obj: dict[str, Any] = {"out": str(out), "status": rc, "wall_s": wall, "files": []}
+    obj["files"] = sorted(str(p) for p in out.rglob("*") if p.is_file())
+    if not summary_path.exists():
+        obj.update(runtime=None, requests=None, verdict=None)
+        return obj
+    from ..cli.console import verdict_of
+    from ..verify import verify_run
 
-    console = Console(stderr=False)
+    summary = json.loads(summary_path.read_text())
+    obj["runtime"] = summary.get("runtime")
+    obj["requests"] = summary.get("requests")
+    try:
+        obj["verdict"] = verdict_of(verify_run(out))
+    except RunDirError as err:
+        obj["verdict"] = {"ok": False, "error": str(err)}
+    return obj
+
+
+def _report(out: Path, rc: int, wall: float, *, quiet: bool = False) -> None:
+    from ..cli.console import console as make_console
+    from ..cli.console import print_requests
+
+    console = make_console(quiet)
     summary_path = out / "summary.json"
     if not summary_path.exists():
         console.print(f"no run files written (status {rc}); logs in {out / 'logs'}")
@@ -337,26 +403,3 @@ def _report(out: Path, rc: int, wall: float) -> None:
         f"{len(lost)} agent losses; rejected payloads {rt.get('rejected_payloads') or 0}; "
         f"files in {out}"
     )
-
-
-Configure = Callable[[argparse.ArgumentParser], None]
-COMMANDS: list[tuple[str, str, Configure, Callable[[argparse.Namespace], int]]] = [
-    (
-        "agent",
-        "run one agent as a process on the team's Zenoh network (docs/runtime.md)",
-        _configure_agent,
-        cmd_agent,
-    ),
-    (
-        "world",
-        "run the world of a distributed run: dynamics, radio, clock, records",
-        _configure_world,
-        cmd_world,
-    ),
-    (
-        "launch",
-        "start a world and one process per agent here; write the run files",
-        _configure_launch,
-        cmd_launch,
-    ),
-]

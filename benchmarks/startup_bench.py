@@ -1,0 +1,70 @@
+"""Whole-process start-up of the ``mascot`` command (docs/performance.md, "Start-up").
+
+Times ``N`` runs of each command as a fresh process (as a shell would start it) and prints
+the minimum and the median wall time; the first run is a warm-up and is not counted.
+
+Run: ``.venv/bin/python benchmarks/startup_bench.py [--runs 20] [--json]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MASCOT = str(Path(sys.executable).parent / "mascot")
+
+#: (label, argv after ``mascot``)
+COMMANDS: list[tuple[str, list[str]]] = [
+    ("mascot --help", ["--help"]),
+    ("mascot --version", ["--version"]),
+    ("mascot plan case study", ["plan", "scenarios/paper_case_study.toml"]),
+    ("mascot plan case study --json", ["plan", "scenarios/paper_case_study.toml", "--json"]),
+]
+
+
+def time_command(argv: list[str], runs: int) -> list[float]:
+    """Wall seconds of ``runs`` whole-process runs of ``mascot ARGV`` (after one warm-up)."""
+    cmd = [MASCOT, *argv]
+    subprocess.run(cmd, cwd=ROOT, capture_output=True, check=False)
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        subprocess.run(cmd, cwd=ROOT, capture_output=True, check=False)
+        times.append(time.perf_counter() - t0)
+    return times
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Time every command and print one line (or one JSON object) per command."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=20, help="timed runs per command (default 20)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    args = ap.parse_args(argv)
+    rows = []
+    for label, cmd in COMMANDS:
+        times = time_command(cmd, max(1, args.runs))
+        rows.append(
+            {
+                "command": label,
+                "runs": len(times),
+                "min_s": min(times),
+                "median_s": statistics.median(times),
+            }
+        )
+    if args.json:
+        print(json.dumps({"python": sys.version.split()[0], "commands": rows}, indent=2))
+        return 0
+    print(f"{'command':32} {'runs':>5} {'min s':>8} {'median s':>9}")
+    for r in rows:
+        print(f"{r['command']:32} {r['runs']:>5} {r['min_s']:>8.3f} {r['median_s']:>9.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,132 @@
+"""The one registry of ``mascot`` sub-commands.
+
+Each entry names a command, its one-line help and the module that implements it; that
+module is imported only when its command is chosen (or when the whole parser is built, for
+shell completion), so ``mascot --help`` and ``mascot plan`` import nothing they do not use.
+The module provides ``configure(parser)`` (adds the command's arguments) and
+``run(args) -> int`` (the exit status); other attribute names may be given per entry.
+
+To add a command, write its module and append one :class:`Command` to :data:`COMMANDS`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+
+__all__ = ["Command", "COMMANDS", "find"]
+
+Configure = Callable[[argparse.ArgumentParser], None]
+Handler = Callable[[argparse.Namespace], int]
+
+
+@dataclass(frozen=True)
+class Command:
+    """One sub-command of ``mascot``.
+
+    Attributes
+    ----------
+    name
+        The command's name (``mascot NAME``).
+    help
+        One line for ``mascot --help`` (also the command's description).
+    module
+        The module that implements it, imported on first use.
+    configure
+        The name of its ``configure(parser) -> None`` in ``module``.
+    handler
+        The name of its ``run(args) -> int`` in ``module``.
+    """
+
+    name: str
+    help: str
+    module: str
+    configure: str = "configure"
+    handler: str = "run"
+
+    def _attr(self, name: str) -> object:
+        return getattr(importlib.import_module(self.module), name)
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        """Add the command's arguments to ``parser`` (imports :attr:`module`)."""
+        fn: Configure = self._attr(self.configure)  # type: ignore[assignment]
+        fn(parser)
+
+    def run(self, args: argparse.Namespace) -> int:
+        """Run the command on parsed ``args``; return its exit status."""
+        fn: Handler = self._attr(self.handler)  # type: ignore[assignment]
+        return fn(args)
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command("plan", "print each agent's initial plan (Section IV-D1)", "mascot.cli.plan"),
+    Command("run", "simulate a scenario and write its output files", "mascot.cli.run"),
+    Command(
+        "verify",
+        "judge a recorded run against every agent's specification (7)-(9)",
+        "mascot.cli.verify",
+    ),
+    Command("figures", "draw the figures of an existing run directory", "mascot.cli.figures"),
+    Command(
+        "generate", "write a random valid scenario (same seed, same file)", "mascot.cli.generate"
+    ),
+    Command(
+        "bench", "benchmarks: plan, replan or sim (docs/performance.md)", "mascot.cli.benchmark"
+    ),
+    Command(
+        "demo",
+        "run the paper's case study (Section V) into ./out/case_study",
+        "mascot.cli.run",
+        configure="configure_demo",
+        handler="run_demo",
+    ),
+    # The distributed runtime's commands live next to the code they drive.
+    Command(
+        "agent",
+        "run one agent as a process on the team's Zenoh network (docs/runtime.md)",
+        "mascot.runtime.cli",
+        configure="configure_agent",
+        handler="cmd_agent",
+    ),
+    Command(
+        "world",
+        "run the world of a distributed run: dynamics, radio, clock, records",
+        "mascot.runtime.cli",
+        configure="configure_world",
+        handler="cmd_world",
+    ),
+    Command(
+        "launch",
+        "start a world and one process per agent here; write the run files",
+        "mascot.runtime.cli",
+        configure="configure_launch",
+        handler="cmd_launch",
+    ),
+    Command(
+        "completion",
+        "print a shell completion script: mascot completion bash|zsh|tcsh",
+        "mascot.cli.completion",
+    ),
+)
+"""Every sub-command, in the order ``mascot --help`` lists them."""
+
+
+def find(name: str) -> Command:
+    """The registered command called ``name``.
+
+    Parameters
+    ----------
+    name
+        A command name.
+
+    Raises
+    ------
+    KeyError
+        No such command.
+    """
+    for c in COMMANDS:
+        if c.name == name:
+            return c
+    raise KeyError(name)

@@ -1,0 +1,252 @@
+"""``mascot run SCENARIO --out DIR`` and ``mascot demo``: simulate, write, draw, verify.
+
+The destination is checked before the simulation starts, and the run is written into a
+fresh directory next to it that is renamed into place when complete
+(:func:`mascot.runfiles.staged_run_dir`): ``DIR`` is always one whole run. Exit status 1
+when the run's own verdict lists violations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from .console import Status
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+
+__all__ = ["configure", "run", "configure_demo", "run_demo", "run_scenario", "RUN_FILES"]
+
+log = logging.getLogger("mascot.cli")
+
+RUN_FILES = ("trajectory.csv", "events.jsonl", "formation.csv", "summary.json")
+"""The four files of every run, in the order they are listed (docs/outputs.md)."""
+
+
+def run_scenario(
+    scenario: Scenario,
+    out: Path,
+    *,
+    figures: bool,
+    force: bool = False,
+    status: Status | None = None,
+) -> dict[str, Any]:
+    """Simulate, write the output files (and figures), verify them; return the summary.
+
+    The verdict of :func:`mascot.verify.verify_run` on the written files is added to
+    ``summary.json`` (key ``verdict``) and returned under ``report``; ``wall_s`` is the
+    simulation's wall time and ``files`` the paths written (below ``out``).
+
+    Parameters
+    ----------
+    scenario
+        The scenario to simulate.
+    out
+        The run directory (checked first; replaced whole when the run is complete).
+    figures
+        Also draw the figures and the animation.
+    force
+        Replace ``out`` even when it is a non-empty directory that is not a run directory.
+    status
+        Where progress goes (default: standard error, rich bars on a terminal).
+
+    Raises
+    ------
+    RunDirError
+        ``out`` cannot take a run; raised before the simulation.
+    ScenarioError
+        A local task with no accepting run.
+    """
+    from .. import runfiles
+    from ..errors import InfeasibleTaskError
+    from ..sim.run import write_outputs
+    from ..sim.world import simulate
+    from ..verify import verify_run
+    from .plan import in_file
+
+    status = status or Status()
+    with runfiles.staged_run_dir(out, force=force) as stage:
+        t0 = time.perf_counter()
+        with status.simulation(scenario.horizon, f"simulating {scenario.name}") as tick:
+            try:
+                result = simulate(scenario, on_progress=tick)
+            except InfeasibleTaskError as err:  # a local task with no accepting run
+                raise in_file(scenario, err) from None
+        wall = time.perf_counter() - t0
+        with status.stage("writing run files"):
+            summary = write_outputs(result, stage, figures=False)
+        if figures:
+            from ..viz import render_all
+
+            with status.stage("drawing figures"):
+                render_all(runfiles.load_run(stage), stage, progress=status.tty)
+        with status.stage("verifying"):
+            report = verify_run(stage)
+        summary["verdict"] = {"ok": report.ok, "violations": len(report.violations)}
+        runfiles.write_summary(stage / runfiles.SUMMARY_FILE, summary)
+        written = sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file())
+    summary["wall_s"] = wall
+    summary["report"] = report
+    summary["files"] = [out / p for p in written]
+    log.info(
+        "simulated %.1f s in %.2f s (%.0fx real time)",
+        scenario.horizon,
+        wall,
+        scenario.horizon / wall,
+    )
+    return summary
+
+
+def _out_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--no-figures", action="store_true", help="skip figures and animation")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace --out even if it is a non-empty directory that is not a run directory",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object: the files written and the verdict",
+    )
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``mascot run``."""
+    p.add_argument("scenario", type=Path, help="scenario TOML file")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="run directory to write (a previous run there is replaced whole)",
+    )
+    _out_args(p)
+
+
+def json_summary(scenario: Scenario, out: Path, summary: dict[str, Any]) -> dict[str, Any]:
+    """The ``--json`` object of ``mascot run`` and ``mascot demo``.
+
+    Parameters
+    ----------
+    scenario
+        The scenario simulated.
+    out
+        The run directory.
+    summary
+        :func:`run_scenario`'s result.
+    """
+    from .console import verdict_of
+
+    return {
+        "scenario": scenario.name,
+        "source": scenario.source,
+        "out": str(out),
+        "horizon": scenario.horizon,
+        "wall_s": summary["wall_s"],
+        "files": [str(p) for p in summary["files"]],
+        "requests": summary["requests"],
+        "verdict": verdict_of(summary["report"]),
+    }
+
+
+def _exit_status(summary: dict[str, Any]) -> int:
+    return 0 if summary["report"].ok else 1
+
+
+def run(args: argparse.Namespace) -> int:
+    """``mascot run SCENARIO --out DIR``: exit 1 when the verdict lists violations."""
+    from ..scenario import load_scenario
+    from .console import console, print_requests, print_verdict
+
+    sc = load_scenario(args.scenario)
+    summary = run_scenario(
+        sc,
+        args.out,
+        figures=not args.no_figures,
+        force=args.force,
+        status=Status(quiet=bool(args.quiet)),
+    )
+    if args.json:
+        print(json.dumps(json_summary(sc, args.out, summary), indent=2))
+        return _exit_status(summary)
+    con = console(bool(args.quiet))
+    print_requests(summary, con)
+    con.print(f"simulated {sc.horizon:.1f} s in {summary['wall_s']:.2f} s; files in {args.out}")
+    print_verdict(summary["report"], con)
+    return _exit_status(summary)
+
+
+# ------------------------------------------------------------------------------ demo
+
+
+def configure_demo(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``mascot demo``."""
+    p.add_argument(
+        "--out", type=Path, default=Path("out/case_study"), help="run directory to write"
+    )
+    _out_args(p)
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """``mascot demo``: the case study's plans, run, timeline against the paper, verdict."""
+    from .. import data
+    from ..scenario import load_scenario
+    from .console import console, print_verdict, seconds
+    from .plan import initial_plans, print_plans
+
+    sc = load_scenario(data.CASE_STUDY)
+    con = console(bool(args.quiet) or args.json)
+    plans = initial_plans(sc)
+    print_plans(sc, plans, con)
+    summary = run_scenario(
+        sc,
+        args.out,
+        figures=not args.no_figures,
+        force=args.force,
+        status=Status(quiet=bool(args.quiet)),
+    )
+    if args.json:
+        obj = json_summary(sc, args.out, summary)
+        obj["plans"] = [{k: v for k, v in p.items() if k != "notation"} for p in plans]
+        obj["paper_timeline"] = {
+            k: {"confirmed": c, "finished": f} for k, (c, f) in data.paper_timeline().items()
+        }
+        print(json.dumps(obj, indent=2))
+        return _exit_status(summary)
+    from rich.table import Table
+
+    paper_timeline = data.paper_timeline()
+    table = Table(
+        title="timeline: the paper (Section V-B) and this run",
+        caption="why they differ: docs/case-study.md",
+    )
+    for col in ("task", "paper confirmed", "paper finished", "confirmed", "finished"):
+        table.add_column(col)
+    order = sorted(
+        summary["requests"], key=lambda r: (r["confirmed_at"] is None, r["confirmed_at"] or 0)
+    )
+    for r in order:
+        paper = paper_timeline.get(r["name"], (None, None))
+        table.add_row(
+            r["name"],
+            seconds(paper[0]),
+            seconds(paper[1]),
+            seconds(r["confirmed_at"]),
+            seconds(r["finished_at"]),
+        )
+    con.print(table)
+    con.print(
+        f"simulated {sc.horizon:.1f} s in {summary['wall_s']:.2f} s; "
+        f"files and figures in {args.out}"
+    )
+    con.print(
+        "the timeline differs from the paper's: the paper does not give every number the "
+        "run depends on; docs/case-study.md says which were reconstructed and why"
+    )
+    print_verdict(summary["report"], con)
+    return _exit_status(summary)

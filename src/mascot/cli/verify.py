@@ -1,0 +1,23 @@
+"""``mascot verify RUN_DIR``: judge a recorded run (exit 1 on violations)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["configure", "run"]
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``mascot verify``."""
+    p.add_argument(
+        "run_dir", type=Path, help="a run directory (mascot run, mascot launch, or robot logs)"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``mascot verify RUN_DIR [--json]``."""
+    from ..verify import main_verify
+
+    return main_verify(args.run_dir, args.json)
