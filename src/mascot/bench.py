@@ -73,7 +73,7 @@ def load_instances(path: str | Path) -> list[dict[str, Any]]:
     return json.loads(Path(path).read_text())["instances"]
 
 
-def _workspace(inst: dict[str, Any]):  # type: ignore[no-untyped-def]
+def _workspace(inst: dict[str, Any]) -> Any:
     from .workspace import Region, Workspace
 
     return Workspace(
@@ -94,7 +94,7 @@ def bench_plan(
     for inst in instances:
         ws = _workspace(inst)
 
-        def run(inst=inst, ws=ws) -> tuple[Any, Any, Any]:  # type: ignore[no-untyped-def]
+        def run(inst: dict[str, Any] = inst, ws: Any = ws) -> tuple[Any, Any, Any]:
             aut = translate(inst["formula"])
             prod = Product(aut, TransitionSystem(ws))
             start = StartState.initial(ws, inst["start"], aut.initial)
@@ -142,7 +142,13 @@ def bench_replan(
 
             fresh = iter(range(1, 1_000_000))
 
-            def add(p=p, formula=formula, n=n, fresh=fresh, start=start) -> Planner:  # type: ignore[no-untyped-def]
+            def add(
+                p: Planner = p,
+                formula: str = formula,
+                n: int = n,
+                fresh: Any = fresh,
+                start: tuple[float, float] = start,
+            ) -> Planner:
                 # A new spelling of the same formula each run: its translation is timed too.
                 k = next(fresh)
                 f = "(" * k + formula + ")" * k
@@ -190,7 +196,11 @@ def bench_sim(
     for k, sc in enumerate(scenarios):
         if on_scenario is not None:
             on_scenario(k, sc)
-        ms, _ = _median_ms(lambda sc=sc: simulate(sc), runs)
+
+        def once(sc: Any = sc) -> Any:
+            return simulate(sc)
+
+        ms, _ = _median_ms(once, runs)
         rows.append(
             {
                 "scenario": sc.name,

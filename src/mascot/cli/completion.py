@@ -1,7 +1,10 @@
 """``mascot completion bash|zsh|tcsh``: print a shell completion script (shtab).
 
-Install, e.g. for bash: ``mascot completion bash > ~/.local/share/bash-completion/completions/mascot``;
-for zsh: ``mascot completion zsh > "${fpath[1]}/_mascot"``.
+Install, e.g. for bash::
+
+    mascot completion bash > ~/.local/share/bash-completion/completions/mascot
+
+for zsh: ``mascot completion zsh > "${fpath[1]}/_mascot"`` (README, "Shell completion").
 """
 
 from __future__ import annotations

@@ -36,9 +36,7 @@ def seconds(v: float | None) -> str:
     return "-" if v is None else f"{v:.2f} s"
 
 
-def print_requests(
-    summary: dict[str, Any], out: Any, title: str = "contingent requests"
-) -> None:
+def print_requests(summary: dict[str, Any], out: Any, title: str = "contingent requests") -> None:
     """The summary's request rounds as a table: sent, confirmed, finished.
 
     Parameters
@@ -161,9 +159,22 @@ class Status:
         On a terminal a rich bar (simulated seconds of ``horizon``, time remaining);
         elsewhere a start and an end line.
         """
-        if self.quiet or not self.tty:
-            with self.stage(label):
-                yield lambda t: None
+        if self.quiet:
+            yield lambda t: None
+            return
+        if not self.tty:
+            # The start line waits for the first tick: an error while the agents plan
+            # (before the first step) stays the only line on standard error.
+            t0 = time.perf_counter()
+            started: list[float] = []
+
+            def first(t: float) -> None:
+                if not started:
+                    started.append(t)
+                    self.line(f"{label} ({horizon:g} s simulated) ...")
+
+            yield first
+            self.line(f"{label}: done in {time.perf_counter() - t0:.2f} s")
             return
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn

@@ -28,7 +28,7 @@ def _configure(parser: argparse.ArgumentParser, cmd: Command) -> None:
         setattr(parser, _CONFIGURED, True)
 
 
-class _LazySubParsers(argparse._SubParsersAction):  # type: ignore[type-arg]
+class _LazySubParsers(argparse._SubParsersAction):  # type: ignore[type-arg,unused-ignore]
     """Sub-parsers whose arguments are added only for the command actually chosen, so
     that choosing one command imports only that command's module."""
 
@@ -159,9 +159,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.verbose = getattr(args, "verbose", 0) or 0
     args.quiet = getattr(args, "quiet", 0) or 0
-    configure_logging(
-        args.verbose, args.quiet, base=1 if args.command in _INFO_BY_DEFAULT else 0
-    )
+    configure_logging(args.verbose, args.quiet, base=1 if args.command in _INFO_BY_DEFAULT else 0)
     try:
         return find(args.command).run(args)
     except MascotError as err:

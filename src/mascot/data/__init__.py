@@ -68,6 +68,5 @@ def paper_timeline() -> dict[str, tuple[float, float]]:
 
     data = tomllib.loads(PAPER_TIMELINE_FILE.read_text(encoding="utf-8"))
     return {
-        name: (float(r["confirmed"]), float(r["finished"]))
-        for name, r in data["requests"].items()
+        name: (float(r["confirmed"]), float(r["finished"])) for name, r in data["requests"].items()
     }

@@ -241,9 +241,8 @@ def configure_world(p: argparse.ArgumentParser) -> None:
 
 def cmd_world(args: argparse.Namespace) -> int:
     """``mascot world SCENARIO --out DIR``."""
-    from .world_node import WorldNode, WorldOptions
-
     from ..runfiles import check_destination
+    from .world_node import WorldNode, WorldOptions
 
     _check_world_args(args)
     sc = load_scenario(args.scenario)
