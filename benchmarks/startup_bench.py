@@ -1,7 +1,9 @@
 """Whole-process start-up of the ``mascot`` command (docs/performance.md, "Start-up").
 
 Times ``N`` runs of each command as a fresh process (as a shell would start it) and prints
-the minimum and the median wall time; the first run is a warm-up and is not counted.
+the minimum and the median wall time, and the median CPU time (user + system) of the child
+process, which a loaded machine inflates much less than the wall time; the first run is a
+warm-up and is not counted.
 
 Run: ``.venv/bin/python benchmarks/startup_bench.py [--runs 20] [--json]``.
 """
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -28,16 +31,31 @@ COMMANDS: list[tuple[str, list[str]]] = [
 ]
 
 
-def time_command(argv: list[str], runs: int) -> list[float]:
-    """Wall seconds of ``runs`` whole-process runs of ``mascot ARGV`` (after one warm-up)."""
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def time_command(argv: list[str], runs: int) -> tuple[list[float], list[float]]:
+    """Wall and CPU seconds of ``runs`` whole-process runs of ``mascot ARGV``.
+
+    Parameters
+    ----------
+    argv
+        The arguments after ``mascot``.
+    runs
+        How many timed runs (after one warm-up).
+    """
     cmd = [MASCOT, *argv]
     subprocess.run(cmd, cwd=ROOT, capture_output=True, check=False)
-    times = []
+    wall, cpu = [], []
     for _ in range(runs):
+        c0 = _cpu()
         t0 = time.perf_counter()
         subprocess.run(cmd, cwd=ROOT, capture_output=True, check=False)
-        times.append(time.perf_counter() - t0)
-    return times
+        wall.append(time.perf_counter() - t0)
+        cpu.append(_cpu() - c0)
+    return wall, cpu
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -48,21 +66,25 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     rows = []
     for label, cmd in COMMANDS:
-        times = time_command(cmd, max(1, args.runs))
+        wall, cpu = time_command(cmd, max(1, args.runs))
         rows.append(
             {
                 "command": label,
-                "runs": len(times),
-                "min_s": min(times),
-                "median_s": statistics.median(times),
+                "runs": len(wall),
+                "min_s": min(wall),
+                "median_s": statistics.median(wall),
+                "cpu_median_s": statistics.median(cpu),
             }
         )
     if args.json:
         print(json.dumps({"python": sys.version.split()[0], "commands": rows}, indent=2))
         return 0
-    print(f"{'command':32} {'runs':>5} {'min s':>8} {'median s':>9}")
+    print(f"{'command':32} {'runs':>5} {'min s':>8} {'median s':>9} {'cpu s':>7}")
     for r in rows:
-        print(f"{r['command']:32} {r['runs']:>5} {r['min_s']:>8.3f} {r['median_s']:>9.3f}")
+        print(
+            f"{r['command']:32} {r['runs']:>5} {r['min_s']:>8.3f} {r['median_s']:>9.3f}"
+            f" {r['cpu_median_s']:>7.3f}"
+        )
     return 0
 
 

@@ -115,6 +115,8 @@ def print_plans(scenario: Scenario, plans: list[dict[str, Any]], out: Any) -> No
     for p in plans:
         table.add_row(p["id"], p["notation"], f"{p['cost']:.3f}", f"{p['plan_ms']:.1f} ms")
     out.print(table)
+    if any(p["start_region"] is None for p in plans):
+        out.print("p0 = the start position, outside every region (a state of no region)")
     if objective in OBJECTIVES:
         out.print(f"objective {objective}: {OBJECTIVES[objective]}")
 

@@ -1,0 +1,446 @@
+"""The command line's conventions: version, ``python -m mascot``, completion, ``--json``,
+quiet and verbose levels, progress lines when not a terminal, ``--out`` checks, exit
+statuses, one lazy registry, the packaged data files."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import logging
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from mascot import runfiles
+from mascot.cli import build_parser, main
+from mascot.cli.main import configure_logging
+from mascot.cli.registry import COMMANDS
+from mascot.errors import RunDirError
+
+from .conftest import CASE_STUDY, ROOT
+
+MASCOT = str(Path(sys.executable).parent / "mascot")
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory) -> Path:
+    """A 2-agent, 4-region, 2 s generated scenario (a run takes about half a second)."""
+    path = tmp_path_factory.mktemp("tiny") / "tiny.toml"
+    argv = ["generate", "--agents", "2", "--regions", "4", "--seed", "1", "--horizon", "2"]
+    assert main([*argv, "--out", str(path)]) == 0
+    return path
+
+
+@pytest.fixture
+def restore_logging():
+    """Undo what :func:`configure_logging` does to the process's loggers."""
+    root = logging.getLogger()
+    handlers, level = list(root.handlers), root.level
+    mascot_level = logging.getLogger("mascot").level
+    yield
+    root.handlers[:] = handlers
+    root.setLevel(level)
+    logging.getLogger("mascot").setLevel(mascot_level)
+
+
+# ------------------------------------------------------------------ version, -m, help
+
+
+def test_version_flag_prints_the_installed_version(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"mascot {importlib.metadata.version('mascot')}"
+
+
+def test_dunder_version_comes_from_the_package_metadata():
+    import mascot
+
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert mascot.__version__ == pyproject["project"]["version"]
+
+
+def test_python_dash_m_mascot_is_the_mascot_command():
+    out = subprocess.run(
+        [sys.executable, "-m", "mascot", "--version"], capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("mascot ")
+    helped = subprocess.run(
+        [sys.executable, "-m", "mascot", "--help"], capture_output=True, text=True, timeout=120
+    )
+    assert helped.returncode == 0
+    for cmd in COMMANDS:
+        assert cmd.name in helped.stdout
+
+
+def test_no_command_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([])
+    assert exc.value.code == 2
+    assert "COMMAND" in capsys.readouterr().err
+
+
+def test_one_registry_with_unique_names_and_importable_modules():
+    names = [c.name for c in COMMANDS]
+    assert len(names) == len(set(names))
+    assert {"plan", "run", "verify", "figures", "generate", "bench", "demo"} <= set(names)
+    assert {"agent", "world", "launch", "completion"} <= set(names)
+    parser = build_parser(full=True)  # every module imports, every configure works
+    sub = next(a for a in parser._actions if a.dest == "command")
+    assert list(sub.choices) == names
+
+
+def _modules_after(code: str) -> set[str]:
+    prog = (
+        "import sys\n"
+        "from mascot.cli import main\n"
+        "try:\n"
+        f"    {code}\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "sys.stdout = sys.__stdout__\n"
+        "print('MODULES', ' '.join(sorted(sys.modules)))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", prog], capture_output=True, text=True, timeout=120, cwd=ROOT
+    )
+    line = [x for x in out.stdout.splitlines() if x.startswith("MODULES ")][-1]
+    return set(line.split()[1:])
+
+
+def test_help_and_plan_import_only_what_they_use():
+    helped = _modules_after("main(['--help'])")
+    for heavy in ("mascot.runtime", "mascot.sim", "mascot.planning", "mascot.viz", "rich"):
+        assert heavy not in helped, heavy
+    assert "matplotlib" not in helped and "zenoh" not in helped
+    planned = _modules_after(f"main(['plan', {str(CASE_STUDY)!r}])")
+    assert "mascot.planning" in planned  # the judge sees the command did run
+    for heavy in ("mascot.runtime", "mascot.sim", "mascot.viz", "mascot.verify"):
+        assert heavy not in planned, heavy
+    assert "matplotlib" not in planned and "zenoh" not in planned
+
+
+# ------------------------------------------------------------------------ completion
+
+
+@pytest.mark.parametrize("shell", ["bash", "zsh"])
+def test_completion_script_names_every_command(shell, capsys):
+    assert main(["completion", shell]) == 0
+    script = capsys.readouterr().out
+    assert "mascot" in script
+    for cmd in COMMANDS:
+        assert cmd.name in script
+    assert "--no-figures" in script and "--json" in script
+    checker = shutil.which(shell)
+    if checker:  # the script is valid syntax for its shell
+        res = subprocess.run([checker, "-n"], input=script, text=True, capture_output=True)
+        assert res.returncode == 0, res.stderr
+
+
+def test_completion_needs_a_known_shell(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["completion", "fish-and-chips"])
+    assert exc.value.code == 2
+    assert "invalid choice" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------- quiet and verbose
+
+
+@pytest.mark.parametrize(
+    ("verbose", "quiet", "base", "level"),
+    [
+        (0, 0, 0, logging.WARNING),
+        (1, 0, 0, logging.INFO),
+        (2, 0, 0, logging.DEBUG),
+        (5, 0, 0, logging.DEBUG),
+        (0, 1, 0, logging.ERROR),
+        (2, 1, 0, logging.ERROR),
+        (0, 0, 1, logging.INFO),
+    ],
+)
+def test_verbosity_sets_mascots_loggers_only(restore_logging, verbose, quiet, base, level):
+    assert configure_logging(verbose, quiet, base=base) == level
+    assert logging.getLogger("mascot.sim.world").getEffectiveLevel() == level
+    # other libraries (matplotlib's font manager, zenoh, PIL) stay at warnings or errors
+    other = logging.getLogger("matplotlib.font_manager").getEffectiveLevel()
+    assert other == (logging.ERROR if quiet else logging.WARNING)
+
+
+def test_vv_shows_mascot_debug_but_no_matplotlib_debug(restore_logging, caplog):
+    configure_logging(2, 0)
+    logging.getLogger("matplotlib.font_manager").debug("findfont: score 10.05")
+    logging.getLogger("mascot.viz").debug("drawing")
+    messages = [r.getMessage() for r in caplog.records]
+    assert "drawing" in messages
+    assert not any("findfont" in m for m in messages)
+
+
+def test_quiet_before_and_after_the_command(capsys, restore_logging):
+    assert main(["-q", "plan", str(CASE_STUDY)]) == 0
+    assert main(["plan", str(CASE_STUDY), "-q"]) == 0
+    assert capsys.readouterr().out == ""
+    assert main(["plan", str(CASE_STUDY)]) == 0
+    assert "tau_1" in capsys.readouterr().out
+
+
+def test_plan_explains_the_objective_and_p0(tiny, capsys, restore_logging):
+    assert main(["plan", str(CASE_STUDY)]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "objective restricted: the suffix loops through an accepting state" in out
+    assert "p0" not in out  # every agent of the case study starts in a region
+    assert main(["plan", str(tiny)]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "objective optimal:" in out
+    assert "p0 = the start position" in out
+
+
+# ------------------------------------------------------------------- run: --json etc.
+
+
+def _files_below(d: Path) -> set[str]:
+    return {str(p.relative_to(d)) for p in d.rglob("*") if p.is_file()}
+
+
+def test_run_json_lists_the_files_and_the_verdict(tiny, tmp_path, capsys, restore_logging):
+    out = tmp_path / "run"
+    code = main(["run", str(tiny), "--out", str(out), "--no-figures", "--json"])
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["scenario"] == "generated_n2_m4_s1"
+    assert {Path(f).name for f in obj["files"]} == set(runfiles.RUN_DIR_ENTRIES) & {
+        "trajectory.csv",
+        "events.jsonl",
+        "formation.csv",
+        "summary.json",
+    }
+    assert _files_below(out) == {Path(f).name for f in obj["files"]}
+    summary = json.loads((out / "summary.json").read_text())
+    assert obj["verdict"]["ok"] == summary["verdict"]["ok"]
+    assert obj["verdict"]["violations"] == summary["verdict"]["violations"]
+    assert len(obj["verdict"]["violation_lines"]) == obj["verdict"]["violations"]
+    assert code == (0 if obj["verdict"]["ok"] else 1)
+
+
+def test_run_prints_one_status_line_per_stage_when_piped(tiny, tmp_path):
+    res = subprocess.run(
+        [MASCOT, "run", str(tiny), "--out", str(tmp_path / "r"), "--no-figures"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode in (0, 1), res.stderr
+    lines = res.stderr.splitlines()
+    assert all(line.startswith("mascot: ") for line in lines), lines
+    stages = [line for line in lines if line.endswith(" ...")]
+    assert [s.split()[1] for s in stages] == ["simulating", "writing", "verifying"]
+    assert sum("done in" in line for line in lines) == 3
+    assert "\x1b[" not in res.stderr  # no terminal control sequences in a pipe
+    quiet = subprocess.run(
+        [MASCOT, "-q", "run", str(tiny), "--out", str(tmp_path / "q"), "--no-figures"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert quiet.stderr == "" and quiet.stdout == ""
+
+
+def _fake_verify(monkeypatch, ok: bool) -> None:
+    from mascot import verify
+    from mascot.verify.report import Report, Violation
+
+    violations = [] if ok else [Violation("1", 1.5, "sample in forbidden region", 0.1, "R0")]
+
+    def fake(run_dir):
+        return Report(ok=ok, agents=(), violations=violations, run_dir=str(run_dir))
+
+    monkeypatch.setattr(verify, "verify_run", fake)
+
+
+@pytest.mark.parametrize("ok", [True, False])
+def test_run_exits_1_when_its_verdict_has_violations(
+    ok, tiny, tmp_path, monkeypatch, capsys, restore_logging
+):
+    _fake_verify(monkeypatch, ok)
+    code = main(["run", str(tiny), "--out", str(tmp_path / "r"), "--no-figures"])
+    out = capsys.readouterr().out
+    assert code == (0 if ok else 1)
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["verdict"] == {"ok": ok, "violations": 0 if ok else 1}
+    assert ("1 violation(s)" in out) != ok
+
+
+def test_verdict_says_pending_where_verify_says_pending():
+    from rich.console import Console
+
+    from mascot.cli.console import print_verdict
+    from mascot.verify.report import AgentResult, CheckResult, Report
+
+    checks = (
+        CheckResult("local task", "pending", "GF R3 pending"),
+        CheckResult("messages", "pass", "ok"),
+    )
+    report = Report(ok=True, agents=(AgentResult("2", checks),), violations=[])
+    con = Console(record=True, width=100)
+    print_verdict(report, con)
+    text = con.export_text()
+    assert "pending" in text and "agent 2 local task" in text
+    assert "holds" not in text
+
+
+# --------------------------------------------------------------------- --out checks
+
+
+def _one_error_line(capsys, *needles: str) -> str:
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("mascot: error: ")
+    assert "simulating" not in err  # refused before any work
+    for n in needles:
+        assert n in err, err
+    return err
+
+
+def test_out_that_is_a_file_is_refused_before_simulating(tiny, tmp_path, capsys):
+    f = tmp_path / "afile"
+    f.write_text("keep me")
+    assert main(["run", str(tiny), "--out", str(f)]) == 2
+    _one_error_line(capsys, str(f), "exists and is not a directory")
+    assert f.read_text() == "keep me"
+
+
+def test_out_under_a_file_is_refused(tiny, tmp_path, capsys):
+    f = tmp_path / "afile"
+    f.write_text("")
+    assert main(["run", str(tiny), "--out", str(f / "sub")]) == 2
+    _one_error_line(capsys, "cannot write here")
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs /proc")
+def test_out_under_proc_is_refused(tiny, capsys):
+    assert main(["run", str(tiny), "--out", "/proc/mascot-run"]) == 2
+    _one_error_line(capsys, "/proc/mascot-run", "cannot write here")
+
+
+def test_foreign_directory_needs_force(tiny, tmp_path, capsys, restore_logging):
+    d = tmp_path / "mine"
+    d.mkdir()
+    (d / "thesis.tex").write_text("precious")
+    assert main(["run", str(tiny), "--out", str(d), "--no-figures"]) == 2
+    _one_error_line(capsys, "not a mascot run directory", "--force")
+    assert (d / "thesis.tex").read_text() == "precious"
+    code = main(["-q", "run", str(tiny), "--out", str(d), "--no-figures", "--force"])
+    assert code in (0, 1)
+    assert not (d / "thesis.tex").exists()
+    assert (d / "summary.json").is_file()
+
+
+def test_previous_run_is_replaced_whole(tiny, tmp_path, capsys, restore_logging):
+    d = tmp_path / "r"
+    (d / "figures").mkdir(parents=True)
+    (d / "figures" / "animation.mp4").write_bytes(b"old video")
+    (d / "summary.json").write_text("{}")
+    assert runfiles.is_run_dir(d)
+    assert main(["-q", "run", str(tiny), "--out", str(d), "--no-figures"]) in (0, 1)
+    assert not (d / "figures").exists()  # nothing of the old run stays beside the new
+    assert _files_below(d) == {"trajectory.csv", "events.jsonl", "formation.csv", "summary.json"}
+    leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
+    assert leftovers == []
+
+
+def test_staged_run_dir_leaves_the_destination_alone_on_failure(tmp_path):
+    d = tmp_path / "r"
+    d.mkdir()
+    (d / "summary.json").write_text("old")
+    with pytest.raises(RuntimeError), runfiles.staged_run_dir(d) as stage:
+        (stage / "summary.json").write_text("new, half written")
+        raise RuntimeError("killed")
+    assert (d / "summary.json").read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+    with runfiles.staged_run_dir(d) as stage:
+        assert stage.parent == d.parent and stage != d
+        (stage / "summary.json").write_text("new")
+    assert (d / "summary.json").read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+@pytest.mark.parametrize(
+    ("names", "ok"),
+    [
+        ([], True),
+        (["summary.json", "trajectory.csv.tmp", "figures", "logs", "journal"], True),
+        (["summary.json", "notes.txt"], False),
+    ],
+)
+def test_is_run_dir(tmp_path, names, ok):
+    for n in names:
+        (tmp_path / n).write_text("")
+    assert runfiles.is_run_dir(tmp_path) is ok
+
+
+def test_check_destination_messages(tmp_path):
+    f = tmp_path / "f"
+    f.write_text("")
+    with pytest.raises(RunDirError, match="exists and is not a directory"):
+        runfiles.check_destination(f)
+    assert runfiles.check_destination(tmp_path / "new" / "run") == tmp_path / "new" / "run"
+
+
+# ------------------------------------------------------------------------ benchmarks
+
+
+def test_bench_tables_keep_instance_names_whole_at_80_columns():
+    from rich.console import Console
+
+    from mascot import data
+    from mascot.cli.benchmark import bench_table
+
+    names = [i["name"] for i in json.loads(data.BENCH_INSTANCES.read_text())["instances"]]
+    rows = [
+        {"name": n, "M": 100, "buchi_states": 12, "product_states": 12345, "median_ms": 123.4}
+        | {"baseline_ms": 4567.8, "speedup": 37.01, "cost": 123.456, "optimum": 123.456}
+        for n in names
+    ]
+    con = Console(width=80, record=True)
+    cols = [("name", "instance"), ("M", "M"), ("buchi_states", "|Q|")]
+    cols += [("product_states", "product states"), ("median_ms", "ms")]
+    cols += [("baseline_ms", "P_MAS_TG ms"), ("speedup", "speed-up"), ("cost", "cost")]
+    cols += [("optimum", "optimum")]
+    bench_table("planning", rows, cols, con)
+    text = con.export_text()
+    assert max(len(line) for line in text.splitlines()) <= 80
+    body = [line.split()[0] for line in text.splitlines() if line.strip()]
+    for n in names:
+        assert n in body, n  # whole, on one line: rows can be told apart
+
+
+def test_bench_sim_reports_each_scenario_before_it_starts(tiny):
+    from mascot import bench
+    from mascot.scenario import load_scenario
+
+    seen = []
+    rows = bench.bench_sim([load_scenario(tiny)], runs=1, on_scenario=lambda k, s: seen.append(k))
+    assert seen == [0] and len(rows) == 1
+
+
+# --------------------------------------------------------------------- packaged data
+
+
+def test_packaged_data_is_inside_the_package():
+    import mascot
+    from mascot import data
+
+    pkg = Path(mascot.__file__).parent
+    for p in (data.CASE_STUDY, data.PAPER_TIMELINE_FILE, data.BENCH_INSTANCES, data.BENCH_BASELINE):
+        assert p.is_file() and pkg in p.parents
+    case = tomllib.loads(data.CASE_STUDY.read_text())
+    names = {r["name"] for r in case["requests"]}
+    timeline = data.paper_timeline()
+    assert set(timeline) == names
+    assert all(0 < c < f <= 20 for c, f in timeline.values())
+    assert (ROOT / "scenarios" / "paper_case_study.toml").resolve() == data.CASE_STUDY.resolve()
+    assert len(json.loads(data.BENCH_INSTANCES.read_text())["instances"]) == 30
