@@ -408,7 +408,7 @@ def test_bench_tables_keep_instance_names_whole_at_80_columns():
     con = Console(width=80, record=True)
     cols = [("name", "instance"), ("M", "M"), ("buchi_states", "|Q|")]
     cols += [("product_states", "product states"), ("median_ms", "ms")]
-    cols += [("baseline_ms", "P_MAS_TG ms"), ("speedup", "speed-up"), ("cost", "cost")]
+    cols += [("baseline_ms", "P_MAS_TG ms"), ("speedup", "speed up"), ("cost", "cost")]
     cols += [("optimum", "optimum")]
     bench_table("planning", rows, cols, con)
     text = con.export_text()

@@ -35,6 +35,10 @@ def _fmt(v: Any) -> str:
     return "" if v is None else str(v)
 
 
+_LONG = 16
+"""Cells longer than this are free text that may wrap."""
+
+
 def bench_table(
     title: str, rows: list[dict[str, Any]], columns: list[tuple[str, str]], out: Any
 ) -> None:
@@ -57,12 +61,19 @@ def bench_table(
     from rich import box
     from rich.table import Table
 
-    table = Table(title=title, box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1))
-    first, *rest = columns
-    width = max([len(first[1]), *(len(_fmt(r.get(first[0]))) for r in rows)])
-    table.add_column(first[1], no_wrap=True, min_width=width)
-    for _, head in rest:
-        table.add_column(head, justify="right", overflow="fold")
+    table = Table(
+        title=title, box=box.SIMPLE_HEAD, show_edge=False, padding=(0, 1), collapse_padding=True
+    )
+    for k, (key, head) in enumerate(columns):
+        cells = [_fmt(r.get(key)) for r in rows]
+        # never narrower than its longest cell or header word: headers wrap between words
+        width = max([len(c) for c in cells] + [len(w) for w in head.split()])
+        if k == 0:
+            table.add_column(head, no_wrap=True, min_width=width)
+        elif width > _LONG:  # free text (a plan): wraps
+            table.add_column(head, justify="left", overflow="fold")
+        else:
+            table.add_column(head.replace(" ", "\n"), justify="right", min_width=width)
     for r in rows:
         table.add_row(*(_fmt(r.get(k)) for k, _ in columns))
     out.print(table)
@@ -116,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
                 ("product_states", "product states"),
                 ("median_ms", "ms"),
                 ("baseline_ms", "P_MAS_TG ms"),
-                ("speedup", "speed-up"),
+                ("speedup", "speed up"),
                 ("cost", "cost"),
                 ("optimum", "optimum"),
             ],
