@@ -34,8 +34,10 @@ __all__ = [
 
 SPOT_INSTALL_HINT = (
     "mascot needs Spot's Python bindings ('import spot' failed). On x86-64 Linux "
-    "'pip install spottl' provides them (mascot's install does this); elsewhere install Spot "
-    "from conda-forge: 'conda install -c conda-forge spot', in the environment mascot runs in."
+    "'pip install spottl' provides them (mascot's install does this). On macOS and aarch64 "
+    "Linux (Jetson, Raspberry Pi) install Spot from conda-forge into a conda environment, "
+    "'conda create -n mascot -c conda-forge python=3.12 spot', then mascot into it with pip; "
+    "where conda-forge has no build, build Spot from source (README, Requirements)."
 )
 
 Verdict = Literal["satisfied", "violated", "pending"]
