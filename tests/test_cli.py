@@ -444,3 +444,44 @@ def test_packaged_data_is_inside_the_package():
     assert all(0 < c < f <= 20 for c, f in timeline.values())
     assert (ROOT / "scenarios" / "paper_case_study.toml").resolve() == data.CASE_STUDY.resolve()
     assert len(json.loads(data.BENCH_INSTANCES.read_text())["instances"]) == 30
+
+
+# ---------------------------------------------------------------------------- demo
+
+
+@pytest.mark.slow
+def test_demo_json_and_text(tmp_path, capsys, restore_logging):
+    from mascot.verify import verify_run
+
+    out = tmp_path / "demo"
+    code = main(["demo", "--out", str(out), "--no-figures", "--json"])
+    obj = json.loads(capsys.readouterr().out)
+    assert code == 0 and obj["verdict"]["ok"]
+    assert len(obj["plans"]) == 4 and set(obj["paper_timeline"]) == {
+        "F43",
+        "S12",
+        "S31",
+        "S13",
+        "F24",
+        "F31",
+    }
+    assert {Path(f).name for f in obj["files"]} == {
+        "trajectory.csv",
+        "events.jsonl",
+        "formation.csv",
+        "summary.json",
+    }
+    # the demo's pending list is verify's (an independent reading of the same files)
+    report = verify_run(out)
+    pending = [
+        f"agent {a.agent} {c.name}"
+        for a in report.agents
+        for c in a.checks
+        if c.status == "pending"
+    ]
+    assert obj["verdict"]["pending"] == pending
+    assert main(["demo", "--out", str(out), "--no-figures"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "docs/case-study.md" in text
+    assert ("pending" in text) == bool(pending)
+    assert ("every local task, service, formation and protocol rule holds" in text) != bool(pending)

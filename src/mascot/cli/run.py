@@ -223,7 +223,6 @@ def run_demo(args: argparse.Namespace) -> int:
     paper_timeline = data.paper_timeline()
     table = Table(
         title="timeline: the paper (Section V-B) and this run",
-        caption="why they differ: docs/case-study.md",
     )
     for col in ("task", "paper confirmed", "paper finished", "confirmed", "finished"):
         table.add_column(col)
@@ -245,8 +244,9 @@ def run_demo(args: argparse.Namespace) -> int:
         f"files and figures in {args.out}"
     )
     con.print(
-        "the timeline differs from the paper's: the paper does not give every number the "
-        "run depends on; docs/case-study.md says which were reconstructed and why"
+        "why this timeline differs from the paper's (its times cannot hold with the 1 m "
+        "communication radius; requests are sent when robots first meet; S13 and F31 are "
+        "confirmed at one meeting): docs/case-study.md, Timeline"
     )
     print_verdict(summary["report"], con)
     return _exit_status(summary)
