@@ -485,3 +485,33 @@ def test_demo_json_and_text(tmp_path, capsys, restore_logging):
     assert "docs/case-study.md" in text
     assert ("pending" in text) == bool(pending)
     assert ("every local task, service, formation and protocol rule holds" in text) != bool(pending)
+
+
+# --------------------------------------------------------------------------- launch
+
+
+@pytest.mark.slow
+def test_launch_json_and_out_checks(tiny, tmp_path):
+    f = tmp_path / "afile"
+    f.write_text("")
+    res = subprocess.run(
+        [MASCOT, "launch", str(tiny), "--out", str(f)], capture_output=True, text=True, timeout=120
+    )
+    assert res.returncode == 2 and len(res.stderr.splitlines()) == 1
+    assert "exists and is not a directory" in res.stderr
+    out = tmp_path / "dist"
+    res = subprocess.run(
+        [MASCOT, "launch", str(tiny), "--out", str(out), "--no-figures", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    obj = json.loads(res.stdout)
+    assert obj["status"] == 0 and obj["runtime"]["completed"] is True
+    names = {Path(p).name for p in obj["files"]}
+    assert {"trajectory.csv", "events.jsonl", "formation.csv", "summary.json"} <= names
+    assert set(obj["verdict"]) >= {"ok", "violations", "pending"}
+    assert (out / "logs" / "world.log").is_file()
+    # the world logs its start-up at INFO by default (launch passes no -v)
+    assert "INFO mascot.runtime.cli: world of" in (out / "logs" / "world.log").read_text()
