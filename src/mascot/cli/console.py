@@ -136,13 +136,22 @@ class Status:
             print(f"mascot: {text}", file=sys.stderr, flush=True)
 
     @contextmanager
-    def stage(self, text: str) -> Iterator[None]:
-        """A stage: a spinner on a terminal, a start and an end line elsewhere."""
+    def stage(self, text: str, *, spinner: bool = True) -> Iterator[None]:
+        """A stage: a spinner on a terminal, a start and an end line elsewhere.
+
+        Parameters
+        ----------
+        text
+            What the stage does.
+        spinner
+            Show a spinner on a terminal; ``False`` when the stage draws its own progress
+            bar (rich allows one live display at a time): then the plain lines are printed.
+        """
         if self.quiet:
             yield
             return
         t0 = time.perf_counter()
-        if self.tty:
+        if self.tty and spinner:
             from rich.console import Console
 
             with Console(stderr=True).status(text):

@@ -83,7 +83,7 @@ def run_scenario(
         if figures:
             from ..viz import render_all
 
-            with status.stage("drawing figures"):
+            with status.stage("drawing figures", spinner=False):  # the GIF has its own bar
                 render_all(runfiles.load_run(stage), stage, progress=status.tty)
         with status.stage("verifying"):
             report = verify_run(stage)
