@@ -382,6 +382,14 @@ def test_is_run_dir(tmp_path, names, ok):
     assert runfiles.is_run_dir(tmp_path) is ok
 
 
+def test_out_that_is_the_current_directory_is_refused(tiny, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(tiny), "--out", "."]) == 2
+    _one_error_line(capsys, "is the current directory")
+    assert main(["demo", "--out", str(tmp_path.parent)]) == 2
+    _one_error_line(capsys, "contains it")
+
+
 def test_check_destination_messages(tmp_path):
     f = tmp_path / "f"
     f.write_text("")

@@ -552,9 +552,13 @@ def check_destination(out: PathLike, *, force: bool = False) -> Path:
     ------
     RunDirError
         One line naming ``out`` and the reason: an existing file, a foreign non-empty
-        directory without ``force``, or a place where nothing can be written.
+        directory without ``force``, the current directory (or one that contains it), or a
+        place where nothing can be written.
     """
     dest = Path(os.path.abspath(out))
+    here = Path.cwd()
+    if dest == here or dest in here.parents:
+        _fail(dest, "is the current directory or contains it; give a directory below it")
     try:
         if dest.exists() and not dest.is_dir():
             _fail(dest, "exists and is not a directory")

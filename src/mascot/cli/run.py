@@ -160,9 +160,11 @@ def _exit_status(summary: dict[str, Any]) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """``mascot run SCENARIO --out DIR``: exit 1 when the verdict lists violations."""
+    from ..runfiles import check_destination
     from ..scenario import load_scenario
     from .console import console, print_requests, print_verdict
 
+    check_destination(args.out, force=args.force)
     sc = load_scenario(args.scenario)
     summary = run_scenario(
         sc,
@@ -195,10 +197,12 @@ def configure_demo(p: argparse.ArgumentParser) -> None:
 def run_demo(args: argparse.Namespace) -> int:
     """``mascot demo``: the case study's plans, run, timeline against the paper, verdict."""
     from .. import data
+    from ..runfiles import check_destination
     from ..scenario import load_scenario
     from .console import console, print_verdict, seconds
     from .plan import initial_plans, print_plans
 
+    check_destination(args.out, force=args.force)
     sc = load_scenario(data.CASE_STUDY)
     con = console(bool(args.quiet) or args.json)
     plans = initial_plans(sc)
