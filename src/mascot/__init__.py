@@ -29,7 +29,7 @@ import importlib.machinery
 import os
 import sys
 
-__version__ = "0.1.0"
+__version__ = __import__("importlib.metadata").metadata.version(__name__)  # pyproject's
 
 
 def _spot_missing() -> bool:

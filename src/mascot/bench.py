@@ -73,7 +73,7 @@ def load_instances(path: str | Path) -> list[dict[str, Any]]:
     return json.loads(Path(path).read_text())["instances"]
 
 
-def _workspace(inst: dict[str, Any]):  # type: ignore[no-untyped-def]
+def _workspace(inst: dict[str, Any]) -> Any:
     from .workspace import Region, Workspace
 
     return Workspace(
@@ -94,7 +94,7 @@ def bench_plan(
     for inst in instances:
         ws = _workspace(inst)
 
-        def run(inst=inst, ws=ws) -> tuple[Any, Any, Any]:  # type: ignore[no-untyped-def]
+        def run(inst: dict[str, Any] = inst, ws: Any = ws) -> tuple[Any, Any, Any]:
             aut = translate(inst["formula"])
             prod = Product(aut, TransitionSystem(ws))
             start = StartState.initial(ws, inst["start"], aut.initial)
@@ -142,7 +142,13 @@ def bench_replan(
 
             fresh = iter(range(1, 1_000_000))
 
-            def add(p=p, formula=formula, n=n, fresh=fresh, start=start) -> Planner:  # type: ignore[no-untyped-def]
+            def add(
+                p: Planner = p,
+                formula: str = formula,
+                n: int = n,
+                fresh: Any = fresh,
+                start: tuple[float, float] = start,
+            ) -> Planner:
                 # A new spelling of the same formula each run: its translation is timed too.
                 k = next(fresh)
                 f = "(" * k + formula + ")" * k
@@ -166,13 +172,35 @@ def bench_replan(
     return rows
 
 
-def bench_sim(scenarios: Sequence[Any], *, runs: int = 3) -> list[dict[str, Any]]:
-    """Wall time and real-time factor of whole runs (no files, no figures)."""
+def bench_sim(
+    scenarios: Sequence[Any],
+    *,
+    runs: int = 3,
+    on_scenario: Callable[[int, Any], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Wall time and real-time factor of whole runs (no files, no figures).
+
+    Parameters
+    ----------
+    scenarios
+        The scenarios to simulate.
+    runs
+        Timed runs per scenario (the median is reported), after one warm-up.
+    on_scenario
+        Called as ``on_scenario(k, scenario)`` before the ``k``-th scenario starts (the
+        command line prints a status line).
+    """
     from .sim.world import simulate
 
     rows = []
-    for sc in scenarios:
-        ms, _ = _median_ms(lambda sc=sc: simulate(sc), runs)
+    for k, sc in enumerate(scenarios):
+        if on_scenario is not None:
+            on_scenario(k, sc)
+
+        def once(sc: Any = sc) -> Any:
+            return simulate(sc)
+
+        ms, _ = _median_ms(once, runs)
         rows.append(
             {
                 "scenario": sc.name,
@@ -194,7 +222,7 @@ def replan_cases(
     instances_path: str | Path,
 ) -> list[tuple[str, Any, tuple[float, float], str, list[str]]]:
     """The case study's four agents and the M = 30 benchmark layouts, with services."""
-    from .cli import CASE_STUDY
+    from .data import CASE_STUDY
     from .scenario import load_scenario
 
     cases = []
@@ -222,7 +250,7 @@ def sim_scenarios(
     """The case study and generated scenarios with N agents, M regions, 60 s."""
     import tomllib
 
-    from .cli import CASE_STUDY
+    from .data import CASE_STUDY
     from .generate import generate, to_toml
     from .scenario import load_scenario, parse_scenario
 
