@@ -22,7 +22,7 @@ case study is measured too. Reported, per layout:
 Times are medians over repeated batches, in microseconds (seconds for ``choose_k``).
 Run: ``.venv/bin/python benchmarks/control_bench.py [--no-choose-k]``.
 
-``--follower`` measures only the follower's period before and after issue 12's law, on the
+``--follower`` measures only the follower's period before and after the sampled-data law, on the
 case study, interleaving the two in alternate batches and reporting the *minimum* batch
 (the uncontended cost, robust when other processes share the machine) and the median:
 ``integrate_follower`` (the world integrates (13) over the period, today) against

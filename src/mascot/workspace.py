@@ -101,7 +101,7 @@ class Workspace:
         diff = self.centers[:, None, :] - self.centers[None, :, :]
         return np.sqrt(np.sum(diff * diff, axis=2))
 
-    def distances_from(self, p: Sequence[float]) -> np.ndarray:
+    def distances_from(self, p: Sequence[float] | np.ndarray) -> np.ndarray:
         """Distances from the point ``p`` to every region centre."""
         return np.sqrt(np.sum((self.centers - np.asarray(p, dtype=float)) ** 2, axis=1))
 

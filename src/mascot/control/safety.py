@@ -1,4 +1,4 @@
-"""Beyond the paper: a formation follower keeps its own safety (issue 4, item 5).
+"""Beyond the paper: a formation follower keeps its own safety.
 
 The formation law (13) moves the follower with no regard for the regions its own local task
 forbids (``G !R``): in the case study R3 (``G !R0``) follows R4 at offset 0.3 m and can clip

@@ -422,7 +422,7 @@ class Planner:
         return self.plan
 
     # ---------------------------------------------------------------- internals
-    def _with_task(self, key, name, kind, peer, formula, t, position, here):  # type: ignore[no-untyped-def]
+    def _with_task(self, key, name, kind, peer, formula, t, position, here):
         """Progress and plan with one more layer; the plan is ``None`` if met at once."""
         aut, uni = task_automaton(formula)
         label = self._here(position, here)

@@ -21,6 +21,7 @@ automaton state (a repeat can be short-cut by the triangle inequality), so at mo
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -137,7 +138,7 @@ class Product:
         """Cheapest runs to a target: ``target[..., q, pi]`` is the cost of stopping there."""
         return self._fixpoint(target, lambda d: self.read_back(self.move(d)))
 
-    def _fixpoint(self, dist: np.ndarray, relax) -> Search:  # type: ignore[no-untyped-def]
+    def _fixpoint(self, dist: np.ndarray, relax: Callable[[np.ndarray], np.ndarray]) -> Search:
         dist = np.array(dist, dtype=float, copy=True)
         rounds = np.zeros(dist.shape, dtype=np.int32)
         frontier = dist

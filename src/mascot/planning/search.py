@@ -153,8 +153,8 @@ def cycle_costs(
         n_src = f_idx.size
         onehot = np.full((n_src, k * m), np.inf)
         onehot[np.arange(n_src), f_idx] = 0.0
-        onehot = onehot.reshape(n_src, k, m)
-        fwd = sub.forward(sub.move(sub.read(onehot)))  # D+(f, .)
+        # one source per row: a (n_src, k, m) block of the product's states
+        fwd = sub.forward(sub.move(sub.read(onehot.reshape(n_src, k, m))))  # D+(f, .)
         bwd = None
         if objective == "restricted":
             total = np.full((n_src, k * m), np.inf)
@@ -282,7 +282,7 @@ def _destutter(nodes: list[tuple[int, int]], *, cyclic: bool) -> list[tuple[int,
 def _loop(cycles: CycleCosts, q_s: int, pi_s: int) -> list[tuple[int, int]]:
     """The accepting cycle ``s -> f -> s`` as product states, starting at ``s``."""
     g = cycles.groups[int(cycles.group[q_s, pi_s])]
-    if g.fwd is None:
+    if g.fwd is None or g.product is None:
         return [(q_s, pi_s)]  # the zero-cost self-loop
     b = int(cycles.source[q_s, pi_s])
     m = cycles.product.num_regions

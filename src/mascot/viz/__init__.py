@@ -11,7 +11,7 @@ from .animation import animate, ffmpeg_exe, frame_times
 from .common import agent_colors
 from .engagement import engagement_chart, engagement_label, request_label
 from .formation import formation_error
-from .intervals import Engagement, active_formations, engagements
+from .intervals import Engagement, engagements
 from .render import FIGURES_DIR, render_all
 from .snapshots import (
     SNAPSHOT_TIMES,
@@ -38,6 +38,5 @@ __all__ = [
     "agent_colors",
     "Engagement",
     "engagements",
-    "active_formations",
     "Scene",
 ]

@@ -13,7 +13,7 @@ from typing import Any
 from ..runfiles import RunRecord
 from ..tolerances import TIME_EPS
 
-__all__ = ["Engagement", "engagements", "active_formations"]
+__all__ = ["Engagement", "engagements"]
 
 
 @dataclass(frozen=True)
@@ -125,23 +125,3 @@ def _from_events(run: RunRecord) -> list[Engagement]:
     for key in list(open_):
         close(key, max(run.t_end, open_[key][0]), False)
     return out
-
-
-def active_formations(run: RunRecord, t: float, *, items: Any = None) -> list[Engagement]:
-    """The formation rounds active at time ``t`` (confirmed at or before, not yet finished).
-
-    Parameters
-    ----------
-    run
-        The run.
-    t
-        Time (s).
-    items
-        Precomputed :func:`engagements` of ``run`` (to avoid recomputing per frame).
-    """
-    eng = engagements(run) if items is None else items
-    return [
-        e
-        for e in eng
-        if e.kind == "formation" and e.start <= t + TIME_EPS and t <= e.end + TIME_EPS
-    ]
