@@ -8,10 +8,8 @@ left) and to decide which formation lines a snapshot draws (Figure 3).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 from ..runfiles import RunRecord
-from ..tolerances import TIME_EPS
 
 __all__ = ["Engagement", "engagements"]
 
