@@ -225,7 +225,7 @@ def test_build_scenario_takes_plain_mappings_too():
             },
             "<code>: agents[1].neighbors (agent 2): '1' is a neighbour of '2' but '2' is not",
         ),
-        ({"comm_radius": -1.0}, "<code>: comm_radius: Input should be greater than 0"),
+        ({"comm_radius": -1.0}, "<code>: comm_radius: must be > 0, got -1.0"),
         (
             {"agents": [mascot.AgentSpec(id="1", start=(0, 0), neighbors=(), task="GF Q")]},
             "<code>: agents[0].task (agent 1): proposition 'Q' names no region",
