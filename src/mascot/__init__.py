@@ -29,7 +29,6 @@ import importlib.machinery
 import os
 import sys
 
-__version__ = __import__("importlib.metadata").metadata.version(__name__)  # pyproject's
 
 
 def _spot_missing() -> bool:
@@ -188,6 +187,13 @@ __all__ = [
 
 def __getattr__(name: str) -> object:
     """Import a public name of the flat API on first access (PEP 562)."""
+    if name == "__version__":
+        # pyproject's version, read on first use: importlib.metadata costs ~0.1 s of
+        # start-up that only `mascot --version` needs
+        from importlib.metadata import version
+
+        globals()["__version__"] = value = version(__name__)
+        return value
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'mascot' has no attribute {name!r}")

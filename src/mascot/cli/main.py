@@ -14,7 +14,6 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from .. import __version__
 from .registry import COMMANDS, Command, find
 
 __all__ = ["build_parser", "main", "configure_logging"]
@@ -68,6 +67,25 @@ def _common_options(*, top: bool) -> argparse.ArgumentParser:
     return p
 
 
+class _Version(argparse.Action):
+    """``--version``: the package version, read only when asked for (importlib.metadata
+    is a tenth of a second of start-up)."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kw: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, help=str(kw.get("help", "")))
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option_string: str | None = None,
+    ) -> None:
+        from .. import __version__
+
+        parser.exit(message=f"mascot {__version__}\n")
+
+
 def build_parser(*, full: bool = False) -> argparse.ArgumentParser:
     """The ``mascot`` argument parser with every registered sub-command.
 
@@ -88,7 +106,7 @@ def build_parser(*, full: bool = False) -> argparse.ArgumentParser:
         parents=[_common_options(top=True)],
         epilog="exit status: 0 ok, 1 violations found, 2 bad input, 130 interrupted",
     )
-    parser.add_argument("--version", action="version", version=f"mascot {__version__}")
+    parser.add_argument("--version", action=_Version, help="show the version and exit")
     parser.register("action", "lazy_parsers", _LazySubParsers)
     sub = parser.add_subparsers(
         dest="command", required=True, metavar="COMMAND", action="lazy_parsers"
