@@ -30,7 +30,6 @@ import os
 import sys
 
 
-
 def _spot_missing() -> bool:
     """Whether ``import spot`` would fail to find Spot, without importing it (~0.3 s)."""
     if "spot" in sys.modules:  # None there means "not importable" (as importlib.util says)
