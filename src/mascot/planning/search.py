@@ -151,10 +151,11 @@ def cycle_costs(
         k = len(comp)
         f_idx = (np.array(acc, dtype=np.intp)[:, None] * m + np.arange(m)[None, :]).ravel()
         n_src = f_idx.size
-        onehot = np.full((n_src, k * m), np.inf)
-        onehot[np.arange(n_src), f_idx] = 0.0
-        # one source per row: a (n_src, k, m) block of the product's states
-        fwd = sub.forward(sub.move(sub.read(onehot.reshape(n_src, k, m))))  # D+(f, .)
+        flat = np.full((n_src, k * m), np.inf)
+        flat[np.arange(n_src), f_idx] = 0.0
+        # one source per row, as a (n_src, k, m) block of the product's states
+        onehot = flat.reshape(n_src, k, m)
+        fwd = sub.forward(sub.move(sub.read(onehot)))  # D+(f, .)
         bwd = None
         if objective == "restricted":
             total = np.full((n_src, k * m), np.inf)
