@@ -17,13 +17,14 @@ by :func:`~mascot.control.hybrid.transition`) with the flow of each mode
 
 Public API
 ----------
-Observation, Velocity, Follow, StepResult, PlanStatus, Stepper, Event, AgentConfig, Agent,
-agent_config, agent_from_scenario, agents_from_scenario
+Observation, Velocity, FormationStatus, StepResult, PlanStatus, Stepper, Event, AgentConfig,
+Agent, agent_config, agent_from_scenario, agents_from_scenario
 """
 
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -40,7 +41,16 @@ from .control.hybrid import (
     initial_state,
     transition,
 )
+from .control.leader import leader_field
 from .control.navigation import NavigationField, avoid_set, choose_k, nav_velocity
+from .control.robots import inflate_regions
+from .control.safety import SafetyFilter
+from .control.sampled import (
+    FollowerMemory,
+    SampledBounds,
+    follower_command,
+    limit_velocity_change,
+)
 from .errors import InfeasibleTaskError
 from .events import Event
 from .messages import Message
@@ -58,13 +68,13 @@ from .period import (
 )
 from .planning.adaptation import Planner
 from .protocol import Protocol, Timing, reply_order
-from .scenario import ControllerSpec, PlannerSpec, RequestSpec, Scenario
+from .scenario import ControllerSpec, PlannerSpec, RequestSpec, RobotSpec, Scenario
 from .workspace import Workspace
 
 __all__ = [
     "Observation",
     "Velocity",
-    "Follow",
+    "FormationStatus",
     "StepResult",
     "PlanStatus",
     "Stepper",
@@ -90,26 +100,39 @@ class Observation:
 
     t: float
     position: tuple[float, float]
+    """The agent's control point (its body for a single integrator)."""
     neighbors: Mapping[str, tuple[float, float]]
-    """Positions of the agent's neighbours that are within the communication radius."""
+    """Control points of the agent's neighbours whose bodies are within the communication
+    radius (Section III-A); a neighbour beyond ``r`` is not in it."""
     inbox: tuple[Message, ...] = ()
+    body: tuple[float, float] | None = None
+    """The body position ``(x, y)`` when it differs from ``position`` (a unicycle); regions
+    refer to it."""
 
 
 @dataclass(frozen=True)
 class Velocity:
-    """Navigation mode: hold ``u`` over the period (Eq. (1), (11))."""
+    """The velocity command held over the period, in every mode: the navigation law (11)
+    in ``nav``, the sampled follower law (13) of :mod:`mascot.control.sampled` in
+    ``form``. It is the velocity of the robot's control point."""
 
     u: tuple[float, float]
 
 
 @dataclass(frozen=True)
-class Follow:
-    """Formation mode: the world integrates the follower law (13) over the period with the
-    leader's motion (see :func:`mascot.control.integrate.integrate_follower`)."""
+class FormationStatus:
+    """Formation mode, for the record only: the formation the follower holds (the world
+    logs its ``mu`` and ``rho`` to formation.csv from the true positions).
 
-    leader: str
-    law: Any
-    forbidden: tuple[int, ...]
+    Attributes
+    ----------
+    law
+        The confirmed formation (the request's own funnel, from the confirmation).
+    request
+        The request's name.
+    """
+
+    law: FormationLaw
     request: str = ""
 
 
@@ -134,21 +157,24 @@ class StepResult:
     Attributes
     ----------
     control
-        The hybrid controller's output.
+        The hybrid controller's output: the velocity to hold over the period.
     outbox, events
         Messages sent and events recorded.
     mode, goal
         The Figure 2 mode (``nav`` / ``form``) and, in ``nav``, the goal region.
     plan
         The plan after the period (``None`` when not reported).
+    formation
+        In ``form``: the formation followed (for the record), else ``None``.
     """
 
-    control: Velocity | Follow
+    control: Velocity
     outbox: tuple[Message, ...]
     events: tuple[Event, ...]
     mode: str
     goal: str | None
     plan: PlanStatus | None = None
+    formation: FormationStatus | None = None
 
 
 class Stepper(TypingProtocol):
@@ -184,6 +210,10 @@ class AgentConfig:
     k: float
     formation_timeout: float = 1.0
     """Seconds without a partner's state before a formation is abandoned."""
+    robot: RobotSpec = RobotSpec()
+    """The agent's robot model (the controllers steer its control point)."""
+    comm_radius: float = math.inf
+    """``r`` (the follower's sampled law uses it only through the observation)."""
     retry_after_denial: float = 0.5
     """Seconds before a denied request is sent again while the two stay in range (at a
     later meeting it is sent again at once); never less than the dwell time."""
@@ -230,6 +260,8 @@ def agent_config(
         controller=ctl,
         planner=scenario.planner,
         k=k,
+        robot=spec.robot,
+        comm_radius=scenario.comm_radius,
     )
 
 
@@ -310,6 +342,12 @@ class Agent:
         self._status_of: object = None
         self._last_seen: dict[str, float] = {}
         self._started = False
+        self.nav_workspace = inflate_regions(ws, config.robot.body_margin())
+        """The regions the control point keeps to: grown by the body margin (unicycle)."""
+        self._follow: _Following | None = None
+        self._u_prev: tuple[float, float] | None = None
+        self._lead_fields: dict[tuple[str, int], NavigationField | None] = {}
+        self._safety: dict[tuple[int, ...], SafetyFilter] = {}
 
     @property
     def mode(self) -> str:
@@ -325,13 +363,18 @@ class Agent:
         obs
             What the agent observes in this period.
         """
-        pos = (float(obs.position[0]), float(obs.position[1]))
+        point = (float(obs.position[0]), float(obs.position[1]))
+        body = obs.body if obs.body is not None else obs.position
+        pos = (float(body[0]), float(body[1]))
         ctx = Period(
             self.id,
             obs.t,
             pos,
             obs.neighbors,
             feasible=lambda task: self.planner.can_accept(task, pos, self.monitor.current),
+            forbidden=lambda: tuple(
+                self.cfg.workspace.regions[i].name for i in self.planner.forbidden_regions()
+            ),
         )
         if not self._started:
             self._started = True
@@ -363,9 +406,16 @@ class Agent:
             self._do(ctx, [ctx.event("plan_changed", plan=self.planner.cursor.remaining())])
 
         # (d) hybrid controller
-        control, goal = self._control(pos)
+        control, goal, status = self._control(ctx, point)
+        self._u_prev = control.u
         return StepResult(
-            control, tuple(ctx.outbox), tuple(ctx.events), self.mode, goal, self._plan_status()
+            control,
+            tuple(ctx.outbox),
+            tuple(ctx.events),
+            self.mode,
+            goal,
+            self._plan_status(),
+            status,
         )
 
     # ------------------------------------------------------------- actions
@@ -424,46 +474,168 @@ class Agent:
         return st
 
     # --------------------------------------------------------------- control
-    def _control(self, pos: tuple[float, float]) -> tuple[Velocity | Follow, str | None]:
-        """The flow of the current Figure 2 mode."""
+    def _control(
+        self, ctx: Period, point: tuple[float, float]
+    ) -> tuple[Velocity, str | None, FormationStatus | None]:
+        """The flow of the current Figure 2 mode, at the robot's control point."""
         match self.hybrid.mode:
             case Mode.FORM:
-                return self.form_control(), None
+                u, status = self.form_control(ctx, point)
+                return u, None, status
             case Mode.NAV:
-                return self.nav_control(pos)
+                self._follow = None
+                u, goal = self.nav_control(point)
+                return u, goal, None
 
-    def form_control(self) -> Follow:
-        """``f(q_form)``: the follower law (13) of the formation followed, as a
-        :class:`Follow` command the world integrates (the one place the form mode's output
-        is made)."""
+    def _safety_filter(self, forbidden: tuple[int, ...]) -> SafetyFilter:
+        """The follower's safety filter: its forbidden regions (``controller.follower_safety``)
+        and the workspace boundary, on the regions its control point keeps to."""
+        if not self.cfg.controller.follower_safety:
+            forbidden = ()
+        if forbidden not in self._safety:
+            self._safety[forbidden] = SafetyFilter(
+                self.nav_workspace, forbidden, self.cfg.controller.safety_margin
+            )
+        return self._safety[forbidden]
+
+    def form_control(
+        self, ctx: Period, point: tuple[float, float]
+    ) -> tuple[Velocity, FormationStatus]:
+        """``f(q_form)``: the sampled follower law (13) of :mod:`mascot.control.sampled`,
+        computed on the robot from what it senses (the one place the form mode's output is
+        made).
+
+        The follower knows its own control point, the leader's control point only when the
+        world sensed it within ``r`` this period (``ctx.neighbors``), and its
+        :class:`~mascot.control.sampled.FollowerMemory` (reset at the confirmation); it
+        differences its own sightings for the leader's velocity (assumption (A3)). Its
+        safety filter (``controller.follower_safety``) is part of the command. When the
+        sensed error is outside the funnel in force (safety won, or the leader came back
+        from beyond ``r`` farther than the funnel), a new funnel starts from it
+        (:meth:`~mascot.control.formation.FormationLaw.restarted`, ``funnel_restarted``).
+
+        Parameters
+        ----------
+        ctx
+            The period (time, neighbours sensed, the events it records).
+        point
+            The agent's control point.
+        """
         law: FormationLaw | None = self.hybrid.law
         assert law is not None
         key = self.hybrid.key or ""
-        return Follow(law.leader, law, self.planner.forbidden_regions(), key.rsplit("#", 1)[0])
+        request = key.rsplit("#", 1)[0]
+        f = self._follow
+        if f is None or f.key != key:
+            f = self._follow = _Following(key, law)
+        ctl = self.cfg.controller
+        leader = ctx.neighbors.get(law.leader)
+        cur = f.law
+        if leader is not None:
+            mu, rho = cur.mu(leader, point), cur.rho(ctx.t)
+            if mu >= rho:
+                why = (
+                    "safety pushed the error out of the funnel"
+                    if f.overridden
+                    else "the leader was sensed outside the funnel"
+                )
+                cur = f.law = cur.restarted(ctx.t, mu)
+                f.memory = FollowerMemory()
+                self._do(
+                    ctx,
+                    [
+                        ctx.event(
+                            "funnel_restarted",
+                            peer=law.leader,
+                            request=request,
+                            rho0=cur.rho0,
+                            reason=why,
+                        )
+                    ],
+                )
+        bounds = SampledBounds(
+            ctl.dt,
+            ctl.speed,
+            min(
+                math.inf if ctl.follower_speed is None else ctl.follower_speed,
+                self.cfg.robot.point_speed(),
+            ),
+            ctl.leader_change,
+        )
+        cmd = follower_command(
+            cur,
+            bounds,
+            ctx.t,
+            point,
+            leader,
+            f.memory,
+            safety=self._safety_filter(self.planner.forbidden_regions()),
+        )
+        f.memory = cmd.memory
+        if cmd.safety_override and not f.overridden:
+            self._do(
+                ctx,
+                [
+                    ctx.event(
+                        "safety_override",
+                        peer=law.leader,
+                        request=request,
+                        reason="follower safety filter changed the formation motion",
+                    )
+                ],
+            )
+        f.overridden = cmd.safety_override
+        if not cmd.sensed and not f.unsensed:
+            self._do(
+                ctx,
+                [
+                    ctx.event(
+                        "leader_unsensed",
+                        peer=law.leader,
+                        request=request,
+                        reason="leader beyond the communication radius: dead reckoning, "
+                        "then holding still",
+                    )
+                ],
+            )
+        f.unsensed = not cmd.sensed
+        return Velocity(cmd.velocity), FormationStatus(law, request)
 
     def nav_control(self, pos: tuple[float, float]) -> tuple[Velocity, str]:
         """``f(q_nav) = -grad Phi`` towards the planner's next goal (Eq. (11)-(12)).
 
+        While the agent leads a formation its field is ``Phi^f`` of Eq. (12), built where
+        it stands when the formation (or a new goal of it) starts
+        (:func:`~mascot.control.leader.leader_field`), and its velocity changes by at most
+        ``controller.leader_change`` per period (assumption (A2),
+        :func:`~mascot.control.sampled.limit_velocity_change`), after which the discrete
+        guard of law (11) (a step at most half the clearance) is applied again.
+
         Parameters
         ----------
         pos
-            The agent's position.
+            The agent's control point.
         """
         goal = self.planner.next_goal()
-        ws = self.cfg.workspace
+        ws = self.nav_workspace
         g = ws.index(goal)
         if self.hybrid.goal != g:
             self.hybrid = transition(self.hybrid, GoalReached(g))
         if self._leg is None or self._leg[0] != goal:
             here = ws.region_at(pos)
             self._leg = (goal, None if here == g else here)
-        start_region = self._leg[1]
-        key = (g, start_region)
-        fld = self._fields.get(key)
-        if fld is None:
-            fld = NavigationField(ws, g, avoid_set(ws, g, start_region), self.cfg.k)
-            self._fields[key] = fld
         ctl = self.cfg.controller
+        leading = sorted(self.protocol.leading)
+        fld = self._leader_field(leading[0], g, pos) if leading else None
+        if fld is None or not fld.is_free(pos):
+            fld = None
+            start_region = self._leg[1]
+            fkey = (g, start_region)
+            fld = self._fields.get(fkey)
+            if fld is None:
+                fld = NavigationField(ws, g, avoid_set(ws, g, start_region), self.cfg.k)
+                self._fields[fkey] = fld
+        assert fld is not None
         try:
             u = nav_velocity(fld, pos, ctl.speed, ctl.slow_radius, dt=ctl.dt)
         except ValueError:
@@ -473,4 +645,53 @@ class Agent:
             fld = NavigationField(ws, g, avoid_set(ws, g, None if here == g else here), self.cfg.k)
             self._leg = (goal, here)
             u = nav_velocity(fld, pos, ctl.speed, ctl.slow_radius, dt=ctl.dt)
-        return Velocity((float(u[0]), float(u[1]))), goal
+        ux, uy = float(u[0]), float(u[1])
+        if leading:
+            ux, uy = limit_velocity_change((ux, uy), self._u_prev, ctl.leader_change)
+            cap = 0.5 * fld.clearance(pos) / ctl.dt
+            n = math.hypot(ux, uy)
+            if n > cap:
+                ux, uy = ux * cap / n, uy * cap / n
+        return Velocity((ux, uy)), goal
+
+    def _leader_field(
+        self, key: str, goal: int, pos: tuple[float, float]
+    ) -> NavigationField | None:
+        """``Phi^f`` of Eq. (12) for round ``key`` towards ``goal``, built once at its start
+        (inflated for the follower's forbidden regions when the confirmation named them);
+        ``None`` when the leader is not in its free space then (the leg's field is used)."""
+        if (key, goal) in self._lead_fields:
+            return self._lead_fields[(key, goal)]
+        fld: NavigationField | None = None
+        try:
+            name = key.rsplit("#", 1)[0]
+            spec = next((r for r in self.cfg.requests if r.name == name), None)
+            off = spec.offset if spec is not None and spec.offset is not None else (0.0, 0.0)
+            fld = leader_field(
+                self.nav_workspace,
+                goal,
+                pos,
+                self.cfg.k,
+                follower_forbidden=[
+                    self.nav_workspace.index(n)
+                    for n in self.protocol.follower_forbidden.get(key, ())
+                ],
+                offset=off,
+                margin=self.cfg.controller.safety_margin,
+            )
+        except ValueError:
+            fld = None
+        self._lead_fields[(key, goal)] = fld
+        return fld
+
+
+@dataclass
+class _Following:
+    """The follower's state in ``form`` for round ``key``."""
+
+    key: str
+    law: FormationLaw
+    """The funnel in force (the confirmed one, or its restart)."""
+    memory: FollowerMemory = FollowerMemory()
+    overridden: bool = False
+    unsensed: bool = False

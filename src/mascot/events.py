@@ -60,6 +60,7 @@ EVENT_FIELDS: Mapping[str, tuple[str, ...]] = MappingProxyType(
         "message_dropped": ("peer", "request", "msg_type", "msg_id", "distance", "reason"),
         "safety_override": ("peer", "request", "reason"),
         "funnel_restarted": ("peer", "request", "rho0", "reason"),
+        "leader_unsensed": ("peer", "request", "reason"),
         # the runtime
         "agent_lost": ("reason",),
         "agent_rejoined": ("reason",),

@@ -27,6 +27,7 @@ __all__ = [
     "ServiceRequest",
     "FormationRequest",
     "Denial",
+    "Confirmation",
     "NoBody",
     "NO_BODY",
     "MessageBody",
@@ -68,15 +69,24 @@ class Denial:
 
 
 @dataclass(frozen=True)
+class Confirmation:
+    """Body of the ``confirm`` of a formation request: the regions the follower's task
+    forbids (names), so that the leader keeps the follower's slot clear of them at the
+    formation start (Eq. (12) with leader-side inflation, docs/control.md section 11)."""
+
+    forbidden: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class NoBody:
-    """Body of ``confirm``, ``done``, ``release`` and ``ack``."""
+    """Body of a service ``confirm``, ``done``, ``release`` and ``ack``."""
 
 
 NO_BODY = NoBody()
 """The one empty body."""
 
 RequestBody = ServiceRequest | FormationRequest
-MessageBody = ServiceRequest | FormationRequest | Denial | NoBody
+MessageBody = ServiceRequest | FormationRequest | Denial | Confirmation | NoBody
 
 
 def request_body(spec: RequestSpec, default_gain: float) -> RequestBody:
@@ -125,6 +135,8 @@ def body_dict(body: MessageBody) -> dict[str, Any]:
         }
     if isinstance(body, Denial):
         return {"reason": body.reason}
+    if isinstance(body, Confirmation):
+        return {"forbidden": list(body.forbidden)}
     return {}
 
 

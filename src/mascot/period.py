@@ -105,6 +105,8 @@ class Period:
         Positions of the neighbours within the communication radius.
     feasible
         The planner's feasibility check of a service task at this position (Section IV-C).
+    forbidden
+        The regions the agent's tasks forbid now (names), for a formation confirmation.
     outbox, events
         What the period has sent and logged so far.
     """
@@ -114,6 +116,7 @@ class Period:
     position: tuple[float, float]
     neighbors: Mapping[str, tuple[float, float]]
     feasible: Callable[[str], bool] = lambda task: True
+    forbidden: Callable[[], tuple[str, ...]] = lambda: ()
     outbox: list[Message] = field(default_factory=list)
     events: list[Event] = field(default_factory=list)
 

@@ -42,6 +42,7 @@ from .control.formation import FormationLaw
 from .control.hybrid import HybridState
 from .messages import (
     NO_BODY,
+    Confirmation,
     Denial,
     FormationRequest,
     Message,
@@ -186,6 +187,8 @@ class Protocol:
     served: dict[str, tuple[str, str]] = field(default_factory=dict)
     """Confirmed requests this agent serves: key -> (requester, kind)."""
     leading: set[str] = field(default_factory=set)
+    follower_forbidden: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """Per formation round led: the follower's forbidden regions from its confirmation."""
     """Keys of confirmed formations this agent leads (``r^f_ii``)."""
     _seq: int = 0
     _triggers: list[_Trigger] = field(init=False)
@@ -325,7 +328,8 @@ class Protocol:
         """Confirm ``msg`` (``reason`` is ``None``) or deny it, remembering the reply so a
         duplicate of the request gets the same answer."""
         if reason is None:
-            reply = self._msg(msg.sender, "confirm", msg.key, ctx.t, ref=msg.msg_id)
+            conf = Confirmation(ctx.forbidden()) if isinstance(body, FormationRequest) else NO_BODY
+            reply = self._msg(msg.sender, "confirm", msg.key, ctx.t, ref=msg.msg_id, body=conf)
         else:
             reply = self._msg(
                 msg.sender, "deny", msg.key, ctx.t, ref=msg.msg_id, body=Denial(reason)
@@ -375,6 +379,8 @@ class Protocol:
             self.leading.discard(msg.key)
             return self._release(msg.sender, msg.key, rnd.name, ctx, reason="already following")
         self.leading.add(msg.key)
+        if isinstance(msg.body, Confirmation):
+            self.follower_forbidden[msg.key] = msg.body.forbidden
         return [AddTask(msg.key, rnd.name, "formation", msg.sender, self._spec(rnd.name).task)]
 
     def _on_deny(self, msg: Message, ctx: Period) -> list[Action]:

@@ -34,6 +34,7 @@ __all__ = [
     "FORMATION_FILE",
     "SUMMARY_FILE",
     "TRAJECTORY_COLUMNS",
+    "THETA_COLUMN",
     "FORMATION_COLUMNS",
     "MODES",
     "AgentTrajectory",
@@ -58,6 +59,9 @@ EVENTS_FILE = "events.jsonl"
 FORMATION_FILE = "formation.csv"
 SUMMARY_FILE = "summary.json"
 TRAJECTORY_COLUMNS = ("t", "agent", "x", "y", "mode", "goal")
+#: The column written after ``TRAJECTORY_COLUMNS`` since the robot models (heading of a
+#: unicycle, rad; empty for a single integrator). Files without it still load.
+THETA_COLUMN = "theta"
 FORMATION_COLUMNS = ("t", "leader", "follower", "mu", "rho", "h", "request")
 MODES = ("nav", "form")
 _REQUEST_TIMES = ("sent_at", "confirmed_at", "finished_at")
@@ -87,6 +91,10 @@ class AgentTrajectory:
     mode, goal
         String arrays ``(n,)``: hybrid mode (``nav`` / ``form``, Figure 2) and the
         navigation goal region (``""`` when none). Read-only.
+    theta
+        Float array ``(n,)``: the heading of a unicycle (rad), NaN where the file has none
+        (a single integrator, or a file written before the column existed); ``None`` when
+        the agent has no heading at all. Read-only.
     """
 
     agent: str
@@ -95,6 +103,7 @@ class AgentTrajectory:
     y: np.ndarray
     mode: np.ndarray
     goal: np.ndarray
+    theta: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -286,16 +295,18 @@ def _csv_text(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
 
 
 def write_trajectory(path: PathLike, rows: Iterable[Sequence[Any] | Mapping[str, Any]]) -> Path:
-    """Write trajectory.csv: header ``t,agent,x,y,mode,goal``, one line per row.
+    """Write trajectory.csv: header ``t,agent,x,y,mode,goal,theta``, one line per row.
 
     Parameters
     ----------
     path
         The file to write (atomically).
     rows
-        Tuples ``(t, agent, x, y, mode, goal)`` or mappings with those keys, already ordered
-        by ``t`` then by agent in scenario order. ``t`` is printed with 6 decimals, ``x`` and
-        ``y`` exactly (shortest round-trip repr); ``goal`` may be ``None`` or ``""``.
+        Tuples ``(t, agent, x, y, mode, goal)`` or ``(t, agent, x, y, mode, goal, theta)``
+        or mappings with those keys (``theta`` optional), already ordered by ``t`` then by
+        agent in scenario order. ``t`` is printed with 6 decimals, ``x``, ``y`` and
+        ``theta`` exactly (shortest round-trip repr); ``goal`` may be ``None`` or ``""``,
+        ``theta`` ``None`` (a single integrator: the field is empty).
 
     Raises
     ------
@@ -304,6 +315,11 @@ def write_trajectory(path: PathLike, rows: Iterable[Sequence[Any] | Mapping[str,
     """
     out = []
     for k, row in enumerate(rows):
+        if isinstance(row, Mapping):
+            theta = row.get(THETA_COLUMN)
+        else:
+            row = list(row)
+            theta = row.pop() if len(row) == len(TRAJECTORY_COLUMNS) + 1 else None
         t, agent, x, y, mode, goal = _row(row, TRAJECTORY_COLUMNS, k)
         if mode not in MODES:
             raise ValueError(f"row {k}: mode {mode!r} is not one of {', '.join(MODES)}")
@@ -315,9 +331,10 @@ def write_trajectory(path: PathLike, rows: Iterable[Sequence[Any] | Mapping[str,
                 repr(_finite(y, "y", k)),
                 mode,
                 "" if goal is None else str(goal),
+                "" if theta is None else repr(_finite(theta, "theta", k)),
             )
         )
-    return atomic_write_text(path, _csv_text(TRAJECTORY_COLUMNS, out))
+    return atomic_write_text(path, _csv_text((*TRAJECTORY_COLUMNS, THETA_COLUMN), out))
 
 
 def write_formation(path: PathLike, rows: Iterable[Sequence[Any] | Mapping[str, Any]]) -> Path:
@@ -588,9 +605,14 @@ def _check_request(req: Any, field: str, where: _Where) -> None:
 
 def _load_trajectory(where: _Where, known: Sequence[str]) -> dict[str, AgentTrajectory]:
     cols: dict[str, tuple[list[float], list[float], list[float], list[str], list[str]]] = {}
+    thetas: dict[str, list[float]] = {}
     if known:
         cols = {a: ([], [], [], [], []) for a in known}
     t_prev = -math.inf
+    head = where.text().split("\n", 1)[0].strip().split(",")
+    has_theta = len(head) > len(TRAJECTORY_COLUMNS) and head[len(TRAJECTORY_COLUMNS)] == (
+        THETA_COLUMN
+    )
     for line, f in _csv_rows(where, TRAJECTORY_COLUMNS):
         t = _parse_float(f[0], "t", where, line)
         agent = f[1]
@@ -611,6 +633,10 @@ def _load_trajectory(where: _Where, known: Sequence[str]) -> dict[str, AgentTraj
         c[2].append(_parse_float(f[3], "y", where, line))
         c[3].append(f[4])
         c[4].append(f[5])
+        th = f[len(TRAJECTORY_COLUMNS)] if has_theta else ""
+        thetas.setdefault(agent, []).append(
+            math.nan if th == "" else _parse_float(th, THETA_COLUMN, where, line)
+        )
     if not any(c[0] for c in cols.values()):
         where.fail("no data rows")
     out = {}
@@ -624,6 +650,11 @@ def _load_trajectory(where: _Where, known: Sequence[str]) -> dict[str, AgentTraj
             y=_frozen_array(y, float),
             mode=_frozen_array(mode, str),
             goal=_frozen_array(goal, str),
+            theta=(
+                _frozen_array(thetas[agent], float)
+                if not all(math.isnan(v) for v in thetas[agent])
+                else None
+            ),
         )
     return out
 

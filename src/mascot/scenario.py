@@ -30,6 +30,8 @@ __all__ = [
     "RegionSpec",
     "RequestSpec",
     "ControllerSpec",
+    "RobotSpec",
+    "formation_unholdable",
     "PlannerSpec",
     "load_scenario",
     "parse_scenario",
@@ -72,13 +74,49 @@ class RegionSpec(_Model):
         return v
 
 
+class RobotSpec(_Model):
+    """The robot model of one agent (docs/control.md, "Robot models").
+
+    ``single_integrator`` is the paper's Eq. (1). ``unicycle`` is a differential-drive
+    robot (state ``x, y, theta``, inputs ``v, omega``) driven through the control point
+    ``offset`` ahead of its axle; regions, forbidden regions and ranges refer to its body
+    ``(x, y)``, which the controllers account for by inflating the regions by ``offset``.
+    """
+
+    model: Literal["single_integrator", "unicycle"] = "single_integrator"
+    offset: float = Field(default=0.05, gt=0)
+    """Unicycle: distance of the control point ahead of the axle (m)."""
+    max_v: float | None = Field(default=None, gt=0)
+    """Unicycle: forward speed limit (m/s); none by default."""
+    max_omega: float | None = Field(default=None, gt=0)
+    """Unicycle: turn rate limit (rad/s); none by default."""
+    theta: float = 0.0
+    """Unicycle: initial heading (rad)."""
+
+    def point_speed(self) -> float:
+        """The control-point speed the limits allow in every direction,
+        ``min(max_v, offset * max_omega)`` (``inf`` without limits or for a single
+        integrator)."""
+        if self.model != "unicycle":
+            return math.inf
+        v = math.inf if self.max_v is None else self.max_v
+        w = math.inf if self.max_omega is None else self.offset * self.max_omega
+        return min(v, w)
+
+    def body_margin(self) -> float:
+        """Distance between the control point and the body (0 for a single integrator)."""
+        return self.offset if self.model == "unicycle" else 0.0
+
+
 class AgentSpec(_Model):
-    """One agent: id, start ``p_i(0)``, neighbours ``N_i`` and local task ``phi_i^1``."""
+    """One agent: id, start ``p_i(0)``, neighbours ``N_i``, local task ``phi_i^1`` and its
+    robot model (default: the paper's single integrator)."""
 
     id: str
     start: Point
     neighbors: tuple[str, ...]
     task: str
+    robot: RobotSpec = RobotSpec()
 
     @field_validator("id", mode="before")
     @classmethod
@@ -143,6 +181,12 @@ class ControllerSpec(_Model):
     """Keep formation followers out of the regions their own task forbids (beyond the paper)."""
     safety_margin: float = Field(default=0.02, ge=0)
     """Clearance the follower's safety filter keeps from forbidden disks (m)."""
+    leader_change: float = Field(default=0.5, ge=0)
+    """``delta_L`` of assumption (A2) (docs/control.md section 9): while it leads a
+    formation, an agent changes its velocity by at most this much per period (m/s)."""
+    follower_speed: float | None = Field(default=None, gt=0)
+    """``v_F``: the follower's speed limit in formation mode (m/s); none by default, as
+    the paper's law (13) is uncapped."""
 
 
 class PlannerSpec(_Model):
@@ -215,14 +259,23 @@ class Scenario(_Model):
             "comm_radius": self.comm_radius,
             "dwell_time": self.dwell_time,
             "horizon": self.horizon,
-            "agents": [
-                {"id": a.id, "start": list(a.start), "neighbors": list(a.neighbors), "task": a.task}
-                for a in self.agents
-            ],
+            "agents": [_agent_dict(a) for a in self.agents],
             "requests": reqs,
             "controller": self.controller.model_dump(),
             "planner": self.planner.model_dump(),
         }
+
+
+def _agent_dict(a: AgentSpec) -> dict[str, Any]:
+    d: dict[str, Any] = {
+        "id": a.id,
+        "start": list(a.start),
+        "neighbors": list(a.neighbors),
+        "task": a.task,
+    }
+    if a.robot.model != "single_integrator":
+        d["robot"] = a.robot.model_dump()
+    return d
 
 
 def agent_order_key(agent_id: str) -> tuple[int, int | str]:
@@ -388,6 +441,9 @@ def _check_semantics(sc: Scenario) -> None:
                 fail(f"{where}.rate{who}", f"must be > 0, got {r.rate}")
             if r.gain is not None and r.gain <= 0:
                 fail(f"{where}.gain{who}", f"must be > 0, got {r.gain}")
+            why = formation_unholdable(sc, r)
+            if why is not None:
+                fail(f"{where}{who}", f"cannot be held at dt = {sc.controller.dt}: {why}")
         else:
             for key in ("offset", "rho0", "rho_inf", "rate", "gain"):
                 if getattr(r, key) is not None:
@@ -398,6 +454,45 @@ def _check_semantics(sc: Scenario) -> None:
             )
     if sc.controller.dt > sc.dwell_time:
         fail("controller.dt", f"must not exceed dwell_time = {sc.dwell_time}")
+
+
+def formation_unholdable(sc: Scenario, r: RequestSpec) -> str | None:
+    """Why the follower of formation request ``r`` cannot hold its funnel at every sample
+    of ``sc``'s period (``control.sampled.formation_holdable``), or ``None``.
+
+    The leader's speed bound is ``controller.speed``, its change bound
+    ``controller.leader_change``; the follower's speed limit is ``controller.follower_speed``
+    and its robot's control-point speed limit, whichever is smaller.
+
+    Parameters
+    ----------
+    sc
+        The scenario (its controller and agents).
+    r
+        A formation request with its funnel fields set.
+    """
+    from .control.sampled import formation_holdable
+
+    ctl = sc.controller
+    follower = next(a for a in sc.agents if a.id == r.to)
+    v_f = min(
+        math.inf if ctl.follower_speed is None else ctl.follower_speed,
+        follower.robot.point_speed(),
+    )
+    off = r.offset or (0.0, 0.0)
+    assert r.rho0 is not None and r.rho_inf is not None and r.rate is not None
+    return formation_holdable(
+        r.rho0,
+        r.rho_inf,
+        r.rate,
+        r.gain if r.gain is not None else ctl.formation_gain,
+        off,
+        ctl.dt,
+        ctl.speed,
+        v_f,
+        leader_change=ctl.leader_change,
+        comm_radius=sc.comm_radius,
+    )
 
 
 def _check_task(

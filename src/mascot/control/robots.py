@@ -44,6 +44,8 @@ RobotStep
     ``(state, point, velocity, inputs, saturated)``.
 robot_model(kind, **params)
     ``"single_integrator"`` or ``"unicycle"``.
+inflate_regions(workspace, margin)
+    Every region grown by ``margin`` (the body margin of a unicycle), capped by the room.
 unicycle_step(state, v, omega, dt)
     The exact flow with held inputs.
 point_velocity(theta, v, omega, offset), velocity_inputs(theta, u, offset)
@@ -63,6 +65,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
+from ..workspace import Region, Workspace
+
 __all__ = [
     "SingleIntegrator",
     "Unicycle",
@@ -74,6 +78,7 @@ __all__ = [
     "saturate_inputs",
     "displacement_inputs",
     "ROBOT_KINDS",
+    "inflate_regions",
 ]
 
 #: The robot models a scenario may name.
@@ -389,3 +394,46 @@ def displacement_inputs(
         h += math.pi
     a = math.cos(h) * dxb + math.sin(h) * dyb
     return a / (dt * _sinc(h)), 2.0 * h / dt
+
+
+#: Share of the room to the nearest other region (split between the two) or to the
+#: workspace boundary that :func:`inflate_regions` may use.
+INFLATE_ROOM = 0.45
+
+
+def inflate_regions(workspace: Workspace, margin: float) -> Workspace:
+    """The workspace a control point ``margin`` ahead of the body navigates in: every
+    region grown by ``margin`` (a control point outside the grown disk keeps the body
+    outside the region; docs/control.md, "Body versus control point").
+
+    The growth of a region is capped at :data:`INFLATE_ROOM` of the room to its nearest
+    neighbour and (twice that share) of the room to the workspace boundary, so the grown
+    regions stay disjoint and inside ``pi_B``; where the cap acts, the body keeps out by
+    the capped amount only (the verifier checks the body itself).
+
+    Parameters
+    ----------
+    workspace
+        The real workspace.
+    margin
+        The body margin (m), ``>= 0``.
+
+    Returns
+    -------
+    Workspace
+        Same region names, order and centres; ``workspace`` itself when ``margin == 0``.
+    """
+    if margin <= 0.0:
+        return workspace
+    regs = workspace.regions
+    out = []
+    for i, r in enumerate(regs):
+        room = 2.0 * INFLATE_ROOM * (
+            workspace.radius - math.dist(r.center, workspace.center) - r.radius
+        )
+        for j, q in enumerate(regs):
+            if j != i:
+                gap = math.dist(r.center, q.center) - r.radius - q.radius
+                room = min(room, INFLATE_ROOM * gap)
+        out.append(Region(r.name, r.center, r.radius + max(0.0, min(margin, room))))
+    return Workspace(workspace.center, workspace.radius, tuple(out))

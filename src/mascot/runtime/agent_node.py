@@ -271,7 +271,7 @@ class AgentNode:
         if tick.k > self.last_k + 1 and self.last_k >= 0:
             extra += self._silence(tick)
         inbox = self._collect(tick, stop)
-        obs = Observation(tick.t, tick.position, dict(tick.neighbors), inbox)
+        obs = Observation(tick.t, tick.position, dict(tick.neighbors), inbox, tick.body)
         if self._journal is not None:
             self._journal.append(tick.k, obs)
         c0 = time.perf_counter()

@@ -41,11 +41,12 @@ from pydantic import (
     model_validator,
 )
 
-from ..agent import Follow, Observation, StepResult, Velocity
+from ..agent import FormationStatus, Observation, StepResult, Velocity
 from ..errors import ProtocolError
 from ..events import EVENT_FIELDS, RESERVED, Event
 from ..messages import (
     NO_BODY,
+    Confirmation,
     Denial,
     FormationRequest,
     Message,
@@ -62,7 +63,8 @@ __all__ = [
     "MessageWire",
     "EventWire",
     "VelocityWire",
-    "FollowWire",
+    "FormationWire",
+    "ConfirmBody",
     "ResultWire",
     "TickWire",
     "StateWire",
@@ -135,13 +137,22 @@ class DenyBody(_Wire):
 
 
 class EmptyBody(_Wire):
-    """Body of ``confirm``, ``done``, ``release``, ``ack``."""
+    """Body of ``done``, ``release``, ``ack``."""
+
+
+class ConfirmBody(_Wire):
+    """Body of a ``confirm``: empty for a service, the follower's forbidden regions (names)
+    for a formation."""
+
+    forbidden: tuple[Annotated[str, Field(max_length=100)], ...] | None = Field(
+        default=None, max_length=1024
+    )
 
 
 _BODIES: dict[str, type[_Wire]] = {
     "request": RequestBody,
     "deny": DenyBody,
-    "confirm": EmptyBody,
+    "confirm": ConfirmBody,
     "done": EmptyBody,
     "release": EmptyBody,
     "ack": EmptyBody,
@@ -225,20 +236,18 @@ class EventWire(_Wire):
 
 
 class VelocityWire(_Wire):
-    """Navigation control: ``u`` held over the period."""
+    """The control in every mode: the control point's velocity ``u`` held over the
+    period."""
 
     kind: Literal["velocity"] = "velocity"
     u: Point
 
 
-class FollowWire(_Wire):
-    """Formation control: the follower law (13) of ``law`` (the fields of
-    :class:`~mascot.control.formation.FormationLaw`), integrated by the world."""
+class FormationWire(_Wire):
+    """In ``form``, for the record: the confirmed formation (the fields of
+    :class:`~mascot.control.formation.FormationLaw`) the world logs to formation.csv."""
 
-    kind: Literal["follow"] = "follow"
-    leader: Id
     law: dict[str, Any]
-    forbidden: tuple[Annotated[int, Field(ge=0)], ...] = ()
     request: Annotated[str, Field(max_length=100)] = ""
 
 
@@ -269,7 +278,8 @@ class ResultWire(_Wire):
     k: Annotated[int, Field(ge=0)]
     agent: Id
     t: Time
-    control: VelocityWire | FollowWire = Field(discriminator="kind")
+    control: VelocityWire
+    formation: FormationWire | None = None
     outbox: list[MessageWire] = Field(default_factory=list, max_length=256)
     events: list[EventWire] = Field(default_factory=list, max_length=1024)
     mode: Literal["nav", "form"]
@@ -283,7 +293,9 @@ class TickWire(_Wire):
 
     ``inbox`` lists the ``seq`` of the messages delivered this period, published on the
     agent's inbox keys before the tick (``None``: take every message that arrived).
-    ``neighbors`` are the neighbours within ``r`` that are up. After a restart: ``acked``
+    ``neighbors`` are the neighbours within ``r`` that are up (their control points);
+    ``position`` is the agent's control point and ``body`` its body position when that
+    differs (a unicycle). After a restart: ``acked``
     is the last period whose result the world has from this agent, ``ticked`` the last
     period before this one in which the world ticked it, i.e. in which the others last
     saw it (-1: none).
@@ -293,6 +305,7 @@ class TickWire(_Wire):
     k: Annotated[int, Field(ge=0)]
     t: Time
     position: Point
+    body: Point | None = None
     neighbors: dict[Id, Point] = Field(max_length=1024)
     inbox: list[Annotated[int, Field(ge=0)]] | None = Field(default=None, max_length=4096)
     acked: Annotated[int, Field(ge=-1)] = -1
@@ -382,6 +395,8 @@ def _typed_body(b: _Wire) -> MessageBody:
         return FormationRequest(b.task, b.offset, b.rho0, b.rho_inf, b.rate, b.gain)
     if isinstance(b, DenyBody):
         return Denial(b.reason)
+    if isinstance(b, ConfirmBody) and b.forbidden is not None:
+        return Confirmation(tuple(b.forbidden))
     return NO_BODY
 
 
@@ -399,7 +414,7 @@ def _event_payload(e: Event) -> dict[str, Any]:
 def _law_fields(law: Any) -> dict[str, Any]:
     if dataclasses.is_dataclass(law) and not isinstance(law, type):
         return {f.name: getattr(law, f.name) for f in dataclasses.fields(law)}
-    raise WireError(f"a Follow control needs a FormationLaw dataclass, got {type(law).__name__}")
+    raise WireError(f"a formation status needs a FormationLaw dataclass, got {type(law).__name__}")
 
 
 def result_payload(
@@ -414,16 +429,7 @@ def result_payload(
 ) -> dict[str, Any]:
     """The JSON object of agent ``agent``'s result of period ``k``."""
     c = res.control
-    if isinstance(c, Velocity):
-        control: dict[str, Any] = {"kind": "velocity", "u": [float(c.u[0]), float(c.u[1])]}
-    else:
-        control = {
-            "kind": "follow",
-            "leader": c.leader,
-            "law": _law_fields(c.law),
-            "forbidden": [int(i) for i in c.forbidden],
-            "request": c.request,
-        }
+    control: dict[str, Any] = {"kind": "velocity", "u": [float(c.u[0]), float(c.u[1])]}
     d: dict[str, Any] = {
         "k": k,
         "agent": agent,
@@ -434,6 +440,8 @@ def result_payload(
         "mode": res.mode,
         "goal": res.goal,
     }
+    if res.formation is not None:
+        d["formation"] = {"law": _law_fields(res.formation.law), "request": res.formation.request}
     if plan is not None:
         d["plan"] = {"prefix": list(plan["prefix"]), "suffix": list(plan["suffix"])}
     if replans is not None:
@@ -442,8 +450,8 @@ def result_payload(
 
 
 def to_step_result(w: ResultWire) -> StepResult:
-    """The :class:`~mascot.agent.StepResult` of a validated result (a Follow law rebuilt as a
-    :class:`~mascot.control.formation.FormationLaw`).
+    """The :class:`~mascot.agent.StepResult` of a validated result (a formation's law
+    rebuilt as a :class:`~mascot.control.formation.FormationLaw`).
 
     Raises
     ------
@@ -451,18 +459,26 @@ def to_step_result(w: ResultWire) -> StepResult:
         If the law's fields do not make a valid FormationLaw.
     """
     c = w.control
-    if isinstance(c, VelocityWire):
-        control: Velocity | Follow = Velocity((c.u[0], c.u[1]))
-    else:
+    control = Velocity((c.u[0], c.u[1]))
+    status: FormationStatus | None = None
+    if w.formation is not None:
         from ..control.formation import FormationLaw
 
         try:
-            law = FormationLaw(**c.law)
+            law = FormationLaw(**w.formation.law)
         except (TypeError, ValueError) as err:
-            raise WireError(f"control.law: not a FormationLaw ({err})") from None
-        control = Follow(c.leader, law, tuple(c.forbidden), c.request)
+            raise WireError(f"formation.law: not a FormationLaw ({err})") from None
+        status = FormationStatus(law, w.formation.request)
     events = tuple(Event(e.t, e.type, e.agent, dict(e.data)) for e in w.events)
-    return StepResult(control, tuple(to_message(m) for m in w.outbox), events, w.mode, w.goal)
+    return StepResult(
+        control,
+        tuple(to_message(m) for m in w.outbox),
+        events,
+        w.mode,
+        w.goal,
+        None,
+        status,
+    )
 
 
 def observation_dict(obs: Observation) -> dict[str, Any]:
@@ -472,6 +488,7 @@ def observation_dict(obs: Observation) -> dict[str, Any]:
         "position": list(obs.position),
         "neighbors": {k: list(v) for k, v in obs.neighbors.items()},
         "inbox": [message_payload(m) for m in obs.inbox],
+        **({} if obs.body is None else {"body": list(obs.body)}),
     }
 
 
@@ -480,7 +497,14 @@ def observation_from_dict(d: Mapping[str, Any]) -> Observation:
     inbox = tuple(to_message(MessageWire.model_validate(m)) for m in d["inbox"])
     nb = {str(k): (float(v[0]), float(v[1])) for k, v in d["neighbors"].items()}
     p = d["position"]
-    return Observation(float(d["t"]), (float(p[0]), float(p[1])), nb, inbox)
+    b = d.get("body")
+    return Observation(
+        float(d["t"]),
+        (float(p[0]), float(p[1])),
+        nb,
+        inbox,
+        None if b is None else (float(b[0]), float(b[1])),
+    )
 
 
 def should_log(count: int) -> bool:
@@ -509,6 +533,8 @@ class Team:
         self.requests = {r.name: r for r in scenario.requests}
         self.regions = tuple(r.name for r in scenario.regions)
         self.max_speed = 1.5 * scenario.controller.speed + 1e-6
+        fs = scenario.controller.follower_speed
+        self.max_follow_speed = math.inf if fs is None else 1.5 * fs + 1e-6
 
     def _member(self, what: str, a: str) -> None:
         if a not in self.neighbors:
@@ -570,19 +596,16 @@ class Team:
             if e.agent != agent:
                 raise WireError(f"result of {agent}: event of agent {e.agent!r}")
         c = w.control
-        if isinstance(c, VelocityWire):
-            if math.hypot(*c.u) > self.max_speed:
-                raise WireError(
-                    f"result of {agent}: speed {math.hypot(*c.u):.3g} m/s exceeds the cap"
-                )
-        else:
-            self._member("leader", c.leader)
-            if c.leader == agent or c.leader not in self.neighbors[agent]:
-                raise WireError(f"result of {agent}: cannot follow {c.leader!r}")
-            if c.law.get("leader") != c.leader or c.law.get("follower") != agent:
-                raise WireError(f"result of {agent}: formation law is not {c.leader}->{agent}")
-            if any(i >= len(self.regions) for i in c.forbidden):
-                raise WireError(f"result of {agent}: forbidden region index out of range")
+        cap = self.max_speed if w.mode == "nav" else self.max_follow_speed
+        if math.hypot(*c.u) > cap:
+            raise WireError(f"result of {agent}: speed {math.hypot(*c.u):.3g} m/s exceeds the cap")
+        f = w.formation
+        if f is not None:
+            leader = f.law.get("leader")
+            if not isinstance(leader, str) or leader == agent or leader not in self.neighbors[agent]:
+                raise WireError(f"result of {agent}: cannot follow {leader!r}")
+            if f.law.get("follower") != agent:
+                raise WireError(f"result of {agent}: formation law is not {leader}->{agent}")
         if w.goal is not None and w.goal not in self.regions:
             raise WireError(f"result of {agent}: unknown goal region {w.goal!r}")
 

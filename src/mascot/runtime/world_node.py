@@ -3,7 +3,8 @@ distributed run.
 
 The node owns a :class:`~mascot.sim.world.World` whose agents are remote: it reuses
 ``World.observe`` (positions, neighbours within ``r``, the inbox) and ``World.advance``
-(records, message delivery within ``r``, integration of (1) and of the follower law (13))
+(records, message delivery within ``r``, integration of every agent's velocity command through
+its robot model; it holds no controller)
 unchanged, with :class:`~mascot.runtime.radio.RadioTransport` as the world's transport
 (seeded drops and delays, agents that are down). Each period ``k``:
 
@@ -39,7 +40,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ..agent import Follow, PlanStatus, StepResult, Velocity
+from ..agent import FormationStatus, PlanStatus, StepResult, Velocity
 from ..errors import MascotError
 from ..events import make_event
 from ..scenario import Scenario
@@ -126,15 +127,14 @@ class _Peer:
     up: bool = False
     last_k: int = -1
     last_answer: float = 0.0
-    control: Velocity | Follow = Velocity((0.0, 0.0))
+    control: Velocity = Velocity((0.0, 0.0))
+    formation: FormationStatus | None = None
     mode: str = "nav"
     goal: str | None = None
     fresh: dict[int, StepResult] = field(default_factory=dict)
     token: bool = False
     ticked: int = -1
     """The last period in which the world ticked this agent (the others saw it up)."""
-    law: Any = None
-    """The formation law of the agent's last Follow control (one object per formation)."""
     plan: PlanStatus | None = None
     """The agent's plan as it last reported it (results carry it only when it changed)."""
 
@@ -291,6 +291,7 @@ class WorldNode:
                 "k": w.k,
                 "t": obs.t,
                 "position": list(obs.position),
+                **({} if obs.body is None else {"body": list(obs.body)}),
                 "neighbors": {b: list(q) for b, q in obs.neighbors.items() if b in up},
                 "inbox": seqs,
                 "acked": self.peers[aid].last_k,
@@ -342,11 +343,14 @@ class WorldNode:
                 outbox = tuple(m for r in fresh for m in r.outbox)
                 events = tuple(e for r in fresh for e in r.events)
                 results[aid] = StepResult(
-                    last.control, outbox, events, last.mode, last.goal, last.plan
+                    last.control, outbox, events, last.mode, last.goal, last.plan, last.formation
                 )
                 p.control, p.mode, p.goal = last.control, last.mode, last.goal
+                p.formation = last.formation
             else:
-                results[aid] = StepResult(p.control, (), (), p.mode, p.goal)
+                results[aid] = StepResult(
+                    p.control, (), (), p.mode, p.goal, None, p.formation
+                )
         self.world.advance(results)
         self.world.events.extend(self.radio.take_dropped())
 
@@ -394,15 +398,6 @@ class WorldNode:
             if not p.token:
                 return
             self._rejoin(aid, "answered again")
-        c = res.control
-        if isinstance(c, Follow):
-            # One law object per formation, as in process: World keeps the law in force
-            # (a funnel restarted by the safety filter) for as long as the agent's law is
-            # the same object.
-            if p.law is not None and p.law == c.law:
-                res = replace(res, control=replace(c, law=p.law))
-            else:
-                p.law = c.law
         if w.plan is not None or w.replans is not None:
             old = p.plan
             p.plan = PlanStatus(

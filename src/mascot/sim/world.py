@@ -1,11 +1,16 @@
-"""The deterministic in-process world: single integrators (1), a radio with range ``r``,
-and a recorder.
+"""The deterministic in-process world: robot models (Eq. (1) or a unicycle), a radio with
+range ``r``, and a recorder.
 
-:class:`World` owns the only mutable world state (positions, inboxes, the clock) and
+:class:`World` owns the only mutable world state (robot states, inboxes, the clock) and
 advances it one control period at a time (:meth:`World.step`): sense, let every agent
-step, deliver messages within the communication radius, integrate. :func:`simulate`
-loops it to the horizon and returns a :class:`RunResult` of plain records. There is no
-randomness; the same scenario gives the same run.
+step, deliver messages within the communication radius, integrate every agent's velocity
+command through its robot model (:mod:`mascot.control.robots`). It holds no controller:
+the follower's formation law runs on the agent (:mod:`mascot.control.sampled`).
+:func:`simulate` loops it to the horizon and returns a :class:`RunResult` of plain
+records. There is no randomness; the same scenario gives the same run.
+
+Sensing (Section III-A): an agent observes its own control point (and body), and the
+control point of a neighbour only while their bodies are within ``r``.
 
 Messages sent in period ``k`` are in their receiver's inbox in period ``k + 1``, and only
 if sender and receiver are within ``r`` of each other when they are sent (Section III-A).
@@ -14,14 +19,14 @@ if sender and receiver are within ``r`` of each other when they are sent (Sectio
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
 from ..agent import (
-    Follow,
     Observation,
     PlanStatus,
     Stepper,
@@ -29,7 +34,8 @@ from ..agent import (
     Velocity,
     agents_from_scenario,
 )
-from ..events import Event, message_dropped
+from ..control.robots import SingleIntegrator, Unicycle
+from ..events import message_dropped
 from ..messages import Message
 from ..scenario import Scenario
 from ..transport import Transport
@@ -79,11 +85,14 @@ class RunResult:
     """Everything a run records, as plain data (files are written by :mod:`mascot.sim.run`).
 
     Built by :meth:`World.result`. ``plans`` holds each agent's last reported plan
-    (``None`` when it never reported one).
+    (``None`` when it never reported one). ``trajectory`` rows are ``(t, agent, x, y,
+    mode, goal, theta)`` with the body position and, for a unicycle, its heading (else
+    ``None``); ``max_mu_hat`` is the largest ``mu / rho`` of each formation pair over
+    ``formation`` (the one place it is computed: :meth:`World.record_formation`).
     """
 
     scenario: Scenario
-    trajectory: list[tuple[float, str, float, float, str, str | None]]
+    trajectory: list[tuple[float, str, float, float, str, str | None, float | None]]
     events: list[dict[str, Any]]
     formation: list[tuple[float, str, str, float, float, bool, str]]
     plans: dict[str, PlanStatus | None]
@@ -119,10 +128,27 @@ class World:
         )
         self.ids = [a.id for a in scenario.agents]
         self.workspace = scenario.workspace_geometry()
+        self.models: dict[str, SingleIntegrator | Unicycle] = {}
+        self.states: dict[str, tuple[float, ...]] = {}
+        for a in scenario.agents:
+            x, y = float(a.start[0]), float(a.start[1])
+            rb = a.robot
+            if rb.model == "unicycle":
+                self.models[a.id] = Unicycle(
+                    rb.offset,
+                    math.inf if rb.max_v is None else rb.max_v,
+                    math.inf if rb.max_omega is None else rb.max_omega,
+                )
+                self.states[a.id] = (x, y, float(rb.theta))
+            else:
+                self.models[a.id] = SingleIntegrator()
+                self.states[a.id] = (x, y)
         self.positions = {
-            a.id: np.array((float(a.start[0]), float(a.start[1])), dtype=float)
-            for a in scenario.agents
+            a: np.array(st[:2], dtype=float) for a, st in self.states.items()
         }
+        """Body positions (regions and ranges refer to them)."""
+        self.points = {a: self.models[a].control_point(st) for a, st in self.states.items()}
+        """Control points (what the controllers steer)."""
         self.neighbors = {a.id: tuple(a.neighbors) for a in scenario.agents}
         self.radius = scenario.comm_radius
         self.dt = scenario.controller.dt
@@ -131,15 +157,15 @@ class World:
         )
         self.plans: dict[str, PlanStatus | None] = {a: None for a in self.ids}
         self.k = 0
-        self.trajectory: list[tuple[float, str, float, float, str, str | None]] = []
+        self.trajectory: list[
+            tuple[float, str, float, float, str, str | None, float | None]
+        ] = []
         self.events: list[dict[str, Any]] = []
         self.formation: list[tuple[float, str, str, float, float, bool, str]] = []
         self.max_mu_hat: dict[str, float] = {}
-        self._follow: dict[str, tuple[Any, Any, float | None]] = {}
         self._index = {a: i for i, a in enumerate(self.ids)}
         self._dist = np.zeros((len(self.ids), len(self.ids)))
         self._dist_k = -1
-        self._overridden: dict[str, bool] = {}
 
     @property
     def t(self) -> float:
@@ -147,14 +173,14 @@ class World:
         return self.k * self.dt
 
     def in_range(self, a: str) -> dict[str, tuple[float, float]]:
-        """Positions of ``a``'s neighbours within the communication radius."""
+        """Control points of ``a``'s neighbours whose bodies are within the communication
+        radius (nothing of a neighbour beyond ``r`` reaches ``a``)."""
         d = self._distances()
         i = self._index[a]
         out = {}
         for b in self.neighbors[a]:
             if d[i, self._index[b]] <= self.radius:
-                pb = self.positions[b]
-                out[b] = (float(pb[0]), float(pb[1]))
+                out[b] = self.points[b]
         return out
 
     def distance(self, a: str, b: str) -> float:
@@ -173,11 +199,14 @@ class World:
     def observe(self, agent_id: str) -> Observation:
         """What ``agent_id`` senses now: its position, neighbours within ``r``, its inbox."""
         p = self.positions[agent_id]
+        q = self.points[agent_id]
+        body = (float(p[0]), float(p[1]))
         return Observation(
             t=self.t,
-            position=(float(p[0]), float(p[1])),
+            position=q,
             neighbors=self.in_range(agent_id),
             inbox=self.transport.receive(agent_id),
+            body=None if body == q else body,
         )
 
     def step(self) -> None:
@@ -201,88 +230,53 @@ class World:
         for aid in self.ids:
             res = results[aid]
             p = self.positions[aid]
-            self.trajectory.append((t, aid, float(p[0]), float(p[1]), res.mode, res.goal))
+            st = self.states[aid]
+            theta = float(st[2]) if len(st) > 2 else None
+            self.trajectory.append(
+                (t, aid, float(p[0]), float(p[1]), res.mode, res.goal, theta)
+            )
+        for aid in self.ids:
+            status = results[aid].formation
+            if status is not None:
+                self.record_formation(t, aid, status.law, status.request)
         for aid in self.ids:
             for msg in results[aid].outbox:
                 d = self.distance(msg.sender, msg.receiver)
                 if not self.transport.send(msg, d):
                     self.events.append(message_dropped(t, msg, d, "out of range").to_dict())
-        self._integrate(results, t)
+        self._integrate(results)
         self.k += 1
 
-    def _integrate(self, results: dict[str, StepResult], t: float) -> None:
+    def _integrate(self, results: dict[str, StepResult]) -> None:
+        """Every agent's velocity command through its robot model over one period."""
         dt = self.dt
-        velocity: dict[str, np.ndarray] = {}
-        for aid, res in results.items():
-            if isinstance(res.control, Velocity):
-                velocity[aid] = np.asarray(res.control.u, dtype=float)
-        new: dict[str, np.ndarray] = {}
-        for aid, res in results.items():
-            c = res.control
-            if isinstance(c, Velocity):
-                new[aid] = self.positions[aid] + dt * velocity[aid]
-            elif isinstance(c, Follow):
-                from ..control.integrate import integrate_follower
+        for aid in self.ids:
+            step = self.models[aid].step(self.states[aid], results[aid].control.u, dt)
+            self.states[aid] = step.state
+            self.positions[aid] = np.array(step.state[:2], dtype=float)
+            self.points[aid] = step.point
 
-                agent_law = c.law
-                leader = c.leader
-                pl = self.positions[leader]
-                ul = velocity.get(leader, np.zeros(2))
-                # formation.csv logs the request's own funnel (rho from the confirmation),
-                # so that h = false shows where the safety filter won
-                self._record_formation(t, agent_law, pl, self.positions[aid], aid, c.request)
-                prev = self._follow.get(aid)
-                law, h_init = (
-                    (prev[1], prev[2]) if prev and prev[0] == agent_law else (agent_law, None)
-                )
-                step = integrate_follower(
-                    law,
-                    t,
-                    dt,
-                    cast(Sequence[float], self.positions[aid]),
-                    cast(Sequence[float], pl),
-                    cast(Sequence[float], ul),
-                    workspace=self.workspace,
-                    forbidden=c.forbidden if self.scenario.controller.follower_safety else (),
-                    margin=self.scenario.controller.safety_margin,
-                    h_init=h_init,
-                )
-                # the law in force from t + dt on: the agent's, or its restart after a
-                # safety-caused break of the funnel (docs/control.md)
-                self._follow[aid] = (agent_law, step.law, step.h_next)
-                new[aid] = np.asarray(step.position, dtype=float)
-                key = f"{agent_law.leader}->{agent_law.follower}"
-                self.max_mu_hat[key] = max(self.max_mu_hat.get(key, 0.0), float(step.max_mu_hat))
-                if step.safety_override and not self._overridden.get(aid):
-                    self._event(
-                        t,
-                        "safety_override",
-                        aid,
-                        peer=leader,
-                        request=c.request,
-                        reason="follower safety filter changed the formation motion",
-                    )
-                self._overridden[aid] = step.safety_override
-                if step.barrier_broken:
-                    self._event(
-                        t,
-                        "funnel_restarted",
-                        aid,
-                        peer=leader,
-                        request=c.request,
-                        rho0=step.law.rho0,
-                        reason="safety pushed the error out of the funnel",
-                    )
-            else:  # pragma: no cover
-                raise TypeError(f"unknown control {c!r}")
-        for aid, res in results.items():
-            if not isinstance(res.control, Follow):
-                self._follow.pop(aid, None)
-                self._overridden.pop(aid, None)
-        self.positions.update(new)
+    def record_formation(self, t: float, follower: str, law: Any, request: str) -> None:
+        """One formation.csv row: ``mu`` and ``rho`` of the confirmed funnel (Eq. (3)-(5))
+        from the true control points (the one place ``mu/rho`` of a run is computed; the
+        summary's ``max_normalised_error`` is its maximum).
 
-    def _event(self, t: float, type_: str, agent: str, **data: Any) -> None:
-        self.events.append(Event(t, type_, agent, data).to_dict())
+        Parameters
+        ----------
+        t
+            The sample time (s).
+        follower
+            The follower's id.
+        law
+            The confirmed :class:`~mascot.control.formation.FormationLaw`.
+        request
+            The request's name.
+        """
+        mu = float(law.mu(self.points[law.leader], self.points[follower]))
+        rho = float(law.rho(t))
+        self.formation.append((t, law.leader, follower, mu, rho, mu < rho, request))
+        key = f"{law.leader}->{follower}"
+        self.max_mu_hat[key] = max(self.max_mu_hat.get(key, 0.0), mu / rho)
 
     def result(self, horizon: float) -> RunResult:
         """The :class:`RunResult` of the run so far (the one place it is built).
@@ -302,16 +296,6 @@ class World:
             horizon=horizon,
             max_mu_hat=self.max_mu_hat,
         )
-
-    def _record_formation(
-        self, t: float, law: Any, pl: np.ndarray, pf: np.ndarray, follower: str, request: str
-    ) -> None:
-        from ..control.formation import performance
-
-        e = pl - pf - np.asarray(law.offset)
-        mu = float(e @ e)
-        rho = float(performance(t, law))
-        self.formation.append((t, law.leader, follower, mu, rho, mu < rho, request))
 
 
 def simulate(
