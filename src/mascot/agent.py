@@ -366,10 +366,12 @@ class Agent:
         point = (float(obs.position[0]), float(obs.position[1]))
         body = obs.body if obs.body is not None else obs.position
         pos = (float(body[0]), float(body[1]))
+        # the period's position is the control point (what the controllers and the
+        # formation's Eq. (3) use); regions are read at the body (monitor, planner)
         ctx = Period(
             self.id,
             obs.t,
-            pos,
+            point,
             obs.neighbors,
             feasible=lambda task: self.planner.can_accept(task, pos, self.monitor.current),
             forbidden=lambda: tuple(
