@@ -7,7 +7,7 @@ import copy
 
 import pytest
 
-from mascot.agent import Observation, agents_from_scenario
+from mascot.agent import Observation, Velocity, agents_from_scenario
 from mascot.messages import FormationRequest, Message, ServiceRequest
 from mascot.protocol import reply_order
 from mascot.scenario import parse_scenario
@@ -296,7 +296,8 @@ def test_the_mode_is_the_figure_2_automaton():
     (req,) = sent(b.step(obs(b, 0.0)), "request")
     r = a.step(obs(a, 0.01, [req]))
     assert a.hybrid.mode is Mode.FORM and a.hybrid.key == "F21#1"
-    assert a.hybrid.law.leader == "2" and r.control == a.form_control()
+    assert a.hybrid.law.leader == "2" and isinstance(r.control, Velocity)
+    assert r.formation is not None and r.formation.law is a.hybrid.law
     assert s0.mode is Mode.NAV  # the old state value is unchanged (frozen)
     assert [e.data["mode"] for e in r.events if e.type == "mode_changed"] == ["form"]
 

@@ -288,12 +288,14 @@ def test_writers_format_exactly_the_documented_columns(tmp_path):
                 "mode": "form",
                 "goal": None,
             },
+            (0.02, "2", 1.0, 2.0, "nav", "R1", 0.5),
         ],
     )
     assert (tmp_path / "t.csv").read_text() == (
-        "t,agent,x,y,mode,goal\n"
-        "0.000000,1,0.3,0.5,nav,R2\n"
-        "0.010000,1,0.30000000000000004,0.5,form,\n"
+        "t,agent,x,y,mode,goal,theta\n"
+        "0.000000,1,0.3,0.5,nav,R2,\n"
+        "0.010000,1,0.30000000000000004,0.5,form,,\n"
+        "0.020000,2,1.0,2.0,nav,R1,0.5\n"
     )
     write_formation(
         tmp_path / "f.csv",
@@ -477,7 +479,7 @@ CASES = {
     "wrong column count": (
         lambda d: _edit_line(d / T, 17, "0.150000,4,1.0,2.0,nav"),
         T,
-        "line 17: expected 6 columns, got 5",
+        "line 17: expected 7 columns, got 5",
     ),
     "bad float": (
         lambda d: _field(d / T, 5, 2, "1.2.3"),
@@ -634,3 +636,17 @@ def test_public_names_are_documented():
         obj = getattr(rf, name)
         if callable(obj):
             assert obj.__doc__ and obj.__doc__.strip(), name
+
+
+def test_trajectory_theta_round_trips_and_old_files_load(tmp_path):
+    from mascot.runfiles import _load_trajectory, _Where
+
+    p = tmp_path / "t.csv"
+    write_trajectory(
+        p, [(0.0, "1", 0.0, 0.0, "nav", "R1", None), (0.0, "2", 1.0, 0.0, "nav", "R1", 1.25)]
+    )
+    tr = _load_trajectory(_Where(p), ("1", "2"))
+    assert tr["1"].theta is None and tr["2"].theta.tolist() == [1.25]
+    p.write_text("t,agent,x,y,mode,goal\n0.000000,1,0.3,0.5,nav,R2\n")
+    old = _load_trajectory(_Where(p), ("1",))
+    assert old["1"].theta is None and old["1"].x.tolist() == [0.3]

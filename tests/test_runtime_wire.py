@@ -7,9 +7,9 @@ import json
 
 import pytest
 
-from mascot.agent import Event, Follow, Observation, StepResult, Velocity
+from mascot.agent import Event, FormationStatus, Observation, StepResult, Velocity
 from mascot.control.formation import FormationLaw
-from mascot.messages import Denial, FormationRequest, Message, ServiceRequest
+from mascot.messages import Confirmation, Denial, FormationRequest, Message, ServiceRequest
 from mascot.runtime.journal import Journal
 from mascot.runtime.keys import KeyExprError, Keys, check_segment, parse_key
 from mascot.runtime.transport import ZenohTransport
@@ -177,8 +177,10 @@ def test_team_rules(team, msg, sender, receiver, fragment):
 def _follow_result() -> StepResult:
     law = FormationLaw("4", "3", (0.3, 0.0), 7.0, 1e-4, 10.0, 2.0, t0=0.75)
     ev = Event(0.8, "plan_changed", "3", {"plan": {"prefix": ["R3"], "suffix": ("R5",)}})
-    reply = Message("3:2", "3", "4", "confirm", "F43#1", 0.75, "4:1")
-    return StepResult(Follow("4", law, (0,), "F43"), (reply,), (ev,), "form", None)
+    reply = Message("3:2", "3", "4", "confirm", "F43#1", 0.75, "4:1", Confirmation(("R0",)))
+    return StepResult(
+        Velocity((6.5, -0.5)), (reply,), (ev,), "form", None, None, FormationStatus(law, "F43")
+    )
 
 
 def test_result_round_trip_keeps_the_formation_law(team):
@@ -191,7 +193,8 @@ def test_result_round_trip_keeps_the_formation_law(team):
     )
     team.check_result(w, agent="3")
     back = to_step_result(w)
-    assert back.control == res.control and isinstance(back.control.law, FormationLaw)
+    assert back.control == res.control and back.formation == res.formation
+    assert back.formation is not None and isinstance(back.formation.law, FormationLaw)
     assert back.outbox == res.outbox and back.mode == "form" and back.goal is None
     assert back.events[0].to_dict() == {
         **res.events[0].to_dict(),
@@ -209,11 +212,10 @@ def test_result_round_trip_keeps_the_formation_law(team):
         (lambda d: d, "2", "arrived on the key of"),  # spoofed result
         (lambda d: d["outbox"][0].update(sender="1", msg_id="1:2"), "3", "does not match the key"),
         (lambda d: d["events"][0].update(agent="1"), "3", "event of agent"),
-        (lambda d: d["control"].update(leader="2"), "3", "cannot follow"),
-        (lambda d: d["control"]["law"].update(follower="1"), "3", "not 4->3"),
-        (lambda d: d["control"].update(forbidden=[99]), "3", "out of range"),
+        (lambda d: d["formation"]["law"].update(leader="2"), "3", "cannot follow"),
+        (lambda d: d["formation"]["law"].update(follower="1"), "3", "not 4->3"),
         (
-            lambda d: d.update(control={"kind": "velocity", "u": [30.0, 0.0]}),
+            lambda d: d.update(mode="nav", control={"kind": "velocity", "u": [30.0, 0.0]}),
             "3",
             "exceeds the cap",
         ),
@@ -230,10 +232,10 @@ def test_result_rules(team, mutate, agent, fragment):
 
 def test_invalid_formation_law_is_a_wire_error():
     d = result_payload(75, "3", 0.75, _follow_result())
-    d["control"]["law"]["rho_inf"] = 9.0  # > rho0
+    d["formation"]["law"]["rho_inf"] = 9.0  # > rho0
     with pytest.raises(WireError, match="FormationLaw"):
         to_step_result(decode(ResultWire, encode(d)))
-    d["control"]["law"] = {"leader": "4"}
+    d["formation"]["law"] = {"leader": "4"}
     with pytest.raises(WireError, match="FormationLaw"):
         to_step_result(decode(ResultWire, encode(d)))
 

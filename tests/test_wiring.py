@@ -203,3 +203,16 @@ def test_summary_names_the_new_controller_fields(tmp_path):
     write_outputs(res, tmp_path, figures=False)
     ctl = json.loads((tmp_path / "summary.json").read_text())["scenario"]["controller"]
     assert ctl["leader_change"] == 0.5 and ctl["follower_speed"] is None
+
+
+def test_verify_notes_a_follower_that_moved_while_its_leader_was_beyond_r(tmp_path):
+    sc = parse_scenario(copy.deepcopy(OUT))
+    w = World(sc, [Leader((4.0, 0.0)), agent_from_scenario(sc, "2")])
+    for _ in range(220):
+        w.step()
+    write_outputs(w.result(2.2), tmp_path, figures=False)
+    check = verify_run(tmp_path).agent("1").check("formation F12#1")
+    assert check.data["moved_out_of_range"] > 0
+    assert any(d.startswith("note: the follower moved in") for d in check.details)
+    # a note, not a violation of its own
+    assert not [v for v in check.violations if "range" in v.what]

@@ -15,6 +15,15 @@ For each summary.json round of kind ``formation`` with a ``confirmed_at`` (its l
   ``latency`` later, so the trace may start at either time; both are accepted.
 * A confirmed formation must be released by the end of the run; an abandoned one
   (``formation_abandoned``) breaks ``h U z``.
+* A note, not a violation: every period of the window in which the follower moved while
+  its leader was beyond ``r`` (bodies farther apart than the communication radius). The
+  follower then knows its leader only from memory (docs/control.md section 9.7: dead
+  reckoning for 0.5 s, then holding still); the periods are counted in the check's data
+  (``moved_out_of_range``) and named in its details.
+
+For a unicycle (summary.json's agent has ``robot.model = "unicycle"`` and trajectory.csv a
+``theta``) ``mu`` is computed at the control points ``(x, y) + b (cos theta, sin theta)``,
+which the formation law steers.
 """
 
 from __future__ import annotations
@@ -36,6 +45,7 @@ __all__ = [
     "performance",
     "formation_error",
     "FormationWindow",
+    "moved_out_of_range",
 ]
 
 log = logging.getLogger(__name__)
@@ -58,10 +68,66 @@ def formation_error(
     tf = ctx.run.trajectories[follower]
     mask = (tf.t >= t0 - eps) & (tf.t <= t1 + eps)
     times = tf.t[mask]
-    pf = np.column_stack((tf.x[mask], tf.y[mask]))
-    pl = positions_at(ctx.run.trajectories[leader], times)
+    pf = np.column_stack((tf.x[mask], tf.y[mask])) + _point_offset(ctx, follower, mask)
+    tl = ctx.run.trajectories[leader]
+    pl = positions_at(tl, times)
+    b = _body_offset(ctx, leader)
+    if b and tl.theta is not None:
+        idx = np.clip(np.searchsorted(tl.t, times + eps, side="right") - 1, 0, len(tl) - 1)
+        th = np.nan_to_num(tl.theta[idx])
+        pl = pl + b * np.column_stack((np.cos(th), np.sin(th)))
     e = pl - pf - np.asarray(offset, dtype=float)
     return times, np.einsum("ij,ij->i", e, e)
+
+
+def _body_offset(ctx: RunContext, agent: str) -> float:
+    """The control-point offset ``b`` of a unicycle agent (0 for a single integrator)."""
+    for a in ctx.run.scenario.get("agents", []):
+        if isinstance(a, dict) and str(a.get("id")) == agent:
+            rb = a.get("robot")
+            if isinstance(rb, dict) and rb.get("model") == "unicycle":
+                return float(rb.get("offset", 0.0))
+    return 0.0
+
+
+def _point_offset(ctx: RunContext, agent: str, mask: np.ndarray) -> np.ndarray | float:
+    b = _body_offset(ctx, agent)
+    th = ctx.run.trajectories[agent].theta
+    if not b or th is None:
+        return 0.0
+    t = np.nan_to_num(th[mask])
+    return b * np.column_stack((np.cos(t), np.sin(t)))
+
+
+def moved_out_of_range(
+    ctx: RunContext, w: FormationWindow
+) -> tuple[int, float | None, float]:
+    """Periods of ``w`` in which the follower moved while its leader's body was beyond
+    ``r``: ``(count, first time, farthest distance)``.
+
+    Parameters
+    ----------
+    ctx
+        The run.
+    w
+        The formation round.
+    """
+    eps = ctx.tol.time_eps
+    tf = ctx.run.trajectories[w.follower]
+    mask = (tf.t >= w.t_c - eps) & (tf.t <= w.end + eps)
+    idx = np.nonzero(mask)[0]
+    idx = idx[idx + 1 < len(tf)]
+    if idx.size == 0:
+        return 0, None, 0.0
+    times = tf.t[idx]
+    pf = np.column_stack((tf.x[idx], tf.y[idx]))
+    step = np.hypot(tf.x[idx + 1] - tf.x[idx], tf.y[idx + 1] - tf.y[idx])
+    pl = positions_at(ctx.run.trajectories[w.leader], times)
+    d = np.hypot(*(pl - pf).T)
+    bad = (d > ctx.comm_radius + ctx.tol.distance) & (step > ctx.tol.distance)
+    if not bad.any():
+        return 0, None, 0.0
+    return int(bad.sum()), float(times[np.argmax(bad)]), float(d[bad].max())
 
 
 class FormationWindow:
@@ -192,6 +258,15 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
         funnel, fdata = _funnel(ctx, w)
         v += funnel
         data.update(fdata)
+    n_out, t_out, d_out = moved_out_of_range(ctx, w)
+    data["moved_out_of_range"] = n_out
+    note: tuple[str, ...] = ()
+    if n_out:
+        note = (
+            f"note: the follower moved in {n_out} period(s) while its leader was beyond "
+            f"r = {ctx.comm_radius:g} m (first at {t_out:.3f} s, up to {d_out:.3f} m apart): "
+            "it steered from memory (docs/control.md 9.7)",
+        )
     else:
         v.append(
             Violation(
@@ -287,7 +362,7 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
         status=status_of(v, True),
         summary=f"follower {w.follower} on [{w.t_c:.2f}, {w.end:.2f}] s: "
         f"{funnel_txt}; {met_txt}; {rel_txt}",
-        details=(f"leader's trace since confirmation: {progs[0].word()}",),
+        details=(f"leader's trace since confirmation: {progs[0].word()}", *note),
         violations=tuple(sorted(v, key=lambda x: x.t)),
         data=data,
     )
