@@ -91,8 +91,12 @@ def test_every_control_is_a_velocity_and_the_world_holds_no_controller(tmp_path)
         before = {a: tuple(p) for a, p in w.positions.items()}
         w.advance(results)
         for a, r in results.items():  # the world moves each robot by dt * u, nothing else
-            assert w.positions[a][0] == pytest.approx(before[a][0] + sc.controller.dt * r.control.u[0])
-            assert w.positions[a][1] == pytest.approx(before[a][1] + sc.controller.dt * r.control.u[1])
+            assert w.positions[a][0] == pytest.approx(
+                before[a][0] + sc.controller.dt * r.control.u[0]
+            )
+            assert w.positions[a][1] == pytest.approx(
+                before[a][1] + sc.controller.dt * r.control.u[1]
+            )
     assert "form" in seen
 
 

@@ -273,6 +273,15 @@ def _configure_generate(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--comm-radius", type=float, default=None, help="communication radius (m); default 0.45 R"
     )
+    p.add_argument(
+        "--forbidden-followers",
+        type=float,
+        default=0.0,
+        help="chance that a formation may go to a follower whose task forbids regions",
+    )
+    p.add_argument(
+        "--unicycles", type=float, default=0.0, help="chance that an agent is a unicycle robot"
+    )
     p.add_argument("--out", type=Path, required=True, help="scenario file to write")
 
 
@@ -285,7 +294,13 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if args.agents < 1 or args.regions < 4:
         raise ScenarioError(str(args.out), "", "need --agents >= 1 and --regions >= 4")
     data = generate(
-        args.agents, args.regions, args.seed, horizon=args.horizon, comm_radius=args.comm_radius
+        args.agents,
+        args.regions,
+        args.seed,
+        horizon=args.horizon,
+        comm_radius=args.comm_radius,
+        forbidden_followers=args.forbidden_followers,
+        unicycles=args.unicycles,
     )
     text = to_toml(data)
     import tomllib

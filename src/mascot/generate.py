@@ -11,7 +11,14 @@
 * feasible local tasks from a grammar of surveillance (``GF a & GF b``), sequencing
   (``F(a & F b)``, with a final ``GF`` so the robot keeps moving) and safety (``G !c``);
 * service requests (``F a`` or ``F(a & F b)``) and formation requests between
-  neighbours, each feasible with the local tasks of both sides;
+  neighbours, each feasible with the local tasks of both sides; a formation goes to a
+  follower whose task forbids regions only with probability ``forbidden_followers``
+  (default 0), and then its leader's task avoids the follower's forbidden regions too; every
+  formation satisfies the sampled-data condition of docs/control.md section 9
+  (:func:`~mascot.control.sampled.formation_holdable`) at the scenario's period;
+* robot models: each agent is a unicycle with probability ``unicycles`` (default 0; its
+  own random stream, so the rest of the scenario does not change), else the paper's single
+  integrator;
 * the navigation exponent k of Eq. (10) by :func:`~mascot.control.navigation.choose_k`.
 
 Regions keep a 0.25 m gap (the benchmark's layouts keep 0.05): navigation functions need
@@ -86,10 +93,27 @@ def generate(
     service_probability: float = 0.6,
     formation_probability: float = 0.3,
     gap: float = 0.25,
+    forbidden_followers: float = 0.0,
+    unicycles: float = 0.0,
 ) -> dict[str, Any]:
     """A random valid scenario as TOML-ready data (see the module docstring).
 
-    ``comm_radius`` defaults to 0.45 R, so that agents of a larger workspace still meet.
+    Parameters
+    ----------
+    agents, regions, seed
+        N, M and the seed of ``random.Random``.
+    horizon
+        The scenario's horizon (s).
+    comm_radius
+        ``r``; defaults to 0.45 R, so that agents of a larger workspace still meet.
+    service_probability, formation_probability
+        Per ordered pair of neighbours: the chance of a service / formation request.
+    gap
+        Clearance between regions (m).
+    forbidden_followers
+        The chance that a formation may go to a follower whose task forbids regions.
+    unicycles
+        The chance that an agent is a unicycle (offset 0.05 m, random heading).
     """
     if agents < 1 or regions < 4:
         raise ValueError("need at least 1 agent and 4 regions")
@@ -146,24 +170,43 @@ def generate(
             # A formation only towards a follower whose task forbids no region: where the
             # leader's path passes a region the follower may not enter, safety wins over the
             # funnel (docs/control.md) and the run reports h_ij violated.
-            if not forbidden[to] and rng.random() < formation_probability:
-                ok = [n for n in names if n not in forbidden[frm]]
+            allowed = not forbidden[to] or (
+                forbidden_followers > 0 and rng.random() < forbidden_followers
+            )
+            if allowed and rng.random() < formation_probability:
+                ok = [n for n in names if n not in forbidden[frm] and n not in forbidden[to]]
                 ang = rng.uniform(0, 2 * math.pi)
-                requests.append(
-                    {
-                        "name": f"F{frm}_{to}",
-                        "from": frm,
-                        "to": to,
-                        "kind": "formation",
-                        "task": f"F {rng.choice(ok)}",
-                        "offset": [round(0.3 * math.cos(ang), 3), round(0.3 * math.sin(ang), 3)],
-                        # the funnel starts just wide enough for a follower anywhere in
-                        # range and narrows fast, so the follower keeps up with the leader
-                        "rho0": round(1.2 * (r_comm + 0.3) ** 2, 3),
-                        "rho_inf": 0.001,
-                        "rate": round(rng.uniform(3.0, 6.0), 2),
-                    }
-                )
+                req = {
+                    "name": f"F{frm}_{to}",
+                    "from": frm,
+                    "to": to,
+                    "kind": "formation",
+                    "task": f"F {rng.choice(ok) if ok else names[0]}",
+                    "offset": [round(0.3 * math.cos(ang), 3), round(0.3 * math.sin(ang), 3)],
+                    # the funnel starts just wide enough for a follower anywhere in
+                    # range and narrows fast, so the follower keeps up with the leader
+                    "rho0": round(1.2 * (r_comm + 0.3) ** 2, 3),
+                    "rho_inf": 0.001,
+                    "rate": round(rng.uniform(3.0, 6.0), 2),
+                }
+                if ok and _holdable(req, r_comm):
+                    requests.append(req)
+    robots = random.Random(f"robots-{seed}")
+    agent_data = []
+    for k, a in enumerate(ids):
+        d: dict[str, Any] = {
+            "id": a,
+            "start": list(starts[k]),
+            "neighbors": nbrs[a],
+            "task": tasks[a],
+        }
+        if unicycles > 0 and robots.random() < unicycles:
+            d["robot"] = {
+                "model": "unicycle",
+                "offset": 0.05,
+                "theta": round(robots.uniform(-math.pi, math.pi), 3),
+            }
+        agent_data.append(d)
     return {
         "name": f"generated_n{agents}_m{regions}_s{seed}",
         "description": f"mascot generate --agents {agents} --regions {regions} --seed {seed}",
@@ -172,16 +215,39 @@ def generate(
         "horizon": horizon,
         "workspace": {"center": [2.0, 2.0], "radius": radius},
         "regions": regs,
-        "agents": [
-            {"id": a, "start": list(starts[k]), "neighbors": nbrs[a], "task": tasks[a]}
-            for k, a in enumerate(ids)
-        ],
+        "agents": agent_data,
         "requests": requests,
         # k of Eq. (10) by the rule of docs/control.md, computed once here: a run then
         # does not spend seconds sampling the workspace again
-        "controller": {"k": float(choose_k(ws)), "speed": 1.0, "dt": 0.01},
+        "controller": {"k": float(choose_k(ws)), "speed": _SPEED, "dt": _DT},
         "planner": {"objective": "optimal"},
     }
+
+
+# The generated controller (below): speed 1 m/s, dt 0.01 s, the default leader_change and
+# no follower speed limit.
+_SPEED, _DT = 1.0, 0.01
+
+
+def _holdable(req: dict[str, Any], r_comm: float) -> bool:
+    """The formation satisfies the sampled-data condition at the generated controller."""
+    from .control.sampled import formation_holdable
+    from .scenario import ControllerSpec
+
+    return (
+        formation_holdable(
+            req["rho0"],
+            req["rho_inf"],
+            req["rate"],
+            ControllerSpec().formation_gain,
+            req["offset"],
+            _DT,
+            _SPEED,
+            leader_change=ControllerSpec().leader_change,
+            comm_radius=r_comm,
+        )
+        is None
+    )
 
 
 def _value(v: Any) -> str:
@@ -193,6 +259,8 @@ def _value(v: Any) -> str:
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_value(x)}" for k, x in v.items()) + " }"
     raise TypeError(f"cannot write {v!r} as TOML")
 
 

@@ -428,8 +428,10 @@ def inflate_regions(workspace: Workspace, margin: float) -> Workspace:
     regs = workspace.regions
     out = []
     for i, r in enumerate(regs):
-        room = 2.0 * INFLATE_ROOM * (
-            workspace.radius - math.dist(r.center, workspace.center) - r.radius
+        room = (
+            2.0
+            * INFLATE_ROOM
+            * (workspace.radius - math.dist(r.center, workspace.center) - r.radius)
         )
         for j, q in enumerate(regs):
             if j != i:

@@ -602,7 +602,11 @@ class Team:
         f = w.formation
         if f is not None:
             leader = f.law.get("leader")
-            if not isinstance(leader, str) or leader == agent or leader not in self.neighbors[agent]:
+            if (
+                not isinstance(leader, str)
+                or leader == agent
+                or leader not in self.neighbors[agent]
+            ):
                 raise WireError(f"result of {agent}: cannot follow {leader!r}")
             if f.law.get("follower") != agent:
                 raise WireError(f"result of {agent}: formation law is not {leader}->{agent}")

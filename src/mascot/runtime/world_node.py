@@ -348,9 +348,7 @@ class WorldNode:
                 p.control, p.mode, p.goal = last.control, last.mode, last.goal
                 p.formation = last.formation
             else:
-                results[aid] = StepResult(
-                    p.control, (), (), p.mode, p.goal, None, p.formation
-                )
+                results[aid] = StepResult(p.control, (), (), p.mode, p.goal, None, p.formation)
         self.world.advance(results)
         self.world.events.extend(self.radio.take_dropped())
 

@@ -31,7 +31,6 @@ from ..agent import (
     PlanStatus,
     Stepper,
     StepResult,
-    Velocity,
     agents_from_scenario,
 )
 from ..control.robots import SingleIntegrator, Unicycle
@@ -143,9 +142,7 @@ class World:
             else:
                 self.models[a.id] = SingleIntegrator()
                 self.states[a.id] = (x, y)
-        self.positions = {
-            a: np.array(st[:2], dtype=float) for a, st in self.states.items()
-        }
+        self.positions = {a: np.array(st[:2], dtype=float) for a, st in self.states.items()}
         """Body positions (regions and ranges refer to them)."""
         self.points = {a: self.models[a].control_point(st) for a, st in self.states.items()}
         """Control points (what the controllers steer)."""
@@ -157,9 +154,7 @@ class World:
         )
         self.plans: dict[str, PlanStatus | None] = {a: None for a in self.ids}
         self.k = 0
-        self.trajectory: list[
-            tuple[float, str, float, float, str, str | None, float | None]
-        ] = []
+        self.trajectory: list[tuple[float, str, float, float, str, str | None, float | None]] = []
         self.events: list[dict[str, Any]] = []
         self.formation: list[tuple[float, str, str, float, float, bool, str]] = []
         self.max_mu_hat: dict[str, float] = {}
@@ -232,9 +227,7 @@ class World:
             p = self.positions[aid]
             st = self.states[aid]
             theta = float(st[2]) if len(st) > 2 else None
-            self.trajectory.append(
-                (t, aid, float(p[0]), float(p[1]), res.mode, res.goal, theta)
-            )
+            self.trajectory.append((t, aid, float(p[0]), float(p[1]), res.mode, res.goal, theta))
         for aid in self.ids:
             status = results[aid].formation
             if status is not None:

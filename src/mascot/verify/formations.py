@@ -99,9 +99,7 @@ def _point_offset(ctx: RunContext, agent: str, mask: np.ndarray) -> np.ndarray |
     return b * np.column_stack((np.cos(t), np.sin(t)))
 
 
-def moved_out_of_range(
-    ctx: RunContext, w: FormationWindow
-) -> tuple[int, float | None, float]:
+def moved_out_of_range(ctx: RunContext, w: FormationWindow) -> tuple[int, float | None, float]:
     """Periods of ``w`` in which the follower moved while its leader's body was beyond
     ``r``: ``(count, first time, farthest distance)``.
 
