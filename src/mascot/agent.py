@@ -102,12 +102,15 @@ class Observation:
     position: tuple[float, float]
     """The agent's control point (its body for a single integrator)."""
     neighbors: Mapping[str, tuple[float, float]]
-    """Control points of the agent's neighbours whose bodies are within the communication
-    radius (Section III-A); a neighbour beyond ``r`` is not in it."""
+    """Body positions of the agent's neighbours within the communication radius (Section
+    III-A); a neighbour beyond ``r`` is not in it."""
     inbox: tuple[Message, ...] = ()
     body: tuple[float, float] | None = None
     """The body position ``(x, y)`` when it differs from ``position`` (a unicycle); regions
     refer to it."""
+    points: Mapping[str, tuple[float, float]] | None = None
+    """The control points of the neighbours in ``neighbors`` whose control point is not
+    their body (unicycles: a relative pose sensor); ``None`` when there are none."""
 
 
 @dataclass(frozen=True)
@@ -348,6 +351,7 @@ class Agent:
         self._u_prev: tuple[float, float] | None = None
         self._lead_fields: dict[tuple[str, int], NavigationField | None] = {}
         self._safety: dict[tuple[int, ...], SafetyFilter] = {}
+        self._points: Mapping[str, tuple[float, float]] = {}
 
     @property
     def mode(self) -> str:
@@ -366,12 +370,13 @@ class Agent:
         point = (float(obs.position[0]), float(obs.position[1]))
         body = obs.body if obs.body is not None else obs.position
         pos = (float(body[0]), float(body[1]))
-        # the period's position is the control point (what the controllers and the
-        # formation's Eq. (3) use); regions are read at the body (monitor, planner)
+        # the period reads bodies (regions, ranges, logged distances); the controllers
+        # steer the control point (point, and the neighbours' points in form_control)
+        self._points = obs.points or {}
         ctx = Period(
             self.id,
             obs.t,
-            point,
+            pos,
             obs.neighbors,
             feasible=lambda task: self.planner.can_accept(task, pos, self.monitor.current),
             forbidden=lambda: tuple(
@@ -508,7 +513,8 @@ class Agent:
         made).
 
         The follower knows its own control point, the leader's control point only when the
-        world sensed it within ``r`` this period (``ctx.neighbors``), and its
+        world sensed it within ``r`` this period (``Observation.neighbors`` /
+        ``Observation.points``), and its
         :class:`~mascot.control.sampled.FollowerMemory` (reset at the confirmation); it
         differences its own sightings for the leader's velocity (assumption (A3)). Its
         safety filter (``controller.follower_safety``) is part of the command. When the
@@ -531,7 +537,7 @@ class Agent:
         if f is None or f.key != key:
             f = self._follow = _Following(key, law)
         ctl = self.cfg.controller
-        leader = ctx.neighbors.get(law.leader)
+        leader = self._points.get(law.leader, ctx.neighbors.get(law.leader))
         cur = f.law
         if leader is not None:
             mu, rho = cur.mu(leader, point), cur.rho(ctx.t)

@@ -397,6 +397,17 @@ def _check_semantics(sc: Scenario) -> None:
         who = f" (agent {a.id})"
         if math.dist(a.start, wc) >= wr:
             fail(f"{where}.start{who}", f"{list(a.start)} lies outside the workspace")
+        if a.robot.model == "unicycle":
+            q = (
+                a.start[0] + a.robot.offset * math.cos(a.robot.theta),
+                a.start[1] + a.robot.offset * math.sin(a.robot.theta),
+            )
+            if math.dist(q, wc) >= wr:
+                fail(
+                    f"{where}.robot.theta{who}",
+                    f"the control point {[round(q[0], 4), round(q[1], 4)]} ({a.robot.offset} m "
+                    "ahead of the start) lies outside the workspace: turn the robot inwards",
+                )
         for n in a.neighbors:
             if n not in ids:
                 fail(f"{where}.neighbors{who}", f"neighbour '{n}' does not exist")

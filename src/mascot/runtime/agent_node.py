@@ -271,7 +271,14 @@ class AgentNode:
         if tick.k > self.last_k + 1 and self.last_k >= 0:
             extra += self._silence(tick)
         inbox = self._collect(tick, stop)
-        obs = Observation(tick.t, tick.position, dict(tick.neighbors), inbox, tick.body)
+        obs = Observation(
+            tick.t,
+            tick.position,
+            dict(tick.neighbors),
+            inbox,
+            tick.body,
+            None if tick.points is None else dict(tick.points),
+        )
         if self._journal is not None:
             self._journal.append(tick.k, obs)
         c0 = time.perf_counter()

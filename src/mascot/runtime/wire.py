@@ -293,9 +293,9 @@ class TickWire(_Wire):
 
     ``inbox`` lists the ``seq`` of the messages delivered this period, published on the
     agent's inbox keys before the tick (``None``: take every message that arrived).
-    ``neighbors`` are the neighbours within ``r`` that are up (their control points);
-    ``position`` is the agent's control point and ``body`` its body position when that
-    differs (a unicycle). After a restart: ``acked``
+    ``neighbors`` are the neighbours within ``r`` that are up (their bodies), ``points``
+    the control points of those that are unicycles; ``position`` is the agent's control
+    point and ``body`` its body position when that differs (a unicycle). After a restart: ``acked``
     is the last period whose result the world has from this agent, ``ticked`` the last
     period before this one in which the world ticked it, i.e. in which the others last
     saw it (-1: none).
@@ -307,6 +307,7 @@ class TickWire(_Wire):
     position: Point
     body: Point | None = None
     neighbors: dict[Id, Point] = Field(max_length=1024)
+    points: dict[Id, Point] | None = Field(default=None, max_length=1024)
     inbox: list[Annotated[int, Field(ge=0)]] | None = Field(default=None, max_length=4096)
     acked: Annotated[int, Field(ge=-1)] = -1
     ticked: Annotated[int, Field(ge=-1)] = -1
@@ -489,6 +490,7 @@ def observation_dict(obs: Observation) -> dict[str, Any]:
         "neighbors": {k: list(v) for k, v in obs.neighbors.items()},
         "inbox": [message_payload(m) for m in obs.inbox],
         **({} if obs.body is None else {"body": list(obs.body)}),
+        **({} if obs.points is None else {"points": {k: list(v) for k, v in obs.points.items()}}),
     }
 
 
@@ -498,12 +500,14 @@ def observation_from_dict(d: Mapping[str, Any]) -> Observation:
     nb = {str(k): (float(v[0]), float(v[1])) for k, v in d["neighbors"].items()}
     p = d["position"]
     b = d.get("body")
+    pts = d.get("points")
     return Observation(
         float(d["t"]),
         (float(p[0]), float(p[1])),
         nb,
         inbox,
         None if b is None else (float(b[0]), float(b[1])),
+        None if pts is None else {str(k): (float(v[0]), float(v[1])) for k, v in pts.items()},
     )
 
 
@@ -615,6 +619,6 @@ class Team:
 
     def check_tick(self, w: TickWire, *, agent: str) -> None:
         """A tick for ``agent``: its neighbours must be scenario neighbours."""
-        extra = set(w.neighbors) - self.neighbors[agent]
+        extra = (set(w.neighbors) | set(w.points or ())) - self.neighbors[agent]
         if extra:
             raise WireError(f"tick for {agent}: {sorted(extra)} are not its neighbours")

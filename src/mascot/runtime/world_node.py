@@ -293,6 +293,11 @@ class WorldNode:
                 "position": list(obs.position),
                 **({} if obs.body is None else {"body": list(obs.body)}),
                 "neighbors": {b: list(q) for b, q in obs.neighbors.items() if b in up},
+                **(
+                    {}
+                    if obs.points is None
+                    else {"points": {b: list(q) for b, q in obs.points.items() if b in up}}
+                ),
                 "inbox": seqs,
                 "acked": self.peers[aid].last_k,
                 "ticked": self.peers[aid].ticked,

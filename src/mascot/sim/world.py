@@ -9,8 +9,9 @@ the follower's formation law runs on the agent (:mod:`mascot.control.sampled`).
 :func:`simulate` loops it to the horizon and returns a :class:`RunResult` of plain
 records. There is no randomness; the same scenario gives the same run.
 
-Sensing (Section III-A): an agent observes its own control point (and body), and the
-control point of a neighbour only while their bodies are within ``r``.
+Sensing (Section III-A): an agent observes its own control point (and body), and the body
+(and, for a unicycle, the control point) of a neighbour only while their bodies are within
+``r``.
 
 Messages sent in period ``k`` are in their receiver's inbox in period ``k + 1``, and only
 if sender and receiver are within ``r`` of each other when they are sent (Section III-A).
@@ -168,14 +169,15 @@ class World:
         return self.k * self.dt
 
     def in_range(self, a: str) -> dict[str, tuple[float, float]]:
-        """Control points of ``a``'s neighbours whose bodies are within the communication
-        radius (nothing of a neighbour beyond ``r`` reaches ``a``)."""
+        """Body positions of ``a``'s neighbours within the communication radius (nothing of
+        a neighbour beyond ``r`` reaches ``a``)."""
         d = self._distances()
         i = self._index[a]
         out = {}
         for b in self.neighbors[a]:
             if d[i, self._index[b]] <= self.radius:
-                out[b] = self.points[b]
+                pb = self.positions[b]
+                out[b] = (float(pb[0]), float(pb[1]))
         return out
 
     def distance(self, a: str, b: str) -> float:
@@ -196,12 +198,15 @@ class World:
         p = self.positions[agent_id]
         q = self.points[agent_id]
         body = (float(p[0]), float(p[1]))
+        near = self.in_range(agent_id)
+        points = {b: self.points[b] for b, pb in near.items() if self.points[b] != pb}
         return Observation(
             t=self.t,
             position=q,
-            neighbors=self.in_range(agent_id),
+            neighbors=near,
             inbox=self.transport.receive(agent_id),
             body=None if body == q else body,
+            points=points or None,
         )
 
     def step(self) -> None:

@@ -256,15 +256,6 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
         funnel, fdata = _funnel(ctx, w)
         v += funnel
         data.update(fdata)
-    n_out, t_out, d_out = moved_out_of_range(ctx, w)
-    data["moved_out_of_range"] = n_out
-    note: tuple[str, ...] = ()
-    if n_out:
-        note = (
-            f"note: the follower moved in {n_out} period(s) while its leader was beyond "
-            f"r = {ctx.comm_radius:g} m (first at {t_out:.3f} s, up to {d_out:.3f} m apart): "
-            "it steered from memory (docs/control.md 9.7)",
-        )
     else:
         v.append(
             Violation(
@@ -276,6 +267,15 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
             )
         )
         data.update(samples=0, max_mu_over_rho=None)
+    n_out, t_out, d_out = moved_out_of_range(ctx, w)
+    data["moved_out_of_range"] = n_out
+    note: tuple[str, ...] = ()
+    if n_out:
+        note = (
+            f"note: the follower moved in {n_out} period(s) while its leader was beyond "
+            f"r = {ctx.comm_radius:g} m (first at {t_out:.3f} s, up to {d_out:.3f} m apart): "
+            "it steered from memory (docs/control.md 9.7)",
+        )
 
     lead = ctx.traces[w.leader]
     progs = [task_progress(lead, w.task, w.t_c, eps=tol.time_eps)]
