@@ -78,7 +78,12 @@ class Scene:
         self.trails: dict[str, Line2D] = {}
         self.markers: dict[str, Line2D] = {}
         self.labels: dict[str, Text] = {}
+        self.headings: dict[str, Line2D] = {}
         for a, tr in run.trajectories.items():
+            if tr.theta is not None:  # a unicycle: a short line along its heading
+                (self.headings[a],) = ax.plot(
+                    [], [], "-", color="k", lw=1.4, gid=f"heading:{a}", zorder=6
+                )
             c = colors[a]
             ax.plot([tr.x[0]], [tr.y[0]], "x", color=c, ms=4, gid=f"start:{a}")
             (self.trails[a],) = ax.plot(
@@ -112,6 +117,7 @@ class Scene:
             *self.links.values(),
             *self.markers.values(),
             *self.labels.values(),
+            *self.headings.values(),
             self.title,
         ]
 
@@ -126,6 +132,13 @@ class Scene:
             self.markers[a].set_data([pos[a][0]], [pos[a][1]])
             self.markers[a].set_marker("s" if tr.mode[kk] == "form" else "o")
             self.labels[a].set_position((pos[a][0] + 0.07, pos[a][1] + 0.07))
+            if a in self.headings and tr.theta is not None:
+                th = float(tr.theta[kk])
+                if th == th:  # not NaN
+                    x0, y0 = pos[a]
+                    self.headings[a].set_data(
+                        [x0, x0 + 0.15 * math.cos(th)], [y0, y0 + 0.15 * math.sin(th)]
+                    )
         for e, line in self.links.items():
             on = e.start <= t + 1e-9 and t <= e.end + 1e-9
             on = on and e.requester in pos and e.server in pos
