@@ -69,6 +69,7 @@ from .period import (
 from .planning.adaptation import Planner
 from .protocol import Protocol, Timing, reply_order
 from .scenario import ControllerSpec, PlannerSpec, RequestSpec, RobotSpec, Scenario
+from .tolerances import TIME_EPS
 from .workspace import Workspace
 
 __all__ = [
@@ -352,6 +353,7 @@ class Agent:
         self._lead_fields: dict[tuple[str, int], NavigationField | None] = {}
         self._safety: dict[tuple[int, ...], SafetyFilter] = {}
         self._points: Mapping[str, tuple[float, float]] = {}
+        self._sightings: dict[str, tuple[float, tuple[float, float]]] = {}
 
     @property
     def mode(self) -> str:
@@ -491,6 +493,9 @@ class Agent:
                 return u, None, status
             case Mode.NAV:
                 self._follow = None
+                self._sightings = {
+                    n: (ctx.t, self._points.get(n, q)) for n, q in ctx.neighbors.items()
+                }
                 u, goal = self.nav_control(point)
                 return u, goal, None
 
@@ -535,7 +540,12 @@ class Agent:
         request = key.rsplit("#", 1)[0]
         f = self._follow
         if f is None or f.key != key:
-            f = self._follow = _Following(key, law)
+            # the memory starts from the leader's sighting of the period before, if any
+            seen = self._sightings.get(law.leader)
+            mem = FollowerMemory()
+            if seen is not None and abs(ctx.t - self.cfg.controller.dt - seen[0]) <= TIME_EPS:
+                mem = FollowerMemory(seen[1], seen[0], None)
+            f = self._follow = _Following(key, law, mem)
         ctl = self.cfg.controller
         leader = self._points.get(law.leader, ctx.neighbors.get(law.leader))
         cur = f.law
@@ -580,6 +590,7 @@ class Agent:
             safety=self._safety_filter(self.planner.forbidden_regions()),
         )
         f.memory = cmd.memory
+        self._sightings = {}
         if cmd.safety_override and not f.overridden:
             self._do(
                 ctx,

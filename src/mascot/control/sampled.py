@@ -46,8 +46,8 @@ Out of range
 ------------
 When the leader is not sensed the follower uses only its memory: it steers toward the
 dead-reckoned leader position ``p_i(t_last) + (t - t_last) u_hat_last`` for at most
-``predict_for`` seconds (default :data:`DEFAULT_PREDICT_FOR`), then holds still (velocity
-0). It never sees where the leader went; giving up is the protocol's timeout, as before.
+``predict_for`` seconds (default :data:`DEFAULT_PREDICT_FOR`), with the same law and guard
+(the guard with the (A1) bound), then holds still (velocity 0). It never sees where the leader went; giving up is the protocol's timeout, as before.
 
 Public API
 ----------
@@ -168,7 +168,9 @@ class FollowerMemory:
     seen_at
         When that was (s), or ``None``.
     leader_velocity
-        The leader velocity prediction ``u_hat`` in use then, or ``None``.
+        The leader velocity prediction ``u_hat`` in use then (in the first period of a
+        formation: the difference of the two last sightings, when there are two), or
+        ``None``.
     """
 
     leader_position: tuple[float, float] | None = None
@@ -376,7 +378,15 @@ def follower_command(
     vx, vy, override = _filtered(safety, fx, fy, vx, vy, dt)
     if override:
         bound = None
-    new_memory = FollowerMemory((lx, ly), t, u_hat)
+    # what dead reckoning will use if the leader is lost: the prediction, or (in the first
+    # period, where the command may not rely on (A2)) the difference of the two last
+    # sightings, which is information the follower has
+    est = u_hat
+    if est is None and bounds.leader_change is not None:
+        last, seen = memory.leader_position, memory.seen_at
+        if last is not None and seen is not None and abs(t - dt - seen) <= TIME_EPS:
+            est = ((lx - last[0]) / dt, (ly - last[1]) / dt)
+    new_memory = FollowerMemory((lx, ly), t, est)
     return FollowerCommand(
         (vx, vy), new_memory, True, mu / rho, bound, u_hat is not None, saturated, override
     )
@@ -419,6 +429,14 @@ def _out_of_range(
         if mu < rho
         else 0.0
     )
+    # the guard of the sensed case, on the dead-reckoned error, with the (A1) bound: it keeps
+    # the predicted error inside the target funnel (no guarantee: the prediction may be off)
+    n = math.sqrt(mu)
+    z = n / math.sqrt(rho)
+    zeta = max(TARGET_RATIO, min(z, 1.0) * (1.0 - ROUNDING_SHRINK))
+    reach = zeta * math.sqrt(law.rho(t + bounds.dt)) - bounds.leader_speed * bounds.dt
+    if n > 0.0:
+        a = min(a, max(reach, 0.0) / n)
     corr = (1.0 - a) / bounds.dt
     budget = bounds.follower_speed - math.hypot(ux, uy)
     cxv, cyv, sat = _clip(corr * ex, corr * ey, max(budget, 0.0))
