@@ -47,7 +47,8 @@ Out of range
 When the leader is not sensed the follower uses only its memory: it steers toward the
 dead-reckoned leader position ``p_i(t_last) + (t - t_last) u_hat_last`` for at most
 ``predict_for`` seconds (default :data:`DEFAULT_PREDICT_FOR`), with the same law and guard
-(the guard with the (A1) bound), then holds still (velocity 0). It never sees where the leader went; giving up is the protocol's timeout, as before.
+(the guard with the (A1) bound), then holds still (velocity 0). It never sees where the
+leader went; giving up is the protocol's timeout, as before.
 
 Public API
 ----------
