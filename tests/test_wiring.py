@@ -220,3 +220,46 @@ def test_verify_notes_a_follower_that_moved_while_its_leader_was_beyond_r(tmp_pa
     assert any(d.startswith("note: the follower moved in") for d in check.details)
     # a note, not a violation of its own
     assert not [v for v in check.violations if "range" in v.what]
+
+
+def test_generate_makes_only_holdable_formations_some_toward_forbidden_followers():
+    import tomllib
+
+    from mascot.generate import generate, to_toml
+    from mascot.scenario import formation_unholdable
+
+    toward = unicycles = 0
+    for seed in (3, 7):
+        data = generate(6, 20, seed, forbidden_followers=1.0, unicycles=0.5)
+        sc = parse_scenario(tomllib.loads(to_toml(data)))  # valid: the validator agrees
+        for r in sc.requests:
+            if r.kind == "formation":
+                assert formation_unholdable(sc, r) is None
+                toward += "G !" in sc.agent(r.to).task
+        unicycles += sum(a.robot.model == "unicycle" for a in sc.agents)
+    assert toward > 0 and unicycles > 0
+    # without the new options the scenario is what it was (robots drawn from their own stream)
+    assert "robot" not in to_toml(generate(6, 20, 3))
+
+
+def test_unicycle_start_facing_out_of_the_workspace_is_rejected():
+    data = copy.deepcopy(REPRO)
+    data["agents"][1]["start"] = [4.98, 0.0]
+    data["agents"][1]["robot"] = {"model": "unicycle", "offset": 0.05}
+    with pytest.raises(ScenarioError, match=r"agents\[1\]\.robot\.theta \(agent 2\).*outside"):
+        parse_scenario(data, source="x.toml")
+
+
+def test_the_leader_learns_the_followers_forbidden_regions_from_the_confirmation():
+    from mascot.messages import Confirmation
+
+    data = copy.deepcopy(REPRO)
+    data["agents"][1]["task"] = "GF A & G !B"
+    data["requests"][0]["task"] = "F A"
+    sc = parse_scenario(data)
+    w = World(sc)
+    for _ in range(5):
+        w.step()
+    leader = w.agents[0]
+    assert leader.protocol.follower_forbidden == {"F12#1": ("B",)}
+    assert Confirmation(("B",)) != Confirmation(())
