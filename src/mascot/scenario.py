@@ -59,6 +59,8 @@ __all__ = [
     "RequestSpec",
     "TriggerAt",
     "ControllerSpec",
+    "RobotSpec",
+    "formation_unholdable",
     "PlannerSpec",
     "load_scenario",
     "parse_scenario",
@@ -190,13 +192,49 @@ class RegionSpec(_Model):
         return v
 
 
+class RobotSpec(_Model):
+    """The robot model of one agent (docs/control.md, "Robot models").
+
+    ``single_integrator`` is the paper's Eq. (1). ``unicycle`` is a differential-drive
+    robot (state ``x, y, theta``, inputs ``v, omega``) driven through the control point
+    ``offset`` ahead of its axle; regions, forbidden regions and ranges refer to its body
+    ``(x, y)``, which the controllers account for by inflating the regions by ``offset``.
+    """
+
+    model: Literal["single_integrator", "unicycle"] = "single_integrator"
+    offset: Annotated[float, Strict(), AllowInfNan(False), Field(gt=0, le=1.0)] = 0.05
+    """Unicycle: distance of the control point ahead of the axle (m)."""
+    max_v: Positive | None = None
+    """Unicycle: forward speed limit (m/s); none by default."""
+    max_omega: Rate | None = None
+    """Unicycle: turn rate limit (rad/s); none by default."""
+    theta: Annotated[float, Strict(), AllowInfNan(False), Field(ge=-1e3, le=1e3)] = 0.0
+    """Unicycle: initial heading (rad)."""
+
+    def point_speed(self) -> float:
+        """The control-point speed the limits allow in every direction,
+        ``min(max_v, offset * max_omega)`` (``inf`` without limits or for a single
+        integrator)."""
+        if self.model != "unicycle":
+            return math.inf
+        v = math.inf if self.max_v is None else self.max_v
+        w = math.inf if self.max_omega is None else self.offset * self.max_omega
+        return min(v, w)
+
+    def body_margin(self) -> float:
+        """Distance between the control point and the body (0 for a single integrator)."""
+        return self.offset if self.model == "unicycle" else 0.0
+
+
 class AgentSpec(_Model):
-    """One agent: id, start ``p_i(0)``, neighbours ``N_i`` and local task ``phi_i^1``."""
+    """One agent: id, start ``p_i(0)``, neighbours ``N_i``, local task ``phi_i^1`` and its
+    robot model (default: the paper's single integrator)."""
 
     id: Name
     start: Point
     neighbors: tuple[Name, ...] = Field(max_length=MAX_AGENTS)
     task: Task
+    robot: RobotSpec = RobotSpec()
 
     @field_validator("id", mode="before")
     @classmethod
@@ -271,6 +309,12 @@ class ControllerSpec(_Model):
     """Keep formation followers out of the regions their own task forbids (beyond the paper)."""
     safety_margin: Annotated[float, Strict(), AllowInfNan(False), Field(ge=0, le=MAX_COORD)] = 0.02
     """Clearance the follower's safety filter keeps from forbidden disks (m)."""
+    leader_change: Annotated[float, Strict(), AllowInfNan(False), Field(ge=0, le=MAX_COORD)] = 0.5
+    """``delta_L`` of assumption (A2) (docs/control.md section 9): while it leads a
+    formation, an agent changes its velocity by at most this much per period (m/s)."""
+    follower_speed: Positive | None = None
+    """``v_F``: the follower's speed limit in formation mode (m/s); none by default, as
+    the paper's law (13) is uncapped."""
 
     @field_validator("k", mode="before")
     @classmethod
@@ -363,15 +407,24 @@ class Scenario(_Model):
             "comm_radius": self.comm_radius,
             "dwell_time": self.dwell_time,
             "horizon": self.horizon,
-            "agents": [
-                {"id": a.id, "start": list(a.start), "neighbors": list(a.neighbors), "task": a.task}
-                for a in self.agents
-            ],
+            "agents": [_agent_dict(a) for a in self.agents],
             "requests": reqs,
             "controller": self.controller.model_dump(),
             "planner": self.planner.model_dump(),
             "engagement": self.engagement,
         }
+
+
+def _agent_dict(a: AgentSpec) -> dict[str, Any]:
+    d: dict[str, Any] = {
+        "id": a.id,
+        "start": list(a.start),
+        "neighbors": list(a.neighbors),
+        "task": a.task,
+    }
+    if a.robot.model != "single_integrator":
+        d["robot"] = a.robot.model_dump()
+    return d
 
 
 def agent_order_key(agent_id: str) -> tuple[int, int | str]:
@@ -673,6 +726,19 @@ def _check_agents(sc: Scenario, ws: Workspace) -> None:
             raise ScenarioError(
                 src, f"{where}.start{who}", f"{list(agent.start)} lies outside the workspace"
             )
+        if agent.robot.model == "unicycle":
+            rb = agent.robot
+            q = (
+                agent.start[0] + rb.offset * math.cos(rb.theta),
+                agent.start[1] + rb.offset * math.sin(rb.theta),
+            )
+            if not ws.inside(q):
+                raise ScenarioError(
+                    src,
+                    f"{where}.robot.theta{who}",
+                    f"the control point {[round(q[0], 4), round(q[1], 4)]} ({rb.offset} m "
+                    "ahead of the start) lies outside the workspace: turn the robot inwards",
+                )
         for n in agent.neighbors:
             if n not in ids:
                 raise ScenarioError(
@@ -793,6 +859,13 @@ def _check_formation(
                 f"no position in region {prop}, which the formation task must reach, puts "
                 f"the follower at p - offset inside the workspace",
             )
+    # Sampled data (docs/control.md section 9): the follower's command must keep
+    # mu/rho < 1 at every sample at this scenario's control period.
+    why = formation_unholdable(sc, req)
+    if why is not None:
+        raise ScenarioError(
+            src, f"{where}{who}", f"cannot be held at dt = {sc.controller.dt}: {why}"
+        )
 
 
 def _check_timing(sc: Scenario) -> None:
@@ -822,6 +895,45 @@ def _check_timing(sc: Scenario) -> None:
             "controller.safety_margin",
             f"must be < the workspace radius {sc.workspace.radius:g}, got {ctl.safety_margin:g}",
         )
+
+
+def formation_unholdable(sc: Scenario, r: RequestSpec) -> str | None:
+    """Why the follower of formation request ``r`` cannot hold its funnel at every sample
+    of ``sc``'s period (``control.sampled.formation_holdable``), or ``None``.
+
+    The leader's speed bound is ``controller.speed``, its change bound
+    ``controller.leader_change``; the follower's speed limit is ``controller.follower_speed``
+    and its robot's control-point speed limit, whichever is smaller.
+
+    Parameters
+    ----------
+    sc
+        The scenario (its controller and agents).
+    r
+        A formation request with its funnel fields set.
+    """
+    from .control.sampled import formation_holdable
+
+    ctl = sc.controller
+    follower = next(a for a in sc.agents if a.id == r.to)
+    v_f = min(
+        math.inf if ctl.follower_speed is None else ctl.follower_speed,
+        follower.robot.point_speed(),
+    )
+    off = r.offset or (0.0, 0.0)
+    assert r.rho0 is not None and r.rho_inf is not None and r.rate is not None
+    return formation_holdable(
+        r.rho0,
+        r.rho_inf,
+        r.rate,
+        r.gain if r.gain is not None else ctl.formation_gain,
+        off,
+        ctl.dt,
+        ctl.speed,
+        v_f,
+        leader_change=ctl.leader_change,
+        comm_radius=sc.comm_radius,
+    )
 
 
 def _check_task(

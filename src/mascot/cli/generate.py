@@ -75,6 +75,12 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="probability that a formation may go to a follower whose task forbids a region",
     )
     p.add_argument(
+        "--unicycles",
+        type=_probability,
+        default=0.0,
+        help="probability that an agent is a unicycle robot (the rest single integrators)",
+    )
+    p.add_argument(
         "--no-check",
         action="store_true",
         help="do not simulate: statically valid only (horizon auto becomes 60 s)",
@@ -99,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
         "service_probability": args.services,
         "formation_probability": args.formations,
         "forbidden_followers": args.forbidden_followers,
+        "unicycles": args.unicycles,
     }
     if args.no_check:
         horizon = 60.0 if args.horizon == "auto" else args.horizon

@@ -338,7 +338,14 @@ class AgentNode:
                 )
             extra += self._silence(tick)
         inbox = self._collect(tick, stop)
-        obs = Observation(tick.t, tick.position, dict(tick.neighbors), inbox)
+        obs = Observation(
+            tick.t,
+            tick.position,
+            dict(tick.neighbors),
+            inbox,
+            tick.body,
+            None if tick.points is None else dict(tick.points),
+        )
         if self._journal is not None:
             self._journal.append(tick.k, obs)
         c0 = time.perf_counter()

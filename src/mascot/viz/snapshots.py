@@ -252,8 +252,13 @@ class Scene:
         self.trails: dict[str, Line2D] = {}
         self.markers: dict[str, Line2D] = {}
         self.labels: dict[str, Annotation] = {}
+        self.headings: dict[str, Line2D] = {}
         outline = [patheffects.withStroke(linewidth=2.5, foreground="white")]
         for a, tr in run.trajectories.items():
+            if tr.theta is not None:  # a unicycle: a short line along its heading
+                (self.headings[a],) = ax.plot(
+                    [], [], "-", color="k", lw=1.4, gid=f"heading:{a}", zorder=6
+                )
             c = colors[a]
             ax.plot([tr.x[0]], [tr.y[0]], "x", color=c, ms=5, gid=f"start:{a}")
             (self.history[a],) = ax.plot(
@@ -314,6 +319,7 @@ class Scene:
             *self.markers.values(),
             *self.labels.values(),
             self.active,
+            *self.headings.values(),
             self.title,
         ]
 
@@ -346,6 +352,13 @@ class Scene:
             pos[a] = (float(tr.x[kk]), float(tr.y[kk]))
             self.markers[a].set_data([pos[a][0]], [pos[a][1]])
             self.markers[a].set_marker("s" if tr.mode[kk] == "form" else "o")
+            if a in self.headings and tr.theta is not None:
+                th = float(tr.theta[kk])
+                if th == th:  # not NaN
+                    x0, y0 = pos[a]
+                    self.headings[a].set_data(
+                        [x0, x0 + 0.15 * math.cos(th)], [y0, y0 + 0.15 * math.sin(th)]
+                    )
         self._place_labels(pos)
         active = self.active_at(t)
         for e, line in self.links.items():
