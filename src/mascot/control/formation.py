@@ -338,8 +338,10 @@ def follower_velocity(
     """The follower's control ``u_j = (K/2) (eps / rho) e_ij`` of Eq. (13).
 
     This is the law at one instant; the closed loop is high-gain (``(K/2) eps / rho``
-    reaches 1e3/s when ``rho -> rho_inf = 1e-4``), so integrate it with
-    :func:`mascot.control.integrate.integrate_follower`, not with forward Euler.
+    reaches 1e3/s when ``rho -> rho_inf = 1e-4``): a robot runs its sampled-data form
+    :func:`mascot.control.sampled.follower_command` (the continuous-time reference
+    integrates it with :func:`mascot.control.integrate.integrate_follower`), never forward
+    Euler.
 
     Parameters
     ----------

@@ -3,7 +3,8 @@
 ``H_cont = (Q, P, Init, f, D, O, E, G)`` with ``Q = {q_nav, q_form}``,
 ``Init = q_nav x p_i(0)``, the flows ``f(q_nav) = -grad Phi`` (Eq. (11)/(12), via
 :func:`~mascot.control.navigation.nav_velocity`) and ``f(q_form)`` = the follower law (13)
-(via :func:`~mascot.control.integrate.integrate_follower`), the external events
+in sampled data, computed on the robot (via :func:`~mascot.control.sampled.follower_command`),
+the external events
 
 * ``o1``: ``R_g = T``, the agent entered its goal region  -> :class:`GoalReached`
 * ``o2``: ``o^f_ij = T``, it confirmed a formation request -> :class:`FormationConfirmed`
