@@ -802,7 +802,7 @@ def _load_trajectory(where: _Where, known: Sequence[str]) -> dict[str, AgentTraj
     if known:
         cols = {a: ([], [], [], [], []) for a in known}
     t_prev = -math.inf
-    head = where.text().split("\n", 1)[0].strip().split(",")
+    head = where.text(MAX_CSV_BYTES).split("\n", 1)[0].strip().split(",")
     has_theta = len(head) > len(TRAJECTORY_COLUMNS) and head[len(TRAJECTORY_COLUMNS)] == (
         THETA_COLUMN
     )

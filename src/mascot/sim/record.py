@@ -12,6 +12,7 @@ values and tuples become what JSON gives back). ``tests/test_api.py`` checks the
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -67,13 +68,17 @@ def to_record(result: RunResult, *, run_dir: str | Path | None = None) -> RunRec
     cols: dict[str, tuple[list[float], list[float], list[float], list[str], list[str]]] = {
         a: ([], [], [], [], []) for a in agents
     }
-    for t, agent, x, y, mode, goal in result.trajectory:
+    thetas: dict[str, list[float]] = {}
+    for row in result.trajectory:
+        t, agent, x, y, mode, goal = row[:6]
+        theta = row[6] if len(row) > 6 else None
         c = cols.setdefault(str(agent), ([], [], [], [], []))
         c[0].append(_file_time(t))
         c[1].append(float(x))
         c[2].append(float(y))
         c[3].append(str(mode))
         c[4].append("" if goal is None else str(goal))
+        thetas.setdefault(str(agent), []).append(math.nan if theta is None else float(theta))
     trajectories = {
         a: AgentTrajectory(
             agent=a,
@@ -82,6 +87,12 @@ def to_record(result: RunResult, *, run_dir: str | Path | None = None) -> RunRec
             y=_frozen(y, float),
             mode=_frozen(mode, str),
             goal=_frozen(goal, str),
+            # as load_run reads the theta column: absent where every value is empty
+            theta=(
+                _frozen(thetas[a], float)
+                if a in thetas and not all(math.isnan(v) for v in thetas[a])
+                else None
+            ),
         )
         for a, (t, x, y, mode, goal) in cols.items()
     }
