@@ -1,12 +1,24 @@
-"""Every public name of every module has a docstring (numpydoc style is reviewed by eye)."""
+"""Every public name of every module has a docstring, and every parameter is documented.
+
+The parameter check parses each docstring with numpydoc's ``docscrape`` (as python-control's
+``docstrings_test`` does): for every function in a module's ``__all__`` defined in that module,
+and every public method of every class in ``__all__``, each parameter of the signature (except
+``self``/``cls``, ``*args``/``**kwargs`` and private ``_name`` parameters) must appear in the
+``Parameters`` or ``Other Parameters`` section, and no documented parameter may be absent from
+the signature.
+"""
 
 from __future__ import annotations
 
 import importlib
 import inspect
 import pkgutil
+import warnings
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import pytest
+from numpydoc.docscrape import FunctionDoc
 
 import mascot
 
@@ -14,6 +26,22 @@ MODULES = sorted(
     m.name
     for m in pkgutil.walk_packages(mascot.__path__, "mascot.")
     if not m.name.endswith("__main__")
+)
+
+# Modules being rewritten on another branch: their parameters are documented after that
+# rewrite is merged, and this list is then emptied. Only the parameter check skips them.
+PENDING_MODULES = frozenset(
+    {
+        "mascot.agent",
+        "mascot.period",
+        "mascot.protocol",
+        "mascot.runfiles",
+        "mascot.sim.world",
+        "mascot.sim.run",
+        "mascot.runtime.world_node",
+        "mascot.runtime.wire",
+    }
+    | {m for m in MODULES if m == "mascot.control" or m.startswith("mascot.control.")}
 )
 
 
@@ -28,3 +56,108 @@ def test_public_names_are_documented(name):
             if not (inspect.getdoc(obj) or "").strip():
                 missing.append(attr)
     assert not missing, f"{name}: undocumented public names {missing}"
+
+
+def _public_callables(mod: Any) -> Iterator[tuple[str, Callable[..., Any]]]:
+    """The functions of ``mod.__all__`` defined in ``mod`` and the public methods of its classes.
+
+    Parameters
+    ----------
+    mod : module
+        The imported module.
+
+    Yields
+    ------
+    tuple of (str, callable)
+        The qualified name and the plain function (unwrapped from ``staticmethod``,
+        ``classmethod`` and ``property``).
+    """
+    for attr in getattr(mod, "__all__", ()):
+        obj = getattr(mod, attr, None)
+        if inspect.isfunction(obj) and obj.__module__ == mod.__name__:
+            yield attr, obj
+        elif inspect.isclass(obj) and obj.__module__ == mod.__name__:
+            for meth_name, member in vars(obj).items():
+                if meth_name.startswith("_"):
+                    continue
+                if isinstance(member, staticmethod | classmethod):
+                    member = member.__func__
+                elif isinstance(member, property):
+                    member = member.fget
+                if inspect.isfunction(member):
+                    yield f"{attr}.{meth_name}", member
+
+
+def _signature_names(fn: Callable[..., Any]) -> tuple[list[str], set[str]]:
+    """The parameters that must be documented, and every name that may be.
+
+    Parameters
+    ----------
+    fn : callable
+        The plain function.
+
+    Returns
+    -------
+    required : list of str
+        The parameters other than ``self``/``cls``, ``*args``/``**kwargs`` and ``_private``.
+    allowed : set of str
+        Every parameter name of the signature (a documented ``**kwargs`` is allowed).
+    """
+    params = inspect.signature(fn).parameters.values()
+    required = [
+        p.name
+        for p in params
+        if p.name not in ("self", "cls")
+        and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+        and not p.name.startswith("_")
+    ]
+    return required, {p.name for p in params}
+
+
+def _documented_names(fn: Callable[..., Any]) -> set[str]:
+    """The parameter names of the numpy-style ``Parameters`` and ``Other Parameters`` sections.
+
+    Parameters
+    ----------
+    fn : callable
+        The plain function.
+
+    Returns
+    -------
+    set of str
+        The names, with ``a, b : float`` counted as two and leading ``*`` stripped.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        doc = FunctionDoc(fn)
+    names = set()
+    for section in ("Parameters", "Other Parameters"):
+        for param in doc[section]:
+            for n in param.name.replace(" ", "").split(","):
+                if n:
+                    names.add(n.lstrip("*"))
+    return names
+
+
+CHECKED = [name for name in MODULES if name not in PENDING_MODULES]
+
+
+@pytest.mark.parametrize("name", CHECKED)
+def test_parameters_are_documented(name):
+    mod = importlib.import_module(name)
+    problems = []
+    for qualname, fn in _public_callables(mod):
+        required, allowed = _signature_names(fn)
+        documented = _documented_names(fn)
+        missing = [p for p in required if p not in documented]
+        extra = sorted(documented - allowed)
+        if missing:
+            problems.append(f"{name}.{qualname}: undocumented parameters {missing}")
+        if extra:
+            problems.append(f"{name}.{qualname}: documents parameters not in the signature {extra}")
+    assert not problems, "\n".join(problems)
+
+
+def test_pending_modules_exist():
+    """A stale name in PENDING_MODULES would silently skip nothing: each must be a module."""
+    assert PENDING_MODULES <= set(MODULES), sorted(PENDING_MODULES - set(MODULES))
