@@ -69,7 +69,13 @@ class Automaton:
         return len(self.props) + 1
 
     def column(self, prop: str | None) -> int:
-        """The column read at a position labelled ``prop`` (``None``: no region)."""
+        """The column read at a position labelled ``prop`` (``None``: no region).
+
+        Parameters
+        ----------
+        prop : str | None
+            A region name, or ``None`` for a position in no region.
+        """
         if prop is None:
             return NO_REGION
         try:
@@ -78,11 +84,25 @@ class Automaton:
             return NO_REGION  # a region this formula does not mention reads as "none"
 
     def columns_for(self, region_names: Sequence[str]) -> np.ndarray:
-        """Column of every region, in region order (``int`` array of length M)."""
+        """Column of every region, in region order (``int`` array of length M).
+
+        Parameters
+        ----------
+        region_names : Sequence[str]
+            The region names of the workspace, in region order (M of them).
+        """
         return np.array([self.column(n) for n in region_names], dtype=np.intp)
 
     def step(self, states: Iterable[int], col: int) -> frozenset[int]:
-        """``delta(S, column)`` for a set of states ``S`` (the subset construction, one letter)."""
+        """``delta(S, column)`` for a set of states ``S`` (the subset construction, one letter).
+
+        Parameters
+        ----------
+        states : Iterable[int]
+            The current set of states ``S``.
+        col : int
+            The column of the letter read (see :meth:`column`).
+        """
         out: set[int] = set()
         for q in states:
             out.update(self.succ[q][col])
@@ -93,12 +113,24 @@ class Automaton:
         return len(self.initial) == 1 and all(len(t) <= 1 for row in self.succ for t in row)
 
     def graph(self, columns: Iterable[int] | None = None) -> dict[int, set[int]]:
-        """The state graph ``q -> q'`` over the given columns (all columns by default)."""
+        """The state graph ``q -> q'`` over the given columns (all columns by default).
+
+        Parameters
+        ----------
+        columns : Iterable[int] | None, optional
+            The columns whose edges count; ``None`` for all of them.
+        """
         cols = range(self.num_columns) if columns is None else sorted(set(columns))
         return {q: {t for c in cols for t in self.succ[q][c]} for q in range(self.num_states)}
 
     def restrict(self, states: Sequence[int]) -> Automaton:
-        """The sub-automaton on ``states`` (renumbered in the given order; first is initial)."""
+        """The sub-automaton on ``states`` (renumbered in the given order; first is initial).
+
+        Parameters
+        ----------
+        states : Sequence[int]
+            The states kept, in their new order; the first becomes the initial state.
+        """
         keep = {q: i for i, q in enumerate(states)}
         succ = tuple(
             tuple(
@@ -178,7 +210,15 @@ class Automaton:
 
 
 def can_reach(graph: dict[int, set[int]], targets: set[int]) -> tuple[bool, ...]:
-    """For every vertex ``0..n-1`` of ``graph``, whether it can reach ``targets``."""
+    """For every vertex ``0..n-1`` of ``graph``, whether it can reach ``targets``.
+
+    Parameters
+    ----------
+    graph : dict[int, set[int]]
+        Successor sets of the vertices ``0..n-1``.
+    targets : set[int]
+        The vertices to reach.
+    """
     n = len(graph)
     preds: dict[int, set[int]] = {q: set() for q in range(n)}
     for q, succ in graph.items():
@@ -197,7 +237,13 @@ def can_reach(graph: dict[int, set[int]], targets: set[int]) -> tuple[bool, ...]
 
 def strongly_connected_components(graph: dict[int, set[int]]) -> list[list[int]]:
     """Tarjan's strongly connected components of ``graph`` (iterative; edges to vertices
-    outside ``graph`` are ignored)."""
+    outside ``graph`` are ignored).
+
+    Parameters
+    ----------
+    graph : dict[int, set[int]]
+        Successor sets of the vertices.
+    """
     index: dict[int, int] = {}
     low: dict[int, int] = {}
     on_stack: set[int] = set()

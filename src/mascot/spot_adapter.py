@@ -159,19 +159,37 @@ def quote_props(text: str, names: Sequence[str]) -> str:
 
 
 def check_formula(text: str) -> None:
-    """Raise :class:`FormulaError` (with Spot's own message) unless ``text`` parses as LTL."""
+    """Raise :class:`FormulaError` (with Spot's own message) unless ``text`` parses as LTL.
+
+    Parameters
+    ----------
+    text : str
+        An LTL formula in Spot syntax.
+    """
     f = _parse(text)
     if not f.is_ltl_formula():
         raise FormulaError(f"'{text}' is not an LTL formula")
 
 
 def formula_props(text: str) -> tuple[str, ...]:
-    """The atomic propositions of ``text`` (their names, unquoted), sorted."""
+    """The atomic propositions of ``text`` (their names, unquoted), sorted.
+
+    Parameters
+    ----------
+    text : str
+        An LTL formula in Spot syntax.
+    """
     return tuple(_ap_names(_parse(text)))
 
 
 def uses_next(text: str) -> bool:
-    """True when the formula uses the next operator X, which the paper excludes (II-A)."""
+    """True when the formula uses the next operator X, which the paper excludes (II-A).
+
+    Parameters
+    ----------
+    text : str
+        An LTL formula in Spot syntax.
+    """
     spot = require_spot()
     found = False
 
@@ -191,6 +209,11 @@ def is_cosafe(text: str) -> bool:
 
     Semantic check (Manna-Pnueli class 'guarantee' or 'bottom'), which contains the
     syntactic sc-LTL fragment of Section II-A.
+
+    Parameters
+    ----------
+    text : str
+        An LTL formula in Spot syntax.
     """
     spot = require_spot()
     return bool(spot.mp_class(_parse(text)) in ("G", "B"))
@@ -202,6 +225,11 @@ def top_conjuncts(text: str) -> tuple[str, ...]:
     E.g. ``GF R3 & F(R2 & F R5)`` gives ``("F(R2 & FR5)", "GFR3")``; every part parses
     back. Sorted by their text: Spot orders the operands of ``&`` by creation, which depends
     on everything parsed before in the process.
+
+    Parameters
+    ----------
+    text : str
+        An LTL formula in Spot syntax.
     """
     spot = require_spot()
     f = _parse(text)
@@ -216,13 +244,24 @@ def mp_class(text: str) -> str:
     ``"B"`` (bottom: safety and guarantee), ``"S"`` (safety), ``"G"`` (guarantee, i.e.
     co-safe: every model has a good prefix), ``"O"`` (obligation), ``"R"`` (recurrence),
     ``"P"`` (persistence) or ``"T"`` (top: reactivity).
+
+    Parameters
+    ----------
+    text : str
+        An LTL formula in Spot syntax.
     """
     spot = require_spot()
     return str(spot.mp_class(_parse(text)))
 
 
 def recurrence_body(text: str) -> str | None:
-    """``psi`` when ``text`` is ``G F psi`` (a recurrence conjunct), else ``None``."""
+    """``psi`` when ``text`` is ``G F psi`` (a recurrence conjunct), else ``None``.
+
+    Parameters
+    ----------
+    text : str
+        An LTL formula in Spot syntax (one conjunct).
+    """
     spot = require_spot()
     f = _parse(text)
     if f._is(spot.op_G) and f[0]._is(spot.op_F):
@@ -362,6 +401,15 @@ def accepts_lasso(formula: str, prefix: Sequence[str | None], loop: Sequence[str
     An independent judge for plans: it uses Spot's word automata (``spot.parse_word``) and a
     fresh high-effort translation, none of mascot's own automaton code. Labels are region
     names or ``None``; a name the formula does not mention reads as no proposition.
+
+    Parameters
+    ----------
+    formula : str
+        The task, an LTL formula in Spot syntax.
+    prefix : Sequence[str | None]
+        The finite prefix of the word, one region name (or ``None``) per position.
+    loop : Sequence[str | None]
+        The part repeated forever; must not be empty.
     """
     spot = require_spot()
     if not loop:
@@ -380,6 +428,13 @@ def prefix_verdict(formula: str, labels: Sequence[str | None]) -> Verdict:
     ``satisfied`` when every continuation of ``labels`` by one-hot letters satisfies the
     formula (a good prefix), ``violated`` when none does (a bad prefix), ``pending``
     otherwise. Labels are region names or ``None``.
+
+    Parameters
+    ----------
+    formula : str
+        The task, an LTL formula in Spot syntax.
+    labels : Sequence[str | None]
+        The finite trace, one region name (or ``None``) per position.
     """
     spot = require_spot()
     f = _parse(formula)
@@ -461,6 +516,17 @@ def forbidden_by_safety(
     edge reading ``R`` enters a useful state (one from which an accepting cycle is
     reachable). Returns ``()`` when the task itself has no such trace (then every region
     would qualify vacuously).
+
+    Parameters
+    ----------
+    task : str
+        The task, an LTL formula in Spot syntax.
+    first : str | None
+        The label of the first position of the traces (the start region, or ``None``).
+    regions : Sequence[str]
+        The region names the transition system can visit; the candidates for ``R``.
+    any_first : bool, optional
+        Let the first letter be any region or none, ignoring ``first``.
     """
     spot = require_spot()
     buddy = _buddy()
@@ -531,6 +597,11 @@ def one_hot_tables(formula: str) -> tuple[tuple[str, ...], OneHotTable, OneHotTa
     (Section III-A) and translated; the columns follow the returned propositions (column 0
     none, column ``i + 1`` only ``props[i]``). :mod:`mascot.verify.trace_monitor` builds
     its three-valued monitor from them.
+
+    Parameters
+    ----------
+    formula : str
+        The task ``phi``, an LTL formula in Spot syntax.
     """
     spot = require_spot()
     f = _parse(formula)
