@@ -138,6 +138,15 @@ class Progress:
         """Read one label (a region entered): every component advances, Definition 5 (ii).
 
         Returns the new progress without the tasks that became done, and those tasks.
+
+        Parameters
+        ----------
+        local : Automaton
+            The local task's automaton.
+        label : str | None
+            The region entered, or ``None``.
+        t : float
+            The time of the entry (s).
         """
         states = local.step(self.local, local.column(label))
         kept: list[ContingentTask] = []
@@ -164,6 +173,13 @@ def intersection(local: Automaton, progress: Progress) -> tuple[Automaton, np.nd
     (progress preserved, Cases I-II); a transition on label ``l`` moves every component by
     ``delta(., l)``, and from layer ``c`` to ``c + 1`` when task ``c`` is done at the source
     (Definition 5 (iii)); ``F`` = last layer and ``q_s in F_s``.
+
+    Parameters
+    ----------
+    local : Automaton
+        The local task's automaton.
+    progress : Progress
+        The current progress: each contingent task's state and the local states.
 
     Returns
     -------
@@ -347,6 +363,17 @@ class Planner:
         ``here`` is the region the agent is in as far as its events go (entered and not
         left after the dwell time), or ``None``; by default the region containing
         ``position``. A task's trace starts with it.
+
+        Parameters
+        ----------
+        formula : str
+            The contingent task, an sc-LTL formula.
+        position : Sequence[float]
+            The agent's position ``p_i(t)`` (m).
+        here : Here, optional
+            str, None or AT_POSITION, optional|The region the agent is in as far as its events go
+            (entered and not left after the dwell time), or ``None``; by default
+            (:data:`AT_POSITION`) the region containing ``position``.
         """
         # Feasibility does not depend on the position (the transition system is complete),
         # only on the label and the progress: a request retried while nothing changed is
@@ -369,6 +396,15 @@ class Planner:
         Every automaton reads the label; tasks that became done are returned (events (c)
         and (d)) and removed. The plan is followed if the region was the next goal and
         nothing finished; otherwise the agent replans from ``position``.
+
+        Parameters
+        ----------
+        region : str
+            The region entered.
+        t : float
+            The time of the entry (s).
+        position : Sequence[float]
+            The agent's position ``p_i(t)`` (m).
         """
         planned = region == self.cursor.next_goal
         self.progress, done = self.progress.read(self.local, region, t)
@@ -399,6 +435,27 @@ class Planner:
         Returns ``[Finished]`` when the task is already met where the agent is (it then
         never becomes a layer). Raises :class:`InfeasibleTaskError` when no accepting run
         exists with it; the planner is then unchanged.
+
+        Parameters
+        ----------
+        key : str
+            A key unique to the request round (the task's identity in the planner).
+        name : str
+            The request's name.
+        kind : TaskKind
+            ``service`` or ``formation``.
+        peer : str
+            The agent that sent the request.
+        formula : str
+            The contingent task, an sc-LTL formula.
+        t : float
+            The time of confirmation (s), when its trace starts.
+        position : Sequence[float]
+            The agent's position ``p_i(t)`` (m).
+        here : Here, optional
+            str, None or AT_POSITION, optional|The region the agent is in as far as its events go
+            (entered and not left after the dwell time), or ``None``; by default
+            (:data:`AT_POSITION`) the region containing ``position``.
         """
         if any(task.key == key for task in self.progress.tasks):
             return []  # a duplicate: idempotent
@@ -410,14 +467,36 @@ class Planner:
         return []
 
     def drop_task(self, key: str, position: Sequence[float], here: Here = AT_POSITION) -> None:
-        """Remove a task without finishing it (e.g. a formation that was abandoned)."""
+        """Remove a task without finishing it (e.g. a formation that was abandoned).
+
+        Parameters
+        ----------
+        key : str
+            The task's key (as given to :meth:`add_task`).
+        position : Sequence[float]
+            The agent's position ``p_i(t)`` (m).
+        here : Here, optional
+            str, None or AT_POSITION, optional|The region the agent is in as far as its events go
+            (entered and not left after the dwell time), or ``None``; by default
+            (:data:`AT_POSITION`) the region containing ``position``.
+        """
         kept = tuple(task for task in self.progress.tasks if task.key != key)
         if len(kept) != len(self.progress.tasks):
             self.progress = Progress(self.progress.local, kept)
             self._replan(position, self._here(position, here))
 
     def replan(self, position: Sequence[float], here: Here = AT_POSITION) -> Plan:
-        """Replan from ``position`` with the current progress (e.g. after a release)."""
+        """Replan from ``position`` with the current progress (e.g. after a release).
+
+        Parameters
+        ----------
+        position : Sequence[float]
+            The agent's position ``p_i(t)`` (m).
+        here : Here, optional
+            str, None or AT_POSITION, optional|The region the agent is in as far as its events go
+            (entered and not left after the dwell time), or ``None``; by default
+            (:data:`AT_POSITION`) the region containing ``position``.
+        """
         self._replan(position, self._here(position, here))
         return self.plan
 

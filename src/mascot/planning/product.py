@@ -115,27 +115,56 @@ class Product:
 
     # ------------------------------------------------------------ half-steps
     def read(self, dist: np.ndarray) -> np.ndarray:
-        """Forward read: ``out[..., q', pi] = min { dist[..., q, pi] : q' in delta(q, L(pi)) }``."""
+        """Forward read: ``out[..., q', pi] = min { dist[..., q, pi] : q' in delta(q, L(pi)) }``.
+
+        Parameters
+        ----------
+        dist : np.ndarray
+            Costs ``dist[..., q, pi]`` before reading the labels.
+        """
         return _reduce(dist, self._fwd, self.num_states, self.num_regions)
 
     def read_back(self, dist: np.ndarray) -> np.ndarray:
-        """Backward read: ``out[..., q, pi] = min {dist[..., q', pi] : q' in delta(q, L(pi))}``."""
+        """Backward read: ``out[..., q, pi] = min {dist[..., q', pi] : q' in delta(q, L(pi))}``.
+
+        Parameters
+        ----------
+        dist : np.ndarray
+            Costs ``dist[..., q', pi]`` after reading the labels.
+        """
         return _reduce(dist, self._bwd, self.num_states, self.num_regions)
 
     def move(self, dist: np.ndarray) -> np.ndarray:
         """Min-plus product with ``W``: ``out[..., q, pi'] = min_pi dist[..., q, pi] + W[pi, pi']``.
 
         ``W`` is symmetric, so the same product serves the backward search.
+
+        Parameters
+        ----------
+        dist : np.ndarray
+            Costs ``dist[..., q, pi]`` at the current states.
         """
         return _minplus(dist, self.weights)
 
     # --------------------------------------------------------------- searches
     def forward(self, init: np.ndarray) -> Search:
-        """Cheapest runs from the arrival costs ``init[..., q, pi]`` (batched)."""
+        """Cheapest runs from the arrival costs ``init[..., q, pi]`` (batched).
+
+        Parameters
+        ----------
+        init : np.ndarray
+            Arrival costs ``init[..., q, pi]`` (``inf`` where not a source).
+        """
         return self._fixpoint(init, lambda d: self.move(self.read(d)))
 
     def backward(self, target: np.ndarray) -> Search:
-        """Cheapest runs to a target: ``target[..., q, pi]`` is the cost of stopping there."""
+        """Cheapest runs to a target: ``target[..., q, pi]`` is the cost of stopping there.
+
+        Parameters
+        ----------
+        target : np.ndarray
+            Stopping costs ``target[..., q, pi]`` (``inf`` where not a target).
+        """
         return self._fixpoint(target, lambda d: self.read_back(self.move(d)))
 
     def _fixpoint(self, dist: np.ndarray, relax: Callable[[np.ndarray], np.ndarray]) -> Search:
@@ -159,6 +188,15 @@ class Product:
         Walks back along ``dist[pred] + W == dist`` to states settled in an earlier round;
         such a predecessor always exists, so the walk is short and cannot loop even with
         the zero-cost self-loops of Definition 2.
+
+        Parameters
+        ----------
+        search : Search
+            The result of :meth:`forward`.
+        q : int
+            The automaton state of the end.
+        pi : int
+            The transition-system state (region index) of the end.
         """
         dist, rounds, w = search.dist, search.rounds, self.weights
         path = [(q, pi)]
@@ -177,7 +215,17 @@ class Product:
         return path[::-1]
 
     def path_from(self, search: Search, q: int, pi: int) -> list[tuple[int, int]]:
-        """Product states from ``<pi, q>`` to the target of a backward search, both included."""
+        """Product states from ``<pi, q>`` to the target of a backward search, both included.
+
+        Parameters
+        ----------
+        search : Search
+            The result of :meth:`backward`.
+        q : int
+            The automaton state of the start.
+        pi : int
+            The transition-system state (region index) of the start.
+        """
         dist, rounds, w = search.dist, search.rounds, self.weights
         path = [(q, pi)]
         while rounds[q, pi] > 0:
@@ -198,6 +246,11 @@ class Product:
 
         ``q' in delta(S, L(pi_0))`` for the start states ``S`` (or ``q' in S`` when they have
         read ``L(pi_0)`` already), at cost ``|p - c_pi|``.
+
+        Parameters
+        ----------
+        start : StartState
+            The start state ``pi_0`` and its automaton states (Definition 2).
         """
         init = np.full((self.num_states, self.num_regions), np.inf)
         position = np.asarray(start.position, dtype=float)

@@ -44,6 +44,13 @@ class KeyExprError(ProtocolError):
 def check_segment(what: str, value: str) -> str:
     """``value`` if it can be one key segment (a team name or an agent id), else raise.
 
+    Parameters
+    ----------
+    what : str
+        What the value is (``team`` or ``agent id``), for the message.
+    value : str
+        The candidate key segment.
+
     Raises
     ------
     KeyExprError
@@ -86,31 +93,78 @@ class Keys:
 
     # ------------------------------------------------------------------ agent
     def tick(self, agent: str) -> str:
-        """The world's observation for ``agent``, one per period."""
+        """The world's observation for ``agent``, one per period.
+
+        Parameters
+        ----------
+        agent : str
+            The agent id.
+        """
         return f"{self.prefix}/agent/{agent}/tick"
 
     def inbox(self, agent: str, sender: str) -> str:
-        """A message from ``sender`` delivered to ``agent``."""
+        """A message from ``sender`` delivered to ``agent``.
+
+        Parameters
+        ----------
+        agent : str
+            The receiving agent's id.
+        sender : str
+            The sending agent's id.
+        """
         return f"{self.prefix}/agent/{agent}/inbox/{sender}"
 
     def inbox_all(self, agent: str) -> str:
-        """Every message delivered to ``agent`` (subscription)."""
+        """Every message delivered to ``agent`` (subscription).
+
+        Parameters
+        ----------
+        agent : str
+            The receiving agent's id.
+        """
         return f"{self.prefix}/agent/{agent}/inbox/*"
 
     def out(self, agent: str) -> str:
-        """``agent``'s step result: control, outgoing messages, events."""
+        """``agent``'s step result: control, outgoing messages, events.
+
+        Parameters
+        ----------
+        agent : str
+            The agent id.
+        """
         return f"{self.prefix}/agent/{agent}/out"
 
     def state(self, agent: str) -> str:
-        """``agent``'s state (position, mode, goal) after each step."""
+        """``agent``'s state (position, mode, goal) after each step.
+
+        Parameters
+        ----------
+        agent : str
+            The agent id.
+        """
         return f"{self.prefix}/agent/{agent}/state"
 
     def alive(self, agent: str, instance: str = "*") -> str:
-        """The liveliness token of process ``instance`` of ``agent`` (``*``: of any)."""
+        """The liveliness token of process ``instance`` of ``agent`` (``*``: of any).
+
+        Parameters
+        ----------
+        agent : str
+            The agent id.
+        instance : str, optional
+            The process instance name (see :func:`mascot.runtime.auth.instance_name`), or ``*`` for
+            any.
+        """
         return f"{self.prefix}/agent/{agent}/alive/{instance}"
 
     def all_agents(self, channel: str) -> str:
-        """``channel`` of every agent (subscription), e.g. ``all_agents("out")``."""
+        """``channel`` of every agent (subscription), e.g. ``all_agents("out")``.
+
+        Parameters
+        ----------
+        channel : str
+            The last key segment, e.g. ``out`` or ``state``.
+        """
         return f"{self.prefix}/agent/*/{channel}"
 
     # ------------------------------------------------------------------ world
@@ -126,12 +180,25 @@ class Keys:
 
     # ------------------------------------------------------------------ parse
     def parse(self, key: str) -> KeyInfo:
-        """See :func:`parse_key`."""
+        """See :func:`parse_key`.
+
+        Parameters
+        ----------
+        key : str
+            A received key expression.
+        """
         return parse_key(self.team, key)
 
 
 def parse_key(team: str, key: str) -> KeyInfo:
     """Parse a received key of ``team``'s namespace.
+
+    Parameters
+    ----------
+    team : str
+        The team name (the second key segment).
+    key : str
+        A received key expression.
 
     Raises
     ------

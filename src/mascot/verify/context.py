@@ -96,7 +96,15 @@ class Tolerances:
 
     def resolved(self, dt: float, delay: float = 0.0) -> Tolerances:
         """These tolerances with the ``None`` ones filled in from the log period ``dt`` and
-        a message ``delay`` already judged plausible."""
+        a message ``delay`` already judged plausible.
+
+        Parameters
+        ----------
+        dt : float
+            The log period of trajectory.csv (s).
+        delay : float, optional
+            A message delay already judged plausible (s).
+        """
         return Tolerances(
             time_eps=self.time_eps,
             finish_slack=dt + self.time_eps if self.finish_slack is None else self.finish_slack,
@@ -119,14 +127,28 @@ class Tolerances:
 
 
 def round_key(entry: Mapping[str, Any]) -> str:
-    """The round a summary request entry or an event concerns (``round``, else its name)."""
+    """The round a summary request entry or an event concerns (``round``, else its name).
+
+    Parameters
+    ----------
+    entry : Mapping[str, Any]
+        A summary.json request entry or an event record.
+    """
     r = entry.get("round")
     return str(r) if r else str(entry.get("request") or entry.get("name"))
 
 
 def same_round(entry: Mapping[str, Any], event: Mapping[str, Any]) -> bool:
     """Whether ``event`` concerns the request round ``entry`` of summary.json: the same
-    ``round`` when both name one, else the same request name."""
+    ``round`` when both name one, else the same request name.
+
+    Parameters
+    ----------
+    entry : Mapping[str, Any]
+        A request entry of summary.json.
+    event : Mapping[str, Any]
+        An event record of events.jsonl.
+    """
     if entry.get("round") and event.get("round"):
         return str(entry["round"]) == str(event["round"])
     return str(entry.get("name")) == str(event.get("request"))
@@ -433,16 +455,46 @@ class RunContext:
         return self.run.t_end
 
     def position(self, agent: str, t: float) -> np.ndarray:
-        """``p_agent(t)`` (linear between samples)."""
+        """``p_agent(t)`` (linear between samples).
+
+        Parameters
+        ----------
+        agent : str
+            The agent id.
+        t : float
+            The time (s).
+        """
         return positions_at(self.run.trajectories[agent], [t])[0]
 
     def distance(self, a: str, b: str, t: float) -> float:
-        """``||p_a(t) - p_b(t)||``."""
+        """``||p_a(t) - p_b(t)||``.
+
+        Parameters
+        ----------
+        a : str
+            One agent id.
+        b : str
+            The other agent id.
+        t : float
+            The time (s).
+        """
         return float(np.linalg.norm(self.position(a, t) - self.position(b, t)))
 
     def min_distance(self, a: str, b: str, t0: float, t1: float) -> float:
         """Smallest distance between ``a`` and ``b`` at the samples of ``a`` in ``[t0, t1]``
-        (and at ``t0`` and ``t1`` themselves)."""
+        (and at ``t0`` and ``t1`` themselves).
+
+        Parameters
+        ----------
+        a : str
+            The agent whose samples are used.
+        b : str
+            The other agent id.
+        t0 : float
+            Start of the interval (s).
+        t1 : float
+            End of the interval (s).
+        """
         ta = self.run.trajectories[a].t
         inside = ta[(ta >= t0 - self.tol.time_eps) & (ta <= t1 + self.tol.time_eps)]
         times = np.concatenate(([t0, t1], inside))
@@ -451,13 +503,24 @@ class RunContext:
         return float(np.min(np.linalg.norm(pa - pb, axis=1)))
 
     def rounds(self, kind: str) -> list[dict[str, Any]]:
-        """summary.json's request rounds of ``kind`` (``service`` / ``formation``)."""
+        """summary.json's request rounds of ``kind`` (``service`` / ``formation``).
+
+        Parameters
+        ----------
+        kind : str
+            ``service`` or ``formation``.
+        """
         return [q for q in self.run.requests if q.get("kind") == kind]
 
     def obligations(self, kind: str) -> list[dict[str, Any]]:
         """Every confirmed round of ``kind``: each round events.jsonl shows confirmed (its
         first ``request_confirmed``), then each summary.json round with a ``confirmed_at``
         that no event shows (so that neither file can hide an obligation).
+
+        Parameters
+        ----------
+        kind : str
+            ``service`` or ``formation``.
 
         Returns
         -------
@@ -502,7 +565,17 @@ class RunContext:
     def events_of_round(
         self, entry: Mapping[str, Any], type_: str, agent: str | None = None
     ) -> list[dict[str, Any]]:
-        """Events of one type concerning a request round (:func:`same_round`)."""
+        """Events of one type concerning a request round (:func:`same_round`).
+
+        Parameters
+        ----------
+        entry : Mapping[str, Any]
+            A request entry of summary.json (or of :meth:`obligations`).
+        type_ : str
+            The event type, e.g. ``request_confirmed``.
+        agent : str | None, optional
+            Only events logged by this agent; ``None`` for every agent.
+        """
         return [
             e
             for e in self.run.events

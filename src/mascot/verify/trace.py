@@ -58,7 +58,13 @@ class Regions:
 
     @classmethod
     def from_scenario(cls, scenario: Mapping[str, Any]) -> Regions:
-        """From the resolved scenario of summary.json (``regions``, ``workspace``)."""
+        """From the resolved scenario of summary.json (``regions``, ``workspace``).
+
+        Parameters
+        ----------
+        scenario : Mapping[str, Any]
+            The ``scenario`` object of summary.json.
+        """
         regs = scenario.get("regions", [])
         ws = scenario.get("workspace", {})
         c = ws.get("center", (0.0, 0.0))
@@ -71,14 +77,26 @@ class Regions:
         )
 
     def index(self, name: str) -> int:
-        """Index of region ``name`` (``KeyError`` if none)."""
+        """Index of region ``name`` (``KeyError`` if none).
+
+        Parameters
+        ----------
+        name : str
+            The region name.
+        """
         try:
             return self.names.index(name)
         except ValueError:
             raise KeyError(name) from None
 
     def name_of(self, index: int) -> str | None:
-        """Region name of a label index (``-1``: none)."""
+        """Region name of a label index (``-1``: none).
+
+        Parameters
+        ----------
+        index : int
+            A label index (``-1`` for no region).
+        """
         return None if index < 0 else self.names[index]
 
 
@@ -87,6 +105,15 @@ def sample_labels(x: np.ndarray, y: np.ndarray, regions: Regions) -> np.ndarray:
 
     Regions are disjoint (Section III-A), so at most one contains a point; the first in
     scenario order is taken otherwise, as :meth:`mascot.workspace.Workspace.region_at`.
+
+    Parameters
+    ----------
+    x : np.ndarray
+        The x coordinates of the samples (m).
+    y : np.ndarray
+        The y coordinates of the samples (m).
+    regions : Regions
+        The regions of the workspace.
     """
     if not regions.names:
         return np.full(x.shape, -1, dtype=np.intp)
@@ -156,7 +183,13 @@ class RegionTrace:
         dwell time) and not yet left, crossings at ``t`` included. This is the label a task
         received at ``t`` starts with (the agent's planner uses the event monitor's
         current region, not the raw sample, so that a region it entered and is still
-        leaving counts)."""
+        leaving counts).
+
+        Parameters
+        ----------
+        t : float
+            The time (s).
+        """
         current = self.start
         for c in self.crossings:
             if c.t > t + TIME_EPS:
@@ -175,6 +208,15 @@ class RegionTrace:
 
         An entry at ``t_from`` itself is already in the label (the agent reads region
         events before messages in a period).
+
+        Parameters
+        ----------
+        t_from : float
+            The time the task was received (s).
+        t_to : float, optional
+            The end of the trace (s); the whole run by default.
+        eps : float, optional
+            Tolerance on event times (s).
         """
         labels: list[str | None] = [self.label_at(t_from)]
         times = [t_from]
@@ -249,7 +291,13 @@ def region_trace(
 
 
 def runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Maximal runs ``[start, end)`` of ``True`` in a boolean array."""
+    """Maximal runs ``[start, end)`` of ``True`` in a boolean array.
+
+    Parameters
+    ----------
+    mask : np.ndarray
+        A one-dimensional boolean array.
+    """
     if not mask.any():
         return []
     m = np.concatenate(([False], mask, [False])).astype(np.int8)
@@ -261,6 +309,13 @@ def positions_at(traj: AgentTrajectory, times: Sequence[float] | np.ndarray) -> 
     """Positions ``(k, 2)`` at ``times``, linear between samples, held beyond the ends.
 
     At a logged time this is the logged sample itself.
+
+    Parameters
+    ----------
+    traj : AgentTrajectory
+        One agent's logged trajectory.
+    times : Sequence[float] | np.ndarray
+        The times to evaluate (s).
     """
     tt = np.asarray(times, dtype=float)
     return np.column_stack((np.interp(tt, traj.t, traj.x), np.interp(tt, traj.t, traj.y)))
