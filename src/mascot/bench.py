@@ -69,7 +69,13 @@ def _median_ms(fn: Callable[[], Any], runs: int) -> tuple[float, Any]:
 
 
 def load_instances(path: str | Path) -> list[dict[str, Any]]:
-    """Instances in the schema of the planning benchmark (benchmarks/data/README.md)."""
+    """Instances in the schema of the planning benchmark (benchmarks/data/README.md).
+
+    Parameters
+    ----------
+    path : str | Path
+        A JSON file of benchmark instances.
+    """
     return json.loads(Path(path).read_text())["instances"]
 
 
@@ -86,7 +92,18 @@ def _workspace(inst: dict[str, Any]) -> Any:
 def bench_plan(
     instances: Sequence[dict[str, Any]], *, runs: int = 7, objective: str = "optimal"
 ) -> list[dict[str, Any]]:
-    """Initial planning, Spot translation included, per instance."""
+    """Initial planning, Spot translation included, per instance.
+
+    Parameters
+    ----------
+    instances : Sequence[dict[str, Any]]
+        Instances as :func:`load_instances` returns them.
+    runs : int, optional
+        Timed repetitions per instance (the median is reported).
+    objective : str, optional
+        ``optimal`` (Eq. (3) over every accepting lasso) or ``restricted`` (the suffix starts at an
+        accepting state, as P_MAS_TG).
+    """
     from .planning import Product, StartState, TransitionSystem, optimal_run
     from .spot_adapter import translate
 
@@ -128,6 +145,16 @@ def bench_replan(
     ``cases`` are ``(name, workspace, start, local task, service formulas)``; the first
     ``n`` services are made pending, and the time to confirm the next one (feasibility
     check and replan, translation of a new formula included) is measured.
+
+    Parameters
+    ----------
+    cases : Sequence[tuple[str, Any, tuple[float, float], str, Sequence[str]]]
+        ``(name, workspace, start, local task, service formulas)`` as :func:`replan_cases` returns
+        them.
+    runs : int, optional
+        Timed repetitions per case (the median is reported).
+    pending : Sequence[int], optional
+        The numbers of pending services to measure.
     """
     from .planning.adaptation import Planner
 
@@ -221,7 +248,13 @@ SERVICES = ["F {0}", "F({1} & F {2})", "F {3}", "F({4} & F {0})"]
 def replan_cases(
     instances_path: str | Path,
 ) -> list[tuple[str, Any, tuple[float, float], str, list[str]]]:
-    """The case study's four agents and the M = 30 benchmark layouts, with services."""
+    """The case study's four agents and the M = 30 benchmark layouts, with services.
+
+    Parameters
+    ----------
+    instances_path : str | Path
+        A JSON file of benchmark instances (the M = 30 layouts are taken from it).
+    """
     from .data import CASE_STUDY
     from .scenario import load_scenario
 
@@ -247,7 +280,17 @@ def replan_cases(
 def sim_scenarios(
     agent_counts: Sequence[int] = (4, 8, 16, 32), regions: int = 30, horizon: float = 60.0
 ) -> list[Any]:
-    """The case study and generated scenarios with N agents, M regions, 60 s."""
+    """The case study and generated scenarios with N agents, M regions, 60 s.
+
+    Parameters
+    ----------
+    agent_counts : Sequence[int], optional
+        The numbers N of agents of the generated scenarios.
+    regions : int, optional
+        The number M of regions of the generated scenarios.
+    horizon : float, optional
+        The simulated horizon of each scenario (s).
+    """
     import tomllib
 
     from .data import CASE_STUDY

@@ -31,7 +31,13 @@ class Region:
     radius: float
 
     def contains(self, p: Sequence[float]) -> bool:
-        """True when ``p`` lies in the closed disk (the paper's ``p in pi_l``)."""
+        """True when ``p`` lies in the closed disk (the paper's ``p in pi_l``).
+
+        Parameters
+        ----------
+        p : Sequence[float]
+            A point ``(x, y)`` (m).
+        """
         dx = float(p[0]) - self.center[0]
         dy = float(p[1]) - self.center[1]
         return dx * dx + dy * dy <= self.radius * self.radius
@@ -74,11 +80,23 @@ class Workspace:
         return tuple(r.name for r in self.regions)
 
     def index(self, name: str) -> int:
-        """Index of the region called ``name`` (``KeyError`` if none)."""
+        """Index of the region called ``name`` (``KeyError`` if none).
+
+        Parameters
+        ----------
+        name : str
+            The region name.
+        """
         return self._by_name[name]
 
     def region_at(self, p: Sequence[float]) -> int | None:
-        """Index of the region containing ``p`` (closed disks), or ``None`` in free space."""
+        """Index of the region containing ``p`` (closed disks), or ``None`` in free space.
+
+        Parameters
+        ----------
+        p : Sequence[float]
+            A point ``(x, y)`` (m).
+        """
         x, y = float(p[0]), float(p[1])
         if len(self.regions) <= 12:  # called every control period: plain floats are faster
             for i, (cx, cy, r2) in enumerate(self._disks):
@@ -91,7 +109,13 @@ class Workspace:
         return int(inside[0]) if inside.size else None
 
     def inside(self, p: Sequence[float]) -> bool:
-        """True when ``p`` lies strictly inside the bounding disk."""
+        """True when ``p`` lies strictly inside the bounding disk.
+
+        Parameters
+        ----------
+        p : Sequence[float]
+            A point ``(x, y)`` (m).
+        """
         dx = float(p[0]) - self.center[0]
         dy = float(p[1]) - self.center[1]
         return dx * dx + dy * dy < self.radius * self.radius
@@ -102,7 +126,13 @@ class Workspace:
         return np.sqrt(np.sum(diff * diff, axis=2))
 
     def distances_from(self, p: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Distances from the point ``p`` to every region centre."""
+        """Distances from the point ``p`` to every region centre.
+
+        Parameters
+        ----------
+        p : Sequence[float] | np.ndarray
+            A point ``(x, y)`` (m).
+        """
         return np.sqrt(np.sum((self.centers - np.asarray(p, dtype=float)) ** 2, axis=1))
 
 

@@ -25,14 +25,26 @@ __all__ = [
 
 
 def console(quiet: bool = False) -> Any:
-    """A rich console on standard output (``quiet``: prints nothing)."""
+    """A rich console on standard output (``quiet``: prints nothing).
+
+    Parameters
+    ----------
+    quiet : bool, optional
+        Print nothing.
+    """
     from rich.console import Console
 
     return Console(quiet=quiet)
 
 
 def seconds(v: float | None) -> str:
-    """``1.23 s``, or ``-`` for ``None``."""
+    """``1.23 s``, or ``-`` for ``None``.
+
+    Parameters
+    ----------
+    v : float | None
+        A duration (s), or ``None``.
+    """
     return "-" if v is None else f"{v:.2f} s"
 
 
@@ -75,7 +87,13 @@ def _pending(report: Any) -> list[str]:
 
 def verdict_of(report: Any) -> dict[str, Any]:
     """The verdict of a :class:`~mascot.verify.report.Report` as JSON data: ``ok``, the
-    number of violations, each violation's line, and the checks still pending."""
+    number of violations, each violation's line, and the checks still pending.
+
+    Parameters
+    ----------
+    report : Any
+        A :class:`~mascot.verify.report.Report`.
+    """
     return {
         "ok": report.ok,
         "violations": len(report.violations),
@@ -131,7 +149,13 @@ class Status:
         self.tty = sys.stderr.isatty() if tty is None else tty
 
     def line(self, text: str) -> None:
-        """One plain status line (also on a terminal)."""
+        """One plain status line (also on a terminal).
+
+        Parameters
+        ----------
+        text : str
+            The line.
+        """
         if not self.quiet:
             print(f"mascot: {text}", file=sys.stderr, flush=True)
 
@@ -167,6 +191,13 @@ class Status:
 
         On a terminal a rich bar (simulated seconds of ``horizon``, time remaining);
         elsewhere a start and an end line.
+
+        Parameters
+        ----------
+        horizon : float
+            The simulated horizon (s).
+        label : str
+            The stage's name.
         """
         if self.quiet:
             yield lambda t: None

@@ -112,7 +112,17 @@ def _mac(secret: bytes, key: str, payload: bytes) -> bytes:
 
 def seal(secret: bytes | None, key: str, payload: bytes) -> bytes:
     """``payload`` (a JSON object) with its ``mac`` for ``key`` appended (unchanged if
-    there is no secret)."""
+    there is no secret).
+
+    Parameters
+    ----------
+    secret : bytes | None
+        The team's secret, or ``None`` for none.
+    key : str
+        The key expression the payload is published on.
+    payload : bytes
+        A JSON object, encoded.
+    """
     if secret is None:
         return payload
     if not payload.endswith(b"}"):
@@ -124,6 +134,15 @@ def seal(secret: bytes | None, key: str, payload: bytes) -> bytes:
 
 def unseal(secret: bytes | None, key: str, payload: bytes) -> bytes:
     """The payload that was sealed for ``key``, its ``mac`` checked and removed.
+
+    Parameters
+    ----------
+    secret : bytes | None
+        The team's secret, or ``None`` for none.
+    key : str
+        The key expression the payload arrived on.
+    payload : bytes
+        The received JSON object, encoded.
 
     Raises
     ------
@@ -148,7 +167,15 @@ def unseal(secret: bytes | None, key: str, payload: bytes) -> bytes:
 def instance_name(secret: bytes | None, agent: str) -> str:
     """A fresh name for one process of ``agent`` (its liveliness token
     ``agent/<id>/alive/<instance>``): 12 random hex digits, and with a secret a tag (32
-    hex digits of an HMAC of the id and those digits) that proves the process holds it."""
+    hex digits of an HMAC of the id and those digits) that proves the process holds it.
+
+    Parameters
+    ----------
+    secret : bytes | None
+        The team's secret, or ``None`` for none.
+    agent : str
+        The agent id.
+    """
     nonce = secrets.token_hex(6)
     if secret is None:
         return nonce
@@ -157,7 +184,17 @@ def instance_name(secret: bytes | None, agent: str) -> str:
 
 def check_instance(secret: bytes | None, agent: str, instance: str) -> bool:
     """Whether ``instance`` is a name :func:`instance_name` made for ``agent`` with
-    ``secret`` (always true without a secret)."""
+    ``secret`` (always true without a secret).
+
+    Parameters
+    ----------
+    secret : bytes | None
+        The team's secret, or ``None`` for none.
+    agent : str
+        The agent id.
+    instance : str
+        The instance name read from a liveliness token.
+    """
     if secret is None:
         return True
     nonce, _, tag = instance.partition("-")
@@ -185,7 +222,15 @@ class Sealed:
         self.secret = secret
 
     def put(self, key: str, payload: bytes) -> None:
-        """Publish ``payload`` on ``key``, sealed."""
+        """Publish ``payload`` on ``key``, sealed.
+
+        Parameters
+        ----------
+        key : str
+            The key expression.
+        payload : bytes
+            A JSON object, encoded.
+        """
         self._inner.put(key, seal(self.secret, key, payload))
 
     def __getattr__(self, name: str) -> Any:

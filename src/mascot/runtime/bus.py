@@ -108,7 +108,15 @@ class Bus:
 
     # ------------------------------------------------------------ publish
     def put(self, key: str, payload: bytes) -> None:
-        """Publish ``payload`` on ``key`` (reliable, blocking congestion control, express)."""
+        """Publish ``payload`` on ``key`` (reliable, blocking congestion control, express).
+
+        Parameters
+        ----------
+        key : str
+            The key expression.
+        payload : bytes
+            The bytes to publish.
+        """
         pub = self._publishers.get(key)
         if pub is None:
             with self._lock:
@@ -129,7 +137,15 @@ class Bus:
     ) -> Callable[[], None]:
         """Call ``callback(key, payload)`` (on a Zenoh thread) for every sample on
         ``key_expr``. Exceptions in the callback are logged, never propagated. Returns a
-        function that ends the subscription."""
+        function that ends the subscription.
+
+        Parameters
+        ----------
+        key_expr : str
+            The key expression (wildcards allowed).
+        callback : Callable[[str, bytes], None]
+            Called as ``callback(key, payload)``.
+        """
 
         def on_sample(sample: Any) -> None:
             try:
@@ -148,13 +164,27 @@ class Bus:
         return unsubscribe
 
     def declare_token(self, key: str) -> None:
-        """A liveliness token on ``key``: present while this session lives."""
+        """A liveliness token on ``key``: present while this session lives.
+
+        Parameters
+        ----------
+        key : str
+            The token's key expression.
+        """
         self._handles.append(self._session.liveliness().declare_token(key))
 
     def watch_liveliness(self, key_expr: str, callback: Callable[[str, bool], None]) -> None:
         """Call ``callback(key, alive)`` for tokens matching ``key_expr``: ``True`` when one
         appears (also for those already present), ``False`` when it goes (its session closed
-        or its process died)."""
+        or its process died).
+
+        Parameters
+        ----------
+        key_expr : str
+            The key expression (wildcards allowed).
+        callback : Callable[[str, bool], None]
+            Called as ``callback(key, alive)``.
+        """
 
         def on_sample(sample: Any) -> None:
             try:
@@ -167,7 +197,15 @@ class Bus:
         )
 
     def tokens(self, key_expr: str, timeout: float = 1.0) -> list[str]:
-        """Keys of the liveliness tokens matching ``key_expr`` present now."""
+        """Keys of the liveliness tokens matching ``key_expr`` present now.
+
+        Parameters
+        ----------
+        key_expr : str
+            The key expression (wildcards allowed).
+        timeout : float, optional
+            How long to wait for the replies (s).
+        """
         out = []
         for reply in self._session.liveliness().get(key_expr, timeout=timeout):
             try:

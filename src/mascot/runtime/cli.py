@@ -214,7 +214,13 @@ def _secret(args: argparse.Namespace) -> bytes | None:
 
 
 def configure_agent(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot agent``."""
+    """Arguments of ``mascot agent``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument("scenario", type=Path, help="scenario TOML file (the same for every process)")
     p.add_argument("--id", required=True, help="the agent this process runs")
     p.add_argument(
@@ -228,7 +234,13 @@ def configure_agent(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_agent(args: argparse.Namespace) -> int:
-    """``mascot agent SCENARIO --id I``."""
+    """``mascot agent SCENARIO --id I``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from .agent_node import AgentNode, AgentOptions
 
     sc = load_scenario(args.scenario)
@@ -251,7 +263,13 @@ def cmd_agent(args: argparse.Namespace) -> int:
 
 
 def configure_world(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot world``."""
+    """Arguments of ``mascot world``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     _world_args(p)
@@ -260,7 +278,13 @@ def configure_world(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_world(args: argparse.Namespace) -> int:
-    """``mascot world SCENARIO --out DIR``."""
+    """``mascot world SCENARIO --out DIR``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from ..runfiles import check_destination
     from .world_node import WorldNode, WorldOptions
 
@@ -286,7 +310,13 @@ def cmd_world(args: argparse.Namespace) -> int:
 
 
 def configure_launch(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot launch``."""
+    """Arguments of ``mascot launch``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     _world_args(p)
@@ -329,7 +359,13 @@ def configure_launch(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
-    """``mascot launch SCENARIO --out DIR``."""
+    """``mascot launch SCENARIO --out DIR``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from ..runfiles import check_destination
     from .launch import Launcher, LaunchOptions, check_endpoint, free_endpoint
 

@@ -61,7 +61,17 @@ class ZenohTransport:
 
     # ---------------------------------------------------------------- send
     def send(self, msg: Message, distance: float, *, seq: int | None = None) -> bool:
-        """Publish ``msg`` on its receiver's inbox key (with delivery number ``seq``)."""
+        """Publish ``msg`` on its receiver's inbox key (with delivery number ``seq``).
+
+        Parameters
+        ----------
+        msg : Message
+            The message.
+        distance : float
+            The distance between sender and receiver (m); beyond the radio radius nothing is sent.
+        seq : int | None, optional
+            The world's delivery number, or ``None``.
+        """
         if distance > self.radius:
             return False
         self.bus.put(self.keys.inbox(msg.receiver, msg.sender), encode(message_payload(msg, seq)))
@@ -70,6 +80,15 @@ class ZenohTransport:
     # ------------------------------------------------------------- receive
     def accept(self, key: str, payload: bytes, *, receiver: str) -> Message:
         """Validate a sample that arrived for ``receiver`` and keep it for :meth:`receive`.
+
+        Parameters
+        ----------
+        key : str
+            The key expression the sample arrived on.
+        payload : bytes
+            The sample's payload (wire JSON).
+        receiver : str
+            The agent whose inbox this process serves.
 
         Raises
         ------
@@ -94,13 +113,27 @@ class ZenohTransport:
 
     def receive(self, agent: str) -> tuple[Message, ...]:
         """Every message accepted for ``agent`` since the last call (numbered ones in
-        delivery order, then the others in arrival order)."""
+        delivery order, then the others in arrival order).
+
+        Parameters
+        ----------
+        agent : str
+            The receiving agent's id.
+        """
         box = self._numbered.pop(agent, {})
         loose = self._loose.pop(agent, [])
         return tuple(box[s] for s in sorted(box)) + tuple(loose)
 
     def has(self, agent: str, seqs: list[int]) -> bool:
-        """Whether every message numbered in ``seqs`` has been accepted for ``agent``."""
+        """Whether every message numbered in ``seqs`` has been accepted for ``agent``.
+
+        Parameters
+        ----------
+        agent : str
+            The receiving agent's id.
+        seqs : list[int]
+            Delivery numbers announced by the world.
+        """
         box = self._numbered.get(agent, {})
         return all(s in box for s in seqs)
 
@@ -110,6 +143,13 @@ class ZenohTransport:
         Numbered messages up to ``max(seqs)`` that were not listed, and every message
         without a number, are discarded: the world numbers in increasing order, so they
         will never be listed (they did not come through the world's radio).
+
+        Parameters
+        ----------
+        agent : str
+            The receiving agent's id.
+        seqs : list[int]
+            Delivery numbers announced by the world, in delivery order.
         """
         box = self._numbered.setdefault(agent, {})
         missing = [s for s in seqs if s not in box]

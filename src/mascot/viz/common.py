@@ -68,7 +68,13 @@ Y_LABEL = "y (m)"
 
 
 def new_figure(figsize: tuple[float, float], **kw: Any) -> Figure:
-    """A figure attached to an Agg canvas."""
+    """A figure attached to an Agg canvas.
+
+    Parameters
+    ----------
+    figsize : tuple[float, float]
+        Width and height (inches).
+    """
     fig = Figure(figsize=figsize, **kw)
     FigureCanvasAgg(fig)
     return fig
@@ -79,6 +85,15 @@ def save_figure(fig: Figure, path: str | Path, *, dpi: float = 150) -> Path:
 
     The format follows the file's extension (``.png``, ``.pdf``, ``.svg``, ...; PNG when
     there is none).
+
+    Parameters
+    ----------
+    fig : Figure
+        The figure.
+    path : str | Path
+        The file written; its extension picks the format.
+    dpi : float, optional
+        Resolution of raster formats (dots per inch).
     """
     fmt = Path(path).suffix.lstrip(".").lower() or "png"
     buf = io.BytesIO()
@@ -122,6 +137,11 @@ def workspace_of(
 
     Read from summary.json's scenario; without a workspace there, the disk enclosing the
     trajectories is used.
+
+    Parameters
+    ----------
+    run : RunRecord
+        The run files, read.
     """
     sc = run.scenario
     regions = []
@@ -183,5 +203,11 @@ def draw_workspace(ax: Axes, run: RunRecord, *, fontsize: float = 8) -> None:
 
 
 def format_time(t: float) -> str:
-    """``"t = 4.2 s"``: the panel title of Figure 3."""
+    """``"t = 4.2 s"``: the panel title of Figure 3.
+
+    Parameters
+    ----------
+    t : float
+        The time (s).
+    """
     return f"t = {round(t, 3):g} s"
