@@ -84,7 +84,8 @@ def _public_callables(mod: Any) -> Iterator[tuple[str, Callable[..., Any]]]:
                     member = member.__func__
                 elif isinstance(member, property):
                     member = member.fget
-                if inspect.isfunction(member):
+                # pydantic sets e.g. ``model_post_init`` on the class: not mascot's to document
+                if inspect.isfunction(member) and member.__module__ == mod.__name__:
                     yield f"{attr}.{meth_name}", member
 
 

@@ -327,7 +327,13 @@ class Scenario(_Model):
         return self._geometry
 
     def agent(self, agent_id: str) -> AgentSpec:
-        """The agent with this id (``KeyError`` if none)."""
+        """The agent with this id (``KeyError`` if none).
+
+        Parameters
+        ----------
+        agent_id : str
+            The agent id.
+        """
         for a in self.agents:
             if a.id == agent_id:
                 return a
@@ -378,6 +384,11 @@ def agent_order_key(agent_id: str) -> tuple[int, int | str]:
     """Order of agent ids for the priority rule of Section IV-C ("larger id first").
 
     Decimal ids compare as numbers, others as strings, numbers before strings.
+
+    Parameters
+    ----------
+    agent_id : str
+        The agent id.
     """
     return (0, int(agent_id)) if agent_id.isdecimal() else (1, agent_id)
 

@@ -124,7 +124,13 @@ def _out_args(p: argparse.ArgumentParser) -> None:
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot run``."""
+    """Arguments of ``mascot run``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument(
         "--out",
@@ -175,7 +181,13 @@ def _exit_status(summary: dict[str, Any]) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    """``mascot run SCENARIO --out DIR``: exit 1 when the verdict lists violations."""
+    """``mascot run SCENARIO --out DIR``: exit 1 when the verdict lists violations.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from ..runfiles import check_destination
     from ..scenario import load_scenario
     from .console import console, print_requests, print_verdict
@@ -205,7 +217,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def configure_demo(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot demo``."""
+    """Arguments of ``mascot demo``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument(
         "--out", type=Path, default=Path("out/case_study"), help="run directory to write"
     )
@@ -213,7 +231,13 @@ def configure_demo(p: argparse.ArgumentParser) -> None:
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    """``mascot demo``: the case study's plans, run, timeline against the paper, verdict."""
+    """``mascot demo``: the case study's plans, run, timeline against the paper, verdict.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from .. import data
     from ..runfiles import check_destination
     from ..scenario import load_scenario

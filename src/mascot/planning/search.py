@@ -67,7 +67,13 @@ class Plan:
     cost: float
 
     def notation(self, name: str = "tau") -> str:
-        """The paper's notation, e.g. ``tau_2 = R3 (R2 R5)^w``."""
+        """The paper's notation, e.g. ``tau_2 = R3 (R2 R5)^w``.
+
+        Parameters
+        ----------
+        name : str, optional
+            The plan's symbol, e.g. ``tau_2``.
+        """
         head = [self.start_label] if self.start_label is not None else ["p0"]
         pre = " ".join(head + list(self.prefix))
         return f"{name} = {pre} ({' '.join(self.suffix)})^w"
@@ -119,6 +125,16 @@ def cycle_costs(
     Per strongly connected component of the automaton that holds an accepting state, two
     batched searches over its accepting product states ``f = <pi_f, q_f>``: forward from
     the successors of ``f`` (``D+(f, .)``) and backward to ``f`` (``D(., f)``).
+
+    Parameters
+    ----------
+    product : Product
+        The product automaton ``P_i`` (Definition 3).
+    suffix_weight : float, optional
+        The weight ``gamma`` of the suffix cost in the plan cost (Eq. (3)).
+    objective : Objective, optional
+        ``optimal`` (Eq. (3) over every accepting lasso) or ``restricted`` (the suffix starts at an
+        accepting state, as P_MAS_TG).
     """
     if suffix_weight <= 0:
         raise ValueError(f"suffix_weight must be > 0, got {suffix_weight}")
@@ -184,6 +200,20 @@ def optimal_run(
 ) -> Plan:
     """The optimal accepting run of ``product`` from ``start`` and its plan (Section IV-D1).
 
+    Parameters
+    ----------
+    product : Product
+        The product automaton ``P_i`` (Definition 3).
+    start : StartState
+        The start state ``pi_0`` and the automaton states the run starts from.
+    suffix_weight : float, optional
+        The weight ``gamma`` of the suffix cost in the plan cost (Eq. (3)).
+    objective : Objective, optional
+        ``optimal`` (Eq. (3) over every accepting lasso) or ``restricted`` (the suffix starts at an
+        accepting state, as P_MAS_TG).
+    agent : str | None, optional
+        The agent's id, for the log and the plan (``None``: anonymous).
+
     Raises
     ------
     InfeasibleTaskError
@@ -214,6 +244,10 @@ def plan_from_costs(
         Definition 5): ``exit_state[q]`` is the state of ``cycles.product`` that prefix state
         ``q`` continues as, or ``-1`` where the loop may not start (not the last layer).
         ``None`` means both are the same product.
+    start : StartState
+        The start state ``pi_0`` and the automaton states the run starts from.
+    agent : str | None, optional
+        The agent's id, for the log and the plan (``None``: anonymous).
     """
     m = product.num_regions
     init = product.arrivals_from(start)

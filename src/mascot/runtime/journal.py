@@ -51,7 +51,13 @@ class Journal:
     def replay(self, run: str) -> Iterator[tuple[int, Observation]]:
         """The journaled ``(k, observation)`` of run ``run``, in order; nothing if the file
         is missing, of another run or agent. A torn last line (the process died while
-        writing it) ends the replay."""
+        writing it) ends the replay.
+
+        Parameters
+        ----------
+        run : str
+            The run's id.
+        """
         if not self.path.exists():
             return
         with open(self.path, encoding="utf-8", errors="replace") as fh:
@@ -77,7 +83,15 @@ class Journal:
                 yield item
 
     def open(self, run: str, *, keep: bool) -> None:
-        """Start writing: append to the replayed journal (``keep``) or start a new one."""
+        """Start writing: append to the replayed journal (``keep``) or start a new one.
+
+        Parameters
+        ----------
+        run : str
+            The run's id.
+        keep : bool
+            Append to the journal that was replayed instead of starting afresh.
+        """
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if keep:
             self._truncate_torn_tail()
@@ -104,7 +118,15 @@ class Journal:
         log.warning("journal %s is of another run; set aside as %s", self.path, aside.name)
 
     def append(self, k: int, obs: Observation) -> None:
-        """Journal the observation of period ``k`` (before its result is published)."""
+        """Journal the observation of period ``k`` (before its result is published).
+
+        Parameters
+        ----------
+        k : int
+            The period's number.
+        obs : Observation
+            The world's observation of that period.
+        """
         if self._fh is not None:
             self._write({"k": k, "obs": observation_dict(obs)})
 

@@ -62,7 +62,13 @@ def _signal_name(signum: int) -> str:
 
 
 def free_endpoint(host: str = "127.0.0.1") -> str:
-    """A TCP endpoint on a port that is free now."""
+    """A TCP endpoint on a port that is free now.
+
+    Parameters
+    ----------
+    host : str, optional
+        The address to bind.
+    """
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind((host, 0))
         port = s.getsockname()[1]
@@ -155,7 +161,13 @@ class Launcher:
         return cmd
 
     def agent_command(self, aid: str) -> list[str]:
-        """Agent ``aid``'s command line."""
+        """Agent ``aid``'s command line.
+
+        Parameters
+        ----------
+        aid : str
+            The agent id.
+        """
         o = self.o
         cmd = self._base() + ["agent", str(o.scenario_path), "--id", aid, "--endpoint", o.endpoint]
         cmd += self._common() + ["--journal", str(self.journals / f"agent-{aid}.jsonl")]
@@ -192,7 +204,13 @@ class Launcher:
 
     # ----------------------------------------------------------------- run
     def run(self, stop: threading.Event) -> int:
-        """Run to the end (or until ``stop``); return the world's exit status."""
+        """Run to the end (or until ``stop``); return the world's exit status.
+
+        Parameters
+        ----------
+        stop : threading.Event
+            Set (e.g. by a signal handler) to stop every process early.
+        """
         o = self.o
         o.out.mkdir(parents=True, exist_ok=True)
         self.logs.mkdir(exist_ok=True)
@@ -306,7 +324,13 @@ class Launcher:
 
 
 def check_endpoint(endpoint: str) -> str:
-    """``endpoint`` if it looks like a Zenoh locator (``proto/address``)."""
+    """``endpoint`` if it looks like a Zenoh locator (``proto/address``).
+
+    Parameters
+    ----------
+    endpoint : str
+        The locator given on the command line, e.g. ``tcp/127.0.0.1:7447``.
+    """
     proto, sep, addr = endpoint.partition("/")
     if not sep or not proto or not addr:
         raise MascotError(

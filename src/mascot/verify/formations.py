@@ -44,7 +44,21 @@ log = logging.getLogger(__name__)
 
 
 def performance(t: np.ndarray, t0: float, rho0: float, rho_inf: float, rate: float) -> np.ndarray:
-    """``rho_ij(t) = (rho0 - rho_inf) exp(-l (t - t0)) + rho_inf`` (Eq. (5))."""
+    """``rho_ij(t) = (rho0 - rho_inf) exp(-l (t - t0)) + rho_inf`` (Eq. (5)).
+
+    Parameters
+    ----------
+    t : np.ndarray
+        Times (s).
+    t0 : float
+        The start of the formation, ``t_0`` (s).
+    rho0 : float
+        ``rho_ij,0``, the bound at ``t0`` (m^2).
+    rho_inf : float
+        ``rho_ij,inf``, the bound reached in the end (m^2).
+    rate : float
+        ``l_ij``, the rate of decay (1/s).
+    """
     return (rho0 - rho_inf) * np.exp(-rate * (np.asarray(t, dtype=float) - t0)) + rho_inf
 
 
@@ -55,6 +69,21 @@ def formation_error(
 
     The leader's position is interpolated at the follower's sample times (at a common log
     time it is the logged sample).
+
+    Parameters
+    ----------
+    ctx : RunContext
+        The run files being judged, read, with their tolerances.
+    leader : str
+        The leader's id, ``i``.
+    follower : str
+        The follower's id, ``j``.
+    offset : tuple[float, float]
+        The desired offset ``p_i - p_j`` of the formation (m).
+    t0 : float
+        Start of the interval (s).
+    t1 : float
+        End of the interval (s).
     """
     eps = ctx.tol.time_eps
     tf = ctx.run.trajectories[follower]
@@ -132,7 +161,15 @@ class FormationWindow:
 
 def check_formations(ctx: RunContext, agent: str) -> list[CheckResult]:
     """One :func:`check_formation` per confirmed formation round ``agent`` led (every round
-    events.jsonl or summary.json shows confirmed, :meth:`RunContext.obligations`)."""
+    events.jsonl or summary.json shows confirmed, :meth:`RunContext.obligations`).
+
+    Parameters
+    ----------
+    ctx : RunContext
+        The run files being judged, read, with their tolerances.
+    agent : str
+        The leader's id.
+    """
     return [check_formation(ctx, q) for q in ctx.obligations("formation") if q.get("from") == agent]
 
 
@@ -168,6 +205,13 @@ def _funnel(ctx: RunContext, w: FormationWindow) -> tuple[list[Violation], dict[
 
 def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
     """Judge one confirmed formation round ``q`` (an entry of summary.json's ``requests``).
+
+    Parameters
+    ----------
+    ctx : RunContext
+        The run files being judged, read, with their tolerances.
+    q : dict[str, Any]
+        The request entry of summary.json (or of :meth:`RunContext.obligations`).
 
     Returns
     -------

@@ -60,6 +60,15 @@ def recurrence_count(labels: Sequence[str | None], times: Sequence[float], psi: 
     restarts at ``k + 1``. For ``G F psi`` on an infinite trace this count grows without
     bound; on the finite horizon it is what can be reported.
 
+    Parameters
+    ----------
+    labels : Sequence[str | None]
+        The finite trace, one region name (or ``None``) per position.
+    times : Sequence[float]
+        The time of each label (s).
+    psi : str
+        The body of the recurrence conjunct ``G F psi``.
+
     Returns
     -------
     list of float
@@ -81,6 +90,19 @@ def region_intrusions(
     t: np.ndarray, x: np.ndarray, y: np.ndarray, center: Sequence[float], radius: float
 ) -> list[tuple[int, int, float, int]]:
     """Runs of samples inside the closed disk ``B(center, radius)`` (Eq. (2)).
+
+    Parameters
+    ----------
+    t : np.ndarray
+        Sample times (s).
+    x : np.ndarray
+        Sample x coordinates (m).
+    y : np.ndarray
+        Sample y coordinates (m).
+    center : Sequence[float]
+        The disk's centre (m).
+    radius : float
+        The disk's radius (m).
 
     Returns
     -------
@@ -116,6 +138,17 @@ def segment_intrusions(
     """Runs of steps whose segment ``p_k p_k+1`` enters the open disk ``B(center, radius)``
     while neither end lies in the closed disk (a jump across a region between two samples;
     samples inside are :func:`region_intrusions`).
+
+    Parameters
+    ----------
+    x : np.ndarray
+        Sample x coordinates (m).
+    y : np.ndarray
+        Sample y coordinates (m).
+    center : Sequence[float]
+        The disk's centre (m).
+    radius : float
+        The disk's radius (m).
 
     Returns
     -------

@@ -47,7 +47,15 @@ class TaskProgress:
     verdict: str
 
     def verdict_at(self, t: float, eps: float = TIME_EPS) -> str:
-        """The verdict of the segment cut at ``t`` (letters up to ``t`` included)."""
+        """The verdict of the segment cut at ``t`` (letters up to ``t`` included).
+
+        Parameters
+        ----------
+        t : float
+            The time the segment is cut at (s).
+        eps : float, optional
+            Tolerance on event times (s).
+        """
         k = sum(1 for x in self.times if x <= t + eps)
         return trace_monitor(self.task).verdict(list(self.labels[: max(k, 1)]))
 
@@ -60,6 +68,17 @@ def task_progress(
     trace: RegionTrace, task: str, t0: float, *, eps: float = TIME_EPS
 ) -> TaskProgress:
     """Judge ``task`` on ``trace`` from ``t0`` (letter by letter, one Spot monitor pass).
+
+    Parameters
+    ----------
+    trace : RegionTrace
+        The agent's region trace.
+    task : str
+        The task ``phi``, an LTL formula in Spot syntax.
+    t0 : float
+        The time the task was received, ``t_0`` (s).
+    eps : float, optional
+        Tolerance on event times (s).
 
     References
     ----------
@@ -82,7 +101,15 @@ def task_progress(
 
 
 def distinct_times(pairs: Sequence[tuple[str, float]], eps: float) -> list[tuple[str, float]]:
-    """Merge reported times closer than ``eps`` (their sources joined by ``" and "``)."""
+    """Merge reported times closer than ``eps`` (their sources joined by ``" and "``).
+
+    Parameters
+    ----------
+    pairs : Sequence[tuple[str, float]]
+        ``(source, time)`` pairs, time in s.
+    eps : float
+        Times closer than this are merged (s).
+    """
     out: list[tuple[str, float]] = []
     for src, t in sorted(pairs, key=lambda p: p[1]):
         if out and abs(out[-1][1] - t) <= eps:

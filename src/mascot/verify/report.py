@@ -73,7 +73,17 @@ def status_of(
     open_: tuple[Violation, ...] | list[Violation] = (),
 ) -> Status:
     """``fail`` with violations, else ``pending`` with open obligations or when not
-    ``decided``, else ``pass``."""
+    ``decided``, else ``pass``.
+
+    Parameters
+    ----------
+    violations : tuple[Violation, ...] | list[Violation]
+        The violations found.
+    decided : bool
+        Whether the run files decide the check (e.g. the horizon was long enough).
+    open_ : tuple[Violation, ...] | list[Violation], optional
+        Obligations still open at the end of the run.
+    """
     if violations:
         return "fail"
     return "pass" if decided and not open_ else "pending"
@@ -149,7 +159,13 @@ class AgentResult:
         return all(c.status != "fail" for c in self.checks)
 
     def check(self, name: str) -> CheckResult:
-        """The check called ``name`` (``KeyError`` if none)."""
+        """The check called ``name`` (``KeyError`` if none).
+
+        Parameters
+        ----------
+        name : str
+            The check's name, e.g. ``local task``.
+        """
         for c in self.checks:
             if c.name == name:
                 return c
@@ -215,14 +231,26 @@ class Report:
         }
 
     def agent(self, agent_id: str) -> AgentResult:
-        """The results of one agent (``KeyError`` if none)."""
+        """The results of one agent (``KeyError`` if none).
+
+        Parameters
+        ----------
+        agent_id : str
+            The agent id.
+        """
         for a in self.agents:
             if a.agent == agent_id:
                 return a
         raise KeyError(agent_id)
 
     def of(self, what: str) -> list[Violation]:
-        """The violations whose ``what`` is ``what``."""
+        """The violations whose ``what`` is ``what``.
+
+        Parameters
+        ----------
+        what : str
+            The kind of violation (a :class:`Violation`'s ``what``).
+        """
         return [v for v in self.violations if v.what == what]
 
     def to_dict(self) -> dict[str, Any]:

@@ -59,14 +59,26 @@ class TraceMonitor:
     neg: OneHotTable
 
     def column(self, label: str | None) -> int:
-        """The column of a label (a region the formula does not mention reads as none)."""
+        """The column of a label (a region the formula does not mention reads as none).
+
+        Parameters
+        ----------
+        label : str | None
+            A region name, or ``None``.
+        """
         try:
             return self.props.index(label) + 1 if label is not None else 0
         except ValueError:
             return 0
 
     def verdicts(self, labels: Sequence[str | None]) -> list[Verdict]:
-        """The verdict after each prefix ``labels[:k + 1]``, ``k = 0 .. len(labels) - 1``."""
+        """The verdict after each prefix ``labels[:k + 1]``, ``k = 0 .. len(labels) - 1``.
+
+        Parameters
+        ----------
+        labels : Sequence[str | None]
+            The finite trace, one region name (or ``None``) per position.
+        """
         p, n = _start(self.pos), _start(self.neg)
         out: list[Verdict] = []
         for lab in labels:
@@ -76,7 +88,13 @@ class TraceMonitor:
         return out
 
     def verdict(self, labels: Sequence[str | None]) -> Verdict:
-        """The verdict of the whole finite trace (that of ``prefix_verdict``)."""
+        """The verdict of the whole finite trace (that of ``prefix_verdict``).
+
+        Parameters
+        ----------
+        labels : Sequence[str | None]
+            The finite trace, one region name (or ``None``) per position.
+        """
         if not labels:
             return _verdict(_start(self.pos), _start(self.neg))
         return self.verdicts(labels)[-1]
@@ -85,6 +103,15 @@ class TraceMonitor:
         """Smallest ``k >= start`` with ``labels[start:k + 1]`` judged ``verdict``, or ``None``.
 
         The segment starts afresh at ``start`` (the monitor reads ``labels[start]`` first).
+
+        Parameters
+        ----------
+        labels : Sequence[str | None]
+            The finite trace, one region name (or ``None``) per position.
+        verdict : Verdict
+            The verdict looked for: ``satisfied``, ``violated`` or ``pending``.
+        start : int, optional
+            The position the segment starts at.
         """
         p, n = _start(self.pos), _start(self.neg)
         for k in range(start, len(labels)):
