@@ -241,7 +241,13 @@ def _value(v: Any) -> str:
 
 
 def to_toml(data: dict[str, Any]) -> str:
-    """A scenario dict as TOML (scalars, then tables, then arrays of tables)."""
+    """A scenario dict as TOML (scalars, then tables, then arrays of tables).
+
+    Parameters
+    ----------
+    data : dict[str, Any]
+        A scenario as nested dicts and lists, as the TOML file would read.
+    """
     lines = []
     tables = []
     arrays = []

@@ -66,7 +66,15 @@ class EventMonitor:
         self._candidate = self.current
 
     def observe(self, t: float, p: Sequence[float]) -> list[RegionEvent]:
-        """Feed one position sample; return the crossings it completes."""
+        """Feed one position sample; return the crossings it completes.
+
+        Parameters
+        ----------
+        t : float
+            The sample's time (s).
+        p : Sequence[float]
+            The agent's position ``p_i(t)`` (m).
+        """
         i = self.workspace.region_at(p)
         here = None if i is None else self.workspace.regions[i].name
         if here != self._candidate:

@@ -50,12 +50,24 @@ class Command:
         return getattr(importlib.import_module(self.module), name)
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
-        """Add the command's arguments to ``parser`` (imports :attr:`module`)."""
+        """Add the command's arguments to ``parser`` (imports :attr:`module`).
+
+        Parameters
+        ----------
+        parser : argparse.ArgumentParser
+            The subcommand's parser.
+        """
         fn: Configure = self._attr(self.configure)  # type: ignore[assignment]
         fn(parser)
 
     def run(self, args: argparse.Namespace) -> int:
-        """Run the command on parsed ``args``; return its exit status."""
+        """Run the command on parsed ``args``; return its exit status.
+
+        Parameters
+        ----------
+        args : argparse.Namespace
+            The parsed command line.
+        """
         fn: Handler = self._attr(self.handler)  # type: ignore[assignment]
         return fn(args)
 

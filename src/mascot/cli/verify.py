@@ -9,7 +9,13 @@ __all__ = ["configure", "run"]
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot verify``."""
+    """Arguments of ``mascot verify``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument(
         "run_dir", type=Path, help="a run directory (mascot run, mascot launch, or robot logs)"
     )
@@ -19,7 +25,13 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """``mascot verify RUN_DIR [--json] [--scenario FILE] [--strict]``."""
+    """``mascot verify RUN_DIR [--json] [--scenario FILE] [--strict]``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from ..verify import main_verify
 
     return main_verify(args.run_dir, args.json, scenario=args.scenario, strict=args.strict)

@@ -35,6 +35,22 @@ def plan_task(
 ) -> Plan:
     """Initial plan of one agent (Section IV-D1): translate, build the product, search.
 
+    Parameters
+    ----------
+    workspace : Workspace
+        The workspace (regions and their centres).
+    start : Sequence[float]
+        The agent's initial position ``p_i(0)`` (m).
+    formula : str
+        The local task ``phi_i``, an LTL formula in Spot syntax.
+    suffix_weight : float, optional
+        The weight ``gamma`` of the suffix cost in the plan cost (Eq. (3)).
+    objective : Objective, optional
+        ``optimal`` (Eq. (3) over every accepting lasso) or ``restricted`` (the suffix starts at an
+        accepting state, as P_MAS_TG).
+    agent : str | None, optional
+        The agent's id, for the log and the plan (``None``: anonymous).
+
     Raises
     ------
     InfeasibleTaskError

@@ -21,7 +21,13 @@ class PlanCursor:
     index: int = 0
 
     def goal_at(self, k: int) -> str:
-        """The ``k``-th goal region of the unrolled plan."""
+        """The ``k``-th goal region of the unrolled plan.
+
+        Parameters
+        ----------
+        k : int
+            The index into the unrolled goal sequence (0 is the first goal).
+        """
         pre, suf = self.plan.prefix, self.plan.suffix
         if k < len(pre):
             return pre[k]

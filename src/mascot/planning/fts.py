@@ -74,7 +74,17 @@ class StartState:
     def initial(
         workspace: Workspace, position: Sequence[float], states: Sequence[int]
     ) -> StartState:
-        """The start of the initial plan: ``pi_0`` labelled by the region that contains it."""
+        """The start of the initial plan: ``pi_0`` labelled by the region that contains it.
+
+        Parameters
+        ----------
+        workspace : Workspace
+            The workspace (regions and their centres).
+        position : Sequence[float]
+            The agent's initial position ``p_i(0)`` (m).
+        states : Sequence[int]
+            The automaton's initial states ``Q_0``.
+        """
         idx = workspace.region_at(position)
         label = None if idx is None else workspace.regions[idx].name
         return StartState(

@@ -21,6 +21,13 @@ def canonical_lasso(prefix: Sequence[T], loop: Sequence[T]) -> tuple[tuple[T, ..
     Collapses consecutive repetitions (also across the loop's wrap-around and the junction
     of prefix and loop), reduces the loop to its primitive period, and moves prefix letters
     into the loop where the word allows.
+
+    Parameters
+    ----------
+    prefix : Sequence[T]
+        The word's finite prefix.
+    loop : Sequence[T]
+        The part repeated forever; must not be empty.
     """
     if not loop:
         raise ValueError("the loop of a lasso must not be empty")
@@ -48,5 +55,13 @@ def canonical_lasso(prefix: Sequence[T], loop: Sequence[T]) -> tuple[tuple[T, ..
 
 
 def same_word(a: tuple[Sequence[T], Sequence[T]], b: tuple[Sequence[T], Sequence[T]]) -> bool:
-    """Whether two lassos ``(prefix, loop)`` describe the same word up to stuttering."""
+    """Whether two lassos ``(prefix, loop)`` describe the same word up to stuttering.
+
+    Parameters
+    ----------
+    a : tuple[Sequence[T], Sequence[T]]
+        One lasso ``(prefix, loop)``.
+    b : tuple[Sequence[T], Sequence[T]]
+        The other lasso ``(prefix, loop)``.
+    """
     return canonical_lasso(*a) == canonical_lasso(*b)

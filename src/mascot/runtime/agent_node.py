@@ -133,7 +133,13 @@ class AgentNode:
 
     # ----------------------------------------------------------------- run
     def run(self, stop: threading.Event) -> int:
-        """Serve ticks until the run ends or ``stop`` is set; return the exit status."""
+        """Serve ticks until the run ends or ``stop`` is set; return the exit status.
+
+        Parameters
+        ----------
+        stop : threading.Event
+            Set (e.g. by a signal handler) to stop early.
+        """
         if self.options.secret is None:
             log.warning(NO_SECRET)
         bus = self._bus = Bus(self.options.bus)

@@ -86,7 +86,13 @@ class RunOptions:
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> dict[str, Any]:
         """The shared fields from parsed command-line arguments (``--no-figures`` is
-        ``figures``); validated."""
+        ``figures``); validated.
+
+        Parameters
+        ----------
+        args : argparse.Namespace
+            The parsed command line.
+        """
         kw: dict[str, Any] = {
             f.name: getattr(args, f.name) for f in fields(RunOptions) if f.name != "figures"
         }

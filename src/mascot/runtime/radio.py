@@ -88,7 +88,16 @@ class RadioTransport:
         return int(round(self.clock() / self.dt))
 
     def send(self, msg: Message, distance: float) -> bool:
-        """Take ``msg`` from its sender; False only when it is out of range."""
+        """Take ``msg`` from its sender; False only when it is out of range.
+
+        Parameters
+        ----------
+        msg : Message
+            The message.
+        distance : float
+            The distance between sender and receiver when it is sent (m); beyond the communication
+            radius ``r`` it is lost.
+        """
         if distance > self.radius:
             return False
         if msg.sender in self.down or msg.receiver in self.down:
@@ -103,7 +112,13 @@ class RadioTransport:
         return True
 
     def receive(self, agent: str) -> tuple[Message, ...]:
-        """Messages due for ``agent`` now, in the order they were sent."""
+        """Messages due for ``agent`` now, in the order they were sent.
+
+        Parameters
+        ----------
+        agent : str
+            The receiving agent's id.
+        """
         now = self._k()
         due = [(k, s, m) for (k, s, m) in self._queue if m.receiver == agent and k <= now]
         if not due:

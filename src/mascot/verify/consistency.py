@@ -340,7 +340,15 @@ def _summary(ctx: RunContext, agent: str) -> list[Violation]:
 
 
 def check_consistency(ctx: RunContext, agent: str) -> CheckResult:
-    """The ``log consistency`` check of ``agent`` (see the module docstring)."""
+    """The ``log consistency`` check of ``agent`` (see the module docstring).
+
+    Parameters
+    ----------
+    ctx : RunContext
+        The run files being judged, read, with their tolerances.
+    agent : str
+        The agent id.
+    """
     v = (
         _regions(ctx, agent)
         + _distances(ctx, agent)
@@ -368,7 +376,15 @@ _FAULTS = {
 
 def check_reported_faults(ctx: RunContext, agent: str) -> CheckResult:
     """The ``reported faults`` check: every ``task_violated`` or ``agent_error`` event the
-    agent logged is a finding (the agent itself says it could not keep its specification)."""
+    agent logged is a finding (the agent itself says it could not keep its specification).
+
+    Parameters
+    ----------
+    ctx : RunContext
+        The run files being judged, read, with their tolerances.
+    agent : str
+        The agent id.
+    """
     v = [
         Violation(
             agent,

@@ -595,6 +595,15 @@ def _neg(k: tuple[int, int | str]) -> tuple[int, Any]:
 def check_protocol(ctx: RunContext, agent: str, checks: ProtocolChecks) -> list[CheckResult]:
     """The ``messages``, ``requests sent`` and ``replies`` checks of ``agent``.
 
+    Parameters
+    ----------
+    ctx : RunContext
+        The run files being judged, read, with their tolerances.
+    agent : str
+        The agent id.
+    checks : ProtocolChecks
+        The protocol findings of every agent, computed once for the run.
+
     References
     ----------
     Section III-A (communication radius ``r``) and Section IV-C of the paper.

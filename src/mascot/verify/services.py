@@ -28,12 +28,28 @@ log = logging.getLogger(__name__)
 def check_services(ctx: RunContext, agent: str) -> list[CheckResult]:
     """One :func:`check_service` per confirmed service round ``agent`` served: every round
     events.jsonl shows confirmed, and every one summary.json does
-    (:meth:`~mascot.verify.context.RunContext.obligations`)."""
+    (:meth:`~mascot.verify.context.RunContext.obligations`).
+
+    Parameters
+    ----------
+    ctx : RunContext
+        The run files being judged, read, with their tolerances.
+    agent : str
+        The serving agent's id.
+    """
     return [check_service(ctx, q) for q in ctx.obligations("service") if q.get("to") == agent]
 
 
 def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
     """Judge one confirmed service round ``q`` (an entry of summary.json's ``requests``).
+
+    Parameters
+    ----------
+    ctx : RunContext
+        The run files being judged, read, with their tolerances.
+    q : dict[str, Any]
+        The request entry of summary.json (or of
+        :meth:`~mascot.verify.context.RunContext.obligations`).
 
     Returns
     -------
