@@ -17,7 +17,13 @@ __all__ = ["configure", "run", "bench_table"]
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot bench``."""
+    """Arguments of ``mascot bench``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument("what", choices=["plan", "replan", "sim"], help="which benchmark")
     p.add_argument(
         "--instances",
@@ -92,7 +98,13 @@ def _instances(path: Path) -> list[dict[str, Any]]:
 
 
 def run(args: argparse.Namespace) -> int:
-    """``mascot bench plan|replan|sim [--json]``."""
+    """``mascot bench plan|replan|sim [--json]``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from .. import bench
     from ..errors import ScenarioError
     from .console import Status, console

@@ -17,12 +17,24 @@ SHELLS = ("bash", "zsh", "tcsh")
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot completion``."""
+    """Arguments of ``mascot completion``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument("shell", choices=SHELLS, help="the shell to complete for")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the completion script of the whole ``mascot`` parser for ``args.shell``."""
+    """Print the completion script of the whole ``mascot`` parser for ``args.shell``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     import shtab
 
     from .main import build_parser

@@ -9,14 +9,26 @@ __all__ = ["configure", "run"]
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot figures``."""
+    """Arguments of ``mascot figures``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument("run_dir", type=Path, help="a run directory written by mascot run")
     p.add_argument("--no-animation", action="store_true", help="skip the animation")
     p.add_argument("--snapshots", metavar="T1,T2,...", help="snapshot times (s), e.g. 5,10,30")
 
 
 def run(args: argparse.Namespace) -> int:
-    """``mascot figures RUN_DIR``: print the path of every file drawn."""
+    """``mascot figures RUN_DIR``: print the path of every file drawn.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from ..runfiles import load_run
     from ..viz import parse_snapshot_times, render_all
 

@@ -42,7 +42,13 @@ def _probability(text: str) -> float:
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot generate``."""
+    """Arguments of ``mascot generate``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.description = DESCRIPTION
     p.add_argument("--agents", type=int, required=True, help="number of agents N")
     p.add_argument("--regions", type=int, required=True, help="number of regions M")
@@ -84,7 +90,13 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``mascot generate``: write the scenario, print its path (exit 1 if no candidate is
-    clean)."""
+    clean).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     import tomllib
 
     from ..errors import ScenarioError

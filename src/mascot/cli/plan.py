@@ -87,7 +87,13 @@ def initial_plans(scenario: Scenario) -> list[dict[str, Any]]:
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot plan``."""
+    """Arguments of ``mascot plan``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser, to which its arguments are added.
+    """
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -122,7 +128,13 @@ def print_plans(scenario: Scenario, plans: list[dict[str, Any]], out: Any) -> No
 
 
 def run(args: argparse.Namespace) -> int:
-    """``mascot plan SCENARIO [--json]``."""
+    """``mascot plan SCENARIO [--json]``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from ..scenario import load_scenario
 
     sc = load_scenario(args.scenario)
