@@ -73,7 +73,7 @@ class Automaton:
 
         Parameters
         ----------
-        prop : str | None
+        prop
             A region name, or ``None`` for a position in no region.
         """
         if prop is None:
@@ -88,7 +88,7 @@ class Automaton:
 
         Parameters
         ----------
-        region_names : Sequence[str]
+        region_names
             The region names of the workspace, in region order (M of them).
         """
         return np.array([self.column(n) for n in region_names], dtype=np.intp)
@@ -98,9 +98,9 @@ class Automaton:
 
         Parameters
         ----------
-        states : Iterable[int]
+        states
             The current set of states ``S``.
-        col : int
+        col
             The column of the letter read (see :meth:`column`).
         """
         out: set[int] = set()
@@ -117,7 +117,7 @@ class Automaton:
 
         Parameters
         ----------
-        columns : Iterable[int] | None, optional
+        columns
             The columns whose edges count; ``None`` for all of them.
         """
         cols = range(self.num_columns) if columns is None else sorted(set(columns))
@@ -128,7 +128,7 @@ class Automaton:
 
         Parameters
         ----------
-        states : Sequence[int]
+        states
             The states kept, in their new order; the first becomes the initial state.
         """
         keep = {q: i for i, q in enumerate(states)}
@@ -214,9 +214,9 @@ def can_reach(graph: dict[int, set[int]], targets: set[int]) -> tuple[bool, ...]
 
     Parameters
     ----------
-    graph : dict[int, set[int]]
+    graph
         Successor sets of the vertices ``0..n-1``.
-    targets : set[int]
+    targets
         The vertices to reach.
     """
     n = len(graph)
@@ -241,7 +241,7 @@ def strongly_connected_components(graph: dict[int, set[int]]) -> list[list[int]]
 
     Parameters
     ----------
-    graph : dict[int, set[int]]
+    graph
         Successor sets of the vertices.
     """
     index: dict[int, int] = {}

@@ -73,7 +73,7 @@ def load_instances(path: str | Path) -> list[dict[str, Any]]:
 
     Parameters
     ----------
-    path : str | Path
+    path
         A JSON file of benchmark instances.
     """
     return json.loads(Path(path).read_text())["instances"]
@@ -96,11 +96,11 @@ def bench_plan(
 
     Parameters
     ----------
-    instances : Sequence[dict[str, Any]]
+    instances
         Instances as :func:`load_instances` returns them.
-    runs : int, optional
+    runs
         Timed repetitions per instance (the median is reported).
-    objective : str, optional
+    objective
         ``optimal`` (Eq. (3) over every accepting lasso) or ``restricted`` (the suffix starts at an
         accepting state, as P_MAS_TG).
     """
@@ -148,12 +148,12 @@ def bench_replan(
 
     Parameters
     ----------
-    cases : Sequence[tuple[str, Any, tuple[float, float], str, Sequence[str]]]
+    cases
         ``(name, workspace, start, local task, service formulas)`` as :func:`replan_cases` returns
         them.
-    runs : int, optional
+    runs
         Timed repetitions per case (the median is reported).
-    pending : Sequence[int], optional
+    pending
         The numbers of pending services to measure.
     """
     from .planning.adaptation import Planner
@@ -252,7 +252,7 @@ def replan_cases(
 
     Parameters
     ----------
-    instances_path : str | Path
+    instances_path
         A JSON file of benchmark instances (the M = 30 layouts are taken from it).
     """
     from .data import CASE_STUDY
@@ -284,11 +284,11 @@ def sim_scenarios(
 
     Parameters
     ----------
-    agent_counts : Sequence[int], optional
+    agent_counts
         The numbers N of agents of the generated scenarios.
-    regions : int, optional
+    regions
         The number M of regions of the generated scenarios.
-    horizon : float, optional
+    horizon
         The simulated horizon of each scenario (s).
     """
     import tomllib

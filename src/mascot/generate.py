@@ -245,7 +245,7 @@ def to_toml(data: dict[str, Any]) -> str:
 
     Parameters
     ----------
-    data : dict[str, Any]
+    data
         A scenario as nested dicts and lists, as the TOML file would read.
     """
     lines = []

@@ -70,9 +70,9 @@ class EventMonitor:
 
         Parameters
         ----------
-        t : float
+        t
             The sample's time (s).
-        p : Sequence[float]
+        p
             The agent's position ``p_i(t)`` (m).
         """
         i = self.workspace.region_at(p)

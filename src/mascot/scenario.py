@@ -331,7 +331,7 @@ class Scenario(_Model):
 
         Parameters
         ----------
-        agent_id : str
+        agent_id
             The agent id.
         """
         for a in self.agents:
@@ -387,7 +387,7 @@ def agent_order_key(agent_id: str) -> tuple[int, int | str]:
 
     Parameters
     ----------
-    agent_id : str
+    agent_id
         The agent id.
     """
     return (0, int(agent_id)) if agent_id.isdecimal() else (1, agent_id)

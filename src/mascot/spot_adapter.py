@@ -163,7 +163,7 @@ def check_formula(text: str) -> None:
 
     Parameters
     ----------
-    text : str
+    text
         An LTL formula in Spot syntax.
     """
     f = _parse(text)
@@ -176,7 +176,7 @@ def formula_props(text: str) -> tuple[str, ...]:
 
     Parameters
     ----------
-    text : str
+    text
         An LTL formula in Spot syntax.
     """
     return tuple(_ap_names(_parse(text)))
@@ -187,7 +187,7 @@ def uses_next(text: str) -> bool:
 
     Parameters
     ----------
-    text : str
+    text
         An LTL formula in Spot syntax.
     """
     spot = require_spot()
@@ -212,7 +212,7 @@ def is_cosafe(text: str) -> bool:
 
     Parameters
     ----------
-    text : str
+    text
         An LTL formula in Spot syntax.
     """
     spot = require_spot()
@@ -228,7 +228,7 @@ def top_conjuncts(text: str) -> tuple[str, ...]:
 
     Parameters
     ----------
-    text : str
+    text
         An LTL formula in Spot syntax.
     """
     spot = require_spot()
@@ -247,7 +247,7 @@ def mp_class(text: str) -> str:
 
     Parameters
     ----------
-    text : str
+    text
         An LTL formula in Spot syntax.
     """
     spot = require_spot()
@@ -259,7 +259,7 @@ def recurrence_body(text: str) -> str | None:
 
     Parameters
     ----------
-    text : str
+    text
         An LTL formula in Spot syntax (one conjunct).
     """
     spot = require_spot()
@@ -404,11 +404,11 @@ def accepts_lasso(formula: str, prefix: Sequence[str | None], loop: Sequence[str
 
     Parameters
     ----------
-    formula : str
+    formula
         The task, an LTL formula in Spot syntax.
-    prefix : Sequence[str | None]
+    prefix
         The finite prefix of the word, one region name (or ``None``) per position.
-    loop : Sequence[str | None]
+    loop
         The part repeated forever; must not be empty.
     """
     spot = require_spot()
@@ -431,9 +431,9 @@ def prefix_verdict(formula: str, labels: Sequence[str | None]) -> Verdict:
 
     Parameters
     ----------
-    formula : str
+    formula
         The task, an LTL formula in Spot syntax.
-    labels : Sequence[str | None]
+    labels
         The finite trace, one region name (or ``None``) per position.
     """
     spot = require_spot()
@@ -519,13 +519,13 @@ def forbidden_by_safety(
 
     Parameters
     ----------
-    task : str
+    task
         The task, an LTL formula in Spot syntax.
-    first : str | None
+    first
         The label of the first position of the traces (the start region, or ``None``).
-    regions : Sequence[str]
+    regions
         The region names the transition system can visit; the candidates for ``R``.
-    any_first : bool, optional
+    any_first
         Let the first letter be any region or none, ignoring ``first``.
     """
     spot = require_spot()
@@ -600,7 +600,7 @@ def one_hot_tables(formula: str) -> tuple[tuple[str, ...], OneHotTable, OneHotTa
 
     Parameters
     ----------
-    formula : str
+    formula
         The task ``phi``, an LTL formula in Spot syntax.
     """
     spot = require_spot()

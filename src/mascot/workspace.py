@@ -35,7 +35,7 @@ class Region:
 
         Parameters
         ----------
-        p : Sequence[float]
+        p
             A point ``(x, y)`` (m).
         """
         dx = float(p[0]) - self.center[0]
@@ -84,7 +84,7 @@ class Workspace:
 
         Parameters
         ----------
-        name : str
+        name
             The region name.
         """
         return self._by_name[name]
@@ -94,7 +94,7 @@ class Workspace:
 
         Parameters
         ----------
-        p : Sequence[float]
+        p
             A point ``(x, y)`` (m).
         """
         x, y = float(p[0]), float(p[1])
@@ -113,7 +113,7 @@ class Workspace:
 
         Parameters
         ----------
-        p : Sequence[float]
+        p
             A point ``(x, y)`` (m).
         """
         dx = float(p[0]) - self.center[0]
@@ -130,7 +130,7 @@ class Workspace:
 
         Parameters
         ----------
-        p : Sequence[float] | np.ndarray
+        p
             A point ``(x, y)`` (m).
         """
         return np.sqrt(np.sum((self.centers - np.asarray(p, dtype=float)) ** 2, axis=1))

@@ -21,7 +21,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
     Parameters
     ----------
-    p : argparse.ArgumentParser
+    p
         The subcommand's parser, to which its arguments are added.
     """
     p.add_argument("what", choices=["plan", "replan", "sim"], help="which benchmark")
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
 
     Parameters
     ----------
-    args : argparse.Namespace
+    args
         The parsed command line.
     """
     from .. import bench

@@ -21,7 +21,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
     Parameters
     ----------
-    p : argparse.ArgumentParser
+    p
         The subcommand's parser, to which its arguments are added.
     """
     p.add_argument("shell", choices=SHELLS, help="the shell to complete for")
@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
 
     Parameters
     ----------
-    args : argparse.Namespace
+    args
         The parsed command line.
     """
     import shtab

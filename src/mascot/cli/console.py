@@ -29,7 +29,7 @@ def console(quiet: bool = False) -> Any:
 
     Parameters
     ----------
-    quiet : bool, optional
+    quiet
         Print nothing.
     """
     from rich.console import Console
@@ -42,7 +42,7 @@ def seconds(v: float | None) -> str:
 
     Parameters
     ----------
-    v : float | None
+    v
         A duration (s), or ``None``.
     """
     return "-" if v is None else f"{v:.2f} s"
@@ -91,7 +91,7 @@ def verdict_of(report: Any) -> dict[str, Any]:
 
     Parameters
     ----------
-    report : Any
+    report
         A :class:`~mascot.verify.report.Report`.
     """
     return {
@@ -153,7 +153,7 @@ class Status:
 
         Parameters
         ----------
-        text : str
+        text
             The line.
         """
         if not self.quiet:
@@ -194,9 +194,9 @@ class Status:
 
         Parameters
         ----------
-        horizon : float
+        horizon
             The simulated horizon (s).
-        label : str
+        label
             The stage's name.
         """
         if self.quiet:

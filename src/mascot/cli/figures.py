@@ -13,7 +13,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
     Parameters
     ----------
-    p : argparse.ArgumentParser
+    p
         The subcommand's parser, to which its arguments are added.
     """
     p.add_argument("run_dir", type=Path, help="a run directory written by mascot run")
@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
 
     Parameters
     ----------
-    args : argparse.Namespace
+    args
         The parsed command line.
     """
     from ..runfiles import load_run

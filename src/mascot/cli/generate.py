@@ -46,7 +46,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
     Parameters
     ----------
-    p : argparse.ArgumentParser
+    p
         The subcommand's parser, to which its arguments are added.
     """
     p.description = DESCRIPTION
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
 
     Parameters
     ----------
-    args : argparse.Namespace
+    args
         The parsed command line.
     """
     import tomllib

@@ -91,7 +91,7 @@ def configure(p: argparse.ArgumentParser) -> None:
 
     Parameters
     ----------
-    p : argparse.ArgumentParser
+    p
         The subcommand's parser, to which its arguments are added.
     """
     p.add_argument("scenario", type=Path, help="scenario TOML file")
@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
 
     Parameters
     ----------
-    args : argparse.Namespace
+    args
         The parsed command line.
     """
     from ..scenario import load_scenario

@@ -54,7 +54,7 @@ class Command:
 
         Parameters
         ----------
-        parser : argparse.ArgumentParser
+        parser
             The subcommand's parser.
         """
         fn: Configure = self._attr(self.configure)  # type: ignore[assignment]
@@ -65,7 +65,7 @@ class Command:
 
         Parameters
         ----------
-        args : argparse.Namespace
+        args
             The parsed command line.
         """
         fn: Handler = self._attr(self.handler)  # type: ignore[assignment]

@@ -37,18 +37,18 @@ def plan_task(
 
     Parameters
     ----------
-    workspace : Workspace
+    workspace
         The workspace (regions and their centres).
-    start : Sequence[float]
+    start
         The agent's initial position ``p_i(0)`` (m).
-    formula : str
+    formula
         The local task ``phi_i``, an LTL formula in Spot syntax.
-    suffix_weight : float, optional
+    suffix_weight
         The weight ``gamma`` of the suffix cost in the plan cost (Eq. (3)).
-    objective : Objective, optional
+    objective
         ``optimal`` (Eq. (3) over every accepting lasso) or ``restricted`` (the suffix starts at an
         accepting state, as P_MAS_TG).
-    agent : str | None, optional
+    agent
         The agent's id, for the log and the plan (``None``: anonymous).
 
     Raises

@@ -141,11 +141,11 @@ class Progress:
 
         Parameters
         ----------
-        local : Automaton
+        local
             The local task's automaton.
-        label : str | None
+        label
             The region entered, or ``None``.
-        t : float
+        t
             The time of the entry (s).
         """
         states = local.step(self.local, local.column(label))
@@ -176,9 +176,9 @@ def intersection(local: Automaton, progress: Progress) -> tuple[Automaton, np.nd
 
     Parameters
     ----------
-    local : Automaton
+    local
         The local task's automaton.
-    progress : Progress
+    progress
         The current progress: each contingent task's state and the local states.
 
     Returns
@@ -366,14 +366,13 @@ class Planner:
 
         Parameters
         ----------
-        formula : str
+        formula
             The contingent task, an sc-LTL formula.
-        position : Sequence[float]
+        position
             The agent's position ``p_i(t)`` (m).
-        here : Here, optional
-            str, None or AT_POSITION, optional|The region the agent is in as far as its events go
-            (entered and not left after the dwell time), or ``None``; by default
-            (:data:`AT_POSITION`) the region containing ``position``.
+        here
+            The region the agent is in as far as its events go (entered and not left after the dwell
+            time), or ``None``; by default (:data:`AT_POSITION`) the region containing ``position``.
         """
         # Feasibility does not depend on the position (the transition system is complete),
         # only on the label and the progress: a request retried while nothing changed is
@@ -399,11 +398,11 @@ class Planner:
 
         Parameters
         ----------
-        region : str
+        region
             The region entered.
-        t : float
+        t
             The time of the entry (s).
-        position : Sequence[float]
+        position
             The agent's position ``p_i(t)`` (m).
         """
         planned = region == self.cursor.next_goal
@@ -438,24 +437,23 @@ class Planner:
 
         Parameters
         ----------
-        key : str
+        key
             A key unique to the request round (the task's identity in the planner).
-        name : str
+        name
             The request's name.
-        kind : TaskKind
+        kind
             ``service`` or ``formation``.
-        peer : str
+        peer
             The agent that sent the request.
-        formula : str
+        formula
             The contingent task, an sc-LTL formula.
-        t : float
+        t
             The time of confirmation (s), when its trace starts.
-        position : Sequence[float]
+        position
             The agent's position ``p_i(t)`` (m).
-        here : Here, optional
-            str, None or AT_POSITION, optional|The region the agent is in as far as its events go
-            (entered and not left after the dwell time), or ``None``; by default
-            (:data:`AT_POSITION`) the region containing ``position``.
+        here
+            The region the agent is in as far as its events go (entered and not left after the dwell
+            time), or ``None``; by default (:data:`AT_POSITION`) the region containing ``position``.
         """
         if any(task.key == key for task in self.progress.tasks):
             return []  # a duplicate: idempotent
@@ -471,14 +469,13 @@ class Planner:
 
         Parameters
         ----------
-        key : str
+        key
             The task's key (as given to :meth:`add_task`).
-        position : Sequence[float]
+        position
             The agent's position ``p_i(t)`` (m).
-        here : Here, optional
-            str, None or AT_POSITION, optional|The region the agent is in as far as its events go
-            (entered and not left after the dwell time), or ``None``; by default
-            (:data:`AT_POSITION`) the region containing ``position``.
+        here
+            The region the agent is in as far as its events go (entered and not left after the dwell
+            time), or ``None``; by default (:data:`AT_POSITION`) the region containing ``position``.
         """
         kept = tuple(task for task in self.progress.tasks if task.key != key)
         if len(kept) != len(self.progress.tasks):
@@ -490,12 +487,11 @@ class Planner:
 
         Parameters
         ----------
-        position : Sequence[float]
+        position
             The agent's position ``p_i(t)`` (m).
-        here : Here, optional
-            str, None or AT_POSITION, optional|The region the agent is in as far as its events go
-            (entered and not left after the dwell time), or ``None``; by default
-            (:data:`AT_POSITION`) the region containing ``position``.
+        here
+            The region the agent is in as far as its events go (entered and not left after the dwell
+            time), or ``None``; by default (:data:`AT_POSITION`) the region containing ``position``.
         """
         self._replan(position, self._here(position, here))
         return self.plan

@@ -25,7 +25,7 @@ class PlanCursor:
 
         Parameters
         ----------
-        k : int
+        k
             The index into the unrolled goal sequence (0 is the first goal).
         """
         pre, suf = self.plan.prefix, self.plan.suffix

@@ -78,11 +78,11 @@ class StartState:
 
         Parameters
         ----------
-        workspace : Workspace
+        workspace
             The workspace (regions and their centres).
-        position : Sequence[float]
+        position
             The agent's initial position ``p_i(0)`` (m).
-        states : Sequence[int]
+        states
             The automaton's initial states ``Q_0``.
         """
         idx = workspace.region_at(position)

@@ -119,7 +119,7 @@ class Product:
 
         Parameters
         ----------
-        dist : np.ndarray
+        dist
             Costs ``dist[..., q, pi]`` before reading the labels.
         """
         return _reduce(dist, self._fwd, self.num_states, self.num_regions)
@@ -129,7 +129,7 @@ class Product:
 
         Parameters
         ----------
-        dist : np.ndarray
+        dist
             Costs ``dist[..., q', pi]`` after reading the labels.
         """
         return _reduce(dist, self._bwd, self.num_states, self.num_regions)
@@ -141,7 +141,7 @@ class Product:
 
         Parameters
         ----------
-        dist : np.ndarray
+        dist
             Costs ``dist[..., q, pi]`` at the current states.
         """
         return _minplus(dist, self.weights)
@@ -152,7 +152,7 @@ class Product:
 
         Parameters
         ----------
-        init : np.ndarray
+        init
             Arrival costs ``init[..., q, pi]`` (``inf`` where not a source).
         """
         return self._fixpoint(init, lambda d: self.move(self.read(d)))
@@ -162,7 +162,7 @@ class Product:
 
         Parameters
         ----------
-        target : np.ndarray
+        target
             Stopping costs ``target[..., q, pi]`` (``inf`` where not a target).
         """
         return self._fixpoint(target, lambda d: self.read_back(self.move(d)))
@@ -191,11 +191,11 @@ class Product:
 
         Parameters
         ----------
-        search : Search
+        search
             The result of :meth:`forward`.
-        q : int
+        q
             The automaton state of the end.
-        pi : int
+        pi
             The transition-system state (region index) of the end.
         """
         dist, rounds, w = search.dist, search.rounds, self.weights
@@ -219,11 +219,11 @@ class Product:
 
         Parameters
         ----------
-        search : Search
+        search
             The result of :meth:`backward`.
-        q : int
+        q
             The automaton state of the start.
-        pi : int
+        pi
             The transition-system state (region index) of the start.
         """
         dist, rounds, w = search.dist, search.rounds, self.weights
@@ -249,7 +249,7 @@ class Product:
 
         Parameters
         ----------
-        start : StartState
+        start
             The start state ``pi_0`` and its automaton states (Definition 2).
         """
         init = np.full((self.num_states, self.num_regions), np.inf)

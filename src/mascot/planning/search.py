@@ -71,7 +71,7 @@ class Plan:
 
         Parameters
         ----------
-        name : str, optional
+        name
             The plan's symbol, e.g. ``tau_2``.
         """
         head = [self.start_label] if self.start_label is not None else ["p0"]
@@ -128,11 +128,11 @@ def cycle_costs(
 
     Parameters
     ----------
-    product : Product
+    product
         The product automaton ``P_i`` (Definition 3).
-    suffix_weight : float, optional
+    suffix_weight
         The weight ``gamma`` of the suffix cost in the plan cost (Eq. (3)).
-    objective : Objective, optional
+    objective
         ``optimal`` (Eq. (3) over every accepting lasso) or ``restricted`` (the suffix starts at an
         accepting state, as P_MAS_TG).
     """
@@ -202,16 +202,16 @@ def optimal_run(
 
     Parameters
     ----------
-    product : Product
+    product
         The product automaton ``P_i`` (Definition 3).
-    start : StartState
+    start
         The start state ``pi_0`` and the automaton states the run starts from.
-    suffix_weight : float, optional
+    suffix_weight
         The weight ``gamma`` of the suffix cost in the plan cost (Eq. (3)).
-    objective : Objective, optional
+    objective
         ``optimal`` (Eq. (3) over every accepting lasso) or ``restricted`` (the suffix starts at an
         accepting state, as P_MAS_TG).
-    agent : str | None, optional
+    agent
         The agent's id, for the log and the plan (``None``: anonymous).
 
     Raises
@@ -244,9 +244,9 @@ def plan_from_costs(
         Definition 5): ``exit_state[q]`` is the state of ``cycles.product`` that prefix state
         ``q`` continues as, or ``-1`` where the loop may not start (not the last layer).
         ``None`` means both are the same product.
-    start : StartState
+    start
         The start state ``pi_0`` and the automaton states the run starts from.
-    agent : str | None, optional
+    agent
         The agent's id, for the log and the plan (``None``: anonymous).
     """
     m = product.num_regions

@@ -24,9 +24,9 @@ def canonical_lasso(prefix: Sequence[T], loop: Sequence[T]) -> tuple[tuple[T, ..
 
     Parameters
     ----------
-    prefix : Sequence[T]
+    prefix
         The word's finite prefix.
-    loop : Sequence[T]
+    loop
         The part repeated forever; must not be empty.
     """
     if not loop:
@@ -59,9 +59,9 @@ def same_word(a: tuple[Sequence[T], Sequence[T]], b: tuple[Sequence[T], Sequence
 
     Parameters
     ----------
-    a : tuple[Sequence[T], Sequence[T]]
+    a
         One lasso ``(prefix, loop)``.
-    b : tuple[Sequence[T], Sequence[T]]
+    b
         The other lasso ``(prefix, loop)``.
     """
     return canonical_lasso(*a) == canonical_lasso(*b)

@@ -137,7 +137,7 @@ class AgentNode:
 
         Parameters
         ----------
-        stop : threading.Event
+        stop
             Set (e.g. by a signal handler) to stop early.
         """
         if self.options.secret is None:

@@ -116,11 +116,11 @@ def seal(secret: bytes | None, key: str, payload: bytes) -> bytes:
 
     Parameters
     ----------
-    secret : bytes | None
+    secret
         The team's secret, or ``None`` for none.
-    key : str
+    key
         The key expression the payload is published on.
-    payload : bytes
+    payload
         A JSON object, encoded.
     """
     if secret is None:
@@ -137,11 +137,11 @@ def unseal(secret: bytes | None, key: str, payload: bytes) -> bytes:
 
     Parameters
     ----------
-    secret : bytes | None
+    secret
         The team's secret, or ``None`` for none.
-    key : str
+    key
         The key expression the payload arrived on.
-    payload : bytes
+    payload
         The received JSON object, encoded.
 
     Raises
@@ -171,9 +171,9 @@ def instance_name(secret: bytes | None, agent: str) -> str:
 
     Parameters
     ----------
-    secret : bytes | None
+    secret
         The team's secret, or ``None`` for none.
-    agent : str
+    agent
         The agent id.
     """
     nonce = secrets.token_hex(6)
@@ -188,11 +188,11 @@ def check_instance(secret: bytes | None, agent: str, instance: str) -> bool:
 
     Parameters
     ----------
-    secret : bytes | None
+    secret
         The team's secret, or ``None`` for none.
-    agent : str
+    agent
         The agent id.
-    instance : str
+    instance
         The instance name read from a liveliness token.
     """
     if secret is None:
@@ -226,9 +226,9 @@ class Sealed:
 
         Parameters
         ----------
-        key : str
+        key
             The key expression.
-        payload : bytes
+        payload
             A JSON object, encoded.
         """
         self._inner.put(key, seal(self.secret, key, payload))

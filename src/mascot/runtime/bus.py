@@ -112,9 +112,9 @@ class Bus:
 
         Parameters
         ----------
-        key : str
+        key
             The key expression.
-        payload : bytes
+        payload
             The bytes to publish.
         """
         pub = self._publishers.get(key)
@@ -141,9 +141,9 @@ class Bus:
 
         Parameters
         ----------
-        key_expr : str
+        key_expr
             The key expression (wildcards allowed).
-        callback : Callable[[str, bytes], None]
+        callback
             Called as ``callback(key, payload)``.
         """
 
@@ -168,7 +168,7 @@ class Bus:
 
         Parameters
         ----------
-        key : str
+        key
             The token's key expression.
         """
         self._handles.append(self._session.liveliness().declare_token(key))
@@ -180,9 +180,9 @@ class Bus:
 
         Parameters
         ----------
-        key_expr : str
+        key_expr
             The key expression (wildcards allowed).
-        callback : Callable[[str, bool], None]
+        callback
             Called as ``callback(key, alive)``.
         """
 
@@ -201,9 +201,9 @@ class Bus:
 
         Parameters
         ----------
-        key_expr : str
+        key_expr
             The key expression (wildcards allowed).
-        timeout : float, optional
+        timeout
             How long to wait for the replies (s).
         """
         out = []

@@ -218,7 +218,7 @@ def configure_agent(p: argparse.ArgumentParser) -> None:
 
     Parameters
     ----------
-    p : argparse.ArgumentParser
+    p
         The subcommand's parser, to which its arguments are added.
     """
     p.add_argument("scenario", type=Path, help="scenario TOML file (the same for every process)")
@@ -238,7 +238,7 @@ def cmd_agent(args: argparse.Namespace) -> int:
 
     Parameters
     ----------
-    args : argparse.Namespace
+    args
         The parsed command line.
     """
     from .agent_node import AgentNode, AgentOptions
@@ -267,7 +267,7 @@ def configure_world(p: argparse.ArgumentParser) -> None:
 
     Parameters
     ----------
-    p : argparse.ArgumentParser
+    p
         The subcommand's parser, to which its arguments are added.
     """
     p.add_argument("scenario", type=Path, help="scenario TOML file")
@@ -282,7 +282,7 @@ def cmd_world(args: argparse.Namespace) -> int:
 
     Parameters
     ----------
-    args : argparse.Namespace
+    args
         The parsed command line.
     """
     from ..runfiles import check_destination
@@ -314,7 +314,7 @@ def configure_launch(p: argparse.ArgumentParser) -> None:
 
     Parameters
     ----------
-    p : argparse.ArgumentParser
+    p
         The subcommand's parser, to which its arguments are added.
     """
     p.add_argument("scenario", type=Path, help="scenario TOML file")
@@ -363,7 +363,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
     Parameters
     ----------
-    args : argparse.Namespace
+    args
         The parsed command line.
     """
     from ..runfiles import check_destination

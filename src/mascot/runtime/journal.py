@@ -55,7 +55,7 @@ class Journal:
 
         Parameters
         ----------
-        run : str
+        run
             The run's id.
         """
         if not self.path.exists():
@@ -87,9 +87,9 @@ class Journal:
 
         Parameters
         ----------
-        run : str
+        run
             The run's id.
-        keep : bool
+        keep
             Append to the journal that was replayed instead of starting afresh.
         """
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -122,9 +122,9 @@ class Journal:
 
         Parameters
         ----------
-        k : int
+        k
             The period's number.
-        obs : Observation
+        obs
             The world's observation of that period.
         """
         if self._fh is not None:

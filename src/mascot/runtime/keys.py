@@ -46,9 +46,9 @@ def check_segment(what: str, value: str) -> str:
 
     Parameters
     ----------
-    what : str
+    what
         What the value is (``team`` or ``agent id``), for the message.
-    value : str
+    value
         The candidate key segment.
 
     Raises
@@ -97,7 +97,7 @@ class Keys:
 
         Parameters
         ----------
-        agent : str
+        agent
             The agent id.
         """
         return f"{self.prefix}/agent/{agent}/tick"
@@ -107,9 +107,9 @@ class Keys:
 
         Parameters
         ----------
-        agent : str
+        agent
             The receiving agent's id.
-        sender : str
+        sender
             The sending agent's id.
         """
         return f"{self.prefix}/agent/{agent}/inbox/{sender}"
@@ -119,7 +119,7 @@ class Keys:
 
         Parameters
         ----------
-        agent : str
+        agent
             The receiving agent's id.
         """
         return f"{self.prefix}/agent/{agent}/inbox/*"
@@ -129,7 +129,7 @@ class Keys:
 
         Parameters
         ----------
-        agent : str
+        agent
             The agent id.
         """
         return f"{self.prefix}/agent/{agent}/out"
@@ -139,7 +139,7 @@ class Keys:
 
         Parameters
         ----------
-        agent : str
+        agent
             The agent id.
         """
         return f"{self.prefix}/agent/{agent}/state"
@@ -149,9 +149,9 @@ class Keys:
 
         Parameters
         ----------
-        agent : str
+        agent
             The agent id.
-        instance : str, optional
+        instance
             The process instance name (see :func:`mascot.runtime.auth.instance_name`), or ``*`` for
             any.
         """
@@ -162,7 +162,7 @@ class Keys:
 
         Parameters
         ----------
-        channel : str
+        channel
             The last key segment, e.g. ``out`` or ``state``.
         """
         return f"{self.prefix}/agent/*/{channel}"
@@ -184,7 +184,7 @@ class Keys:
 
         Parameters
         ----------
-        key : str
+        key
             A received key expression.
         """
         return parse_key(self.team, key)
@@ -195,9 +195,9 @@ def parse_key(team: str, key: str) -> KeyInfo:
 
     Parameters
     ----------
-    team : str
+    team
         The team name (the second key segment).
-    key : str
+    key
         A received key expression.
 
     Raises

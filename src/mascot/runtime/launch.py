@@ -66,7 +66,7 @@ def free_endpoint(host: str = "127.0.0.1") -> str:
 
     Parameters
     ----------
-    host : str, optional
+    host
         The address to bind.
     """
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
@@ -165,7 +165,7 @@ class Launcher:
 
         Parameters
         ----------
-        aid : str
+        aid
             The agent id.
         """
         o = self.o
@@ -208,7 +208,7 @@ class Launcher:
 
         Parameters
         ----------
-        stop : threading.Event
+        stop
             Set (e.g. by a signal handler) to stop every process early.
         """
         o = self.o
@@ -328,7 +328,7 @@ def check_endpoint(endpoint: str) -> str:
 
     Parameters
     ----------
-    endpoint : str
+    endpoint
         The locator given on the command line, e.g. ``tcp/127.0.0.1:7447``.
     """
     proto, sep, addr = endpoint.partition("/")

@@ -90,7 +90,7 @@ class RunOptions:
 
         Parameters
         ----------
-        args : argparse.Namespace
+        args
             The parsed command line.
         """
         kw: dict[str, Any] = {

@@ -92,9 +92,9 @@ class RadioTransport:
 
         Parameters
         ----------
-        msg : Message
+        msg
             The message.
-        distance : float
+        distance
             The distance between sender and receiver when it is sent (m); beyond the communication
             radius ``r`` it is lost.
         """
@@ -116,7 +116,7 @@ class RadioTransport:
 
         Parameters
         ----------
-        agent : str
+        agent
             The receiving agent's id.
         """
         now = self._k()

@@ -65,11 +65,11 @@ class ZenohTransport:
 
         Parameters
         ----------
-        msg : Message
+        msg
             The message.
-        distance : float
+        distance
             The distance between sender and receiver (m); beyond the radio radius nothing is sent.
-        seq : int | None, optional
+        seq
             The world's delivery number, or ``None``.
         """
         if distance > self.radius:
@@ -83,11 +83,11 @@ class ZenohTransport:
 
         Parameters
         ----------
-        key : str
+        key
             The key expression the sample arrived on.
-        payload : bytes
+        payload
             The sample's payload (wire JSON).
-        receiver : str
+        receiver
             The agent whose inbox this process serves.
 
         Raises
@@ -117,7 +117,7 @@ class ZenohTransport:
 
         Parameters
         ----------
-        agent : str
+        agent
             The receiving agent's id.
         """
         box = self._numbered.pop(agent, {})
@@ -129,9 +129,9 @@ class ZenohTransport:
 
         Parameters
         ----------
-        agent : str
+        agent
             The receiving agent's id.
-        seqs : list[int]
+        seqs
             Delivery numbers announced by the world.
         """
         box = self._numbered.get(agent, {})
@@ -146,9 +146,9 @@ class ZenohTransport:
 
         Parameters
         ----------
-        agent : str
+        agent
             The receiving agent's id.
-        seqs : list[int]
+        seqs
             Delivery numbers announced by the world, in delivery order.
         """
         box = self._numbered.setdefault(agent, {})

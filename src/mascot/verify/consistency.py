@@ -344,9 +344,9 @@ def check_consistency(ctx: RunContext, agent: str) -> CheckResult:
 
     Parameters
     ----------
-    ctx : RunContext
+    ctx
         The run files being judged, read, with their tolerances.
-    agent : str
+    agent
         The agent id.
     """
     v = (
@@ -380,9 +380,9 @@ def check_reported_faults(ctx: RunContext, agent: str) -> CheckResult:
 
     Parameters
     ----------
-    ctx : RunContext
+    ctx
         The run files being judged, read, with their tolerances.
-    agent : str
+    agent
         The agent id.
     """
     v = [

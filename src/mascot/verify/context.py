@@ -100,9 +100,9 @@ class Tolerances:
 
         Parameters
         ----------
-        dt : float
+        dt
             The log period of trajectory.csv (s).
-        delay : float, optional
+        delay
             A message delay already judged plausible (s).
         """
         return Tolerances(
@@ -131,7 +131,7 @@ def round_key(entry: Mapping[str, Any]) -> str:
 
     Parameters
     ----------
-    entry : Mapping[str, Any]
+    entry
         A summary.json request entry or an event record.
     """
     r = entry.get("round")
@@ -144,9 +144,9 @@ def same_round(entry: Mapping[str, Any], event: Mapping[str, Any]) -> bool:
 
     Parameters
     ----------
-    entry : Mapping[str, Any]
+    entry
         A request entry of summary.json.
-    event : Mapping[str, Any]
+    event
         An event record of events.jsonl.
     """
     if entry.get("round") and event.get("round"):
@@ -459,9 +459,9 @@ class RunContext:
 
         Parameters
         ----------
-        agent : str
+        agent
             The agent id.
-        t : float
+        t
             The time (s).
         """
         return positions_at(self.run.trajectories[agent], [t])[0]
@@ -471,11 +471,11 @@ class RunContext:
 
         Parameters
         ----------
-        a : str
+        a
             One agent id.
-        b : str
+        b
             The other agent id.
-        t : float
+        t
             The time (s).
         """
         return float(np.linalg.norm(self.position(a, t) - self.position(b, t)))
@@ -486,13 +486,13 @@ class RunContext:
 
         Parameters
         ----------
-        a : str
+        a
             The agent whose samples are used.
-        b : str
+        b
             The other agent id.
-        t0 : float
+        t0
             Start of the interval (s).
-        t1 : float
+        t1
             End of the interval (s).
         """
         ta = self.run.trajectories[a].t
@@ -507,7 +507,7 @@ class RunContext:
 
         Parameters
         ----------
-        kind : str
+        kind
             ``service`` or ``formation``.
         """
         return [q for q in self.run.requests if q.get("kind") == kind]
@@ -519,7 +519,7 @@ class RunContext:
 
         Parameters
         ----------
-        kind : str
+        kind
             ``service`` or ``formation``.
 
         Returns
@@ -569,11 +569,11 @@ class RunContext:
 
         Parameters
         ----------
-        entry : Mapping[str, Any]
+        entry
             A request entry of summary.json (or of :meth:`obligations`).
-        type_ : str
+        type_
             The event type, e.g. ``request_confirmed``.
-        agent : str | None, optional
+        agent
             Only events logged by this agent; ``None`` for every agent.
         """
         return [

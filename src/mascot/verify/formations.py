@@ -48,15 +48,15 @@ def performance(t: np.ndarray, t0: float, rho0: float, rho_inf: float, rate: flo
 
     Parameters
     ----------
-    t : np.ndarray
+    t
         Times (s).
-    t0 : float
+    t0
         The start of the formation, ``t_0`` (s).
-    rho0 : float
+    rho0
         ``rho_ij,0``, the bound at ``t0`` (m^2).
-    rho_inf : float
+    rho_inf
         ``rho_ij,inf``, the bound reached in the end (m^2).
-    rate : float
+    rate
         ``l_ij``, the rate of decay (1/s).
     """
     return (rho0 - rho_inf) * np.exp(-rate * (np.asarray(t, dtype=float) - t0)) + rho_inf
@@ -72,17 +72,17 @@ def formation_error(
 
     Parameters
     ----------
-    ctx : RunContext
+    ctx
         The run files being judged, read, with their tolerances.
-    leader : str
+    leader
         The leader's id, ``i``.
-    follower : str
+    follower
         The follower's id, ``j``.
-    offset : tuple[float, float]
+    offset
         The desired offset ``p_i - p_j`` of the formation (m).
-    t0 : float
+    t0
         Start of the interval (s).
-    t1 : float
+    t1
         End of the interval (s).
     """
     eps = ctx.tol.time_eps
@@ -165,9 +165,9 @@ def check_formations(ctx: RunContext, agent: str) -> list[CheckResult]:
 
     Parameters
     ----------
-    ctx : RunContext
+    ctx
         The run files being judged, read, with their tolerances.
-    agent : str
+    agent
         The leader's id.
     """
     return [check_formation(ctx, q) for q in ctx.obligations("formation") if q.get("from") == agent]
@@ -208,9 +208,9 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
 
     Parameters
     ----------
-    ctx : RunContext
+    ctx
         The run files being judged, read, with their tolerances.
-    q : dict[str, Any]
+    q
         The request entry of summary.json (or of :meth:`RunContext.obligations`).
 
     Returns

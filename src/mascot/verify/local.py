@@ -62,11 +62,11 @@ def recurrence_count(labels: Sequence[str | None], times: Sequence[float], psi: 
 
     Parameters
     ----------
-    labels : Sequence[str | None]
+    labels
         The finite trace, one region name (or ``None``) per position.
-    times : Sequence[float]
+    times
         The time of each label (s).
-    psi : str
+    psi
         The body of the recurrence conjunct ``G F psi``.
 
     Returns
@@ -93,15 +93,15 @@ def region_intrusions(
 
     Parameters
     ----------
-    t : np.ndarray
+    t
         Sample times (s).
-    x : np.ndarray
+    x
         Sample x coordinates (m).
-    y : np.ndarray
+    y
         Sample y coordinates (m).
-    center : Sequence[float]
+    center
         The disk's centre (m).
-    radius : float
+    radius
         The disk's radius (m).
 
     Returns
@@ -141,13 +141,13 @@ def segment_intrusions(
 
     Parameters
     ----------
-    x : np.ndarray
+    x
         Sample x coordinates (m).
-    y : np.ndarray
+    y
         Sample y coordinates (m).
-    center : Sequence[float]
+    center
         The disk's centre (m).
-    radius : float
+    radius
         The disk's radius (m).
 
     Returns

@@ -51,9 +51,9 @@ class TaskProgress:
 
         Parameters
         ----------
-        t : float
+        t
             The time the segment is cut at (s).
-        eps : float, optional
+        eps
             Tolerance on event times (s).
         """
         k = sum(1 for x in self.times if x <= t + eps)
@@ -71,13 +71,13 @@ def task_progress(
 
     Parameters
     ----------
-    trace : RegionTrace
+    trace
         The agent's region trace.
-    task : str
+    task
         The task ``phi``, an LTL formula in Spot syntax.
-    t0 : float
+    t0
         The time the task was received, ``t_0`` (s).
-    eps : float, optional
+    eps
         Tolerance on event times (s).
 
     References
@@ -105,9 +105,9 @@ def distinct_times(pairs: Sequence[tuple[str, float]], eps: float) -> list[tuple
 
     Parameters
     ----------
-    pairs : Sequence[tuple[str, float]]
+    pairs
         ``(source, time)`` pairs, time in s.
-    eps : float
+    eps
         Times closer than this are merged (s).
     """
     out: list[tuple[str, float]] = []

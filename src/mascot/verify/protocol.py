@@ -597,11 +597,11 @@ def check_protocol(ctx: RunContext, agent: str, checks: ProtocolChecks) -> list[
 
     Parameters
     ----------
-    ctx : RunContext
+    ctx
         The run files being judged, read, with their tolerances.
-    agent : str
+    agent
         The agent id.
-    checks : ProtocolChecks
+    checks
         The protocol findings of every agent, computed once for the run.
 
     References

@@ -77,11 +77,11 @@ def status_of(
 
     Parameters
     ----------
-    violations : tuple[Violation, ...] | list[Violation]
+    violations
         The violations found.
-    decided : bool
+    decided
         Whether the run files decide the check (e.g. the horizon was long enough).
-    open_ : tuple[Violation, ...] | list[Violation], optional
+    open_
         Obligations still open at the end of the run.
     """
     if violations:
@@ -163,7 +163,7 @@ class AgentResult:
 
         Parameters
         ----------
-        name : str
+        name
             The check's name, e.g. ``local task``.
         """
         for c in self.checks:
@@ -235,7 +235,7 @@ class Report:
 
         Parameters
         ----------
-        agent_id : str
+        agent_id
             The agent id.
         """
         for a in self.agents:
@@ -248,7 +248,7 @@ class Report:
 
         Parameters
         ----------
-        what : str
+        what
             The kind of violation (a :class:`Violation`'s ``what``).
         """
         return [v for v in self.violations if v.what == what]

@@ -32,9 +32,9 @@ def check_services(ctx: RunContext, agent: str) -> list[CheckResult]:
 
     Parameters
     ----------
-    ctx : RunContext
+    ctx
         The run files being judged, read, with their tolerances.
-    agent : str
+    agent
         The serving agent's id.
     """
     return [check_service(ctx, q) for q in ctx.obligations("service") if q.get("to") == agent]
@@ -45,9 +45,9 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
 
     Parameters
     ----------
-    ctx : RunContext
+    ctx
         The run files being judged, read, with their tolerances.
-    q : dict[str, Any]
+    q
         The request entry of summary.json (or of
         :meth:`~mascot.verify.context.RunContext.obligations`).
 

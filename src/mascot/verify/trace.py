@@ -62,7 +62,7 @@ class Regions:
 
         Parameters
         ----------
-        scenario : Mapping[str, Any]
+        scenario
             The ``scenario`` object of summary.json.
         """
         regs = scenario.get("regions", [])
@@ -81,7 +81,7 @@ class Regions:
 
         Parameters
         ----------
-        name : str
+        name
             The region name.
         """
         try:
@@ -94,7 +94,7 @@ class Regions:
 
         Parameters
         ----------
-        index : int
+        index
             A label index (``-1`` for no region).
         """
         return None if index < 0 else self.names[index]
@@ -108,11 +108,11 @@ def sample_labels(x: np.ndarray, y: np.ndarray, regions: Regions) -> np.ndarray:
 
     Parameters
     ----------
-    x : np.ndarray
+    x
         The x coordinates of the samples (m).
-    y : np.ndarray
+    y
         The y coordinates of the samples (m).
-    regions : Regions
+    regions
         The regions of the workspace.
     """
     if not regions.names:
@@ -187,7 +187,7 @@ class RegionTrace:
 
         Parameters
         ----------
-        t : float
+        t
             The time (s).
         """
         current = self.start
@@ -211,11 +211,11 @@ class RegionTrace:
 
         Parameters
         ----------
-        t_from : float
+        t_from
             The time the task was received (s).
-        t_to : float, optional
+        t_to
             The end of the trace (s); the whole run by default.
-        eps : float, optional
+        eps
             Tolerance on event times (s).
         """
         labels: list[str | None] = [self.label_at(t_from)]
@@ -295,7 +295,7 @@ def runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
 
     Parameters
     ----------
-    mask : np.ndarray
+    mask
         A one-dimensional boolean array.
     """
     if not mask.any():
@@ -312,9 +312,9 @@ def positions_at(traj: AgentTrajectory, times: Sequence[float] | np.ndarray) -> 
 
     Parameters
     ----------
-    traj : AgentTrajectory
+    traj
         One agent's logged trajectory.
-    times : Sequence[float] | np.ndarray
+    times
         The times to evaluate (s).
     """
     tt = np.asarray(times, dtype=float)

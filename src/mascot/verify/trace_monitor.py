@@ -63,7 +63,7 @@ class TraceMonitor:
 
         Parameters
         ----------
-        label : str | None
+        label
             A region name, or ``None``.
         """
         try:
@@ -76,7 +76,7 @@ class TraceMonitor:
 
         Parameters
         ----------
-        labels : Sequence[str | None]
+        labels
             The finite trace, one region name (or ``None``) per position.
         """
         p, n = _start(self.pos), _start(self.neg)
@@ -92,7 +92,7 @@ class TraceMonitor:
 
         Parameters
         ----------
-        labels : Sequence[str | None]
+        labels
             The finite trace, one region name (or ``None``) per position.
         """
         if not labels:
@@ -106,11 +106,11 @@ class TraceMonitor:
 
         Parameters
         ----------
-        labels : Sequence[str | None]
+        labels
             The finite trace, one region name (or ``None``) per position.
-        verdict : Verdict
+        verdict
             The verdict looked for: ``satisfied``, ``violated`` or ``pending``.
-        start : int, optional
+        start
             The position the segment starts at.
         """
         p, n = _start(self.pos), _start(self.neg)

@@ -72,7 +72,7 @@ def new_figure(figsize: tuple[float, float], **kw: Any) -> Figure:
 
     Parameters
     ----------
-    figsize : tuple[float, float]
+    figsize
         Width and height (inches).
     """
     fig = Figure(figsize=figsize, **kw)
@@ -88,11 +88,11 @@ def save_figure(fig: Figure, path: str | Path, *, dpi: float = 150) -> Path:
 
     Parameters
     ----------
-    fig : Figure
+    fig
         The figure.
-    path : str | Path
+    path
         The file written; its extension picks the format.
-    dpi : float, optional
+    dpi
         Resolution of raster formats (dots per inch).
     """
     fmt = Path(path).suffix.lstrip(".").lower() or "png"
@@ -140,7 +140,7 @@ def workspace_of(
 
     Parameters
     ----------
-    run : RunRecord
+    run
         The run files, read.
     """
     sc = run.scenario
@@ -207,7 +207,7 @@ def format_time(t: float) -> str:
 
     Parameters
     ----------
-    t : float
+    t
         The time (s).
     """
     return f"t = {round(t, 3):g} s"
