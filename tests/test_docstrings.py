@@ -140,6 +140,34 @@ def _documented_names(fn: Callable[..., Any]) -> set[str]:
     return names
 
 
+def _parameter_problems(qualname: str, fn: Callable[..., Any]) -> list[str]:
+    """What is wrong with the parameter documentation of ``fn`` (nothing: ``[]``).
+
+    Parameters
+    ----------
+    qualname
+        The name used in the messages.
+    fn
+        The plain function.
+
+    Returns
+    -------
+    list of str
+        One line for the undocumented parameters, one for documented names not in the
+        signature.
+    """
+    required, allowed = _signature_names(fn)
+    documented = _documented_names(fn)
+    missing = [p for p in required if p not in documented]
+    extra = sorted(documented - allowed)
+    problems = []
+    if missing:
+        problems.append(f"{qualname}: undocumented parameters {missing}")
+    if extra:
+        problems.append(f"{qualname}: documents parameters not in the signature {extra}")
+    return problems
+
+
 CHECKED = [name for name in MODULES if name not in PENDING_MODULES]
 
 
@@ -148,17 +176,53 @@ def test_parameters_are_documented(name):
     mod = importlib.import_module(name)
     problems = []
     for qualname, fn in _public_callables(mod):
-        required, allowed = _signature_names(fn)
-        documented = _documented_names(fn)
-        missing = [p for p in required if p not in documented]
-        extra = sorted(documented - allowed)
-        if missing:
-            problems.append(f"{name}.{qualname}: undocumented parameters {missing}")
-        if extra:
-            problems.append(f"{name}.{qualname}: documents parameters not in the signature {extra}")
+        problems += _parameter_problems(f"{name}.{qualname}", fn)
     assert not problems, "\n".join(problems)
 
 
 def test_pending_modules_exist():
     """A stale name in PENDING_MODULES would silently skip nothing: each must be a module."""
     assert PENDING_MODULES <= set(MODULES), sorted(PENDING_MODULES - set(MODULES))
+
+
+def _documented_ok(a, b, *args, c=1, _private=None, **kwargs):
+    """A fixture.
+
+    Parameters
+    ----------
+    a, b
+        Two names on one line.
+    **kwargs
+        Documented, though it need not be.
+
+    Other Parameters
+    ----------------
+    c
+        In the other section.
+    """
+
+
+def _undocumented(a, b):
+    """A fixture that forgets ``b`` and documents a name it does not take.
+
+    Parameters
+    ----------
+    a
+        Documented.
+    gone
+        Not in the signature.
+    """
+
+
+def _no_section(self, x):
+    """A fixture without a Parameters section."""
+
+
+def test_the_parameter_check_can_fail():
+    """The judge itself: it passes a complete docstring and names what is wrong otherwise."""
+    assert _parameter_problems("ok", _documented_ok) == []
+    assert _parameter_problems("bad", _undocumented) == [
+        "bad: undocumented parameters ['b']",
+        "bad: documents parameters not in the signature ['gone']",
+    ]
+    assert _parameter_problems("none", _no_section) == ["none: undocumented parameters ['x']"]
