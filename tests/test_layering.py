@@ -1,7 +1,8 @@
 """Who may import whom (docs/ARCHITECTURE.md): the core never imports the shells.
 
-The core is every module of ``mascot`` outside ``cli``, ``sim``, ``runtime``, ``viz`` and
-``bench``; it must not import ``mascot.cli``, ``mascot.sim``, ``mascot.runtime`` or
+The core is every module of ``mascot`` outside ``cli``, ``sim``, ``runtime``, ``viz``,
+``bench`` and the flat API (the package ``__init__``, ``api``, ``frames``); it must not
+import ``mascot.cli``, ``mascot.sim``, ``mascot.runtime`` or
 ``mascot.viz`` (at module level or inside a function). Imports are read with :mod:`ast`.
 """
 
@@ -14,6 +15,9 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "mascot"
 SHELLS = ("cli", "sim", "runtime", "viz", "bench")
+#: The flat library API (docs/library.md) is a facade over core and shells alike: the
+#: package ``__init__`` (lazy names), ``api`` and ``frames`` sit on top, like the shells.
+FACADE = ("mascot", "mascot.api", "mascot.frames")
 FORBIDDEN = ("mascot.cli", "mascot.sim", "mascot.runtime", "mascot.viz")
 
 
@@ -47,6 +51,7 @@ def core_modules() -> list[Path]:
         p
         for p in sorted(SRC.rglob("*.py"))
         if module_name(p).split(".")[1:2] not in ([s] for s in SHELLS)
+        and module_name(p) not in FACADE
     ]
 
 
