@@ -270,7 +270,8 @@ def test_run_exits_1_when_its_verdict_has_violations(
     out = capsys.readouterr().out
     assert code == (0 if ok else 1)
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
-    assert summary["verdict"] == {"ok": ok, "violations": 0 if ok else 1}
+    verdict = {"ok": ok, "violations": 0 if ok else 1}
+    assert {k: summary["verdict"][k] for k in verdict} == verdict  # pending, status: added
     assert ("1 violation(s)" in out) != ok
 
 

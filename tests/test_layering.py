@@ -16,8 +16,9 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src" / "mascot"
 SHELLS = ("cli", "sim", "runtime", "viz", "bench")
 #: The flat library API (docs/library.md) is a facade over core and shells alike: the
-#: package ``__init__`` (lazy names), ``api`` and ``frames`` sit on top, like the shells.
-FACADE = ("mascot", "mascot.api", "mascot.frames")
+#: package ``__init__`` (lazy names), ``api`` and ``frames`` sit on top, like the shells
+#: (and ``python -m mascot`` is the command line).
+FACADE = ("mascot", "mascot.__main__", "mascot.api", "mascot.frames")
 FORBIDDEN = ("mascot.cli", "mascot.sim", "mascot.runtime", "mascot.viz")
 
 

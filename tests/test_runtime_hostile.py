@@ -175,11 +175,11 @@ def test_world_and_launch_share_one_definition_of_the_run_options():
     assert shared <= {f.name for f in fields(WorldOptions)}
     assert shared <= {f.name for f in fields(LaunchOptions)}
     # launch passes the shared fields on to the world as arguments the world parses back
-    from mascot.runtime.cli import _configure_world
+    from mascot.runtime.cli import configure_world
 
     opts = RunOptions(clock="realtime", drop_rate=0.2, horizon=3.0, pace=2.0, figures=False)
     p = argparse.ArgumentParser()
-    _configure_world(p)
+    configure_world(p)
     args = p.parse_args([str(CASE_STUDY), "--out", "x", *opts.to_argv()])
     assert RunOptions(**RunOptions.from_args(args)) == opts
 

@@ -83,7 +83,8 @@ class _Version(argparse.Action):
     ) -> None:
         from .. import __version__
 
-        parser.exit(message=f"mascot {__version__}\n")
+        sys.stdout.write(f"mascot {__version__}\n")  # on standard output, as argparse's
+        parser.exit()
 
 
 def build_parser(*, full: bool = False) -> argparse.ArgumentParser:
