@@ -28,21 +28,9 @@ MODULES = sorted(
     if not m.name.endswith("__main__")
 )
 
-# Modules being rewritten on another branch: their parameters are documented after that
-# rewrite is merged, and this list is then emptied. Only the parameter check skips them.
-PENDING_MODULES = frozenset(
-    {
-        "mascot.agent",
-        "mascot.period",
-        "mascot.protocol",
-        "mascot.runfiles",
-        "mascot.sim.world",
-        "mascot.sim.run",
-        "mascot.runtime.world_node",
-        "mascot.runtime.wire",
-    }
-    | {m for m in MODULES if m == "mascot.control" or m.startswith("mascot.control.")}
-)
+# Modules whose parameter documentation is still to be written: empty, every module is
+# checked. Only the parameter check skips the names listed here.
+PENDING_MODULES: frozenset[str] = frozenset()
 
 
 @pytest.mark.parametrize("name", MODULES)
