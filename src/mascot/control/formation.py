@@ -135,6 +135,20 @@ class FormationLaw:
 
         ``request.gain`` is used when given, else ``default_gain``
         (``controller.formation_gain``).
+
+        Parameters
+        ----------
+        request
+            A scenario request of kind ``formation`` (offset, ``rho0``, ``rho_inf``, rate).
+        t0
+            The confirmation time ``t_0^f`` (s) at which the funnel of Eq. (5) starts.
+        default_gain
+            ``K_ij`` of Eq. (13) when the request gives none.
+
+        Raises
+        ------
+        ValueError
+            If the request is not a formation request.
         """
         if request.kind != "formation":
             raise ValueError(f"request {request.name} is a {request.kind} request, not a formation")
@@ -155,40 +169,93 @@ class FormationLaw:
     # ------------------------------------------------------------------ Eq. (5)
 
     def rho(self, t: float) -> float:
-        """``rho_ij(t)`` of Eq. (5)."""
+        """``rho_ij(t)`` of Eq. (5).
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        """
         return (self.rho0 - self.rho_inf) * math.exp(
             -self.rate * (float(t) - self.t0)
         ) + self.rho_inf
 
     def rho_dot(self, t: float) -> float:
-        """``d rho_ij / dt`` of Eq. (5) (negative: the funnel shrinks)."""
+        """``d rho_ij / dt`` of Eq. (5) (negative: the funnel shrinks).
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        """
         return -self.rate * (self.rho0 - self.rho_inf) * math.exp(-self.rate * (float(t) - self.t0))
 
     # ------------------------------------------------------------------ Eq. (3), (4), (6), (14)
 
     def error(self, p_leader: Sequence[float], p_follower: Sequence[float]) -> np.ndarray:
-        """``e_ij = p_i - p_j - c_ij`` of Eq. (3)."""
+        """``e_ij = p_i - p_j - c_ij`` of Eq. (3).
+
+        Parameters
+        ----------
+        p_leader, p_follower
+            Positions ``p_i`` and ``p_j`` (m).
+        """
         return formation_error(p_leader, p_follower, self.offset)
 
     def mu(self, p_leader: Sequence[float], p_follower: Sequence[float]) -> float:
-        """``mu_ij = e_ij^T e_ij`` (Section III-B)."""
+        """``mu_ij = e_ij^T e_ij`` (Section III-B).
+
+        Parameters
+        ----------
+        p_leader, p_follower
+            Positions ``p_i`` and ``p_j`` (m).
+        """
         ex, ey = _err(p_leader, p_follower, self.offset)
         return ex * ex + ey * ey
 
     def mu_hat(self, t: float, p_leader: Sequence[float], p_follower: Sequence[float]) -> float:
-        """``mu_hat_ij = mu_ij / rho_ij(t)`` of Eq. (4)."""
+        """``mu_hat_ij = mu_ij / rho_ij(t)`` of Eq. (4).
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        p_leader, p_follower
+            Positions ``p_i`` and ``p_j`` (m).
+        """
         return self.mu(p_leader, p_follower) / self.rho(t)
 
     def holds(self, t: float, p_leader: Sequence[float], p_follower: Sequence[float]) -> bool:
-        """The controllable proposition ``h_ij(t)`` of Eq. (6): ``mu_hat in [0, 1)``."""
+        """The controllable proposition ``h_ij(t)`` of Eq. (6): ``mu_hat in [0, 1)``.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        p_leader, p_follower
+            Positions ``p_i`` and ``p_j`` (m).
+        """
         return proposition_h(self.mu(p_leader, p_follower), self.rho(t))
 
     def admissible(self, p_leader: Sequence[float], p_follower: Sequence[float]) -> bool:
-        """``mu_ij(t0) < rho_ij(t0)``, the precondition of Eq. (5) and Lemma 2."""
+        """``mu_ij(t0) < rho_ij(t0)``, the precondition of Eq. (5) and Lemma 2.
+
+        Parameters
+        ----------
+        p_leader, p_follower
+            Positions ``p_i`` and ``p_j`` (m).
+        """
         return self.mu(p_leader, p_follower) < self.rho0
 
     def epsilon(self, t: float, p_leader: Sequence[float], p_follower: Sequence[float]) -> float:
         """The transformed error ``eps_ij`` of Eq. (14).
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        p_leader, p_follower
+            Positions ``p_i`` and ``p_j`` (m).
 
         Raises
         ------
@@ -206,11 +273,26 @@ class FormationLaw:
     def velocity(
         self, t: float, p_leader: Sequence[float], p_follower: Sequence[float]
     ) -> np.ndarray:
-        """The follower law ``u_j`` of Eq. (13); see :func:`follower_velocity`."""
+        """The follower law ``u_j`` of Eq. (13); see :func:`follower_velocity`.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        p_leader, p_follower
+            Positions ``p_i`` and ``p_j`` (m).
+        """
         return follower_velocity(self, t, p_leader, p_follower)
 
     def gain_at(self, t: float, mu: float) -> float:
         """The scalar gain ``g = (K/2) eps / rho`` of (13), ``u_j = g e_ij``, at error ``mu``.
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        mu
+            The squared formation error ``mu_ij = e_ij^T e_ij`` (m^2).
 
         Raises
         ------
@@ -223,7 +305,22 @@ class FormationLaw:
 
     def restarted(self, t: float, mu: float, *, mu_hat: float = RESTART_MU_HAT) -> FormationLaw:
         """A new funnel from ``t`` for the current error ``mu``: ``rho0' = max(mu / mu_hat,
-        2 rho_inf)``, same ``rho_inf``, rate and gain (see :mod:`mascot.control.safety`)."""
+        2 rho_inf)``, same ``rho_inf``, rate and gain (see :mod:`mascot.control.safety`).
+
+        Parameters
+        ----------
+        t
+            The new ``t_0`` of Eq. (5) (s).
+        mu
+            The current squared formation error ``mu_ij`` (m^2).
+        mu_hat
+            The normalised error of Eq. (4) the new funnel starts at, in ``(0, 1)``.
+
+        Raises
+        ------
+        ValueError
+            If ``mu_hat`` is not in ``(0, 1)``.
+        """
         if not 0 < mu_hat < 1:
             raise ValueError(f"`mu_hat` must be in (0, 1), got {mu_hat!r}")
         rho0 = max(float(mu) / mu_hat, 2.0 * self.rho_inf)
@@ -264,6 +361,13 @@ def performance_rate(t: float, law: FormationLaw) -> float:
     """``d rho_ij / dt`` of Eq. (5): ``-rate (rho0 - rho_inf) exp(-rate (t - t0))``.
 
     Used in the error dynamics (15) of Lemma 2; negative, since the funnel shrinks.
+
+    Parameters
+    ----------
+    t
+        Time (s).
+    law
+        The formation (``rho0``, ``rho_inf``, ``rate``, ``t0``).
     """
     return law.rho_dot(t)
 
@@ -292,6 +396,13 @@ def normalized_error(mu: float, rho: float) -> float:
     """The normalised formation error ``mu_hat = mu / rho`` of Eq. (4).
 
     ``h_ij`` of Eq. (6) holds exactly when it lies in ``[0, 1)``.
+
+    Parameters
+    ----------
+    mu
+        The squared formation error ``mu_ij = e_ij^T e_ij`` (m^2).
+    rho
+        The performance bound ``rho_ij(t) > 0`` of Eq. (5) (m^2).
     """
     return float(mu) / float(rho)
 
@@ -300,6 +411,13 @@ def proposition_h(mu: float, rho: float) -> bool:
     """The controllable proposition ``h_ij`` of Eq. (6): True when ``mu / rho`` is in ``[0, 1)``.
 
     Compared as ``mu < rho`` (no division), as the output file ``formation.csv`` does.
+
+    Parameters
+    ----------
+    mu
+        The squared formation error ``mu_ij = e_ij^T e_ij`` (m^2).
+    rho
+        The performance bound ``rho_ij(t) > 0`` of Eq. (5) (m^2).
     """
     return 0.0 <= float(mu) < float(rho)
 

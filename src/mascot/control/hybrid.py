@@ -114,7 +114,13 @@ class HybridState:
 
 
 def initial_state(goal: int | None) -> HybridState:
-    """``Init = q_nav x p_i(0)``: navigation towards the first goal of the plan."""
+    """``Init = q_nav x p_i(0)``: navigation towards the first goal of the plan.
+
+    Parameters
+    ----------
+    goal
+        The first goal of the plan (region index), or None when there is none.
+    """
     return HybridState(Mode.NAV, goal, None)
 
 

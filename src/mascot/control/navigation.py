@@ -240,15 +240,32 @@ class NavigationField:
         """Distance from ``p`` to the boundary of the free space (negative outside it).
 
         The minimum of ``r_B - ||p - c_B||`` and ``||p - c_j|| - r_j`` over avoided ``j``.
+
+        Parameters
+        ----------
+        p
+            The position ``(x, y)`` (m).
         """
         return self._w(p, need_log=False)[4]
 
     def is_free(self, p: Sequence[float]) -> bool:
-        """True when ``p`` lies in the free space ``pi_B minus Pi_avoid`` (``beta > 0``)."""
+        """True when ``p`` lies in the free space ``pi_B minus Pi_avoid`` (``beta > 0``).
+
+        Parameters
+        ----------
+        p
+            The position ``(x, y)`` (m).
+        """
         return self._w(p, need_log=False)[4] > 0
 
     def log_beta(self, p: Sequence[float]) -> float:
-        """``log beta(p)`` on the free space (``-inf`` outside it), Eq. (10)."""
+        """``log beta(p)`` on the free space (``-inf`` outside it), Eq. (10).
+
+        Parameters
+        ----------
+        p
+            The position ``(x, y)`` (m).
+        """
         w = self._w(p)
         return w[3] if w[4] > 0 else -math.inf
 
@@ -257,6 +274,11 @@ class NavigationField:
 
         Computed as ``(1 + beta / gamma^k)^(-1/k)`` in log space, so it neither overflows
         for large k nor loses the goal's neighbourhood to rounding.
+
+        Parameters
+        ----------
+        p
+            The position ``(x, y)`` (m).
 
         Raises
         ------
@@ -276,6 +298,11 @@ class NavigationField:
         ``grad Phi = (gamma^k + beta)^(-1-1/k) * beta * w`` with the scalar prefactor
         evaluated in log space. For large k it is tiny (and underflows to exactly 0 beyond
         about k = 300 in the case study); use :meth:`direction` for control.
+
+        Parameters
+        ----------
+        p
+            The position ``(x, y)`` (m).
 
         Raises
         ------
@@ -298,6 +325,11 @@ class NavigationField:
         ``beta grad gamma - (gamma/k) grad beta`` and to ``grad Phi``; it does not underflow.
         Returns ``(0, 0)`` at a critical point (the goal centre, or exactly on a saddle:
         a set of measure zero, [24]).
+
+        Parameters
+        ----------
+        p
+            The position ``(x, y)`` (m).
 
         Raises
         ------
@@ -325,6 +357,11 @@ class NavigationField:
         At a critical point (``w = 0``) ``Hess Phi = c(p) beta(p) Dw`` with ``c beta > 0``,
         so the eigenvalues of ``Dw`` classify it (used by
         :func:`mascot.control.k_rule.spurious_minima`).
+
+        Parameters
+        ----------
+        p
+            The position ``(x, y)`` (m).
         """
         pts = np.asarray(p, dtype=float).reshape(1, 2)
         w, jac, clear = _w_jac_batch(self, pts)

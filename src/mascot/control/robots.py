@@ -134,7 +134,13 @@ class SingleIntegrator:
         object.__setattr__(self, "max_speed", _limit("max_speed", self.max_speed))
 
     def control_point(self, state: Sequence[float]) -> tuple[float, float]:
-        """The position itself."""
+        """The position itself.
+
+        Parameters
+        ----------
+        state
+            ``(x, y)`` (m).
+        """
         return float(state[0]), float(state[1])
 
     def body_margin(self) -> float:
@@ -199,7 +205,13 @@ class Unicycle:
         object.__setattr__(self, "max_omega", _limit("max_omega", self.max_omega))
 
     def control_point(self, state: Sequence[float]) -> tuple[float, float]:
-        """``q = (x, y) + b (cos theta, sin theta)``."""
+        """``q = (x, y) + b (cos theta, sin theta)``.
+
+        Parameters
+        ----------
+        state
+            ``(x, y, theta)`` (m, m, rad).
+        """
         x, y, th = float(state[0]), float(state[1]), float(state[2])
         return x + self.offset * math.cos(th), y + self.offset * math.sin(th)
 
@@ -208,7 +220,15 @@ class Unicycle:
         return self.offset
 
     def within_limits(self, v: float, omega: float) -> bool:
-        """``|v| <= max_v`` and ``|omega| <= max_omega``."""
+        """``|v| <= max_v`` and ``|omega| <= max_omega``.
+
+        Parameters
+        ----------
+        v
+            The forward speed (m/s).
+        omega
+            The turn rate (rad/s).
+        """
         return abs(v) <= self.max_v and abs(omega) <= self.max_omega
 
     def step(self, state: Sequence[float], u: Sequence[float], dt: float) -> RobotStep:
