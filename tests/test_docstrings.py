@@ -10,6 +10,7 @@ the signature.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import inspect
 import pkgutil
@@ -65,8 +66,13 @@ def _public_callables(mod: Any) -> Iterator[tuple[str, Callable[..., Any]]]:
         if inspect.isfunction(obj) and obj.__module__ == mod.__name__:
             yield attr, obj
         elif inspect.isclass(obj) and obj.__module__ == mod.__name__:
+            # a dataclass field's default (e.g. ``feasible: Callable = lambda task: True``) is
+            # an attribute documented in the class's Attributes section, not a method
+            fields = (
+                {f.name for f in dataclasses.fields(obj)} if dataclasses.is_dataclass(obj) else ()
+            )
             for meth_name, member in vars(obj).items():
-                if meth_name.startswith("_"):
+                if meth_name.startswith("_") or meth_name in fields:
                     continue
                 if isinstance(member, staticmethod | classmethod):
                     member = member.__func__

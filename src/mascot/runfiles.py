@@ -131,12 +131,24 @@ class AgentTrajectory:
         return np.column_stack((self.x, self.y))
 
     def index_at(self, t: float) -> int:
-        """Index of the last sample at or before ``t`` (0 when ``t`` precedes the first)."""
+        """Index of the last sample at or before ``t`` (0 when ``t`` precedes the first).
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        """
         k = int(np.searchsorted(self.t, t + TIME_EPS, side="right")) - 1
         return max(k, 0)
 
     def position_at(self, t: float) -> tuple[float, float]:
-        """Position of the last sample at or before ``t`` (zero-order hold)."""
+        """Position of the last sample at or before ``t`` (zero-order hold).
+
+        Parameters
+        ----------
+        t
+            Time (s).
+        """
         k = self.index_at(t)
         return float(self.x[k]), float(self.y[k])
 
@@ -228,7 +240,13 @@ class RunRecord:
         return float(np.median(np.concatenate(diffs))) if diffs else 0.0
 
     def events_of(self, type_: str) -> list[dict[str, Any]]:
-        """The events of one type, in time order."""
+        """The events of one type, in time order.
+
+        Parameters
+        ----------
+        type_
+            The event type (the ``type`` field of events.jsonl).
+        """
         return [e for e in self.events if e["type"] == type_]
 
 
@@ -241,6 +259,13 @@ def atomic_write_bytes(path: PathLike, data: bytes) -> Path:
     The bytes go to ``NAME.tmp`` in the same directory, are flushed and fsynced, and the
     temporary file is renamed over ``path`` (:func:`os.replace`). Parent directories are
     created. On failure the temporary file is removed and ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path
+        The file to write.
+    data
+        Its new content.
 
     Returns
     -------
@@ -267,6 +292,13 @@ def atomic_write_text(path: PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8, ``\\n`` line ends) to ``path`` atomically.
 
     See :func:`atomic_write_bytes`.
+
+    Parameters
+    ----------
+    path
+        The file to write.
+    text
+        Its new content.
     """
     return atomic_write_bytes(path, text.encode("utf-8"))
 
@@ -461,7 +493,13 @@ def write_summary(path: PathLike, summary: Mapping[str, Any]) -> Path:
 
 
 def trajectory_rows(run: RunRecord) -> list[tuple[float, str, float, float, str, str]]:
-    """The rows of trajectory.csv for ``run``: ordered by ``t``, then agent in scenario order."""
+    """The rows of trajectory.csv for ``run``: ordered by ``t``, then agent in scenario order.
+
+    Parameters
+    ----------
+    run
+        The run.
+    """
     keys, rows = [], []
     for order, tr in enumerate(run.trajectories.values()):
         for k in range(len(tr)):
@@ -481,7 +519,13 @@ def trajectory_rows(run: RunRecord) -> list[tuple[float, str, float, float, str,
 
 
 def formation_rows(run: RunRecord) -> list[tuple[float, str, str, float, float, bool, str]]:
-    """The rows of formation.csv for ``run``: ordered by ``t``, then request first-seen order."""
+    """The rows of formation.csv for ``run``: ordered by ``t``, then request first-seen order.
+
+    Parameters
+    ----------
+    run
+        The run.
+    """
     keys, rows = [], []
     for order, ft in enumerate(run.formations.values()):
         for k in range(len(ft)):
@@ -503,6 +547,13 @@ def formation_rows(run: RunRecord) -> list[tuple[float, str, str, float, float, 
 
 def write_run(run_dir: PathLike, run: RunRecord) -> list[Path]:
     """Write all four files of ``run`` into ``run_dir`` (e.g. a tampered copy for tests).
+
+    Parameters
+    ----------
+    run_dir
+        The run directory (created when missing).
+    run
+        The run to write.
 
     Returns
     -------
