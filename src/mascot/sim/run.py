@@ -20,6 +20,13 @@ def request_timeline(scenario: Any, events: Sequence[dict[str, Any]]) -> list[di
 
     Requests that were never sent appear once with ``null`` times. For a formation,
     ``finished_at`` is when the leader met its formation task and sent the release.
+
+    Parameters
+    ----------
+    scenario
+        The scenario (its ``requests``).
+    events
+        The run's events, in time order.
     """
     specs = {r.name: r for r in scenario.requests}
     rounds: dict[str, dict[str, Any]] = {}
@@ -58,7 +65,13 @@ def _entry(spec: Any, key: str | None) -> dict[str, Any]:
 
 
 def summary_of(result: RunResult) -> dict[str, Any]:
-    """The ``summary.json`` object of a run."""
+    """The ``summary.json`` object of a run.
+
+    Parameters
+    ----------
+    result
+        The finished run.
+    """
     initial = {e["agent"]: e["plan"] for e in result.events if e["type"] == "plan_initial"}
     agents = []
     for a in result.scenario.agents:
@@ -87,6 +100,17 @@ def write_outputs(
     """Write trajectory.csv, events.jsonl, formation.csv, summary.json (and figures/).
 
     Every file is written atomically (:mod:`mascot.runfiles`). Returns the summary.
+
+    Parameters
+    ----------
+    result
+        The finished run.
+    out_dir
+        The run directory (created when missing).
+    figures
+        Also render the figures into ``out_dir/figures``.
+    progress
+        Show a progress bar on a terminal while the animation renders.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

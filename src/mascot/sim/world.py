@@ -170,7 +170,13 @@ class World:
 
     def in_range(self, a: str) -> dict[str, tuple[float, float]]:
         """Body positions of ``a``'s neighbours within the communication radius (nothing of
-        a neighbour beyond ``r`` reaches ``a``)."""
+        a neighbour beyond ``r`` reaches ``a``).
+
+        Parameters
+        ----------
+        a
+            The agent id.
+        """
         d = self._distances()
         i = self._index[a]
         out = {}
@@ -181,7 +187,13 @@ class World:
         return out
 
     def distance(self, a: str, b: str) -> float:
-        """Distance between two agents now."""
+        """Distance between two agents now.
+
+        Parameters
+        ----------
+        a, b
+            The two agent ids (the distance is between their bodies, in m).
+        """
         return float(self._distances()[self._index[a], self._index[b]])
 
     def _distances(self) -> np.ndarray:
@@ -194,7 +206,13 @@ class World:
         return self._dist
 
     def observe(self, agent_id: str) -> Observation:
-        """What ``agent_id`` senses now: its position, neighbours within ``r``, its inbox."""
+        """What ``agent_id`` senses now: its position, neighbours within ``r``, its inbox.
+
+        Parameters
+        ----------
+        agent_id
+            The agent id.
+        """
         p = self.positions[agent_id]
         q = self.points[agent_id]
         body = (float(p[0]), float(p[1]))
@@ -220,6 +238,11 @@ class World:
 
         The distributed runtime's world process calls this with the results its agent
         processes sent back.
+
+        Parameters
+        ----------
+        results
+            Each agent's :class:`~mascot.agent.StepResult` of this period, by agent id.
         """
         t = self.t
         for aid in self.ids:
@@ -302,7 +325,17 @@ def simulate(
     horizon: float | None = None,
     on_progress: Callable[[float], None] | None = None,
 ) -> RunResult:
-    """Run a scenario to its horizon (or ``horizon``) in the in-process world."""
+    """Run a scenario to its horizon (or ``horizon``) in the in-process world.
+
+    Parameters
+    ----------
+    scenario
+        The validated scenario.
+    horizon
+        The end time (s); the scenario's ``horizon`` when None.
+    on_progress
+        Called with the simulated time (s) every 50 periods, for a progress bar.
+    """
     world = World(scenario)
     end = scenario.horizon if horizon is None else horizon
     steps = int(round(end / world.dt))
