@@ -391,6 +391,11 @@ def _lone_surrogate(obj: Any) -> bool:
 def parse_json(payload: bytes | str) -> Any:
     """The JSON value of one payload, whatever the bytes.
 
+    Parameters
+    ----------
+    payload
+        The bytes (or text) received, at most :data:`MAX_PAYLOAD` bytes.
+
     Raises
     ------
     WireError
@@ -419,7 +424,13 @@ def parse_json(payload: bytes | str) -> Any:
 
 
 def encode(obj: Mapping[str, Any] | _Wire) -> bytes:
-    """One payload: compact JSON, no NaN."""
+    """One payload: compact JSON, no NaN.
+
+    Parameters
+    ----------
+    obj
+        A JSON object, or a wire model (dumped with its ``None`` fields).
+    """
     if isinstance(obj, BaseModel):
         obj = obj.model_dump(mode="json", exclude_none=False)
     return json.dumps(obj, allow_nan=False, separators=(",", ":"), default=json_default).encode()
@@ -427,6 +438,13 @@ def encode(obj: Mapping[str, Any] | _Wire) -> bytes:
 
 def decode(model: type[W], payload: bytes | str) -> W:
     """Parse and validate one payload.
+
+    Parameters
+    ----------
+    model
+        The wire model the payload must match.
+    payload
+        The bytes (or text) received.
 
     Raises
     ------
@@ -442,6 +460,13 @@ def decode(model: type[W], payload: bytes | str) -> W:
 
 def validate(model: type[W], data: Any) -> W:
     """Validate a parsed JSON value against ``model``.
+
+    Parameters
+    ----------
+    model
+        The wire model.
+    data
+        The parsed JSON value (e.g. from :func:`parse_json`).
 
     Raises
     ------
@@ -465,7 +490,16 @@ def validate(model: type[W], data: Any) -> W:
 
 
 def message_payload(msg: Message, seq: int | None = None) -> dict[str, Any]:
-    """The JSON object of ``msg`` (``Message.to_dict`` plus ``seq``)."""
+    """The JSON object of ``msg`` (``Message.to_dict`` plus ``seq``).
+
+    Parameters
+    ----------
+    msg
+        The message.
+    seq
+        The radio's delivery number of the message (see :mod:`mascot.runtime.transport`),
+        left out when None.
+    """
     d = msg.to_dict()
     if seq is not None:
         d["seq"] = seq
@@ -487,7 +521,13 @@ def _typed_body(b: _Wire) -> MessageBody:
 
 
 def to_message(w: MessageWire) -> Message:
-    """The :class:`~mascot.messages.Message` of a validated payload (typed body)."""
+    """The :class:`~mascot.messages.Message` of a validated payload (typed body).
+
+    Parameters
+    ----------
+    w
+        The validated message payload.
+    """
     return Message(
         w.msg_id, w.sender, w.receiver, w.type, w.key, w.t, w.ref, _typed_body(w.body_model)
     )
@@ -513,7 +553,25 @@ def result_payload(
     replans: int | None = None,
     extra_events: Sequence[Event] = (),
 ) -> dict[str, Any]:
-    """The JSON object of agent ``agent``'s result of period ``k``."""
+    """The JSON object of agent ``agent``'s result of period ``k``.
+
+    Parameters
+    ----------
+    k
+        The period index.
+    agent
+        The agent id.
+    t
+        The period's time (s).
+    res
+        The agent's step result of the period.
+    plan
+        The plan's remaining ``prefix`` and ``suffix`` (region names), sent only when changed.
+    replans
+        The number of replans so far, sent only when changed.
+    extra_events
+        Events logged before ``res.events`` (e.g. those of the periods replayed on a rejoin).
+    """
     c = res.control
     control: dict[str, Any] = {"kind": "velocity", "u": [float(c.u[0]), float(c.u[1])]}
     d: dict[str, Any] = {
@@ -538,6 +596,11 @@ def result_payload(
 def to_step_result(w: ResultWire) -> StepResult:
     """The :class:`~mascot.agent.StepResult` of a validated result (a formation's law
     rebuilt as a :class:`~mascot.control.formation.FormationLaw`).
+
+    Parameters
+    ----------
+    w
+        The validated result payload.
 
     Raises
     ------
@@ -568,7 +631,13 @@ def to_step_result(w: ResultWire) -> StepResult:
 
 
 def observation_dict(obs: Observation) -> dict[str, Any]:
-    """JSON object of an observation with its messages (the agent's journal)."""
+    """JSON object of an observation with its messages (the agent's journal).
+
+    Parameters
+    ----------
+    obs
+        The observation.
+    """
     return {
         "t": obs.t,
         "position": list(obs.position),
@@ -580,7 +649,13 @@ def observation_dict(obs: Observation) -> dict[str, Any]:
 
 
 def observation_from_dict(d: Mapping[str, Any]) -> Observation:
-    """Inverse of :func:`observation_dict` (messages validated)."""
+    """Inverse of :func:`observation_dict` (messages validated).
+
+    Parameters
+    ----------
+    d
+        A JSON object written by :func:`observation_dict`.
+    """
     inbox = tuple(to_message(MessageWire.model_validate(m)) for m in d["inbox"])
     nb = {str(k): (float(v[0]), float(v[1])) for k, v in d["neighbors"].items()}
     p = d["position"]
@@ -598,7 +673,13 @@ def observation_from_dict(d: Mapping[str, Any]) -> Observation:
 
 def should_log(count: int) -> bool:
     """Log the first 20 rejections of a kind, then every 1000th (a flood must not fill
-    the disk; every one is counted)."""
+    the disk; every one is counted).
+
+    Parameters
+    ----------
+    count
+        The number of rejections of this kind so far, this one included.
+    """
     return count <= 20 or count % 1000 == 0
 
 
@@ -631,6 +712,15 @@ class Team:
 
     def check_message(self, w: MessageWire, *, sender: str, receiver: str | None = None) -> None:
         """A message that arrived on a key of ``sender`` (and, for an inbox, ``receiver``).
+
+        Parameters
+        ----------
+        w
+            The validated message payload.
+        sender
+            The agent whose key the message arrived on.
+        receiver
+            The agent whose inbox key it arrived on, or None for an ``out`` key.
 
         Raises
         ------
@@ -671,6 +761,13 @@ class Team:
     def check_result(self, w: ResultWire, *, agent: str) -> None:
         """A result that arrived on ``agent``'s ``out`` key.
 
+        Parameters
+        ----------
+        w
+            The validated result payload.
+        agent
+            The agent whose ``out`` key the result arrived on.
+
         Raises
         ------
         WireError
@@ -703,7 +800,15 @@ class Team:
             raise WireError(f"result of {agent}: unknown goal region {w.goal!r}")
 
     def check_tick(self, w: TickWire, *, agent: str) -> None:
-        """A tick for ``agent``: its neighbours must be scenario neighbours."""
+        """A tick for ``agent``: its neighbours must be scenario neighbours.
+
+        Parameters
+        ----------
+        w
+            The validated tick.
+        agent
+            The agent the tick is for.
+        """
         extra = (set(w.neighbors) | set(w.points or ())) - self.neighbors[agent]
         if extra:
             raise WireError(f"tick for {agent}: {sorted(extra)} are not its neighbours")

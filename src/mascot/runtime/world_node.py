@@ -147,7 +147,13 @@ class WorldNode:
 
     # ----------------------------------------------------------------- run
     def run(self, stop: threading.Event) -> int:
-        """Run to the horizon or until ``stop``; write the files; 0, or 130 when stopped."""
+        """Run to the horizon or until ``stop``; write the files; 0, or 130 when stopped.
+
+        Parameters
+        ----------
+        stop
+            Set (e.g. by a signal handler) to end the run early; the files are written anyway.
+        """
         if self.options.secret is None:
             log.warning(NO_SECRET)
         bus = self._bus = Bus(self.options.bus)
