@@ -10,6 +10,7 @@ the signature.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import inspect
 import pkgutil
@@ -28,21 +29,9 @@ MODULES = sorted(
     if not m.name.endswith("__main__")
 )
 
-# Modules being rewritten on another branch: their parameters are documented after that
-# rewrite is merged, and this list is then emptied. Only the parameter check skips them.
-PENDING_MODULES = frozenset(
-    {
-        "mascot.agent",
-        "mascot.period",
-        "mascot.protocol",
-        "mascot.runfiles",
-        "mascot.sim.world",
-        "mascot.sim.run",
-        "mascot.runtime.world_node",
-        "mascot.runtime.wire",
-    }
-    | {m for m in MODULES if m == "mascot.control" or m.startswith("mascot.control.")}
-)
+# Modules whose parameter documentation is still to be written: empty, every module is
+# checked. Only the parameter check skips the names listed here.
+PENDING_MODULES: frozenset[str] = frozenset()
 
 
 @pytest.mark.parametrize("name", MODULES)
@@ -77,8 +66,13 @@ def _public_callables(mod: Any) -> Iterator[tuple[str, Callable[..., Any]]]:
         if inspect.isfunction(obj) and obj.__module__ == mod.__name__:
             yield attr, obj
         elif inspect.isclass(obj) and obj.__module__ == mod.__name__:
+            # a dataclass field's default (e.g. ``feasible: Callable = lambda task: True``) is
+            # an attribute documented in the class's Attributes section, not a method
+            fields = (
+                {f.name for f in dataclasses.fields(obj)} if dataclasses.is_dataclass(obj) else ()
+            )
             for meth_name, member in vars(obj).items():
-                if meth_name.startswith("_"):
+                if meth_name.startswith("_") or meth_name in fields:
                     continue
                 if isinstance(member, staticmethod | classmethod):
                     member = member.__func__
