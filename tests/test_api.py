@@ -348,7 +348,9 @@ def test_to_pandas_matches_pandas_reading_the_files(short_result, short_dir):
     pd = pytest.importorskip("pandas")
     frames = mascot.to_pandas(short_result)
     text = {"agent": str, "mode": str, "goal": str, "leader": str, "follower": str}
-    traj = pd.read_csv(short_dir / "trajectory.csv", keep_default_na=False, dtype=text)
+    traj = pd.read_csv(
+        short_dir / "trajectory.csv", keep_default_na=False, na_values={"theta": [""]}, dtype=text
+    )
     pd.testing.assert_frame_equal(frames.trajectory, traj, check_dtype=False)
     form = pd.read_csv(
         short_dir / "formation.csv",

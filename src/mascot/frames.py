@@ -4,7 +4,7 @@ pandas is an optional dependency (``pip install 'mascot[pandas]'``); this module
 only when called. The frames have the columns of the run files (docs/outputs.md), so a
 script written against ``pandas.read_csv("run/trajectory.csv")`` works on them unchanged:
 
-* ``trajectory``: ``t, agent, x, y, mode, goal`` (one row per agent per logged time,
+* ``trajectory``: ``t, agent, x, y, mode, goal, theta`` (one row per agent per logged time,
   ordered by ``t`` then agent in scenario order; ``goal`` is ``""`` when none);
 * ``events``: ``t, type, agent`` and then the union of every event's other keys, in order
   of first appearance (missing values are ``NaN``; lists stay Python lists);
@@ -51,7 +51,7 @@ class RunFrames:
     Attributes
     ----------
     trajectory
-        trajectory.csv: ``t, agent, x, y, mode, goal``.
+        trajectory.csv: ``t, agent, x, y, mode, goal, theta`` (theta NaN where empty).
     events
         events.jsonl: ``t, type, agent, ...``.
     formation
@@ -77,10 +77,11 @@ def trajectory_frame(run: RunRecord) -> pd.DataFrame:
         Columns ``t, agent, x, y, mode, goal``; ordered by ``t``, then agent in scenario
         order; a fresh index.
     """
-    from .runfiles import TRAJECTORY_COLUMNS, trajectory_rows
+    from .runfiles import THETA_COLUMN, TRAJECTORY_COLUMNS, trajectory_rows
 
     pd = _pandas()
-    return pd.DataFrame(trajectory_rows(run), columns=list(TRAJECTORY_COLUMNS))
+    columns = [*TRAJECTORY_COLUMNS, THETA_COLUMN]  # theta: NaN for a single integrator
+    return pd.DataFrame(trajectory_rows(run), columns=columns).astype({THETA_COLUMN: float})
 
 
 def formation_frame(run: RunRecord) -> pd.DataFrame:

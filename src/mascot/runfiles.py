@@ -492,8 +492,11 @@ def write_summary(path: PathLike, summary: Mapping[str, Any]) -> Path:
     return atomic_write_text(path, _dumps(summary, indent=2) + "\n")
 
 
-def trajectory_rows(run: RunRecord) -> list[tuple[float, str, float, float, str, str]]:
-    """The rows of trajectory.csv for ``run``: ordered by ``t``, then agent in scenario order.
+def trajectory_rows(
+    run: RunRecord,
+) -> list[tuple[float, str, float, float, str, str, float | None]]:
+    """The rows of trajectory.csv for ``run``: ordered by ``t``, then agent in scenario order;
+    the last field is the heading ``theta`` (``None`` for a robot without one).
 
     Parameters
     ----------
@@ -512,6 +515,7 @@ def trajectory_rows(run: RunRecord) -> list[tuple[float, str, float, float, str,
                     float(tr.y[k]),
                     str(tr.mode[k]),
                     str(tr.goal[k]),
+                    None if tr.theta is None else float(tr.theta[k]),
                 )
             )
     idx = sorted(range(len(rows)), key=keys.__getitem__)
