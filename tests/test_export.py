@@ -160,9 +160,10 @@ def test_heading_from_a_theta_column(run_dir, tmp_path):
     rows = _csv(d / "trajectory.csv")
     with open(d / "trajectory.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow([*rows[0].keys(), "theta"])
+        columns = [c for c in rows[0] if c != "theta"]  # trajectory.csv's theta: replaced
+        w.writerow([*columns, "theta"])
         for k, r in enumerate(rows):
-            w.writerow([*r.values(), f"{(k % 13) * 0.5 - 3:.6f}"])
+            w.writerow([*(r[c] for c in columns), f"{(k % 13) * 0.5 - 3:.6f}"])
     msgs, _ = _read(export_mcap(d, tmp_path / "theta.mcap"))
     poses = [m for a in ("1", "2", "3", "4") for _, m in msgs[f"/agent_{a}/pose"]]
     by_agent = {a: [k for k, r in enumerate(rows) if r["agent"] == a] for a in "1234"}

@@ -23,7 +23,6 @@ The bag is written to ``NAME.mcap.tmp`` and renamed when complete.
 
 from __future__ import annotations
 
-import csv
 import heapq
 import json
 import logging
@@ -39,7 +38,7 @@ import numpy as np
 from mcap_ros2.writer import Writer
 
 from ..errors import RunDirError, ScenarioError
-from ..runfiles import EVENTS_FILE, TRAJECTORY_FILE, RunRecord, load_run
+from ..runfiles import EVENTS_FILE, RunRecord, load_run
 from .msgdefs import MSGDEFS
 
 __all__ = ["export_mcap", "topic_name", "FRAME_ID", "quaternion_from_yaw"]
@@ -120,28 +119,14 @@ class _Msg:
 
 
 def _headings(run: RunRecord) -> dict[str, np.ndarray]:
-    """``agent -> theta`` (rad) per row, from trajectory.csv's ``theta`` column if present."""
+    """``agent -> theta`` (rad) per row, from trajectory.csv's ``theta`` column (agents whose
+    column is empty have no entry)."""
     out = {}
     for a, tr in run.trajectories.items():
         th = getattr(tr, "theta", None)
         if th is not None:
             out[a] = np.asarray(th, dtype=float)
-    if out:
-        return out
-    path = run.run_dir / TRAJECTORY_FILE
-    with open(path, newline="") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, [])
-        if "theta" not in header:
-            return {}
-        k_agent, k_theta = header.index("agent"), header.index("theta")
-        rows: dict[str, list[float]] = {a: [] for a in run.trajectories}
-        for n, row in enumerate(reader, start=2):
-            try:
-                rows.setdefault(row[k_agent], []).append(float(row[k_theta]))
-            except (IndexError, ValueError):
-                raise RunDirError(f"{path}: line {n}: theta is not a number") from None
-    return {a: np.asarray(v) for a, v in rows.items() if v}
+    return out  # load_run reads the theta column (None for a robot without a heading)
 
 
 def _poses(run: RunRecord, agent: str, theta: np.ndarray | None) -> Iterator[_Msg]:
