@@ -3,8 +3,9 @@
 Two robots patrol a 3 m disk: robot 1 visits A and B forever, robot 2 visits C and D.
 Robot 2 asks robot 1 for the service S21 (``F C``); robot 1 asks robot 2 to hold formation
 F12 while it reaches B. Requests are sent when the robots are first within r of each other
-(Section IV-C), so r decides when the contingent tasks start, and whether the formation
-survives: with a small r the follower loses its leader, and F12 never finishes.
+(Section IV-C), so r decides when the contingent tasks start and finish: with a small r
+the robots meet later, and the follower, which knows its leader only within r, keeps the
+funnel from what it sensed (docs/control.md section 9).
 
     python examples/scenario_sweep.py                      # r = 0.6, 1.2, 2.4
     python examples/scenario_sweep.py --radii 1 2 --horizon 10

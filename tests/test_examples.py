@@ -44,10 +44,11 @@ def test_scenario_sweep_the_radius_decides_the_formation(capsys):
     # a wider radius: the robots meet earlier, and both tasks finish
     assert by[2.4, "S21"]["sent_at"] < by[0.6, "S21"]["sent_at"]
     assert by[2.4, "F12"]["finished_at"] is not None and by[2.4, "F12"]["verdict"] == "ok"
-    # a narrow one: the follower loses its leader, F12 never finishes, verify says so
+    # a narrow one: they meet later, and the formation finishes later, still held
     assert by[0.6, "F12"]["confirmed_at"] is not None
-    assert by[0.6, "F12"]["finished_at"] is None and by[0.6, "F12"]["verdict"] == "VIOLATED"
-    assert "VIOLATED" in capsys.readouterr().out
+    assert by[0.6, "F12"]["finished_at"] > by[2.4, "F12"]["finished_at"]
+    assert by[0.6, "F12"]["verdict"] == "ok"
+    assert "0.60" in capsys.readouterr().out
 
 
 def test_custom_layout_builds_plans_and_draws(tmp_path, capsys):
