@@ -10,8 +10,9 @@ Per agent, against the scenario (never against what the run says of itself):
 * **speed**: between consecutive samples the speed ``||p(t_k+1) - p(t_k)|| / (t_k+1 - t_k)``
   is at most the navigation law's cap ``controller.speed`` times ``1 + speed`` (Section
   IV-A); on a step where the agent follows a formation (either end logged ``form``) the
-  formation law (13) has no cap of its own, and the bound is ``follower_speed`` times the cap
-  (docs/verification.md states the figure and why).
+  bound is the scenario's ``controller.follower_speed`` if it sets one; otherwise law (13)
+  has no cap of its own and the funnel bounds the step (``v dt + 2 sqrt(rho0)``, see
+  ``_formation_cap``), never less than ``follower_speed`` times the cap.
 """
 
 from __future__ import annotations
@@ -89,13 +90,37 @@ def _coverage(ctx: RunContext, agent: str) -> list[Violation]:
     return out
 
 
+def _formation_cap(ctx: RunContext, agent: str) -> float:
+    """The speed bound of a step in formation mode (m/s).
+
+    ``controller.follower_speed`` when the scenario sets one. Otherwise the law (13) has no
+    cap, but the funnel bounds the step: with ``e = p_l - p_f - c`` inside the funnel at
+    both samples, ``|dp_f| <= |dp_l| + |e_k| + |e_k+1| <= v dt + 2 sqrt(rho0)`` for the
+    largest ``rho0`` of the formations the agent follows; the bound is that over ``dt``, and
+    never less than ``follower_speed`` (a tolerance) times the cap."""
+    ctl = ctx.scenario.get("controller") or {}
+    set_cap = ctl.get("follower_speed")
+    if isinstance(set_cap, int | float) and set_cap > 0:
+        return float(set_cap) * (1.0 + ctx.tol.speed)
+    rho0 = [
+        float(r["rho0"])
+        for r in ctx.specs.values()
+        if r.get("kind") == "formation"
+        and str(r.get("to")) == agent
+        and isinstance(r.get("rho0"), int | float)
+    ]
+    dt = float(ctl.get("dt", 0.01))
+    funnel = ctx.speed + 2.0 * np.sqrt(max(rho0, default=0.0)) / dt
+    return max(ctx.speed * ctx.tol.follower_speed, funnel * (1.0 + ctx.tol.speed))
+
+
 def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float]:
     tr = ctx.run.trajectories[agent]
     if len(tr) < 2:
         return [], 0.0
     v = np.hypot(np.diff(tr.x), np.diff(tr.y)) / np.diff(tr.t)
     form = (tr.mode[:-1] == "form") | (tr.mode[1:] == "form")
-    cap = np.where(form, ctx.speed * ctx.tol.follower_speed, ctx.speed * (1.0 + ctx.tol.speed))
+    cap = np.where(form, _formation_cap(ctx, agent), ctx.speed * (1.0 + ctx.tol.speed))
     out = []
     for s, e in runs_of(v > cap):
         k = s + int(np.argmax(v[s:e] / cap[s:e]))
