@@ -217,7 +217,7 @@ def test_lockstep_parity_with_the_simulator(tmp_path, launches, case_study):
     assert len(run.events) == len(ref.events)
     assert [e["type"] for e in run.events] == [e["type"] for e in ref.events]
     by_agent = {}
-    for _, a, x, y, mode, _ in ref.trajectory:
+    for _, a, x, y, mode, *_ in ref.trajectory:
         by_agent.setdefault(a, []).append((x, y, mode))
     for a, tr in run.trajectories.items():
         assert len(tr) == len(by_agent[a])
