@@ -12,25 +12,14 @@ from mascot.verify.local import recurrence_count
 
 from .verify_helpers import (
     HOME,
+    NAMES,
     T_END,
+    TASKS,
     ev,
     kinds,
     no_fsync,  # noqa: F401 (autouse fixture)
     tiny_run,
 )
-
-TASKS = [
-    "F(R2 & F R5) & GF R3 & GF R6",
-    "GF(R2 & F R5) & G !R0",
-    "F R3 & F R4 & FG R5 & G !R0",
-    "GF R3 & GF R4",
-    "F(R1 & F R2)",
-    "!R1 U R2",
-    "G(R1 -> F R2)",
-    "(R1 | R2) U R3",
-    "R1 -> G !R2",
-]
-NAMES = [f"R{i}" for i in range(7)]
 
 
 def test_forbidden_by_safety_agrees_with_satisfiable_on() -> None:

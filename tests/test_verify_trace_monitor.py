@@ -7,17 +7,7 @@ import random
 from mascot import spot_adapter as sa
 from mascot.verify.trace_monitor import TraceMonitor, trace_monitor
 
-TASKS = [
-    "F(R2 & F R5) & GF R3 & GF R6",
-    "GF(R2 & F R5) & G !R0",
-    "F R3 & F R4 & FG R5 & G !R0",
-    "F(R1 & F R2)",
-    "!R1 U R2",
-    "G(R1 -> F R2)",
-    "(R1 | R2) U R3",
-    "R1 -> G !R2",
-]
-NAMES = [f"R{i}" for i in range(7)]
+from .verify_helpers import NAMES, TASKS
 
 
 def test_trace_monitor_agrees_with_prefix_verdict() -> None:

@@ -180,3 +180,18 @@ def summary_round(
         "confirmed_at": conf,
         "finished_at": fin,
     }
+
+
+#: LTL tasks the verify unit tests judge (local, progress, trace monitors), over NAMES.
+TASKS = [
+    "F(R2 & F R5) & GF R3 & GF R6",
+    "GF(R2 & F R5) & G !R0",
+    "F R3 & F R4 & FG R5 & G !R0",
+    "GF R3 & GF R4",
+    "F(R1 & F R2)",
+    "!R1 U R2",
+    "G(R1 -> F R2)",
+    "(R1 | R2) U R3",
+    "R1 -> G !R2",
+]
+NAMES = [f"R{i}" for i in range(7)]

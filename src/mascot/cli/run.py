@@ -176,6 +176,20 @@ def _snapshots(args: argparse.Namespace) -> tuple[float, ...] | None:
     return parse_snapshot_times(args.snapshots)
 
 
+def _run_from_args(
+    scenario: Scenario, args: argparse.Namespace, snapshots: tuple[float, ...] | None
+) -> dict[str, Any]:
+    """:func:`run_scenario` with the options ``mascot run`` and ``mascot demo`` share."""
+    return run_scenario(
+        scenario,
+        args.out,
+        figures=not args.no_figures,
+        force=args.force,
+        status=Status(quiet=bool(args.quiet)),
+        snapshots=snapshots,
+    )
+
+
 def _exit_status(summary: dict[str, Any]) -> int:
     return 0 if summary["report"].ok else 1
 
@@ -195,14 +209,7 @@ def run(args: argparse.Namespace) -> int:
     check_destination(args.out, force=args.force)
     snapshots = _snapshots(args)
     sc = load_scenario(args.scenario)
-    summary = run_scenario(
-        sc,
-        args.out,
-        figures=not args.no_figures,
-        force=args.force,
-        status=Status(quiet=bool(args.quiet)),
-        snapshots=snapshots,
-    )
+    summary = _run_from_args(sc, args, snapshots)
     if args.json:
         print(json.dumps(json_summary(sc, args.out, summary), indent=2))
         return _exit_status(summary)
@@ -250,14 +257,7 @@ def run_demo(args: argparse.Namespace) -> int:
     con = console(bool(args.quiet) or args.json)
     plans = initial_plans(sc)
     print_plans(sc, plans, con)
-    summary = run_scenario(
-        sc,
-        args.out,
-        figures=not args.no_figures,
-        force=args.force,
-        status=Status(quiet=bool(args.quiet)),
-        snapshots=snapshots,
-    )
+    summary = _run_from_args(sc, args, snapshots)
     if args.json:
         obj = json_summary(sc, args.out, summary)
         obj["plans"] = [{k: v for k, v in p.items() if k != "notation"} for p in plans]
