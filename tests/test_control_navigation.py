@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
 
-from mascot.control.navigation import NavigationField, avoid_set, nav_velocity
+from mascot.control.navigation import NavigationField, avoid_set, nav_command, nav_velocity
 from mascot.scenario import load_scenario
 from mascot.workspace import Workspace
 
@@ -140,6 +140,35 @@ def test_direction_matches_finite_differences_at_large_k(p, goal, k):
     n = math.hypot(*g)  # scaled: squaring a 1e-160 vector would go subnormal
     if n > 1e-290:
         assert np.linalg.norm(d + g / n) < 1e-9
+
+
+@settings(FAST, max_examples=150)
+@given(p=free_points(WS, 0.0), goal=st.integers(0, M - 1), start=st.integers(-1, M - 1))
+def test_plain_float_and_array_evaluations_of_the_field_agree(p, goal, start):
+    """The few-regions branch of the field (plain floats, as the agent uses every period)
+    agrees with the array branch (used for many regions) to rounding, and nav_command is
+    nav_velocity with the clearance it used."""
+    f = field(goal, start=None if start in (-1, goal) else start)
+    assert f._small is not None  # the case study has few enough regions
+    arrays = NavigationField(WS, f.goal, f.avoid, f.k)
+    object.__setattr__(arrays, "_small", None)
+    a, b = f._w(p), arrays._w(p)
+    assert a[4] == pytest.approx(b[4], abs=1e-12)
+    if a[4] > 0:
+        assert a[:4] == pytest.approx(b[:4], rel=1e-12, abs=1e-12)
+        ux, uy, clear = nav_command(f, p, SPEED, SLOW, dt=DT)
+        assert clear == f.clearance(p)
+        assert (ux, uy) == tuple(nav_velocity(f, p, SPEED, SLOW, dt=DT))
+
+
+def test_the_field_remembers_only_the_last_point():
+    """The one-point memo of the field (is_free, the law and the clearance are asked at one
+    point each period) never returns another point's value."""
+    f = field(0)
+    p, q = (0.3, -0.4), (0.35, -0.4)
+    assert f.clearance(p) != f.clearance(q)
+    assert f.clearance(p) == NavigationField(WS, 0, f.avoid, f.k).clearance(p)
+    assert f.log_beta(p) == NavigationField(WS, 0, f.avoid, f.k).log_beta(p)
 
 
 def test_raw_gradient_vanishes_but_direction_does_not():

@@ -43,7 +43,7 @@ from .control.hybrid import (
 )
 from .control.k_rule import choose_k
 from .control.leader import leader_field
-from .control.navigation import NavigationField, avoid_set, nav_velocity
+from .control.navigation import NavigationField, avoid_set, nav_command
 from .control.robots import inflate_regions
 from .control.safety import SafetyFilter
 from .control.sampled import (
@@ -658,18 +658,17 @@ class Agent:
                 self._fields[fkey] = fld
         assert fld is not None
         try:
-            u = nav_velocity(fld, pos, ctl.speed, ctl.slow_radius, dt=ctl.dt)
+            ux, uy, clear = nav_command(fld, pos, ctl.speed, ctl.slow_radius, dt=ctl.dt)
         except ValueError:
             # Outside the field's free space (e.g. released inside a region that is not
             # the leg's start): rebuild the leg from the region the agent is in.
             here = ws.region_at(pos)
             fld = NavigationField(ws, g, avoid_set(ws, g, None if here == g else here), self.cfg.k)
             self._leg = (goal, here)
-            u = nav_velocity(fld, pos, ctl.speed, ctl.slow_radius, dt=ctl.dt)
-        ux, uy = float(u[0]), float(u[1])
+            ux, uy, clear = nav_command(fld, pos, ctl.speed, ctl.slow_radius, dt=ctl.dt)
         if leading:
             ux, uy = limit_velocity_change((ux, uy), self._u_prev, ctl.leader_change)
-            cap = 0.5 * fld.clearance(pos) / ctl.dt
+            cap = 0.5 * clear / ctl.dt
             n = math.hypot(ux, uy)
             if n > cap:
                 ux, uy = ux * cap / n, uy * cap / n

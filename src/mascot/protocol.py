@@ -88,6 +88,8 @@ def reply_order(messages: Iterable[Message]) -> list[Message]:
         The messages of one period, in arrival order.
     """
     msgs = list(messages)
+    if not msgs:  # most periods
+        return msgs
     reqs = sorted(
         (m for m in msgs if m.type == "request"),
         key=lambda m: agent_order_key(m.sender),

@@ -28,6 +28,8 @@ avoid_set(workspace, goal, start_region=None, *, formation_leader=False)
     The regions to avoid in Eq. (10) / Eq. (12).
 nav_velocity(field, p, speed, slow_radius, *, dt=None, step_fraction=0.5)
     The law (11) with the speed profile documented below (Lemma 1: ``||u|| <= speed``).
+nav_command(field, p, speed, slow_radius, *, dt=None, step_fraction=0.5)
+    The same law as a ``(u, clearance)`` pair of floats, for the control period's hot path.
 
 The validity conditions of [24] (regions strictly inside pi_B, pairwise disjoint) hold by
 construction of :class:`~mascot.workspace.Workspace`, which checks them once. The rule for
@@ -55,6 +57,7 @@ __all__ = [
     "NavigationField",
     "avoid_set",
     "nav_velocity",
+    "nav_command",
 ]
 
 
@@ -111,6 +114,9 @@ def _check_index(i: int, m: int, what: str) -> None:
 
 # --------------------------------------------------------------------------- the field
 
+#: Up to this many avoided disks, the field is evaluated with plain floats (see ``_w``).
+_SMALL_AVOID = 16
+
 
 @dataclass(frozen=True)
 class NavigationField:
@@ -144,6 +150,12 @@ class NavigationField:
     _ra2: np.ndarray = field(init=False, repr=False, compare=False)
     _ra: np.ndarray = field(init=False, repr=False, compare=False)
     _geo: tuple[float, float, float, float, float] = field(init=False, repr=False, compare=False)
+    _small: tuple[tuple[float, float, float, float], ...] | None = field(
+        init=False, repr=False, compare=False
+    )
+    _memo: tuple[float, float, bool, tuple[float, float, float, float, float]] | None = field(
+        init=False, repr=False, compare=False, default=None
+    )
 
     def __post_init__(self) -> None:
         ws = self.workspace
@@ -178,6 +190,13 @@ class NavigationField:
         cb = ws.center
         geo = (float(cg[0]), float(cg[1]), float(cb[0]), float(cb[1]), float(ws.radius))
         object.__setattr__(self, "_geo", geo)
+        small = None
+        if 0 < len(avoid) <= _SMALL_AVOID:
+            small = tuple(
+                (float(c[0]), float(c[1]), float(r), float(r2))
+                for c, r, r2 in zip(ca, ra, ra2, strict=True)
+            )
+        object.__setattr__(self, "_small", small)
 
     # ------------------------------------------------------------------ pieces
 
@@ -191,6 +210,17 @@ class NavigationField:
         ``log beta`` is NaN unless ``need_log``.
         """
         px, py = float(p[0]), float(p[1])
+        memo = self._memo
+        # one control period asks is_free, the law and the clearance at one point
+        if memo is not None and memo[0] == px and memo[1] == py and (memo[2] or not need_log):
+            return memo[3]
+        out = self._w_at(px, py, need_log)
+        object.__setattr__(self, "_memo", (px, py, need_log, out))
+        return out
+
+    def _w_at(
+        self, px: float, py: float, need_log: bool
+    ) -> tuple[float, float, float, float, float]:
         cgx, cgy, cbx, cby, rb = self._geo
         gx, gy = px - cgx, py - cgy
         gamma = gx * gx + gy * gy
@@ -204,7 +234,29 @@ class NavigationField:
             lx, ly = -2.0 * bx / beta_b, -2.0 * by / beta_b
             if need_log:
                 log_beta = math.log(beta_b)
-        if self._ra.size:
+        small = self._small
+        if small is not None:
+            # few avoided disks (every control period): plain floats beat numpy's
+            # per-call overhead; same operations in the same order as the array branch
+            cl = math.inf
+            sx = sy = 0.0
+            bjs = []
+            for cx, cy, ra, ra2 in small:
+                dx, dy = px - cx, py - cy
+                dd = dx * dx + dy * dy
+                cl = min(cl, math.sqrt(dd) - ra)
+                bjs.append((dd - ra2, dx, dy))
+            clear = min(clear, cl)
+            if clear > 0:
+                for bj, dx, dy in bjs:
+                    c = 2.0 / bj
+                    sx += c * dx
+                    sy += c * dy
+                lx += sx
+                ly += sy
+                if need_log:
+                    log_beta += sum(math.log(b[0]) for b in bjs)
+        elif self._ra.size:
             d = np.array((px, py)) - self._ca
             dd = np.einsum("ij,ij->i", d, d)
             bj = dd - self._ra2
@@ -462,6 +514,40 @@ def nav_velocity(
     ValueError
         If ``p`` is outside the free space of ``field`` or a parameter is invalid.
     """
+    ux, uy, _ = nav_command(field, p, speed, slow_radius, dt=dt, step_fraction=step_fraction)
+    return np.array([ux, uy])
+
+
+def nav_command(
+    field: NavigationField,
+    p: Sequence[float],
+    speed: float,
+    slow_radius: float,
+    *,
+    dt: float | None = None,
+    step_fraction: float = 0.5,
+) -> tuple[float, float, float]:
+    """:func:`nav_velocity` as plain floats, with the clearance it used.
+
+    The agent calls this every control period: it saves the array round trip and a second
+    evaluation of the field when the leader's rate limit needs the clearance again.
+
+    Parameters
+    ----------
+    field, p, speed, slow_radius, dt, step_fraction
+        As for :func:`nav_velocity`.
+
+    Returns
+    -------
+    tuple
+        ``(u_x, u_y, clearance)``: the law (11) at ``p`` and ``p``'s distance to the
+        boundary of the free space.
+
+    Raises
+    ------
+    ValueError
+        If ``p`` is outside the free space of ``field`` or a parameter is invalid.
+    """
     if not (speed > 0 and math.isfinite(speed)):
         raise ValueError(f"`speed` must be finite and > 0, got {speed!r}")
     if not (slow_radius > 0 and math.isfinite(slow_radius)):
@@ -476,4 +562,4 @@ def nav_velocity(
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"`dt` must be finite and > 0, got {dt!r}")
         v = min(v, step_fraction * clear / dt)
-    return np.array([v * dx, v * dy])
+    return v * dx, v * dy, clear

@@ -160,7 +160,7 @@ class World:
         self.formation: list[tuple[float, str, str, float, float, bool, str]] = []
         self.max_mu_hat: dict[str, float] = {}
         self._index = {a: i for i, a in enumerate(self.ids)}
-        self._dist = np.zeros((len(self.ids), len(self.ids)))
+        self._dist: list[list[float]] = []
         self._dist_k = -1
 
     @property
@@ -177,11 +177,10 @@ class World:
         a
             The agent id.
         """
-        d = self._distances()
-        i = self._index[a]
+        row = self._distances()[self._index[a]]
         out = {}
         for b in self.neighbors[a]:
-            if d[i, self._index[b]] <= self.radius:
+            if row[self._index[b]] <= self.radius:
                 pb = self.positions[b]
                 out[b] = (float(pb[0]), float(pb[1]))
         return out
@@ -194,14 +193,17 @@ class World:
         a, b
             The two agent ids (the distance is between their bodies, in m).
         """
-        return float(self._distances()[self._index[a], self._index[b]])
+        return self._distances()[self._index[a]][self._index[b]]
 
-    def _distances(self) -> np.ndarray:
+    def _distances(self) -> list[list[float]]:
         # all pairwise distances, once per period (positions change only in advance())
         if self._dist_k != self.k:
-            p = np.array([self.positions[a] for a in self.ids])
-            diff = p[:, None, :] - p[None, :, :]
-            self._dist = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+            # plain floats: a handful of agents, read a few distances at a time
+            pts = [(float(p[0]), float(p[1])) for p in (self.positions[a] for a in self.ids)]
+            self._dist = [
+                [math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) for xj, yj in pts]
+                for xi, yi in pts
+            ]
             self._dist_k = self.k
         return self._dist
 
