@@ -118,9 +118,16 @@ def test_help_and_plan_import_only_what_they_use():
     for heavy in ("mascot.runtime", "mascot.sim", "mascot.planning", "mascot.viz", "rich"):
         assert heavy not in helped, heavy
     assert "matplotlib" not in helped and "zenoh" not in helped
+    # the parser alone: no logging (configured only when a command runs), no dataclasses
+    for stdlib in ("logging", "dataclasses", "inspect", "typing"):
+        assert stdlib not in helped, stdlib
     planned = _modules_after(f"main(['plan', {str(CASE_STUDY)!r}])")
     assert "mascot.planning" in planned  # the judge sees the command did run
     for heavy in ("mascot.runtime", "mascot.sim", "mascot.viz", "mascot.verify"):
+        assert heavy not in planned, heavy
+    # the validator's holdability check loads its own controller, not the rule for k or
+    # the navigation functions (mascot.control's names are imported on first use)
+    for heavy in ("mascot.control.k_rule", "mascot.control.integrate", "mascot.control.hybrid"):
         assert heavy not in planned, heavy
     assert "matplotlib" not in planned and "zenoh" not in planned
 

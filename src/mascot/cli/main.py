@@ -9,12 +9,14 @@ interrupted. The distributed runtime's commands add their own (docs/runtime.md).
 from __future__ import annotations
 
 import argparse
-import logging
 import sys
-from collections.abc import Sequence
-from typing import Any
 
 from .registry import COMMANDS, Command, find
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+    from typing import Any
 
 __all__ = ["build_parser", "main", "configure_logging"]
 
@@ -120,11 +122,6 @@ def build_parser(*, full: bool = False) -> argparse.ArgumentParser:
     return parser
 
 
-class _Format(logging.Formatter):
-    def __init__(self) -> None:
-        super().__init__("%(levelname)s %(name)s: %(message)s")
-
-
 def configure_logging(verbose: int, quiet: int, *, base: int = 0) -> int:
     """Log to standard error: mascot's loggers at the level asked, every other at WARNING.
 
@@ -143,12 +140,14 @@ def configure_logging(verbose: int, quiet: int, *, base: int = 0) -> int:
     int
         The level set on the ``mascot`` logger.
     """
+    import logging  # here, not at start-up: `mascot --help` never logs
+
     steps = min(base + verbose, 2)
     level = logging.ERROR if quiet else logging.WARNING - 10 * steps
     root = logging.getLogger()
     if not root.handlers:
         handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(_Format())
+        handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
         root.addHandler(handler)
     root.setLevel(logging.ERROR if quiet else logging.WARNING)
     logging.getLogger("mascot").setLevel(level)

@@ -11,18 +11,19 @@ To add a command, write its module and append one :class:`Command` to :data:`COM
 
 from __future__ import annotations
 
-import argparse
 import importlib
-from collections.abc import Callable
-from dataclasses import dataclass
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
+if TYPE_CHECKING:
+    import argparse
+    from collections.abc import Callable
+
+    Configure = Callable[[argparse.ArgumentParser], None]
+    Handler = Callable[[argparse.Namespace], int]
 
 __all__ = ["Command", "COMMANDS", "find"]
 
-Configure = Callable[[argparse.ArgumentParser], None]
-Handler = Callable[[argparse.Namespace], int]
 
-
-@dataclass(frozen=True)
 class Command:
     """One sub-command of ``mascot``.
 
@@ -40,11 +41,20 @@ class Command:
         The name of its ``run(args) -> int`` in ``module``.
     """
 
-    name: str
-    help: str
-    module: str
-    configure: str = "configure"
-    handler: str = "run"
+    # a plain class, not a dataclass: dataclasses and inspect cost `mascot --help` ~10 ms
+    __slots__ = ("name", "help", "module", "configure", "handler")
+
+    def __init__(
+        self, name: str, help: str, module: str, configure: str = "configure", handler: str = "run"
+    ) -> None:
+        self.name = name
+        self.help = help
+        self.module = module
+        self.configure = configure
+        self.handler = handler
+
+    def __repr__(self) -> str:
+        return f"Command({self.name!r}, module={self.module!r})"
 
     def _attr(self, name: str) -> object:
         return getattr(importlib.import_module(self.module), name)

@@ -22,51 +22,104 @@ See docs/control.md for the design.
 
 from __future__ import annotations
 
-from .formation import (
-    FormationLaw,
-    follower_velocity,
-    formation_error,
-    normalized_error,
-    performance,
-    performance_rate,
-    proposition_h,
-    transformed_error,
-)
-from .hybrid import (
-    FormationConfirmed,
-    GoalReached,
-    HybridState,
-    Mode,
-    ReleaseReceived,
-    initial_state,
-    transition,
-)
-from .integrate import FollowerStep, integrate_follower
-from .k_rule import K_LADDER, choose_k, spurious_minima
-from .leader import leader_field
-from .navigation import NavigationField, avoid_set, nav_velocity
-from .robots import (
-    RobotStep,
-    SingleIntegrator,
-    Unicycle,
-    displacement_inputs,
-    inflate_regions,
-    point_velocity,
-    robot_model,
-    saturate_inputs,
-    unicycle_step,
-    velocity_inputs,
-)
-from .safety import SafetyFilter, inflate_for_follower
-from .sampled import (
-    FollowerCommand,
-    FollowerMemory,
-    SampledBounds,
-    follower_command,
-    formation_holdable,
-    limit_velocity_change,
-    sensed_leader,
-)
+import importlib
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
+if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
+    from .formation import (
+        FormationLaw,
+        follower_velocity,
+        formation_error,
+        normalized_error,
+        performance,
+        performance_rate,
+        proposition_h,
+        transformed_error,
+    )
+    from .hybrid import (
+        FormationConfirmed,
+        GoalReached,
+        HybridState,
+        Mode,
+        ReleaseReceived,
+        initial_state,
+        transition,
+    )
+    from .integrate import FollowerStep, integrate_follower
+    from .k_rule import K_LADDER, choose_k, spurious_minima
+    from .leader import leader_field
+    from .navigation import NavigationField, avoid_set, nav_velocity
+    from .robots import (
+        RobotStep,
+        SingleIntegrator,
+        Unicycle,
+        displacement_inputs,
+        inflate_regions,
+        point_velocity,
+        robot_model,
+        saturate_inputs,
+        unicycle_step,
+        velocity_inputs,
+    )
+    from .safety import SafetyFilter, inflate_for_follower
+    from .sampled import (
+        FollowerCommand,
+        FollowerMemory,
+        SampledBounds,
+        follower_command,
+        formation_holdable,
+        limit_velocity_change,
+        sensed_leader,
+    )
+
+# name -> submodule that defines it; imported by __getattr__ on first access, so that
+# importing one submodule (e.g. the scenario validator's mascot.control.sampled) does not
+# load every controller and the rule for k.
+_LAZY: dict[str, str] = {
+    "FormationLaw": "formation",
+    "follower_velocity": "formation",
+    "formation_error": "formation",
+    "normalized_error": "formation",
+    "performance": "formation",
+    "performance_rate": "formation",
+    "proposition_h": "formation",
+    "transformed_error": "formation",
+    "FormationConfirmed": "hybrid",
+    "GoalReached": "hybrid",
+    "HybridState": "hybrid",
+    "Mode": "hybrid",
+    "ReleaseReceived": "hybrid",
+    "initial_state": "hybrid",
+    "transition": "hybrid",
+    "FollowerStep": "integrate",
+    "integrate_follower": "integrate",
+    "K_LADDER": "k_rule",
+    "choose_k": "k_rule",
+    "spurious_minima": "k_rule",
+    "leader_field": "leader",
+    "NavigationField": "navigation",
+    "avoid_set": "navigation",
+    "nav_velocity": "navigation",
+    "RobotStep": "robots",
+    "SingleIntegrator": "robots",
+    "Unicycle": "robots",
+    "displacement_inputs": "robots",
+    "inflate_regions": "robots",
+    "point_velocity": "robots",
+    "robot_model": "robots",
+    "saturate_inputs": "robots",
+    "unicycle_step": "robots",
+    "velocity_inputs": "robots",
+    "SafetyFilter": "safety",
+    "inflate_for_follower": "safety",
+    "FollowerCommand": "sampled",
+    "FollowerMemory": "sampled",
+    "SampledBounds": "sampled",
+    "follower_command": "sampled",
+    "formation_holdable": "sampled",
+    "limit_velocity_change": "sampled",
+    "sensed_leader": "sampled",
+}
 
 __all__ = [
     "NavigationField",
@@ -113,3 +166,18 @@ __all__ = [
     "initial_state",
     "transition",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """Import a public name on first access (PEP 562)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'mascot.control' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later accesses skip __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    """The public names, loaded or not."""
+    return sorted(set(globals()) | set(__all__))
