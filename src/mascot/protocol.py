@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 from .control.formation import FormationLaw
 from .control.hybrid import HybridState
@@ -55,6 +55,7 @@ from .period import (
     Action,
     AddTask,
     DropTask,
+    Log,
     Period,
     Send,
     StartFollowing,
@@ -76,6 +77,21 @@ __all__ = [
     "Protocol",
     "reply_order",
 ]
+
+
+def _receipt(event: str, msg: Message, ctx: Period, kind: str, **extra: Any) -> Log:
+    """The record of a reply's arrival (``confirm_received``, ``deny_received``,
+    ``done_received``, ``release_received``): who sent it, for which round, and how far
+    away the sender is now."""
+    return ctx.event(
+        event,
+        peer=msg.sender,
+        request=msg.request,
+        round=msg.key,
+        kind=kind,
+        **extra,
+        distance=ctx.distance(msg.sender),
+    )
 
 
 def reply_order(messages: Iterable[Message]) -> list[Message]:
@@ -392,14 +408,7 @@ class Protocol:
             return []  # duplicate or stale
         rnd.confirmed_at = ctx.t
         # o_ji at the requester: the moment it learns of the confirmation (t_0 of (8)/(9))
-        received = ctx.event(
-            "confirm_received",
-            peer=msg.sender,
-            request=msg.request,
-            round=msg.key,
-            kind=rnd.kind,
-            distance=ctx.distance(msg.sender),
-        )
+        received = _receipt("confirm_received", msg, ctx, rnd.kind)
         if rnd.kind != "formation":
             return [received]
         if following is not None:
@@ -423,17 +432,7 @@ class Protocol:
         if not first:
             return []
         reason = msg.body.reason if isinstance(msg.body, Denial) else None
-        return [
-            ctx.event(
-                "deny_received",
-                peer=msg.sender,
-                request=msg.request,
-                round=msg.key,
-                kind=rnd.kind,
-                reason=reason,
-                distance=ctx.distance(msg.sender),
-            )
-        ]
+        return [_receipt("deny_received", msg, ctx, rnd.kind, reason=reason)]
 
     def _on_done(self, msg: Message, ctx: Period) -> list[Action]:
         acts: list[Action] = [Send(self._msg(msg.sender, "ack", msg.key, ctx.t, ref=msg.msg_id))]
@@ -441,16 +440,7 @@ class Protocol:
         if rnd is not None and rnd.finished_at is None:
             rnd.confirmed_at = rnd.confirmed_at if rnd.confirmed_at is not None else ctx.t
             rnd.finished_at = ctx.t
-            acts.append(
-                ctx.event(
-                    "done_received",
-                    peer=msg.sender,
-                    request=msg.request,
-                    round=msg.key,
-                    kind="service",
-                    distance=ctx.distance(msg.sender),
-                )
-            )
+            acts.append(_receipt("done_received", msg, ctx, "service"))
         return acts
 
     def _on_release(self, msg: Message, ctx: Period, following: str | None) -> list[Action]:
@@ -459,14 +449,7 @@ class Protocol:
             return acts  # duplicate
         self.served.pop(msg.key, None)
         acts += [
-            ctx.event(
-                "release_received",
-                peer=msg.sender,
-                request=msg.request,
-                round=msg.key,
-                kind="formation",
-                distance=ctx.distance(msg.sender),
-            ),
+            _receipt("release_received", msg, ctx, "formation"),
             StopFollowing(f"released from {msg.request}"),
         ]
         return acts
