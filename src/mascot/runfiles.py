@@ -122,6 +122,38 @@ class AgentTrajectory:
     goal: np.ndarray
     theta: np.ndarray | None = None
 
+    @classmethod
+    def from_columns(
+        cls,
+        agent: str,
+        t: Sequence[float],
+        x: Sequence[float],
+        y: Sequence[float],
+        mode: Sequence[str],
+        goal: Sequence[str],
+        theta: Sequence[float],
+    ) -> AgentTrajectory:
+        """The read-only trajectory of the columns of one agent, as trajectory.csv holds
+        them (``theta`` NaN where a row has none; no heading at all when every row has none).
+
+        Parameters
+        ----------
+        agent
+            The agent id.
+        t, x, y, mode, goal, theta
+            The columns, one value per sample.
+        """
+        no_heading = all(math.isnan(v) for v in theta)
+        return cls(
+            agent=agent,
+            t=_frozen_array(t, float),
+            x=_frozen_array(x, float),
+            y=_frozen_array(y, float),
+            mode=_frozen_array(mode, str),
+            goal=_frozen_array(goal, str),
+            theta=None if no_heading else _frozen_array(theta, float),
+        )
+
     def __len__(self) -> int:
         return int(self.t.shape[0])
 
@@ -179,6 +211,36 @@ class FormationTrace:
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
+
+    @classmethod
+    def from_columns(
+        cls,
+        request: str,
+        leader: str,
+        follower: str,
+        t: Sequence[float],
+        mu: Sequence[float],
+        rho: Sequence[float],
+        h: Sequence[bool],
+    ) -> FormationTrace:
+        """The read-only trace of the formation.csv columns of one request.
+
+        Parameters
+        ----------
+        request, leader, follower
+            As the attributes.
+        t, mu, rho, h
+            The columns, one value per sample.
+        """
+        return cls(
+            request=request,
+            leader=leader,
+            follower=follower,
+            t=_frozen_array(t, float),
+            mu=_frozen_array(mu, float),
+            rho=_frozen_array(rho, float),
+            h=_frozen_array(h, bool),
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -891,19 +953,7 @@ def _load_trajectory(where: _Where, known: Sequence[str]) -> dict[str, AgentTraj
     for agent, (ts, xs, ys, modes, goals) in cols.items():
         if not ts:
             where.fail(f"no rows for agent {agent}")
-        out[agent] = AgentTrajectory(
-            agent=agent,
-            t=_frozen_array(ts, float),
-            x=_frozen_array(xs, float),
-            y=_frozen_array(ys, float),
-            mode=_frozen_array(modes, str),
-            goal=_frozen_array(goals, str),
-            theta=(
-                _frozen_array(thetas[agent], float)
-                if not all(math.isnan(v) for v in thetas[agent])
-                else None
-            ),
-        )
+        out[agent] = AgentTrajectory.from_columns(agent, ts, xs, ys, modes, goals, thetas[agent])
     return out
 
 
@@ -963,18 +1013,7 @@ def _load_formation(where: _Where, known: Sequence[str]) -> dict[str, FormationT
         c[3].append(_parse_float(f[3], "mu", where, line))
         c[4].append(_parse_float(f[4], "rho", where, line))
         c[5].append(f[5] == "true")
-    return {
-        name: FormationTrace(
-            request=name,
-            leader=leader,
-            follower=follower,
-            t=_frozen_array(t, float),
-            mu=_frozen_array(mu, float),
-            rho=_frozen_array(rho, float),
-            h=_frozen_array(h, bool),
-        )
-        for name, (leader, follower, t, mu, rho, h) in cols.items()
-    }
+    return {name: FormationTrace.from_columns(name, *c) for name, c in cols.items()}
 
 
 def load_run(run_dir: PathLike) -> RunRecord:

@@ -13,11 +13,8 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from ..runfiles import AgentTrajectory, FormationTrace, RunRecord, json_default
 from .run import summary_of
@@ -29,12 +26,6 @@ __all__ = ["to_record"]
 def _file_time(t: float) -> float:
     """``t`` as trajectory.csv and formation.csv print it (6 decimals) and read it back."""
     return float(f"{float(t):.6f}")
-
-
-def _frozen(values: Sequence[Any], dtype: Any) -> np.ndarray:
-    a = np.asarray(values, dtype=dtype)
-    a.flags.writeable = False
-    return a
 
 
 def _as_json(obj: Any) -> Any:
@@ -80,21 +71,7 @@ def to_record(result: RunResult, *, run_dir: str | Path | None = None) -> RunRec
         c[4].append("" if goal is None else str(goal))
         thetas.setdefault(str(agent), []).append(math.nan if theta is None else float(theta))
     trajectories = {
-        a: AgentTrajectory(
-            agent=a,
-            t=_frozen(t, float),
-            x=_frozen(x, float),
-            y=_frozen(y, float),
-            mode=_frozen(mode, str),
-            goal=_frozen(goal, str),
-            # as load_run reads the theta column: absent where every value is empty
-            theta=(
-                _frozen(thetas[a], float)
-                if a in thetas and not all(math.isnan(v) for v in thetas[a])
-                else None
-            ),
-        )
-        for a, (t, x, y, mode, goal) in cols.items()
+        a: AgentTrajectory.from_columns(a, *c, thetas.get(a, [])) for a, c in cols.items()
     }
     events = []
     for ev in result.events:
@@ -112,18 +89,7 @@ def to_record(result: RunResult, *, run_dir: str | Path | None = None) -> RunRec
         f[3].append(float(mu))
         f[4].append(float(rho))
         f[5].append(bool(h))
-    formations = {
-        name: FormationTrace(
-            request=name,
-            leader=leader,
-            follower=follower,
-            t=_frozen(t, float),
-            mu=_frozen(mu, float),
-            rho=_frozen(rho, float),
-            h=_frozen(h, bool),
-        )
-        for name, (leader, follower, t, mu, rho, h) in forms.items()
-    }
+    formations = {name: FormationTrace.from_columns(name, *f) for name, f in forms.items()}
     where = Path(run_dir) if run_dir is not None else Path(f"<{result.scenario.name}>")
     return RunRecord(
         run_dir=where,
