@@ -48,7 +48,7 @@ if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
     from .integrate import FollowerStep, integrate_follower
     from .k_rule import K_LADDER, choose_k, spurious_minima
     from .leader import leader_field
-    from .navigation import NavigationField, avoid_set, nav_velocity
+    from .navigation import NavigationField, avoid_set, nav_command, nav_velocity
     from .robots import (
         RobotStep,
         SingleIntegrator,
@@ -100,6 +100,7 @@ _LAZY: dict[str, str] = {
     "NavigationField": "navigation",
     "avoid_set": "navigation",
     "nav_velocity": "navigation",
+    "nav_command": "navigation",
     "RobotStep": "robots",
     "SingleIntegrator": "robots",
     "Unicycle": "robots",
@@ -125,6 +126,7 @@ __all__ = [
     "NavigationField",
     "avoid_set",
     "nav_velocity",
+    "nav_command",
     "choose_k",
     "spurious_minima",
     "K_LADDER",
