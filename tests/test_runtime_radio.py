@@ -3,6 +3,8 @@ in-process world: the protocol survives message loss, in process, before any Zen
 
 from __future__ import annotations
 
+import math
+import random
 from collections import Counter
 
 import pytest
@@ -78,10 +80,112 @@ def test_agents_down():
     }
 
 
-@pytest.mark.parametrize("kw", [{"drop_rate": 1.0}, {"drop_rate": -0.1}, {"delay": -1.0}])
-def test_bad_parameters(kw):
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        ({"drop_rate": 1.0}, "drop_rate"),
+        ({"drop_rate": -0.1}, "drop_rate"),
+        ({"delay": -1.0}, "delay"),
+        ({"jitter": -0.01}, "jitter"),
+        ({"jitter": math.nan}, "jitter"),
+        ({"jitter": math.inf}, "jitter"),
+    ],
+)
+def test_bad_parameters(kw, name):
+    with pytest.raises(ValueError, match=f"`{name}` must be") as err:
         RadioTransport(1.0, _Clock(), 0.01, **kw)
+    assert len(str(err.value).splitlines()) == 1
+
+
+# ---------------------------------------------------------------------------- jitter
+
+
+def _deliveries(radio, clock, sends, periods):
+    """Run ``radio``: ``sends[k]`` is the list of (message, distance) sent in period ``k``;
+    return ``msg_id -> (period sent, period received)`` and the order of receipt of each
+    receiver."""
+    sent_at, got, order = {}, {}, {}
+    for k in range(periods):
+        clock.k = k
+        for to in sorted({m.receiver for ms in sends.values() for m, _ in ms}):
+            for m in radio.receive(to):
+                got[m.msg_id] = (sent_at[m.msg_id], k)
+                order.setdefault((m.sender, m.receiver), []).append(m.msg_id)
+        for m, d in sends.get(k, ()):
+            sent_at[m.msg_id] = k
+            radio.send(m, d)
+    return got, order
+
+
+def _from(sender: str, i: int, to: str = "2") -> Message:
+    return Message(
+        f"{sender}:{i}", sender, to, "request", f"S{sender}#1", 0.0, "", ServiceRequest("F R6")
+    )
+
+
+def _jittery(seed, jitter=0.05, delay=0.0, drop_rate=0.0):
+    """One message from each of 300 senders to agent 2, three per period: each link carries
+    one message, so each lag is the radio's draw alone."""
+    clock = _Clock()
+    radio = RadioTransport(1.0, clock, 0.01, drop_rate, delay, seed, jitter=jitter)
+    sends = {k: [(_from(str(100 + 3 * k + j), 0), 0.1) for j in range(3)] for k in range(100)}
+    got, _ = _deliveries(radio, clock, sends, 120)
+    return {i: r - s for i, (s, r) in got.items()}, radio.take_dropped()
+
+
+def test_jitter_is_seeded_and_spreads_lags_over_several_periods():
+    lags, dropped = _jittery(3)
+    assert len(lags) == 300 and dropped == []
+    assert lags == _jittery(3)[0] and lags != _jittery(4)[0]
+    # U[0, 0.05] s rounded up to 10 ms periods, on top of the next period: 1 + {0..5}
+    assert set(lags.values()) <= {1, 2, 3, 4, 5, 6}
+    spread = Counter(lags.values())
+    assert len(spread) >= 5 and max(spread.values()) < 150, spread  # not one lag
+
+
+def test_jitter_adds_to_delay_and_keeps_seeded_drops():
+    lags, dropped = _jittery(5, jitter=0.03, delay=0.02, drop_rate=0.2)
+    assert set(lags.values()) <= {3, 4, 5, 6} and len(set(lags.values())) >= 3
+    assert len(lags) + len(dropped) == 300 and 20 < len(dropped) < 100
+    assert (lags, dropped) == _jittery(5, jitter=0.03, delay=0.02, drop_rate=0.2)
+
+
+def test_jitter_keeps_the_order_of_a_link():
+    """Agent 1 sends to 2 in every period, 3 to 2 every other period: with lags of up to
+    eight periods a later message is often drawn a shorter lag; it waits for the one before
+    it on its link, so each link delivers in send order, and never sooner than its draw."""
+    clock = _Clock()
+    radio = RadioTransport(1.0, clock, 0.01, jitter=0.08, seed=7)
+    sends = {
+        k: [(_from("1", k), 0.1)] + ([(_from("3", k), 0.1)] if k % 2 == 0 else [])
+        for k in range(200)
+    }
+    got, order = _deliveries(radio, clock, sends, 220)
+    assert len(got) == 300
+    for link, ids in order.items():
+        assert ids == [
+            m.msg_id for ms in sends.values() for m, _ in ms if (m.sender, m.receiver) == link
+        ]
+        received = [got[i][1] for i in ids]
+        assert received == sorted(received)
+    lags = Counter(r - s for s, r in got.values())
+    assert min(lags) >= 1 and max(lags) <= 9 and len(lags) >= 5, lags
+    # the links are independent: some message of 3 overtakes an earlier one of 1
+    assert any(got[f"3:{k}"][1] < got[f"1:{j}"][1] for k in range(0, 200, 2) for j in range(k))
+
+
+def test_no_jitter_draws_nothing_and_delivers_as_before():
+    """jitter = 0: the generator serves the drops alone, one draw per message in range
+    (same drops as a radio without the option), and every message is ``delay`` late."""
+    clock = _Clock()
+    radio = RadioTransport(1.0, clock, 0.01, drop_rate=0.3, delay=0.025, seed=11, jitter=0.0)
+    sends = {k: [(_from(str(100 + k), 0), 0.1)] for k in range(200)}
+    got, _ = _deliveries(radio, clock, sends, 210)
+    judge = random.Random(11)
+    kept = {f"{100 + k}:0" for k in range(200) if not judge.random() < 0.3}
+    assert set(got) == kept
+    assert {r - s for s, r in got.values()} == {4}  # the next period + 3 periods of delay
+    assert radio._rng.getstate() == judge.getstate()  # nothing drawn beyond the drops
 
 
 def _faulty_run(case_study, drop_rate, delay, seed):

@@ -159,7 +159,15 @@ def _world_args(p: argparse.ArgumentParser) -> None:
         "--drop-rate", type=float, default=0.0, help="probability a message is lost (seeded)"
     )
     p.add_argument("--delay", type=float, default=0.0, help="extra message latency (s)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the drop generator")
+    p.add_argument(
+        "--jitter",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="variable message latency: each message a further U[0, S] s late, per-link "
+        "order kept (seeded with --seed; default 0)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the drop and jitter generator")
     p.add_argument(
         "--horizon", type=float, default=None, help="simulated seconds (default: the scenario's)"
     )

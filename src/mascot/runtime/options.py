@@ -10,6 +10,7 @@ arguments (the launcher passes them on to the world it starts).
 from __future__ import annotations
 
 import argparse
+import math
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -30,6 +31,9 @@ class RunOptions:
         ``lockstep`` or ``realtime``.
     drop_rate, delay, seed
         The radio's fault model (:class:`~mascot.runtime.radio.RadioTransport`).
+    jitter
+        The radio's variable delay (s): each delivered message is late by a further amount
+        drawn uniformly from ``[0, jitter]`` (seeded with ``seed``; 0: none).
     horizon
         Simulated seconds (default: the scenario's).
     figures
@@ -51,6 +55,7 @@ class RunOptions:
     drop_rate: float = 0.0
     delay: float = 0.0
     seed: int = 0
+    jitter: float = 0.0
     horizon: float | None = None
     figures: bool = True
     start_timeout: float = 60.0
@@ -65,6 +70,8 @@ class RunOptions:
             raise MascotError(f"--drop-rate must be in [0, 1), got {self.drop_rate}")
         if not self.delay >= 0.0:
             raise MascotError(f"--delay must be >= 0, got {self.delay}")
+        if not (math.isfinite(self.jitter) and self.jitter >= 0.0):
+            raise MascotError(f"--jitter must be finite and >= 0, got {self.jitter}")
         if not self.checkpoint >= 0.0:
             raise MascotError(f"--checkpoint must be >= 0, got {self.checkpoint}")
         for name in ("horizon", "start_timeout", "answer_timeout", "pace"):
@@ -110,6 +117,8 @@ class RunOptions:
             v = getattr(self, name)
             if v is not None:
                 argv += [f"--{name.replace('_', '-')}", repr(v)]
+        if self.jitter != RunOptions.jitter:
+            argv += ["--jitter", repr(self.jitter)]
         if self.checkpoint != RunOptions.checkpoint:
             argv += ["--checkpoint", repr(self.checkpoint)]
         if not self.figures:

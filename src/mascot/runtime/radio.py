@@ -16,8 +16,18 @@ Semantics, for a message sent in period ``k`` (``World.advance`` calls :meth:`se
   ``message_dropped`` event (reason ``agent down`` / ``fault: dropped``) in :attr:`dropped`
   and ``send`` returns True (the radio took the message; the world node moves these events
   into the run's records);
-* otherwise the message is delivered ``delay`` seconds later, rounded up to whole periods:
-  with ``delay = 0`` it is in the receiver's inbox in period ``k + 1``, as in the simulator.
+* otherwise the message is delivered ``delay + j`` seconds later, rounded up to whole
+  periods: with ``delay = 0`` and ``jitter = 0`` it is in the receiver's inbox in period
+  ``k + 1``, as in the simulator. ``j`` is the variable part of the delay, drawn for each
+  delivered message uniformly from ``[0, jitter]`` with the same seeded generator as the
+  drops, after its drop draw (so a run is deterministic given ``seed`` and the world's
+  order of sends); with ``jitter = 0`` nothing is drawn, and the drops, the delivery
+  periods and the records are those of a radio without jitter;
+* a link (sender -> receiver) delivers in the order it was sent, as Zenoh's reliable
+  channel keeps one publisher's order: a message is due no earlier than the message sent
+  before it on its link (a message drawn a shorter lag waits for it). Messages of different
+  links may overtake each other; the messages due for one receiver in one period are handed
+  over in the order they were sent.
 
 A message due for an agent that is down when it is due is dropped the same way
 (:meth:`receive` then records it).
@@ -58,7 +68,10 @@ class RadioTransport:
     delay
         Extra latency (s) of every delivered message.
     seed
-        Seed of the drop generator (same seed, same drops).
+        Seed of the drop and jitter generator (same seed, same drops and lags).
+    jitter
+        Bound (s) of the variable latency: each delivered message is late by a further
+        amount drawn uniformly from ``[0, jitter]``; 0 (the default) draws nothing.
     """
 
     radius: float
@@ -67,6 +80,7 @@ class RadioTransport:
     drop_rate: float = 0.0
     delay: float = 0.0
     seed: int = 0
+    jitter: float = 0.0
     down: set[str] = field(default_factory=set)
     """Agents whose process is dead: nothing reaches them or comes from them."""
     dropped: list[dict[str, Any]] = field(default_factory=list)
@@ -75,12 +89,17 @@ class RadioTransport:
     _queue: list[tuple[int, int, Message]] = field(init=False, default_factory=list)
     _seq: int = field(init=False, default=0)
     _lag: int = field(init=False)
+    _last_due: dict[tuple[str, str], int] = field(init=False, default_factory=dict)
+    """The period the last message on each link (sender, receiver) is due: no later one
+    on that link is due earlier."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.drop_rate < 1.0:
             raise ValueError(f"`drop_rate` must be in [0, 1), got {self.drop_rate!r}")
         if not (math.isfinite(self.delay) and self.delay >= 0.0):
             raise ValueError(f"`delay` must be finite and >= 0, got {self.delay!r}")
+        if not (math.isfinite(self.jitter) and self.jitter >= 0.0):
+            raise ValueError(f"`jitter` must be finite and >= 0, got {self.jitter!r}")
         self._rng = random.Random(self.seed)
         self._lag = math.ceil(self.delay / self.dt - TIME_EPS)
 
@@ -108,8 +127,18 @@ class RadioTransport:
             self._drop(msg, distance, DROP_FAULT)
             return True
         self._seq += 1
-        self._queue.append((self._k() + 1 + self._lag, self._seq, msg))
+        self._queue.append((self._due(msg), self._seq, msg))
         return True
+
+    def _due(self, msg: Message) -> int:
+        """The period ``msg``, sent now and not dropped, is due at its receiver."""
+        lag = self._lag
+        if self.jitter > 0.0:  # one draw per delivered message, after its drop draw
+            lag = math.ceil((self.delay + self._rng.uniform(0.0, self.jitter)) / self.dt - TIME_EPS)
+        link = (msg.sender, msg.receiver)
+        due = max(self._k() + 1 + lag, self._last_due.get(link, 0))
+        self._last_due[link] = due
+        return due
 
     def receive(self, agent: str) -> tuple[Message, ...]:
         """Messages due for ``agent`` now, in the order they were sent.

@@ -6,7 +6,7 @@ The node owns a :class:`~mascot.sim.world.World` whose agents are remote: it reu
 (records, message delivery within ``r``, integration of every agent's velocity command through
 its robot model; it holds no controller)
 unchanged, with :class:`~mascot.runtime.radio.RadioTransport` as the world's transport
-(seeded drops and delays, agents that are down). Each period ``k``:
+(seeded drops, fixed and variable delays, agents that are down). Each period ``k``:
 
 1. for every agent that is up: its inbox messages on ``agent/<id>/inbox/<sender>`` (each
    with a delivery number ``seq``), then its tick on ``agent/<id>/tick`` (time, position,
@@ -124,7 +124,13 @@ class WorldNode:
         self.world = World(scenario, agents=())  # the agents step in their own processes
         w = self.world
         self.radio = RadioTransport(
-            scenario.comm_radius, lambda: w.t, w.dt, options.drop_rate, options.delay, options.seed
+            scenario.comm_radius,
+            lambda: w.t,
+            w.dt,
+            options.drop_rate,
+            options.delay,
+            options.seed,
+            jitter=options.jitter,
         )
         self.world.transport = self.radio
         self.ids = list(self.world.ids)
@@ -550,6 +556,7 @@ class WorldNode:
             "pace": self.options.pace,
             "drop_rate": self.options.drop_rate,
             "delay": self.options.delay,
+            "jitter": self.options.jitter,
             "seed": self.options.seed,
             "completed": not stopped,
             "checkpoint": checkpoint,

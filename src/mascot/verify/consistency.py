@@ -159,12 +159,17 @@ def _formation_rows(
     ctx: RunContext, agent: str, ft: FormationTrace, windows: list[FormationWindow]
 ) -> list[Violation]:
     """formation.csv's rows of one request: each inside a confirmed round of it, with that
-    round's leader and follower, one per log period over the whole round."""
+    round's leader and follower, one per log period over the whole round. The follower
+    logs rows until it hears the release (its ``release_received``), which under a message
+    delay comes after the leader's ``release_sent``: a row up to that receipt is inside."""
     eps = ctx.tol.time_eps
     inside = np.zeros(len(ft), dtype=bool)
     out = []
     for w in windows:
         rows = (ft.t >= w.t_c - eps) & (ft.t <= w.end + eps)
+        heard = [t1 for t0, t1 in _following(ctx, w.follower) if abs(t0 - w.t_c) <= eps]
+        if heard and heard[0] > w.end:
+            inside |= (ft.t >= w.t_c - eps) & (ft.t <= heard[0] + eps)
         inside |= rows
         if (w.leader, w.follower) != (ft.leader, ft.follower) and rows.any():
             out.append(

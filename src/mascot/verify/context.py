@@ -12,7 +12,11 @@ Two rules keep a doctored file from loosening its own judgement (docs/verificati
   summary.json's ``dt`` is only cross-checked against it and against the samples. A
   message delay claimed by a distributed run (``runtime.delay``) widens the latency only
   when the run bears it out: the radio delays every message, so no reply can come sooner
-  than the delay (:func:`plausible_delay`).
+  than the delay (:func:`plausible_delay`). Its variable delay (``runtime.jitter``) widens
+  it further only when the run shows variable delay: the exact transit times of the
+  messages whose sending and receipt are both logged (a reply and its ``confirm_received``
+  / ``deny_received``, a ``service_done`` and its ``done_received``, a ``release_sent`` and
+  its ``release_received``) differ (:func:`plausible_jitter`).
 * **Obligations come from the events.** Every round that events.jsonl shows confirmed is
   an obligation (:meth:`RunContext.obligations`), whatever summary.json lists; the two are
   compared by :mod:`~mascot.verify.consistency`.
@@ -39,6 +43,7 @@ __all__ = [
     "round_key",
     "same_round",
     "plausible_delay",
+    "plausible_jitter",
     "check_scenario_fields",
     "LOG_PERIOD_BOUND",
     "DEFAULT_SPEED",
@@ -66,7 +71,9 @@ class Tolerances:
     latency
         Message latency: a reply or delivery may follow its message by this much, and a
         leader learns of a confirmation this much later (s). ``None``: one log period (the
-        simulator delivers in the next period), plus a plausible ``runtime.delay``.
+        simulator delivers in the next period), plus a plausible ``runtime.delay``; with a
+        plausible ``runtime.jitter`` the delay and the jitter rounded up to whole periods,
+        as the radio does (docs/runtime.md).
     distance
         Slack on the communication radius (m).
     numeric
@@ -94,9 +101,9 @@ class Tolerances:
             if v is not None and (not math.isfinite(v) or v < 0):
                 raise ValueError(f"tolerance `{name}` must be a finite number >= 0, got {v}")
 
-    def resolved(self, dt: float, delay: float = 0.0) -> Tolerances:
+    def resolved(self, dt: float, delay: float = 0.0, jitter: float = 0.0) -> Tolerances:
         """These tolerances with the ``None`` ones filled in from the log period ``dt`` and
-        a message ``delay`` already judged plausible.
+        a message ``delay`` and ``jitter`` already judged plausible.
 
         Parameters
         ----------
@@ -104,11 +111,17 @@ class Tolerances:
             The log period of trajectory.csv (s).
         delay
             A message delay already judged plausible (s).
+        jitter
+            A variable message delay already judged plausible (s): a message is late by
+            at most ``delay + jitter`` rounded up to whole periods, after the next period.
         """
+        lat = dt + delay
+        if jitter > 0.0:
+            lat = dt * (1 + math.ceil((delay + jitter) / dt - self.time_eps))
         return Tolerances(
             time_eps=self.time_eps,
             finish_slack=dt + self.time_eps if self.finish_slack is None else self.finish_slack,
-            latency=dt + delay if self.latency is None else self.latency,
+            latency=lat if self.latency is None else self.latency,
             distance=self.distance,
             numeric=self.numeric,
             speed=self.speed,
@@ -318,6 +331,43 @@ def plausible_delay(claimed: Any, reply_gaps: Sequence[float], eps: float) -> fl
     return d
 
 
+def plausible_jitter(claimed: Any, transit_gaps: Sequence[float], eps: float) -> float | None:
+    """The variable message delay of a distributed run, if the run bears it out.
+
+    Parameters
+    ----------
+    claimed
+        summary.json's ``runtime.jitter`` (anything; a non-number counts as none).
+    transit_gaps
+        The exact transit times of the messages whose sending and receipt are both logged
+        and none of whose copies was dropped in between (s, :func:`_transit_gaps`).
+    eps
+        Time comparison slack (s).
+
+    Returns
+    -------
+    float or None
+        ``0.0`` when nothing (or 0) is claimed, the jitter when it is a finite number
+        ``> 0`` and the transit times differ by more than ``eps`` (a radio with a fixed
+        delay delivers every message equally late, docs/runtime.md), ``None`` when the
+        claim is implausible (the caller reports it and uses no jitter). A jitter larger
+        than the run's delays cannot be refuted from the files: the latency it gives is
+        reported in the ``claims`` check's data.
+    """
+    if claimed is None:
+        return 0.0
+    if isinstance(claimed, bool) or not isinstance(claimed, int | float):
+        return None
+    j = float(claimed)
+    if not math.isfinite(j) or j < 0:
+        return None
+    if j == 0.0:
+        return 0.0
+    if not transit_gaps or max(transit_gaps) - min(transit_gaps) <= eps:
+        return None
+    return j
+
+
 @dataclass(frozen=True)
 class Plausibility:
     """What the context found implausible in the run's own claims (reported by the run
@@ -425,9 +475,23 @@ class RunContext:
                 )
             )
             delay = 0.0
+        claimed_j = rt.get("jitter") if isinstance(rt, dict) else None
+        transits = _transit_gaps(run)
+        jitter = plausible_jitter(claimed_j, transits, tolerances.time_eps)
+        if jitter is None:
+            spread = max(transits) - min(transits) if transits else math.nan
+            findings.append(
+                (
+                    "runtime.jitter",
+                    f"summary.json runtime.jitter = {claimed_j!r} s is not borne out by the "
+                    f"run: its {len(transits)} exact message transit time(s) spread over "
+                    f"{spread:.3f} s (a variable delay makes them differ); latency without it",
+                )
+            )
+            jitter = 0.0
         return cls(
             run=run,
-            tol=tolerances.resolved(dt, delay),
+            tol=tolerances.resolved(dt, delay, jitter),
             dt=dt,
             comm_radius=float(sc["comm_radius"]),
             dwell=dwell,
@@ -598,4 +662,43 @@ def _reply_gaps(run: RunRecord) -> list[float]:
             t0 = sent.get((str(e["peer"]), str(e["agent"]), round_key(e)))
             if t0 is not None:
                 gaps.append(float(e["t"]) - t0)
+    return gaps
+
+
+_RECEIPTS = {  # receipt -> (the send it receives, msg_type of its message_dropped)
+    "confirm_received": ("request_confirmed", "confirm"),
+    "deny_received": ("request_denied", "deny"),
+    "done_received": ("service_done", "done"),
+    "release_received": ("release_sent", "release"),
+}
+
+
+def _transit_gaps(run: RunRecord) -> list[float]:
+    """Exact transit times: from each send whose receipt is logged (:data:`_RECEIPTS`, the
+    latest send of the round from the peer before the receipt) to the receipt, leaving out
+    those with a copy of the message dropped in between (a resend would then be received)."""
+    sent: dict[tuple[str, str, str, str], float] = {}
+    drops: list[tuple[float, str, str, str, str]] = []
+    gaps = []
+    for e in run.events:
+        typ, peer = e["type"], e.get("peer")
+        if peer is None:
+            continue
+        if typ == "message_dropped":
+            key = (str(e["agent"]), str(peer), str(e.get("request")), str(e.get("msg_type")))
+            drops.append((float(e["t"]), *key))
+        elif typ in ("request_confirmed", "request_denied", "service_done", "release_sent"):
+            sent[(typ, str(e["agent"]), str(peer), round_key(e))] = float(e["t"])
+        elif typ in _RECEIPTS:
+            send, msg_type = _RECEIPTS[typ]
+            t0 = sent.get((send, str(peer), str(e["agent"]), round_key(e)))
+            if t0 is None:
+                continue
+            t1, name = float(e["t"]), str(e.get("request"))
+            if any(
+                t0 <= t <= t1 and d == (str(peer), str(e["agent"]), name, msg_type)
+                for t, *d in drops
+            ):
+                continue
+            gaps.append(t1 - t0)
     return gaps

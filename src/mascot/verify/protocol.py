@@ -12,8 +12,10 @@
   does not still serve ``i``'s previous service (``r_ji^s = false``); a formation only if
   ``i`` follows nobody and ``j`` does not still hold ``i``'s previous formation
   (``r_ij^f = false``).
-* **replies**: a receiver that follows or leads a formation denies (it leads from the
-  confirmation plus one ``latency``, when it can know); a free receiver confirms unless it
+* **replies**: a receiver that follows or leads a formation denies (it leads from its
+  ``confirm_received`` of the confirmation, when it knows: its ``o^f_ji``, exact under any
+  delay; in records without it, the confirmation plus one ``latency``); a free receiver
+  confirms unless it
   states a reason that holds (an infeasible service, an initial error ``mu >= rho0``, a
   leader out of range); every delivered request is answered within one ``latency``; a
   round is confirmed once; formation requests are answered first come, first served;
@@ -158,6 +160,7 @@ class ProtocolChecks:
             lambda: {"messages": 0, "max_distance": 0.0, "dropped": 0, "requests": 0, "replies": 0}
         )
         self._drops = self._dropped()
+        self._heard = self._receipts()
         self._leading = self._leading_intervals()
         self._range()
         self._walk()
@@ -173,16 +176,33 @@ class ProtocolChecks:
                 self.counts[e["agent"]]["dropped"] += 1
         return out
 
+    def _receipts(self) -> dict[tuple[str, str], list[float]]:
+        """``(requester, round) -> times`` of its ``confirm_received`` / ``deny_received``:
+        when it heard the replies to its requests."""
+        out: dict[tuple[str, str], list[float]] = defaultdict(list)
+        for e in self.ctx.run.events:
+            if e["type"] in ("confirm_received", "deny_received"):
+                out[(str(e["agent"]), round_key(e))].append(float(e["t"]))
+        return out
+
+    def _heard_at(self, agent: str, key: str, replied: float) -> float:
+        """When ``agent`` heard the reply to its request ``key`` given at ``replied``: its
+        first receipt of that round since, else (records without receipts) one latency
+        after the reply."""
+        eps = self.ctx.tol.time_eps
+        got = [t for t in self._heard.get((agent, key), ()) if t >= replied - eps]
+        return min(got) if got else replied + self.ctx.tol.lat
+
     def _was_dropped(self, t: float, sender: str, receiver: str, msg_type: str) -> bool:
         return (round(t, 6), sender, receiver, msg_type) in self._drops
 
     def _leading_intervals(self) -> dict[str, list[tuple[float, float, str]]]:
         """``leader -> [(from, until, round)]``: when it executes its own formation task
-        (``r_ii^f``): from the follower's confirmation plus one latency until its
+        (``r_ii^f``): from its receipt of the follower's confirmation (``confirm_received``;
+        in records without it the confirmation plus one latency) until its
         ``formation_done`` / ``release_sent`` / ``formation_abandoned``."""
         ev = self.ctx.run.events
         out: dict[str, list[tuple[float, float, str]]] = defaultdict(list)
-        lat = self.ctx.tol.lat
         for k, e in enumerate(ev):
             if e["type"] != "request_confirmed" or e.get("kind") != "formation":
                 continue
@@ -196,7 +216,7 @@ class ProtocolChecks:
                 if ends or gone:
                     until = f["t"]
                     break
-            out[leader].append((e["t"] + lat, until, key))
+            out[leader].append((self._heard_at(leader, key, e["t"]), until, key))
         return out
 
     def _leads(self, agent: str, t: float) -> str | None:
@@ -424,7 +444,7 @@ class ProtocolChecks:
     def _on_reply(self, st: _WalkState, e: _Ev) -> None:
         """``request_confirmed`` / ``request_denied``: the rules for replies (Section IV-C)."""
         a, p, key, t = e.agent, str(e.peer), e.key, e.t
-        eps, lat = self.ctx.tol.time_eps, self.ctx.tol.lat
+        eps = self.ctx.tol.time_eps
         self.counts[a]["replies"] += 1
         if e.type == "request_confirmed":
             self._once_confirmed(st, e)
@@ -442,12 +462,13 @@ class ProtocolChecks:
         self._answer_latency(st, e)
         if e.kind == "formation" and key in st.own[p]:
             st.own[p][key].answered = t
-        # a's own formation requests still awaiting their reply (a hears a reply one
-        # latency after it is logged)
+        # a's own formation requests still awaiting their reply (until a hears it: its
+        # confirm_received / deny_received)
         waiting = [
             o.peer
-            for o in st.own[a].values()
-            if o.sent <= t + eps and (o.answered is None or t <= o.answered + lat + eps)
+            for k, o in st.own[a].items()
+            if o.sent <= t + eps
+            and (o.answered is None or t <= self._heard_at(a, k, o.answered) + eps)
         ]
         busy = self._busy(st, a, t)
         if e.type == "request_confirmed" and busy is not None:
