@@ -409,6 +409,71 @@ def test_realtime_clock(tmp_path, launches):
     assert f43["confirmed_at"] is not None and abs(f43["confirmed_at"] - 0.75) < 0.2
 
 
+def _mascot_verify(run_dir: Path) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "mascot", "verify", str(run_dir)]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=RUN_TIMEOUT)
+
+
+def _receipt_gaps(events) -> dict[str, float]:
+    """``round -> confirm_received - request_confirmed``: the confirmation's transit (s)."""
+    confirmed = {e["round"]: e["t"] for e in events if e["type"] == "request_confirmed"}
+    return {
+        e["round"]: e["t"] - confirmed[e["round"]]
+        for e in events
+        if e["type"] == "confirm_received" and e["round"] in confirmed
+    }
+
+
+def test_variable_delay_verifies_clean_and_a_tampered_receipt_is_caught(
+    tmp_path, launches, case_study
+):
+    """Issue: verify checks (9) exactly from the files in any runtime. Lockstep with a
+    fixed delay of 2 periods and a jitter of up to 30 periods: every request is finished,
+    the confirmations travel for different times (several periods), verify is clean; the
+    same run with one receipt moved earlier than the radio can deliver is caught."""
+    from mascot.verify import verify_run
+
+    from .test_verify_tamper import Copy
+
+    args = ("--delay", "0.02", "--jitter", "0.3", "--seed", "3")
+    launch = Launch(tmp_path / "run", *args, team="jitter")
+    launches.append(launch)
+    assert launch.wait() == 0, launch.output
+    launch.assert_nothing_left()
+    run = load_run(tmp_path / "run")
+    rt = run.summary["runtime"]
+    assert (rt["delay"], rt["jitter"], rt["seed"], rt["completed"]) == (0.02, 0.3, 3, True)
+    for r in run.requests:
+        assert r["confirmed_at"] is not None and r["finished_at"] is not None, r
+    assert {r["round"] for r in run.requests} == set(
+        e["round"] for e in run.events if e["type"] == "request_confirmed"
+    )
+    dt = case_study.controller.dt
+    gaps = _receipt_gaps(run.events)
+    assert set(gaps) == {r["round"] for r in run.requests}
+    periods = {round(g / dt) for g in gaps.values()}
+    assert len(periods) >= 2 and max(periods) > 1, gaps  # variable, and longer than 1 period
+    assert min(periods) >= 3 and max(periods) <= 33, gaps  # 1 + ceil((0.02 + U[0, 0.3]) / dt)
+    report = verify_run(tmp_path / "run")
+    assert report.ok, report.format_text()
+    r = _mascot_verify(tmp_path / "run")
+    assert r.returncode == 0, r.stdout + r.stderr
+
+    # the leader's receipt of F43's confirmation (its o^f_ji) one period after the
+    # confirmation: sooner than the radio delivers (one period plus the 0.02 s delay)
+    c = Copy.of(tmp_path / "run")
+    got = next(e for e in c.events if e["type"] == "confirm_received" and e["round"] == "F43#1")
+    t_c = next(
+        e["t"] for e in c.events if e["type"] == "request_confirmed" and e["round"] == "F43#1"
+    )
+    got["t"] = round(t_c + dt, 6)
+    tampered = c.write(tmp_path / "tampered")
+    report = verify_run(tampered)
+    assert not report.ok
+    assert "message received before it could arrive" in {v.what for v in report.violations}
+    assert _mascot_verify(tampered).returncode == 1
+
+
 # --------------------------------------------------------------------- mascot agent
 
 
@@ -488,6 +553,9 @@ def test_agent_process_rejects_bad_input_and_keeps_serving(tmp_path):
         (["agent", str(CASE_STUDY), "--id", "9"], "no agent '9'"),
         (["world", str(CASE_STUDY), "--out", "X", "--horizon", "-1"], "--horizon"),
         (["world", str(CASE_STUDY), "--out", "X", "--checkpoint", "-1"], "--checkpoint"),
+        (["launch", str(CASE_STUDY), "--out", "X", "--jitter", "-0.1"], "--jitter"),
+        (["world", str(CASE_STUDY), "--out", "X", "--jitter", "nan"], "--jitter"),
+        (["world", str(CASE_STUDY), "--out", "X", "--delay", "inf"], "--delay"),
         (["agent", str(CASE_STUDY), "--id", "1", "--secret-file", "nope"], "--secret-file nope"),
     ],
 )

@@ -226,6 +226,13 @@ def t8_runtime_delay(c: Copy) -> None:
     _late_reply(c)
 
 
+def t8_runtime_jitter(c: Copy) -> None:
+    """summary.json's runtime.jitter = 100 s (a variable delay the run does not show: every
+    reply is received one period after it is sent) to excuse a reply 1.2 s late."""
+    c.summary["runtime"] = {"delay": 0.0, "jitter": 100}
+    _late_reply(c)
+
+
 def t10_jump(c: Copy) -> None:
     """One sample 1 m away (100 m/s against a 1 m/s cap)."""
     agent = c.src.agents[0]
@@ -260,6 +267,16 @@ def t10_across_forbidden(c: Copy) -> None:
     a["x"][k], a["y"][k] = cx - r - 0.05, cy
     a["x"][k + 1], a["y"][k + 1] = cx + r + 0.05, cy
     c.trajectories[agent] = _replace(c.trajectories[agent], x=a["x"], y=a["y"])
+
+
+def t11_receipt_too_early(c: Copy) -> None:
+    """A requester's confirm_received moved to the very time of the confirmation: the reply
+    received before the radio could deliver it (its ``o_ji`` too early)."""
+    conf = next(e for e in c.events if e["type"] == "request_confirmed")
+    got = next(
+        e for e in c.events if e["type"] == "confirm_received" and e["round"] == conf["round"]
+    )
+    got["t"] = conf["t"]
 
 
 def t11_truncated(c: Copy) -> None:
@@ -376,6 +393,10 @@ TAMPERS: dict[str, tuple[Tamper, set[str]]] = {
         t8_runtime_delay,
         {"request answered late", "run's claim about itself implausible"},
     ),
+    "runtime.jitter = 100": (
+        t8_runtime_jitter,
+        {"request answered late", "run's claim about itself implausible"},
+    ),
     # item 10: kinematics
     "1 m jump in one sample": (t10_jump, {"speed above the robot's cap"}),
     "permanent 0.2 m shift": (t10_shift, {"speed above the robot's cap"}),
@@ -384,6 +405,10 @@ TAMPERS: dict[str, tuple[Tamper, set[str]]] = {
         {"segment through forbidden region", "speed above the robot's cap"},
     ),
     # item 11: coverage, starts, ids, faults, formation.csv and modes
+    "confirm_received at the confirmation": (
+        t11_receipt_too_early,
+        {"message received before it could arrive"},
+    ),
     "trajectory ends 2 s early": (t11_truncated, {"log does not cover the horizon"}),
     "horizon doubled": (t11_horizon_doubled, {"log does not cover the horizon"}),
     "two agents' ids swapped": (

@@ -68,8 +68,8 @@ class RunOptions:
             raise MascotError(f"--clock must be one of {', '.join(CLOCKS)}, got {self.clock!r}")
         if not 0.0 <= self.drop_rate < 1.0:
             raise MascotError(f"--drop-rate must be in [0, 1), got {self.drop_rate}")
-        if not self.delay >= 0.0:
-            raise MascotError(f"--delay must be >= 0, got {self.delay}")
+        if not (math.isfinite(self.delay) and self.delay >= 0.0):
+            raise MascotError(f"--delay must be finite and >= 0, got {self.delay}")
         if not (math.isfinite(self.jitter) and self.jitter >= 0.0):
             raise MascotError(f"--jitter must be finite and >= 0, got {self.jitter}")
         if not self.checkpoint >= 0.0:

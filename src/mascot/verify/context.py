@@ -384,7 +384,8 @@ class RunContext:
     or the original file's with ``--scenario``): ``comm_radius`` (``r`` of Section III-A),
     ``dwell`` (``delta_d`` of Section IV-B), ``regions``, ``tasks`` (``phi_i^1`` per agent),
     ``specs`` (request name -> the scenario's request), ``starts`` and ``neighbors``, the
-    ``horizon`` and the speed cap ``speed``; ``claims`` lists run-level implausibilities.
+    ``horizon`` and the speed cap ``speed``; ``claims`` lists run-level implausibilities;
+    ``delay`` is the run's plausible fixed message delay (s, 0 in process).
     """
 
     run: RunRecord
@@ -402,6 +403,7 @@ class RunContext:
     traces: Mapping[str, RegionTrace]
     scenario: Mapping[str, Any]
     claims: Plausibility
+    delay: float = 0.0
 
     @classmethod
     def of(
@@ -505,6 +507,7 @@ class RunContext:
             traces=traces,
             scenario=sc,
             claims=Plausibility(tuple(findings)),
+            delay=delay,
         )
 
     # ------------------------------------------------------------------ look-ups
@@ -674,19 +677,31 @@ _RECEIPTS = {  # receipt -> (the send it receives, msg_type of its message_dropp
 
 
 def _transit_gaps(run: RunRecord) -> list[float]:
-    """Exact transit times: from each send whose receipt is logged (:data:`_RECEIPTS`, the
-    latest send of the round from the peer before the receipt) to the receipt, leaving out
-    those with a copy of the message dropped in between (a resend would then be received)."""
+    """The exact transit times of :func:`transits` (s)."""
+    return [float(e["t"]) - t0 for e, t0 in transits(run)]
+
+
+def transits(run: RunRecord) -> list[tuple[dict[str, Any], float]]:
+    """``(receipt, time of its send)`` of every message whose sending and receipt are both
+    logged (:data:`_RECEIPTS`; the send is the latest of the round from the peer before the
+    receipt), leaving out those with a copy of the message dropped in between (a resend,
+    not logged, would then be the one received).
+
+    Parameters
+    ----------
+    run
+        The run files.
+    """
     sent: dict[tuple[str, str, str, str], float] = {}
-    drops: list[tuple[float, str, str, str, str]] = []
-    gaps = []
+    drops: list[tuple[float, tuple[str, str, str, str]]] = []
+    out: list[tuple[dict[str, Any], float]] = []
     for e in run.events:
         typ, peer = e["type"], e.get("peer")
         if peer is None:
             continue
         if typ == "message_dropped":
             key = (str(e["agent"]), str(peer), str(e.get("request")), str(e.get("msg_type")))
-            drops.append((float(e["t"]), *key))
+            drops.append((float(e["t"]), key))
         elif typ in ("request_confirmed", "request_denied", "service_done", "release_sent"):
             sent[(typ, str(e["agent"]), str(peer), round_key(e))] = float(e["t"])
         elif typ in _RECEIPTS:
@@ -695,10 +710,8 @@ def _transit_gaps(run: RunRecord) -> list[float]:
             if t0 is None:
                 continue
             t1, name = float(e["t"]), str(e.get("request"))
-            if any(
-                t0 <= t <= t1 and d == (str(peer), str(e["agent"]), name, msg_type)
-                for t, *d in drops
-            ):
+            link = (str(peer), str(e["agent"]), name, msg_type)
+            if any(t0 <= t <= t1 and d == link for t, d in drops):
                 continue
-            gaps.append(t1 - t0)
-    return gaps
+            out.append((e, t0))
+    return out

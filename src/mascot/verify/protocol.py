@@ -6,7 +6,10 @@
   (``request_sent``, the reply of ``request_confirmed`` / ``request_denied``,
   ``service_done``, ``release_sent``) is judged at its time unless a ``message_dropped``
   record says it was not delivered; a *delivery* (the request a reply answers, a
-  ``release_received``) is judged over ``[t - latency, t]``, when it was in flight.
+  ``release_received``) is judged over ``[t - latency, t]``, when it was in flight. A
+  logged receipt (``confirm_received``, ``deny_received``, ``done_received``,
+  ``release_received``) comes no sooner than one period plus the run's delay after its
+  message was sent.
 * **requests sent**: a request the scenario defines, between its two agents, in no more
   rounds than its trigger allows (``once``, ``at``: one); a service to ``j`` only if ``j``
   does not still serve ``i``'s previous service (``r_ji^s = false``); a formation only if
@@ -35,7 +38,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..scenario import agent_order_key
-from .context import RunContext, round_key
+from .context import RunContext, round_key, transits
 from .report import CheckResult, Violation, status_of
 
 __all__ = ["check_protocol", "ProtocolChecks"]
@@ -163,6 +166,7 @@ class ProtocolChecks:
         self._heard = self._receipts()
         self._leading = self._leading_intervals()
         self._range()
+        self._receipts_ok()
         self._walk()
 
     # ------------------------------------------------------------------ helpers
@@ -293,6 +297,28 @@ class ProtocolChecks:
                 self._delivery_ok(e, p, a, "request")
             elif typ == "release_received":
                 self._delivery_ok(e, p, a, "release")
+
+    def _receipts_ok(self) -> None:
+        """No receipt (``confirm_received``, ``deny_received``, ``done_received``,
+        ``release_received``) sooner after its message was sent than the radio can deliver:
+        the next period plus the run's delay (a late result only makes a message later)."""
+        ctx = self.ctx
+        eps, soonest = ctx.tol.time_eps, ctx.dt + ctx.delay
+        for e, t0 in transits(ctx.run):
+            t, gap = float(e["t"]), float(e["t"]) - t0
+            if gap < soonest - eps:
+                receiver, sender = str(e["agent"]), str(e.get("peer"))
+                self.messages[receiver].append(
+                    Violation(
+                        receiver,
+                        t,
+                        "message received before it could arrive",
+                        soonest - gap,
+                        f"{e['type']} of {round_key(e)} from {sender} at {t:.3f} s, "
+                        f"{gap:.3f} s after it was sent at {t0:.3f} s; a message takes at "
+                        f"least one period plus the delay ({soonest:.3f} s)",
+                    )
+                )
 
     # ------------------------------------------------------------------ rules
     def _walk(self) -> None:
