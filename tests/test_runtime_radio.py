@@ -213,3 +213,43 @@ def test_case_study_survives_twenty_percent_loss_in_process(case_study, seed):
         e["round"] for e in w.events if e["type"] in ("service_done", "formation_done")
     )
     assert set(finished) == set(confirmed) and max(finished.values()) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2, 5, 7])
+def test_case_study_under_jitter_verifies_in_process(case_study, seed, tmp_path):
+    """The case study in process with 0.02 s delay and up to 0.3 s jitter, judged by
+    ``mascot verify`` from the files: the protocol, the records and Eq. (9) from the
+    logged receipts hold under variable delay. The one finding allowed is a funnel breach
+    the follower itself logs as caused by its safety filter (the workspace boundary in
+    F31; the timing under jitter moves the formation there, docs/runtime.md)."""
+    from mascot import runfiles
+    from mascot.sim.run import write_outputs
+    from mascot.verify import verify_run
+
+    w = World(case_study)
+    w.transport = RadioTransport(case_study.comm_radius, lambda: w.t, w.dt, 0.0, 0.02, seed, 0.3)
+    for _ in range(int(round(case_study.horizon / w.dt)) + 1):
+        w.step()
+        w.events.extend(w.transport.take_dropped())
+    out = tmp_path / "run"
+    summary = write_outputs(w.result(case_study.horizon), out, figures=False)
+    summary["runtime"] = {"clock": "lockstep", "delay": 0.02, "jitter": 0.3, "seed": seed}
+    runfiles.write_summary(out / runfiles.SUMMARY_FILE, summary)
+    transit = {
+        round(e["t"] - c["t"], 6)
+        for c in w.events
+        if c["type"] == "request_confirmed"
+        for e in w.events
+        if e["type"] == "confirm_received" and e["round"] == c["round"]
+    }
+    assert len(transit) >= 3  # the delay does vary
+    report = verify_run(out)
+    pushed = [
+        e["t"]
+        for e in w.events
+        if e["type"] == "funnel_restarted" and e["reason"].startswith("safety pushed")
+    ]
+    for v in report.violations:
+        assert v.what == "formation error outside the funnel", str(v)
+        assert any(abs(v.t - t) <= 0.1 for t in pushed), str(v)
