@@ -32,6 +32,11 @@ def test_values_validate() -> None:
     with pytest.raises(ValueError, match="latency"):
         Tolerances(latency=-1.0)
     assert Tolerances().resolved(0.02).finish_slack == pytest.approx(0.020001)
+    # latency: the next period, plus the radio's delay (and jitter) in whole periods
+    assert Tolerances().resolved(0.01).latency == pytest.approx(0.01)
+    assert Tolerances().resolved(0.01, 0.02).latency == pytest.approx(0.03)
+    assert Tolerances().resolved(0.01, 0.025).latency == pytest.approx(0.04)
+    assert Tolerances().resolved(0.01, 0.02, 0.3).latency == pytest.approx(0.33)
 
 
 def test_json_of_a_failing_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -71,9 +71,9 @@ class Tolerances:
     latency
         Message latency: a reply or delivery may follow its message by this much, and a
         leader learns of a confirmation this much later (s). ``None``: one log period (the
-        simulator delivers in the next period), plus a plausible ``runtime.delay``; with a
-        plausible ``runtime.jitter`` the delay and the jitter rounded up to whole periods,
-        as the radio does (docs/runtime.md).
+        simulator delivers in the next period), plus a plausible ``runtime.delay`` and
+        ``runtime.jitter`` rounded up to whole periods, as the radio does
+        (docs/runtime.md).
     distance
         Slack on the communication radius (m).
     numeric
@@ -110,14 +110,14 @@ class Tolerances:
         dt
             The log period of trajectory.csv (s).
         delay
-            A message delay already judged plausible (s).
+            A message delay already judged plausible (s), rounded up to whole periods as
+            the radio does.
         jitter
             A variable message delay already judged plausible (s): a message is late by
             at most ``delay + jitter`` rounded up to whole periods, after the next period.
         """
-        lat = dt + delay
-        if jitter > 0.0:
-            lat = dt * (1 + math.ceil((delay + jitter) / dt - self.time_eps))
+        # the radio delivers in whole periods: a delay of 0.025 s at dt = 0.01 is 3 periods
+        lat = dt * (1 + math.ceil((delay + jitter) / dt - self.time_eps))
         return Tolerances(
             time_eps=self.time_eps,
             finish_slack=dt + self.time_eps if self.finish_slack is None else self.finish_slack,
