@@ -15,12 +15,15 @@ demo: $(STAMP)
 	$(VENV)/bin/mascot demo
 
 LINTED := src tests benchmarks tools examples
+# The suite on every core (pytest-xdist); the process tests share one worker (tests/conftest.py).
+# `make test PYTEST_PARALLEL=` runs it in one process.
+PYTEST_PARALLEL ?= -n auto --dist loadgroup
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check $(LINTED)
 	$(VENV)/bin/ruff format --check $(LINTED)
 	$(VENV)/bin/mypy
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q $(PYTEST_PARALLEL)
 
 bench: $(STAMP)
 	$(PY) benchmarks/run_all.py

@@ -41,3 +41,31 @@ def case_study_exclusive_run(tmp_path_factory):
     sc = load_scenario(ROOT / "scenarios" / "paper_case_study_exclusive.toml")
     write_outputs(simulate(sc), out, figures=False)
     return out
+
+
+# ------------------------------------------------------------------- parallel runs (xdist)
+
+PROCESS_GROUP = "processes"
+"""The xdist group of the tests that start ``mascot launch``, world and agent processes or
+Zenoh sessions: under ``pytest -n N --dist loadgroup`` (``make test``) they all run on one
+worker, one after the other, so that they never compete with each other for loopback
+ports or for the CPU their time bounds assume; every other test is spread over the
+workers."""
+
+PROCESS_MODULES = ("test_runtime_processes.py", "test_runtime_hostile.py")
+"""Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""
+
+
+def starts_processes(item: pytest.Item) -> bool:
+    """Whether ``item`` belongs to :data:`PROCESS_GROUP`: every test of
+    :data:`PROCESS_MODULES`, and elsewhere every test whose name (with its parameters) says
+    ``launch`` (test_golden's lockstep launch, test_examples' distributed launch,
+    test_cli's launch, the README tour's launch)."""
+    return item.path.name in PROCESS_MODULES or "launch" in item.name
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Put the process tests into one xdist group (a no-op without ``--dist loadgroup``)."""
+    for item in items:
+        if starts_processes(item):
+            item.add_marker(pytest.mark.xdist_group(PROCESS_GROUP))

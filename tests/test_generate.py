@@ -103,7 +103,8 @@ def test_forbidden_followers_option_draws_formations_to_constrained_followers():
 
     default = [constrained(generate(8, 20, s)) for s in range(6)]
     assert not any(default), "by default no formation goes to a follower with G !"
-    opened = [constrained(generate(8, 20, s, forbidden_followers=1.0)) for s in range(6)]
+    # any() stops at the first seed that opens one (seed 1 today): the same six seeds
+    opened = (constrained(generate(8, 20, s, forbidden_followers=1.0)) for s in range(6))
     assert any(opened)
 
 
@@ -129,14 +130,22 @@ def test_screening_drops_requests_that_can_never_be_sent():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("agents, regions, seed", [(3, 8, 1), (4, 12, 2)])
-def test_checked_scenario_is_clean_when_simulated_again(tmp_path, agents, regions, seed):
-    """The independent judge: the written file, simulated afresh and verified from its files."""
+@pytest.mark.parametrize(
+    "agents, regions, seed, twice", [(3, 8, 1, True), (4, 12, 2, False)], ids=["3-8-1", "4-12-2"]
+)
+def test_checked_scenario_is_clean_when_simulated_again(tmp_path, agents, regions, seed, twice):
+    """The independent judge: the written file, simulated afresh and verified from its files.
+
+    ``twice``: the same command again writes the same bytes (the screening simulations are
+    deterministic); checked on the small draw only, since each checked generation
+    simulates its candidate (the large one's second run would add about 12 s).
+    """
     a, b = tmp_path / "a.toml", tmp_path / "b.toml"
     args = ["generate", "--agents", str(agents), "--regions", str(regions), "--seed", str(seed)]
     assert main([*args, "--out", str(a)]) == 0
-    assert main([*args, "--out", str(b)]) == 0
-    assert a.read_bytes() == b.read_bytes()
+    if twice:
+        assert main([*args, "--out", str(b)]) == 0
+        assert a.read_bytes() == b.read_bytes()
     sc = load_scenario(a)
     write_outputs(simulate(sc), tmp_path / "run", figures=False)
     report = verify_run(tmp_path / "run")

@@ -1,4 +1,11 @@
-"""The README's "A short tour" runs command by command as written, in a fresh directory."""
+"""The README's "A short tour" runs command by command as written, in a fresh directory.
+
+The tour's commands fall into chains: a command that reads what an earlier one wrote (its
+``--out``) runs after it, in the same directory; a command that reads nothing an earlier
+one wrote starts a chain of its own. Each chain is one test, so that a parallel run
+(``make test``) spreads them over its workers; the launch chain runs with the other process
+tests (tests/conftest.py).
+"""
 
 from __future__ import annotations
 
@@ -13,10 +20,46 @@ import pytest
 
 from .conftest import ROOT
 
-pytestmark = pytest.mark.slow
+Command = list[str]
+
+NO_ANIMATION = """\
+# The README tour's processes draw every figure but the animation: animating the case
+# study three times (run, figures, launch) is most of the tour's time, and the animation
+# has tests of its own (tests/test_viz.py). Imported by site at start-up (PYTHONPATH).
+import importlib.abc
+import importlib.machinery
+import sys
 
 
-def tour_commands(readme: Path = ROOT / "README.md") -> list[list[str]]:
+class _NoAnimation(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name != "mascot.viz.render":
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        run = spec.loader.exec_module
+
+        def exec_module(module):
+            run(module)
+            module.animate = lambda *args, **kwargs: []
+
+        spec.loader.exec_module = exec_module
+        return spec
+
+
+sys.meta_path.insert(0, _NoAnimation())
+"""
+"""``sitecustomize.py`` of the tour's processes: ``mascot.viz.render`` without the
+animation (``render_all`` writes every other figure as usual)."""
+
+EXPECTED = {
+    "run": ("summary.json", "figures/snapshots.png"),
+    "dist": ("summary.json",),
+    "s.toml": (),
+}
+"""What the tour must leave behind: each ``--out`` and the files inside it."""
+
+
+def tour_commands(readme: Path = ROOT / "README.md") -> list[Command]:
     """The commands of the README's first code block under "## A short tour"."""
     text = readme.read_text(encoding="utf-8")
     section = text.split("## A short tour", 1)[1]
@@ -29,6 +72,33 @@ def tour_commands(readme: Path = ROOT / "README.md") -> list[list[str]]:
     return commands
 
 
+def _out(cmd: Command) -> str | None:
+    return cmd[cmd.index("--out") + 1] if "--out" in cmd else None
+
+
+def tour_chains(commands: list[Command]) -> list[list[Command]]:
+    """``commands`` in chains, each in the tour's order: a command whose arguments name
+    what an earlier command wrote (its ``--out``) joins that command's chain."""
+    chains: list[list[Command]] = []
+    writer: dict[str, list[Command]] = {}
+    for cmd in commands:
+        read = next((writer[a] for a in cmd[1:] if a in writer), None)
+        chain = read if read is not None else []
+        if read is None:
+            chains.append(chain)
+        chain.append(cmd)
+        if (out := _out(cmd)) is not None:
+            writer[out] = chain
+    return chains
+
+
+CHAINS = tour_chains(tour_commands())
+
+
+def _chain_id(chain: list[Command]) -> str:
+    return "-".join(part for c in chain for part in c[1:2])
+
+
 def test_the_tour_is_found():
     cmds = tour_commands()
     assert len(cmds) >= 8
@@ -36,18 +106,60 @@ def test_the_tour_is_found():
     assert {c[1] for c in cmds} >= {"plan", "run", "verify", "figures", "generate", "launch"}
 
 
-def test_the_readme_tour_runs_as_written(tmp_path):
+def test_the_chains_are_the_tour_in_its_order():
+    cmds = tour_commands()
+    assert sorted(map(shlex.join, (c for ch in CHAINS for c in ch))) == sorted(
+        map(shlex.join, cmds)
+    )
+    for chain in CHAINS:
+        positions = [cmds.index(c) for c in chain]
+        assert positions == sorted(positions)
+    by_first = {shlex.join(ch[0]): ch for ch in CHAINS}
+    run = by_first["mascot run scenarios/paper_case_study.toml --out run"]
+    assert [c[1] for c in run] == ["run", "verify", "figures"]
+    gen = next(ch for ch in CHAINS if ch[0][1] == "generate")
+    assert gen[1:] == [["mascot", "plan", "s.toml"]]
+    # every output the tour must leave behind is written by some chain
+    assert set(EXPECTED) <= {_out(c) for c in cmds}
+
+
+def test_chains_of_a_made_up_tour():
+    tour = [
+        ["mascot", "run", "a.toml", "--out", "r"],
+        ["mascot", "plan", "a.toml"],
+        ["mascot", "verify", "r"],
+        ["mascot", "generate", "--out", "g.toml"],
+        ["mascot", "run", "g.toml", "--out", "r2"],
+        ["mascot", "figures", "r2"],
+    ]
+    assert tour_chains(tour) == [[tour[0], tour[2]], [tour[1]], [tour[3], tour[4], tour[5]]]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("chain", CHAINS, ids=_chain_id)
+def test_the_readme_tour_runs_as_written(tmp_path, chain):
     (tmp_path / "scenarios").mkdir()
     for f in (ROOT / "scenarios").glob("*.toml"):
         shutil.copyfile(f.resolve(), tmp_path / "scenarios" / f.name)
-    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
-    for cmd in tour_commands():
+    site = tmp_path / ".site"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(NO_ANIMATION)
+    path = os.pathsep.join(p for p in (str(site), os.environ.get("PYTHONPATH")) if p)
+    env = dict(
+        os.environ,
+        PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+        PYTHONPATH=path,
+    )
+    for cmd in chain:
         res = subprocess.run(
             cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
         )
         assert res.returncode == 0, f"{shlex.join(cmd)}: {res.stderr[-2000:]}"
         assert "Traceback" not in res.stderr, shlex.join(cmd)
-    assert (tmp_path / "run" / "summary.json").is_file()
-    assert (tmp_path / "run" / "figures" / "snapshots.png").is_file()
-    assert (tmp_path / "dist" / "summary.json").is_file()
-    assert (tmp_path / "s.toml").is_file()
+    assert not list(tmp_path.glob("*/figures/animation.*")), "the animation was drawn"
+    for cmd in chain:
+        out = _out(cmd)
+        if out in EXPECTED:
+            assert (tmp_path / out).exists(), out
+            for name in EXPECTED[out]:
+                assert (tmp_path / out / name).is_file(), f"{out}/{name}"
