@@ -64,8 +64,18 @@ def starts_processes(item: pytest.Item) -> bool:
     return item.path.name in PROCESS_MODULES or "launch" in item.name
 
 
+SHARED_FIXTURE_MODULES = ("test_verify_tamper.py", "test_packaging.py")
+"""Modules whose tests stay together on one worker (an xdist group each), because their
+expensive session or module fixture (the tampered runs' simulations, the wheel in a fresh
+venv) would otherwise be built again on every worker that runs one of their tests."""
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Put the process tests into one xdist group (a no-op without ``--dist loadgroup``)."""
+    """Put the process tests into one xdist group, and each module of
+    :data:`SHARED_FIXTURE_MODULES` into a group of its own (a no-op without
+    ``--dist loadgroup``)."""
     for item in items:
         if starts_processes(item):
             item.add_marker(pytest.mark.xdist_group(PROCESS_GROUP))
+        elif item.path.name in SHARED_FIXTURE_MODULES:
+            item.add_marker(pytest.mark.xdist_group(item.path.stem))
