@@ -312,9 +312,10 @@ def test_agent_killed_mid_formation(tmp_path, launches, case_study):
     """F43: leader 4, follower 3 on [0.75, 4.8] s. Kill 4 in the middle; 3 notices the
     silence after the formation timeout, leaves formation mode and resumes its own plan;
     4 is restarted, replays its journal and rejoins."""
-    # at most 2x real time, so that the restarted process is back well before the end
+    # real time, so that the restarted process is back well before the end even on a
+    # loaded machine (at 2x it had about 6 s of wall time to start, and sometimes missed)
     launch = Launch(
-        tmp_path / "run", "--respawn", "0.3", "--pace", "2", "--horizon", "14", team="kill"
+        tmp_path / "run", "--respawn", "0.3", "--pace", "1", "--horizon", "14", team="kill"
     )
     launches.append(launch)
     bus, q = _watch(launch.endpoint, Keys("kill").state("3"))
