@@ -1,22 +1,38 @@
 """Generated scenarios across sizes: every request finished, verify clean, funnels held.
 
     python benchmarks/generate_sweep.py [--seeds 8] [--sizes 4x15,8x30,16x30,16x60]
-        [--json benchmarks/results/generate_sweep.json]
+        [--json benchmarks/results/generate_sweep.json] [--resume]
 
 For each size (N agents x M regions) and seed, ``mascot generate`` (screening by
-simulation, horizon auto) writes a scenario; the file is then simulated afresh and judged
-from its run files by ``mascot verify``, independently of the screening. Prints one row per
-scenario and a total; the table goes into docs/performance.md.
+simulation, horizon auto; :func:`mascot.sim.screen.generate_checked`) writes a scenario;
+the file is then simulated afresh and judged from its run files by ``mascot verify``,
+independently of the screening. Prints one JSON row per scenario on stderr as it finishes,
+then the table, the wall time per size and the total; the table goes into
+docs/performance.md.
+
+With ``--json`` the rows are written after every scenario (atomically), merged into the
+rows the file already holds (keyed by N, M, seed), so that sizes can be run by separate
+invocations into one file and an interrupted sweep loses at most the scenario it was on;
+``--resume`` skips the scenarios the file already holds.
+
+Columns: ``requests`` / ``finished`` in the fresh run, ``horizon`` chosen by the screening
+(s), ``max_mu_over_rho`` the largest normalised formation error of the fresh run,
+``violations`` reported by verify, ``candidates`` drawn (1 = the seed's own draw was
+accepted; more = resampled), ``dropped`` requests removed by the screening of the accepted
+candidate, ``simulations`` the screening ran for all candidates, ``generate_s`` the wall
+time of the screening, ``check_s`` the fresh simulation plus verify.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 from rich.table import Table
@@ -29,66 +45,142 @@ from mascot.sim.screen import ScreeningError, generate_checked
 from mascot.sim.world import simulate
 from mascot.verify import verify_run
 
+_CANDIDATE = re.compile(r"(\d+) requests kept, (\d+) dropped, (\d+) simulations")
 
-def one(agents: int, regions: int, seed: int, tmp: Path) -> dict:
-    """Generate, simulate afresh, verify; the figures of one row."""
+
+def one(agents: int, regions: int, seed: int, tmp: Path) -> dict[str, Any]:
+    """Generate, simulate afresh, verify; the figures of one row.
+
+    Parameters
+    ----------
+    agents, regions, seed
+        As for ``mascot generate``.
+    tmp
+        Directory for the scenario file and its run files.
+
+    Returns
+    -------
+    dict
+        The row; with an ``error`` key when the screening gave up or anything raised.
+    """
+    lines: list[str] = []
     t0 = time.perf_counter()
+    row: dict[str, Any] = {"N": agents, "M": regions, "seed": seed}
     try:
-        data = generate_checked(agents, regions, seed)
+        data = generate_checked(agents, regions, seed, progress=lines.append)
     except ScreeningError as e:
-        return {"N": agents, "M": regions, "seed": seed, "error": str(e)[:120]}
+        row.update(error=str(e)[:300], candidates=len(lines))
+        row["generate_s"] = round(time.perf_counter() - t0, 2)
+        return row
+    except Exception as e:  # noqa: BLE001 - a crash of the screening is a finding, not the end
+        row.update(error=f"{type(e).__name__}: {e}"[:300], candidates=len(lines))
+        row["generate_s"] = round(time.perf_counter() - t0, 2)
+        return row
     t_gen = time.perf_counter() - t0
+    sims = [_CANDIDATE.search(line) for line in lines]
     path = tmp / f"n{agents}_m{regions}_s{seed}.toml"
     atomic_write_text(path, to_toml(data))
+    t1 = time.perf_counter()
     sc = load_scenario(path)
     out = tmp / path.stem
     write_outputs(simulate(sc), out, figures=False)
     report = verify_run(out)
     run = load_run(out)
+    t_check = time.perf_counter() - t1
     finished = sum(e["finished_at"] is not None for e in run.requests)
     worst = max(run.summary["max_normalised_error"].values(), default=0.0)
-    return {
-        "N": agents,
-        "M": regions,
-        "seed": seed,
-        "requests": len(run.requests),
-        "finished": finished,
-        "horizon": sc.horizon,
-        "max_mu_over_rho": round(worst, 4),
-        "violations": len(report.violations),
-        "generate_s": round(t_gen, 2),
-    }
+    last = sims[-1] if sims else None
+    row.update(
+        requests=len(run.requests),
+        finished=finished,
+        horizon=sc.horizon,
+        max_mu_over_rho=round(worst, 4),
+        violations=len(report.violations),
+        candidates=len(lines),
+        dropped=int(last.group(2)) if last else None,
+        simulations=sum(int(m.group(3)) for m in sims if m),
+        generate_s=round(t_gen, 2),
+        check_s=round(t_check, 2),
+    )
+    return row
+
+
+def is_clean(row: dict[str, Any]) -> bool:
+    """Every request finished, no violation, every funnel held (mu/rho < 1).
+
+    Parameters
+    ----------
+    row
+        A row of :func:`one`.
+    """
+    return (
+        "error" not in row
+        and row["violations"] == 0
+        and row["finished"] == row["requests"]
+        and row["max_mu_over_rho"] < 1.0
+    )
+
+
+def _key(row: dict[str, Any]) -> tuple[int, int, int]:
+    return (int(row["N"]), int(row["M"]), int(row["seed"]))
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """Run the sweep (module docstring); exit 1 unless every row is clean.
+
+    Parameters
+    ----------
+    argv
+        Command-line arguments (default ``sys.argv[1:]``).
+    """
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--seeds", type=int, default=8, help="seeds per size (1..S)")
+    ap.add_argument("--first-seed", type=int, default=1, help="first seed (default 1)")
     ap.add_argument("--sizes", default="4x15,8x30,16x30,16x60", help="NxM,NxM,...")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
+    ap.add_argument("--resume", action="store_true", help="skip rows the JSON already has")
     args = ap.parse_args(argv)
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
-    rows = []
+    held: dict[tuple[int, int, int], dict[str, Any]] = {}
+    if args.json is not None and args.json.exists():
+        held = {_key(r): r for r in json.loads(args.json.read_text())}
+    rows: list[dict[str, Any]] = []
+    wall: dict[tuple[int, int], float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for n, m in sizes:
-            for seed in range(1, args.seeds + 1):
-                rows.append(one(n, m, seed, Path(tmp)))
-                print(json.dumps(rows[-1]), file=sys.stderr, flush=True)
+            t0 = time.perf_counter()
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                if args.resume and (n, m, seed) in held:
+                    rows.append(held[(n, m, seed)])
+                    continue
+                row = one(n, m, seed, Path(tmp))
+                rows.append(row)
+                print(json.dumps(row), file=sys.stderr, flush=True)
+                if args.json is not None:
+                    held[_key(row)] = row
+                    merged = [held[k] for k in sorted(held)]
+                    atomic_write_text(args.json, json.dumps(merged, indent=1) + "\n")
+            wall[(n, m)] = time.perf_counter() - t0
     table = Table(title="generated scenarios, screened by simulation")
     cols = ["N", "M", "seed", "requests", "finished", "horizon", "max_mu_over_rho"]
-    cols += ["violations", "generate_s"]
+    cols += ["violations", "candidates", "dropped", "simulations", "generate_s", "check_s"]
     for c in cols:
         table.add_column(c, justify="right")
     for r in rows:
-        table.add_row(
-            *(str(r.get(c, r.get("error", "")) if c == "requests" else r.get(c, "")) for c in cols)
+        cells = [str(r.get(c, "")) for c in cols]
+        if "error" in r:
+            cells[3] = "error: " + r["error"][:60]
+        table.add_row(*cells)
+    Console(width=160).print(table)
+    for n, m in sizes:
+        mine = [r for r in rows if (r["N"], r["M"]) == (n, m)]
+        gen = sum(r.get("generate_s", 0.0) + r.get("check_s", 0.0) for r in mine)
+        print(
+            f"{n}x{m}: {sum(map(is_clean, mine))} of {len(mine)} clean; "
+            f"wall {wall[(n, m)]:.0f} s this invocation, {gen:.0f} s summed over the rows"
         )
-    Console(width=120).print(table)
-    ok = [r for r in rows if "error" not in r]
-    clean = [r for r in ok if r["violations"] == 0 and r["finished"] == r["requests"]]
-    clean = [r for r in clean if r["max_mu_over_rho"] < 1.0]
+    clean = [r for r in rows if is_clean(r)]
     print(f"{len(clean)} of {len(rows)} scenarios clean: every request finished, funnels held")
-    if args.json:
-        atomic_write_text(args.json, json.dumps(rows, indent=1) + "\n")
     return 0 if len(clean) == len(rows) else 1
 
 
