@@ -121,6 +121,25 @@ def is_clean(row: dict[str, Any]) -> bool:
     )
 
 
+def markdown(rows: list[dict[str, Any]], cols: list[str]) -> str:
+    """The rows as a Markdown table (an error row shows its message under ``requests``).
+
+    Parameters
+    ----------
+    rows
+        Rows of :func:`one`.
+    cols
+        Column names, in order.
+    """
+    lines = ["| " + " | ".join(cols) + " |", "|" + " --- |" * len(cols)]
+    for r in rows:
+        cells = [str(r.get(c, "")) for c in cols]
+        if "error" in r:
+            cells[3] = "error: " + r["error"].replace("|", "/")[:80]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _key(row: dict[str, Any]) -> tuple[int, int, int]:
     return (int(row["N"]), int(row["M"]), int(row["seed"]))
 
@@ -139,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", default="4x15,8x30,16x30,16x60", help="NxM,NxM,...")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows as JSON")
     ap.add_argument("--resume", action="store_true", help="skip rows the JSON already has")
+    ap.add_argument(
+        "--markdown", action="store_true", help="print the table as Markdown (for the docs)"
+    )
     args = ap.parse_args(argv)
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
     held: dict[tuple[int, int, int], dict[str, Any]] = {}
@@ -171,7 +193,10 @@ def main(argv: list[str] | None = None) -> int:
         if "error" in r:
             cells[3] = "error: " + r["error"][:60]
         table.add_row(*cells)
-    Console(width=160).print(table)
+    if args.markdown:
+        print(markdown(rows, cols))
+    else:
+        Console(width=160).print(table)
     for n, m in sizes:
         mine = [r for r in rows if (r["N"], r["M"]) == (n, m)]
         gen = sum(r.get("generate_s", 0.0) + r.get("check_s", 0.0) for r in mine)
