@@ -140,6 +140,46 @@ def markdown(rows: list[dict[str, Any]], cols: list[str]) -> str:
     return "\n".join(lines)
 
 
+def per_size(rows: list[dict[str, Any]], sizes: list[tuple[int, ...]]) -> str:
+    """One Markdown line per size: scenarios, clean, requests, finished, dropped, resampled,
+    horizons, the largest mu/rho and the time summed over the rows (screening + check).
+
+    Parameters
+    ----------
+    rows
+        Rows of :func:`one`.
+    sizes
+        The (N, M) pairs, in order.
+    """
+    lines = [
+        "| N | M | scenarios | clean | requests | finished | dropped by the screening "
+        "| resampled | horizon (s) | max mu/rho | time summed (s) |",
+        "|" + " --- |" * 11,
+    ]
+    for n, m in sizes:
+        mine = [r for r in rows if (r["N"], r["M"]) == (n, m)]
+        ok = [r for r in mine if "error" not in r]
+        if not mine:
+            continue
+        hs = [r["horizon"] for r in ok]
+        t = sum(r.get("generate_s", 0.0) + r.get("check_s", 0.0) for r in mine)
+        cells = [
+            n,
+            m,
+            len(mine),
+            sum(map(is_clean, mine)),
+            sum(r["requests"] for r in ok),
+            sum(r["finished"] for r in ok),
+            sum(r["dropped"] or 0 for r in ok),
+            sum(r.get("candidates", 1) > 1 for r in mine),
+            f"{min(hs):.0f}-{max(hs):.0f}" if hs else "",
+            max((r["max_mu_over_rho"] for r in ok), default=""),
+            f"{t:.0f}",
+        ]
+        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return "\n".join(lines)
+
+
 def _key(row: dict[str, Any]) -> tuple[int, int, int]:
     return (int(row["N"]), int(row["M"]), int(row["seed"]))
 
@@ -197,6 +237,9 @@ def main(argv: list[str] | None = None) -> int:
         print(markdown(rows, cols))
     else:
         Console(width=160).print(table)
+    if args.markdown:
+        print()
+        print(per_size(rows, sizes))
     for n, m in sizes:
         mine = [r for r in rows if (r["N"], r["M"]) == (n, m)]
         gen = sum(r.get("generate_s", 0.0) + r.get("check_s", 0.0) for r in mine)
