@@ -1,7 +1,8 @@
 """Generated scenarios across sizes: every request finished, verify clean, funnels held.
 
     python benchmarks/generate_sweep.py [--seeds 8] [--sizes 4x15,8x30,16x30,16x60]
-        [--json benchmarks/results/generate_sweep.json] [--resume]
+        [--first-seed 1] [--json benchmarks/results/generate_sweep.json] [--resume]
+        [--markdown] [--render]
 
 For each size (N agents x M regions) and seed, ``mascot generate`` (screening by
 simulation, horizon auto; :func:`mascot.sim.screen.generate_checked`) writes a scenario;
@@ -13,7 +14,8 @@ docs/performance.md.
 With ``--json`` the rows are written after every scenario (atomically), merged into the
 rows the file already holds (keyed by N, M, seed), so that sizes can be run by separate
 invocations into one file and an interrupted sweep loses at most the scenario it was on;
-``--resume`` skips the scenarios the file already holds.
+``--resume`` skips the scenarios the file already holds. ``--render`` runs nothing: it
+prints the tables of the rows the file holds (with ``--markdown``, for the docs).
 
 Columns: ``requests`` / ``finished`` in the fresh run, ``horizon`` chosen by the screening
 (s), ``max_mu_over_rho`` the largest normalised formation error of the fresh run,
@@ -170,7 +172,7 @@ def per_size(rows: list[dict[str, Any]], sizes: list[tuple[int, ...]]) -> str:
             sum(map(is_clean, mine)),
             sum(r["requests"] for r in ok),
             sum(r["finished"] for r in ok),
-            sum(r["dropped"] or 0 for r in ok),
+            sum(r.get("dropped") or 0 for r in ok),
             sum(r.get("candidates", 1) > 1 for r in mine),
             f"{min(hs):.0f}-{max(hs):.0f}" if hs else "",
             max((r["max_mu_over_rho"] for r in ok), default=""),
@@ -201,6 +203,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--markdown", action="store_true", help="print the table as Markdown (for the docs)"
     )
+    ap.add_argument(
+        "--render", action="store_true", help="run nothing: the tables of the JSON's rows"
+    )
     args = ap.parse_args(argv)
     sizes = [tuple(int(x) for x in s.split("x")) for s in args.sizes.split(",")]
     held: dict[tuple[int, int, int], dict[str, Any]] = {}
@@ -211,7 +216,11 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for n, m in sizes:
             t0 = time.perf_counter()
-            for seed in range(args.first_seed, args.first_seed + args.seeds):
+            seeds = range(args.first_seed, args.first_seed + args.seeds)
+            if args.render:
+                seeds = range(0)
+                rows += [r for k, r in sorted(held.items()) if k[:2] == (n, m)]
+            for seed in seeds:
                 if args.resume and (n, m, seed) in held:
                     rows.append(held[(n, m, seed)])
                     continue

@@ -74,3 +74,17 @@ def test_sweep_rows_are_clean_merged_and_resumed(tmp_path, monkeypatch, capsys):
     assert sweep.main(args) == 0
     assert "| 3 | 8 | 1 |" in capsys.readouterr().out
     assert json.loads(out.read_text()) == rows
+
+
+def test_render_runs_nothing_and_shows_every_held_row(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "rows.json"
+    out.write_text(json.dumps([GOOD, {**GOOD, "seed": 12}]))
+
+    def no_run(*args, **kwargs):
+        raise AssertionError("--render ran a row")
+
+    monkeypatch.setattr(sweep, "one", no_run)
+    assert sweep.main(["--sizes", "4x15,8x30", "--json", str(out), "--render", "--markdown"]) == 0
+    text = capsys.readouterr().out
+    assert "| 4 | 15 | 1 | 5 |" in text and "| 4 | 15 | 12 | 5 |" in text
+    assert "2 of 2 scenarios clean" in text
