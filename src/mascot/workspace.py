@@ -98,7 +98,7 @@ class Workspace:
             A point ``(x, y)`` (m).
         """
         x, y = float(p[0]), float(p[1])
-        if len(self.regions) <= 12:  # called every control period: plain floats are faster
+        if len(self.regions) <= 64:  # called every control period: plain floats are faster
             for i, (cx, cy, r2) in enumerate(self._disks):
                 dx, dy = x - cx, y - cy
                 if dx * dx + dy * dy <= r2:

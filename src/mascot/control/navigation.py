@@ -115,7 +115,7 @@ def _check_index(i: int, m: int, what: str) -> None:
 # --------------------------------------------------------------------------- the field
 
 #: Up to this many avoided disks, the field is evaluated with plain floats (see ``_w``).
-_SMALL_AVOID = 16
+_SMALL_AVOID = 40
 
 
 @dataclass(frozen=True)

@@ -198,12 +198,18 @@ class World:
     def _distances(self) -> list[list[float]]:
         # all pairwise distances, once per period (positions change only in advance())
         if self._dist_k != self.k:
-            # plain floats: a handful of agents, read a few distances at a time
-            pts = [(float(p[0]), float(p[1])) for p in (self.positions[a] for a in self.ids)]
-            self._dist = [
-                [math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) for xj, yj in pts]
-                for xi, yi in pts
-            ]
+            if len(self.ids) <= 8:
+                # plain floats: a handful of agents, read a few distances at a time
+                pts = [(float(p[0]), float(p[1])) for p in (self.positions[a] for a in self.ids)]
+                self._dist = [
+                    [math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) for xj, yj in pts]
+                    for xi, yi in pts
+                ]
+            else:  # the same operations on arrays (same bits), cheaper for many agents
+                p = np.array([self.positions[a] for a in self.ids])
+                d = p[:, None, :] - p[None, :, :]
+                sq = d[:, :, 0] * d[:, :, 0] + d[:, :, 1] * d[:, :, 1]
+                self._dist = np.sqrt(sq).tolist()
             self._dist_k = self.k
         return self._dist
 
