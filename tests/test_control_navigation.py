@@ -161,16 +161,6 @@ def test_plain_float_and_array_evaluations_of_the_field_agree(p, goal, start):
         assert (ux, uy) == tuple(nav_velocity(f, p, SPEED, SLOW, dt=DT))
 
 
-def test_the_field_remembers_only_the_last_point():
-    """The one-point memo of the field (is_free, the law and the clearance are asked at one
-    point each period) never returns another point's value."""
-    f = field(0)
-    p, q = (0.3, -0.4), (0.35, -0.4)
-    assert f.clearance(p) != f.clearance(q)
-    assert f.clearance(p) == NavigationField(WS, 0, f.avoid, f.k).clearance(p)
-    assert f.log_beta(p) == NavigationField(WS, 0, f.avoid, f.k).log_beta(p)
-
-
 def test_raw_gradient_vanishes_but_direction_does_not():
     """The reason for direction(): at k = 8 the raw gradient is tiny in this geometry and it
     underflows to exactly zero at large k."""

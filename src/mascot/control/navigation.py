@@ -153,9 +153,6 @@ class NavigationField:
     _small: tuple[tuple[float, float, float, float], ...] | None = field(
         init=False, repr=False, compare=False
     )
-    _memo: tuple[float, float, bool, tuple[float, float, float, float, float]] | None = field(
-        init=False, repr=False, compare=False, default=None
-    )
 
     def __post_init__(self) -> None:
         ws = self.workspace
@@ -210,17 +207,6 @@ class NavigationField:
         ``log beta`` is NaN unless ``need_log``.
         """
         px, py = float(p[0]), float(p[1])
-        memo = self._memo
-        # one control period asks is_free, the law and the clearance at one point
-        if memo is not None and memo[0] == px and memo[1] == py and (memo[2] or not need_log):
-            return memo[3]
-        out = self._w_at(px, py, need_log)
-        object.__setattr__(self, "_memo", (px, py, need_log, out))
-        return out
-
-    def _w_at(
-        self, px: float, py: float, need_log: bool
-    ) -> tuple[float, float, float, float, float]:
         cgx, cgy, cbx, cby, rb = self._geo
         gx, gy = px - cgx, py - cgy
         gamma = gx * gx + gy * gy
