@@ -49,6 +49,7 @@ if _spot_missing():
     raise _SpotErr(_HINT)
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (~30 ms)
+from ._lazy import load_lazy  # noqa: E402
 from .errors import (  # noqa: E402
     BarrierViolationError,
     FormulaError,
@@ -193,12 +194,7 @@ def __getattr__(name: str) -> object:
 
         globals()["__version__"] = value = version(__name__)
         return value
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'mascot' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value  # later accesses skip __getattr__
-    return value
+    return load_lazy(__name__, _LAZY, globals(), name)
 
 
 def __dir__() -> list[str]:

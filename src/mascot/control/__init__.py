@@ -22,7 +22,7 @@ See docs/control.md for the design.
 
 from __future__ import annotations
 
-import importlib
+from .._lazy import load_lazy
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
 if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
@@ -172,12 +172,7 @@ __all__ = [
 
 def __getattr__(name: str) -> object:
     """Import a public name on first access (PEP 562)."""
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'mascot.control' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value  # later accesses skip __getattr__
-    return value
+    return load_lazy(__name__, _LAZY, globals(), name)
 
 
 def __dir__() -> list[str]:
