@@ -340,7 +340,7 @@ def plausible_jitter(claimed: Any, transit_gaps: Sequence[float], eps: float) ->
         summary.json's ``runtime.jitter`` (anything; a non-number counts as none).
     transit_gaps
         The exact transit times of the messages whose sending and receipt are both logged
-        and none of whose copies was dropped in between (s, :func:`_transit_gaps`).
+        and none of whose copies was dropped in between (s, :func:`transits`).
     eps
         Time comparison slack (s).
 
@@ -478,15 +478,15 @@ class RunContext:
             )
             delay = 0.0
         claimed_j = rt.get("jitter") if isinstance(rt, dict) else None
-        transits = _transit_gaps(run)
-        jitter = plausible_jitter(claimed_j, transits, tolerances.time_eps)
+        gaps = [float(e["t"]) - t0 for e, t0 in transits(run)]
+        jitter = plausible_jitter(claimed_j, gaps, tolerances.time_eps)
         if jitter is None:
-            spread = max(transits) - min(transits) if transits else math.nan
+            spread = max(gaps) - min(gaps) if gaps else math.nan
             findings.append(
                 (
                     "runtime.jitter",
                     f"summary.json runtime.jitter = {claimed_j!r} s is not borne out by the "
-                    f"run: its {len(transits)} exact message transit time(s) spread over "
+                    f"run: its {len(gaps)} exact message transit time(s) spread over "
                     f"{spread:.3f} s (a variable delay makes them differ); latency without it",
                 )
             )
@@ -676,9 +676,7 @@ _RECEIPTS = {  # receipt -> (the send it receives, msg_type of its message_dropp
 }
 
 
-def _transit_gaps(run: RunRecord) -> list[float]:
-    """The exact transit times of :func:`transits` (s)."""
-    return [float(e["t"]) - t0 for e, t0 in transits(run)]
+_SENDS = frozenset(send for send, _ in _RECEIPTS.values())
 
 
 def transits(run: RunRecord) -> list[tuple[dict[str, Any], float]]:
@@ -702,7 +700,7 @@ def transits(run: RunRecord) -> list[tuple[dict[str, Any], float]]:
         if typ == "message_dropped":
             key = (str(e["agent"]), str(peer), str(e.get("request")), str(e.get("msg_type")))
             drops.append((float(e["t"]), key))
-        elif typ in ("request_confirmed", "request_denied", "service_done", "release_sent"):
+        elif typ in _SENDS:
             sent[(typ, str(e["agent"]), str(peer), round_key(e))] = float(e["t"])
         elif typ in _RECEIPTS:
             send, msg_type = _RECEIPTS[typ]
