@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test bench startup lint clean
+.PHONY: demo test bench startup lint clean bytecode
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -11,7 +11,14 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[dev]'
 	touch $(STAMP)
 
-demo: $(STAMP)
+# An editable install leaves src/ uncompiled, and where PYTHONDONTWRITEBYTECODE is set (as on
+# the project's CI machines) every process would compile mascot's modules again: about 0.2 s
+# of each `mascot` process, and a launch starts five (docs/performance.md, "Start-up").
+# compileall rewrites only what changed.
+bytecode: $(STAMP)
+	$(PY) -m compileall -q src
+
+demo: $(STAMP) bytecode
 	$(VENV)/bin/mascot demo
 
 LINTED := src tests benchmarks tools examples
@@ -19,16 +26,16 @@ LINTED := src tests benchmarks tools examples
 # `make test PYTEST_PARALLEL=` runs it in one process.
 PYTEST_PARALLEL ?= -n auto --dist loadgroup
 
-test: $(STAMP)
+test: $(STAMP) bytecode
 	$(VENV)/bin/ruff check $(LINTED)
 	$(VENV)/bin/ruff format --check $(LINTED)
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q $(PYTEST_PARALLEL)
 
-bench: $(STAMP)
+bench: $(STAMP) bytecode
 	$(PY) benchmarks/run_all.py
 
-startup: $(STAMP)
+startup: $(STAMP) bytecode
 	$(PY) benchmarks/startup_bench.py
 
 lint: $(STAMP)

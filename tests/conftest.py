@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -40,6 +42,27 @@ def case_study_exclusive_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("case_study_exclusive")
     sc = load_scenario(ROOT / "scenarios" / "paper_case_study_exclusive.toml")
     write_outputs(simulate(sc), out, figures=False)
+    return out
+
+
+def golden_record() -> ModuleType:
+    """``tests/golden/record.py`` (a script, not a package), imported once."""
+    spec = importlib.util.spec_from_file_location("record", ROOT / "tests" / "golden" / "record.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="session")
+def case_study_launch_run(tmp_path_factory):
+    """The case study under ``mascot launch --clock lockstep`` (a world and one process per
+    agent over Zenoh), launched once per test session with the golden script's command:
+    test_golden checks its bytes, test_runtime_processes its parity with the simulator and
+    that no process outlived it. Both are process tests (one xdist worker), so it is
+    launched once, not once per test."""
+    out = tmp_path_factory.mktemp("case_study_launch") / "run"
+    golden_record().run_case("case_study_launch", out, launch=True)
     return out
 
 

@@ -7,13 +7,12 @@ A change that is meant to alter what runs record regenerates the hashes on purpo
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent / "golden"))
-import record  # noqa: E402
+from .conftest import golden_record
+
+record = golden_record()
 
 WANT = json.loads(record.HASHES.read_text())
 # The suite runs the quick cases and one generated scenario; `record.py --check` runs all.
@@ -27,9 +26,9 @@ def test_in_process_run_is_byte_identical(case, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", sorted(record.LAUNCH_CASES))
-def test_lockstep_launch_is_byte_identical(case, tmp_path):
-    got = record.run_case(case, tmp_path / case, launch=True)
-    assert got == WANT[case]
-    other = WANT[record.LAUNCH_CASES[case]]
+def test_lockstep_launch_is_byte_identical(case_study_launch_run):
+    assert list(record.LAUNCH_CASES) == ["case_study_launch"]  # the one the fixture launches
+    got = record.digests(case_study_launch_run)
+    assert got == WANT["case_study_launch"]
+    other = WANT[record.LAUNCH_CASES["case_study_launch"]]
     assert {f: got[f] for f in record.FILES[:3]} == {f: other[f] for f in record.FILES[:3]}

@@ -194,15 +194,15 @@ def _confirmation_order(timeline) -> list[str]:
 # ---------------------------------------------------------------------------- parity
 
 
-def test_lockstep_parity_with_the_simulator(tmp_path, launches, case_study):
-    launch = Launch(tmp_path / "run")
-    launches.append(launch)
-    assert launch.wait() == 0, launch.output
-    launch.assert_nothing_left()
+def test_lockstep_parity_with_the_simulator(case_study_launch_run, case_study):
+    # the session's lockstep launch (tests/conftest.py), whose bytes test_golden checks
+    procs = json.loads((case_study_launch_run / "logs" / "processes.json").read_text())
+    pids = {procs["world"], *procs["agents"].values(), *(e["pid"] for e in procs["exits"])}
+    assert len(procs["agents"]) == len(case_study.agents) and not [p for p in pids if _alive(p)]
 
     ref = simulate(case_study)
     ref_timeline = request_timeline(case_study, ref.events)
-    run = load_run(tmp_path / "run")
+    run = load_run(case_study_launch_run)
     timeline = run.requests
     assert [r["name"] for r in timeline] == [r["name"] for r in ref_timeline]
     assert _confirmation_order(timeline) == _confirmation_order(ref_timeline)
@@ -226,7 +226,7 @@ def test_lockstep_parity_with_the_simulator(tmp_path, launches, case_study):
         assert list(tr.mode) == [r[2] for r in by_agent[a]]
     rt = run.summary["runtime"]
     assert rt["completed"] and rt["clock"] == "lockstep" and rt["agents_lost"] == []
-    report = _verify(tmp_path / "run")
+    report = _verify(case_study_launch_run)
     if report is not None:
         assert report.ok, [str(v) for v in report.violations]
 
