@@ -313,9 +313,11 @@ def test_agent_killed_mid_formation(tmp_path, launches, case_study):
     silence after the formation timeout, leaves formation mode and resumes its own plan;
     4 is restarted, replays its journal and rejoins."""
     # real time, so that the restarted process is back well before the end even on a
-    # loaded machine (at 2x it had about 6 s of wall time to start, and sometimes missed)
+    # loaded machine (at 2x it had about 6 s of wall time to start, and sometimes missed);
+    # restarted after 2 s, longer than 3's formation timeout (1 s), which therefore runs
+    # out first (forked from the launcher's fork server, 4 is back within a second)
     launch = Launch(
-        tmp_path / "run", "--respawn", "0.3", "--pace", "1", "--horizon", "14", team="kill"
+        tmp_path / "run", "--respawn", "2", "--pace", "1", "--horizon", "14", team="kill"
     )
     launches.append(launch)
     bus, q = _watch(launch.endpoint, Keys("kill").state("3"))

@@ -2,4 +2,5 @@
 
 from mascot.cli import main
 
-raise SystemExit(main())
+if __name__ == "__main__":  # not when multiprocessing imports the main module again
+    raise SystemExit(main())

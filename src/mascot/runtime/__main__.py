@@ -3,4 +3,5 @@ processes, with the same interpreter)."""
 
 from mascot.cli import main
 
-raise SystemExit(main())
+if __name__ == "__main__":  # not when multiprocessing imports the main module again
+    raise SystemExit(main())

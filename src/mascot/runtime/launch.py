@@ -5,6 +5,14 @@ one ``mascot agent`` per scenario agent (connecting to it), each in its own sess
 its output in ``OUT/logs/<name>.log``, and writes ``OUT/logs/processes.json`` (the process
 ids, for operators and tests). It waits for the world to finish, then ends the agents.
 
+* Where the platform has it (Linux, macOS), the processes are forked from a
+  :mod:`multiprocessing` fork server that has imported the runtime once
+  (:data:`FORKSERVER_PRELOAD`), instead of each starting a fresh interpreter that imports
+  it again: each is still its own process, in its own session, running exactly what
+  ``python -m mascot.runtime world|agent ...`` runs (the command written at the top of its
+  log), but starts without the 0.6 s of imports (docs/performance.md, "Start-up").
+  Elsewhere they are started with that command.
+
 * SIGINT / SIGTERM (Ctrl-C): the world is asked to stop (SIGINT), writes the files of the
   part that ran and exits; then the agents are ended (SIGTERM, SIGKILL after a grace
   period). A second Ctrl-C does not interrupt the world while it writes.
@@ -24,6 +32,7 @@ from __future__ import annotations
 
 import json
 import logging
+import multiprocessing
 import os
 import signal
 import socket
@@ -33,7 +42,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol
 
 from .. import runfiles
 from ..errors import MascotError
@@ -52,6 +61,132 @@ WORLD_STOP_GRACE = 120.0
 WORLD_DIED = 3
 """Exit status of ``mascot launch`` when the world process died without finishing (killed
 by a signal, or an internal error): the run files are the world's last checkpoint."""
+
+
+_RUNTIME_MODULE = ("-m", "mascot.runtime")
+
+FORKSERVER_PRELOAD = (
+    "mascot.runtime.cli",
+    "mascot.runtime.world_node",
+    "mascot.runtime.agent_node",
+)
+"""Modules the fork server imports once, so that every process forked from it has them."""
+
+
+class Child(Protocol):
+    """What the launcher uses of a child process: :class:`subprocess.Popen`'s subset, which
+    :class:`ForkedChild` also has."""
+
+    @property
+    def pid(self) -> int: ...
+
+    def poll(self) -> int | None: ...
+
+    def wait(self, timeout: float | None = None) -> int: ...
+
+    def kill(self) -> None: ...
+
+    def send_signal(self, sig: int) -> None: ...
+
+
+def _child_main(argv: list[str], log_path: str, env: dict[str, str]) -> None:  # pragma: no cover
+    """Body of a process forked from the fork server: ``python -m mascot.runtime ARGV``,
+    in its own session, its output appended to ``log_path``. Runs in the child (the
+    coverage of the children is not measured)."""
+    os.setsid()  # Ctrl-C reaches the launcher only; it stops the others
+    die_with_parent()
+    fd = os.open(log_path, os.O_WRONLY | os.O_APPEND)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    for stream in (sys.stdout, sys.stderr):
+        stream.reconfigure(line_buffering=True)  # type: ignore[union-attr]
+    os.environ.update(env)
+    sys.argv = ["mascot", *argv]
+    from ..cli import main
+
+    sys.exit(main(argv))
+
+
+class ForkedChild:
+    """A child forked from the fork server, with the :class:`Child` methods.
+
+    Parameters
+    ----------
+    ctx
+        The fork server's :mod:`multiprocessing` context.
+    argv
+        The arguments after ``python -m mascot.runtime``.
+    log_path
+        The file its standard output and error are appended to.
+    env
+        Variables added to its environment (the run's secret).
+    """
+
+    def __init__(self, ctx: Any, argv: list[str], log_path: Path, env: dict[str, str]) -> None:
+        self._proc = ctx.Process(
+            target=_child_main, args=(argv, str(log_path), env), name=" ".join(argv[:1])
+        )
+        self._proc.start()
+
+    @property
+    def pid(self) -> int:
+        """The process id."""
+        pid = self._proc.pid
+        assert pid is not None
+        return int(pid)
+
+    def poll(self) -> int | None:
+        """The exit status (negative: the signal that ended it), or None while it runs."""
+        code = self._proc.exitcode
+        return None if code is None else int(code)
+
+    def wait(self, timeout: float | None = None) -> int:
+        """Wait for the exit status, as :meth:`subprocess.Popen.wait` does.
+
+        Parameters
+        ----------
+        timeout
+            Seconds to wait (None: without limit).
+
+        Raises
+        ------
+        subprocess.TimeoutExpired
+            If it is still running after ``timeout``.
+        """
+        self._proc.join(timeout)
+        code = self.poll()
+        if code is None:
+            raise subprocess.TimeoutExpired(self._proc.name, timeout or 0.0)
+        return code
+
+    def kill(self) -> None:
+        """SIGKILL."""
+        self.send_signal(signal.SIGKILL)
+
+    def send_signal(self, sig: int) -> None:
+        """Send ``sig``, unless it has already exited.
+
+        Parameters
+        ----------
+        sig
+            The signal number.
+        """
+        if self.poll() is None:
+            try:
+                os.kill(self.pid, sig)
+            except ProcessLookupError:
+                pass
+
+
+def _forkserver() -> Any:
+    """The fork server's context with :data:`FORKSERVER_PRELOAD`, or None where the
+    platform has no fork server."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return None
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(list(FORKSERVER_PRELOAD))
+    return ctx
 
 
 def _signal_name(signum: int) -> str:
@@ -125,16 +260,17 @@ class Launcher:
         self.ids = [a.id for a in scenario.agents]
         self.logs = options.out / "logs"
         self.journals = options.out / "journal"
-        self.world: subprocess.Popen[bytes] | None = None
-        self.agents: dict[str, subprocess.Popen[bytes]] = {}
+        self.world: Child | None = None
+        self.agents: dict[str, Child] = {}
         self.exits: list[dict[str, Any]] = []
         self._files: list[IO[bytes]] = []
         # one per run unless given, to the children in their environment (not argv)
         self._secret = options.secret.decode() if options.secret else new_secret()
+        self._ctx = _forkserver()
 
     # ------------------------------------------------------------ commands
     def _base(self) -> list[str]:
-        cmd = [sys.executable, "-m", "mascot.runtime"]
+        cmd = [sys.executable, *_RUNTIME_MODULE]
         if self.o.verbose:
             cmd.append("-" + "v" * self.o.verbose)
         return cmd
@@ -173,13 +309,19 @@ class Launcher:
         cmd += self._common() + ["--journal", str(self.journals / f"agent-{aid}.jsonl")]
         return cmd
 
-    def _spawn(self, name: str, cmd: list[str]) -> subprocess.Popen[bytes]:
-        fh = open(self.logs / f"{name}.log", "ab")
+    def _spawn(self, name: str, cmd: list[str]) -> Child:
+        path = self.logs / f"{name}.log"
+        fh = open(path, "ab")
         self._files.append(fh)
         fh.write(f"--- {time.strftime('%H:%M:%S')} {' '.join(cmd)}\n".encode())
         fh.flush()
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
-        env[SECRET_ENV] = self._secret
+        extra = {"PYTHONUNBUFFERED": "1", SECRET_ENV: self._secret}
+        if self._ctx is not None:
+            argv = cmd[1 + len(_RUNTIME_MODULE) :]  # what follows `python -m mascot.runtime`
+            child: Child = ForkedChild(self._ctx, argv, path, extra)
+            log.info("started %s (pid %d)", name, child.pid)
+            return child
+        env = dict(os.environ, **extra)
         proc = subprocess.Popen(
             cmd,
             stdin=subprocess.DEVNULL,
