@@ -22,7 +22,7 @@ import pytest
 
 from mascot.messages import Message, ServiceRequest
 from mascot.runfiles import load_run
-from mascot.runtime.auth import seal
+from mascot.runtime.auth import SECRET_ENV, seal
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.keys import Keys
 from mascot.runtime.launch import die_with_parent, free_endpoint
@@ -394,6 +394,60 @@ def test_ctrl_c_leaves_complete_files(tmp_path, launches):
     assert "stopped at" in launch.output
     if (report := _verify(tmp_path / "run")) is not None:
         assert report.t_end == pytest.approx(run.t_end)
+
+
+def test_forked_child_runs_the_runtime_command_with_its_status_and_log(tmp_path):
+    """The launcher's fork-server children (mascot.runtime.launch.ForkedChild): what
+    ``python -m mascot.runtime ARGV`` does, its output in its log, its exit status, a
+    signal's death as a negative status, and :meth:`wait`'s timeout."""
+    import mascot
+    from mascot.runtime.launch import ForkedChild, _forkserver
+
+    ctx = _forkserver()
+    if ctx is None:  # pragma: no cover - a platform without a fork server
+        pytest.skip("no fork server on this platform")
+    log = tmp_path / "child.log"
+    log.write_text("")
+    ok = ForkedChild(ctx, ["--version"], log, {})
+    assert ok.wait(timeout=60) == 0 and ok.poll() == 0
+    assert mascot.__version__ in log.read_text()
+    bad = ForkedChild(ctx, ["world", str(tmp_path / "missing.toml"), "--out", "x"], log, {})
+    assert bad.wait(timeout=60) == 2
+    assert "missing.toml" in log.read_text().splitlines()[-1]
+    assert "Traceback" not in log.read_text()
+    # a long-running child: an agent waiting for a world that never comes
+    args = ["agent", str(CASE_STUDY), "--id", "1", "--endpoint", free_endpoint()]
+    slow = ForkedChild(ctx, args, log, {SECRET_ENV: SECRET})
+    with pytest.raises(subprocess.TimeoutExpired):
+        slow.wait(timeout=0.2)
+    assert slow.poll() is None and _alive(slow.pid)
+    slow.kill()
+    assert slow.wait(timeout=30) == -signal.SIGKILL
+    slow.send_signal(signal.SIGTERM)  # already gone: nothing happens
+
+
+def test_launch_without_a_fork_server_starts_the_commands(tmp_path, monkeypatch, case_study):
+    """Where the platform has no fork server the launcher starts each process with its
+    command line; the run is the same."""
+    import threading
+
+    from mascot.runtime import launch as launch_mod
+    from mascot.runtime.launch import Launcher, LaunchOptions
+
+    monkeypatch.setattr(launch_mod, "_forkserver", lambda: None)
+    opts = LaunchOptions(
+        scenario_path=CASE_STUDY,
+        out=tmp_path / "run",
+        team="nofork",
+        endpoint=free_endpoint(),
+        horizon=0.5,
+        figures=False,
+    )
+    launcher = Launcher(case_study, opts)
+    assert launcher.run(threading.Event()) == 0
+    assert all(isinstance(p, subprocess.Popen) for p in [launcher.world, *launcher.agents.values()])
+    run = load_run(tmp_path / "run")
+    assert run.t_end == pytest.approx(0.5) and set(run.trajectories) == {"1", "2", "3", "4"}
 
 
 def test_realtime_clock(tmp_path, launches):
