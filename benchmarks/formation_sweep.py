@@ -129,14 +129,28 @@ def scenarios(seeds: int, agents: int, regions: int, horizon: float) -> list[Any
     agents, regions, horizon
         Their size and horizon.
     """
+    return [scenario(i, agents, regions, horizon) for i in range(len(FIXED) + seeds)]
+
+
+def scenario(index: int, agents: int, regions: int, horizon: float) -> Any:
+    """Scenario ``index`` of :func:`scenarios`: one of :data:`FIXED`, then generated seed
+    ``index - len(FIXED) + 1`` (built alone, so that a test of one need not draw them all).
+
+    Parameters
+    ----------
+    index
+        Its position in :func:`scenarios`.
+    agents, regions, horizon
+        The generated scenarios' size and horizon.
+    """
     from mascot.generate import generate, to_toml
     from mascot.scenario import load_scenario, parse_scenario
 
-    out = [load_scenario(ROOT / "scenarios" / name) for name in FIXED]
-    for s in range(1, seeds + 1):
-        data = generate(agents, regions, s, horizon=horizon, forbidden_followers=0.5, unicycles=0.5)
-        out.append(parse_scenario(tomllib.loads(to_toml(data)), source=f"generated seed {s}"))
-    return out
+    if index < len(FIXED):
+        return load_scenario(ROOT / "scenarios" / FIXED[index])
+    s = index - len(FIXED) + 1
+    data = generate(agents, regions, s, horizon=horizon, forbidden_followers=0.5, unicycles=0.5)
+    return parse_scenario(tomllib.loads(to_toml(data)), source=f"generated seed {s}")
 
 
 def main(argv: list[str] | None = None) -> int:

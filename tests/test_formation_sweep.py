@@ -7,6 +7,7 @@ region its task forbids, every request, every protocol rule)."""
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 from pathlib import Path
 
@@ -20,12 +21,21 @@ assert _spec is not None and _spec.loader is not None
 sweep = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(sweep)
 
-SCENARIOS = sweep.scenarios(3, 5, 16, 30.0)
+SEEDS = 3
+IDS = [Path(f).stem for f in sweep.FIXED] + [f"generated_s{s}" for s in range(1, SEEDS + 1)]
+
+
+@functools.cache
+def scenario(index: int):
+    """Scenario ``index`` of the small sweep, built on first use (not at collection, which
+    every parallel worker repeats: drawing the generated ones is seconds of the rule for k)."""
+    return sweep.scenario(index, 5, 16, 30.0)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sc", SCENARIOS, ids=[s.name for s in SCENARIOS])
-def test_every_funnel_holds_at_every_sample_and_verify_is_clean(sc, tmp_path):
+@pytest.mark.parametrize("index", range(len(IDS)), ids=IDS)
+def test_every_funnel_holds_at_every_sample_and_verify_is_clean(index, tmp_path):
+    sc = scenario(index)
     row = sweep.run_one(sc, tmp_path)
     assert row["verify_ok"], row["violations"]
     assert all(r < 1.0 for r in row["ratios"].values()), row["ratios"]
@@ -33,7 +43,7 @@ def test_every_funnel_holds_at_every_sample_and_verify_is_clean(sc, tmp_path):
 
 
 def test_the_sweep_has_formations_toward_forbidden_followers_and_unicycles():
-    gen = SCENARIOS[3:]
+    gen = [scenario(i) for i in range(len(sweep.FIXED), len(IDS))]
     assert any(a.robot.model == "unicycle" for sc in gen for a in sc.agents)
     assert any(
         r.kind == "formation" and "G !" in sc.agent(r.to).task for sc in gen for r in sc.requests
