@@ -244,7 +244,12 @@ def test_deeply_nested_payloads_kill_nothing(tmp_path, launches):  # noqa: F811
     """Issue: a 200 KB ``[`` payload on an out key stopped the world, on an inbox key the
     agent. Sent in clear (rejected unauthenticated) and sealed with the team's secret (so
     that it reaches the parser)."""
-    launch = Launch(tmp_path / "run", "--secret-file", str(_secret_file(tmp_path)), team="deep")
+    # 8 s at most twice real time: time enough to send them while it runs, a third of the
+    # case study's periods
+    secret = str(_secret_file(tmp_path))
+    launch = Launch(
+        tmp_path / "run", "--secret-file", secret, "--horizon", "8", "--pace", "2", team="deep"
+    )
     launches.append(launch)
     keys = Keys("deep")
     bus, q = _watch(launch.endpoint, keys.status)
