@@ -118,20 +118,25 @@ def _samples(ws: Workspace, rings: int = 32, angles: int = 96, grid: int = 160) 
 
 
 def _local_max_mask(psi: np.ndarray, periodic_last: bool) -> np.ndarray:
-    """Points not lower than any of their (up to) 8 neighbours; -inf marks non-free points."""
-    pad = np.pad(psi, [(0, 0)] * (psi.ndim - 2) + [(1, 1), (0, 0)], constant_values=-np.inf)
+    """Points not lower than any of their (up to) 8 neighbours; -inf marks non-free points.
+
+    The neighbourhood is over the last two axes; the last one wraps around when
+    ``periodic_last`` (the angles of a polar ring). A finite point is a local maximum when
+    it is not lower than the maximum of its 3 x 3 neighbourhood (itself included), taken as
+    a separable maximum filter: comparisons only, so the mask is exact.
+    """
+    rows = psi.copy()  # max over the rows i-1, i, i+1 (axis -2); missing rows count as -inf
+    np.maximum(rows[..., 1:, :], psi[..., :-1, :], out=rows[..., 1:, :])
+    np.maximum(rows[..., :-1, :], psi[..., 1:, :], out=rows[..., :-1, :])
     if periodic_last:
-        pad = np.concatenate([pad[..., -1:], pad, pad[..., :1]], axis=-1)
+        nb = np.maximum(rows, np.roll(rows, 1, axis=-1))
+        np.maximum(nb, np.roll(rows, -1, axis=-1), out=nb)
     else:
-        pad = np.pad(pad, [(0, 0)] * (psi.ndim - 1) + [(1, 1)], constant_values=-np.inf)
-    n0, n1 = psi.shape[-2], psi.shape[-1]
+        nb = rows.copy()
+        np.maximum(nb[..., 1:], rows[..., :-1], out=nb[..., 1:])
+        np.maximum(nb[..., :-1], rows[..., 1:], out=nb[..., :-1])
     ok = np.isfinite(psi)
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di == 0 and dj == 0:
-                continue
-            nb = pad[..., 1 + di : 1 + di + n0, 1 + dj : 1 + dj + n1]
-            ok &= psi >= nb
+    ok &= psi >= nb
     return ok
 
 
@@ -211,41 +216,160 @@ def _flow_reaches_goal(field: NavigationField, x: np.ndarray, steps: int = 4000)
     return done
 
 
-def _spurious_minima(
-    field: NavigationField, smp: _Samples, *, first_only: bool = False
-) -> np.ndarray:
+#: Memory the per-goal and per-region terms of a :class:`_Terms` may keep (bytes); beyond
+#: it further terms are recomputed at every use (same values, only slower).
+_TERMS_BUDGET = 128 * 2**20
+
+
+class _Terms:
+    """The parts of ``psi`` on the samples that do not depend on k: built once per workspace.
+
+    ``psi = log beta - k log gamma`` on the sample points is, for goal ``g`` and the
+    regions ``missing`` left out of ``beta`` besides ``g``,
+
+        psi = A_g - k B_g - sum_{j in missing} C_j,
+        A_g = log beta_all - log|gamma - r_g^2|,   B_g = log gamma,   C_j = log|beta_j|,
+
+    where ``log beta_all`` (:class:`_Samples`) holds every region. ``A_g``, ``B_g`` and
+    ``C_j`` depend only on the points, the goal and the region, so :func:`choose_k` computes
+    them once per workspace instead of once per ``(goal, start, k)``; each is formed by the
+    same floating-point operations, in the same order, as the direct formula, so ``psi`` is
+    the same to the last bit. Also kept: the free mask ``(inside none) | (inside g)`` and
+    ``gamma > r_g^2`` per goal, and ``inside j`` per region.
+
+    The terms are memoised in this object (which the caller owns; nothing is module-level)
+    up to :data:`_TERMS_BUDGET` bytes, then recomputed at every use.
+
+    Parameters
+    ----------
+    workspace
+        The workspace.
+    samples
+        Its sample points (:func:`_samples`).
+    """
+
+    def __init__(self, workspace: Workspace, samples: _Samples) -> None:
+        self.workspace = workspace
+        self.samples = samples
+        self.sets = (
+            (samples.polar, samples.log_polar, samples.in_polar, True),
+            (samples.grid, samples.log_grid, samples.in_grid, False),
+        )
+        self._goal: dict[int, tuple[tuple[np.ndarray, ...], ...]] = {}
+        self._region: dict[int, tuple[tuple[np.ndarray, np.ndarray], ...]] = {}
+        self._bytes = 0
+
+    def _keep(self, terms: tuple[tuple[np.ndarray, ...], ...]) -> bool:
+        size = sum(a.nbytes for t in terms for a in t)
+        if self._bytes + size > _TERMS_BUDGET:
+            return False
+        self._bytes += size
+        return True
+
+    def goal(self, g: int) -> tuple[tuple[np.ndarray, ...], ...]:
+        """Per sample set: ``(A_g, B_g, free_g, gamma > r_g^2)``.
+
+        Parameters
+        ----------
+        g
+            Index of the goal region.
+        """
+        hit = self._goal.get(g)
+        if hit is not None:
+            return hit
+        ws = self.workspace
+        cg = ws.centers[g]
+        rg = float(ws.radii[g])
+        out = []
+        for pts, logs, ins, _ in self.sets:
+            gam = np.sum((pts - cg) ** 2, axis=-1)
+            with np.errstate(divide="ignore"):
+                a = logs - np.log(np.abs(gam - rg * rg))
+                b = np.log(gam)
+            free = (ins == -1) | (ins == g)
+            out.append((a, b, free, gam > rg * rg))
+        terms = tuple(out)
+        if self._keep(terms):
+            self._goal[g] = terms
+        return terms
+
+    def region(self, j: int) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+        """Per sample set: ``(C_j, inside j)``.
+
+        Parameters
+        ----------
+        j
+            Index of a region left out of ``beta``.
+        """
+        hit = self._region.get(j)
+        if hit is not None:
+            return hit
+        ws = self.workspace
+        out = []
+        for pts, _, ins, _ in self.sets:
+            with np.errstate(divide="ignore"):
+                c = np.log(np.abs(np.sum((pts - ws.centers[j]) ** 2, axis=-1) - ws.radii[j] ** 2))
+            out.append((c, ins == j))
+        terms = tuple(out)
+        if self._keep(terms):
+            self._region[j] = terms
+        return terms
+
+
+def _candidate_masks(field: NavigationField, terms: _Terms) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(psi, candidates)`` per sample set (polar rings, then grid): ``psi`` on the samples
+    (``-inf`` off the free space) and the mask of its discrete local maxima outside the goal.
+    """
     ws = field.workspace
     g = field.goal
     keep = set(field.avoid)
     m = len(ws.regions)
     missing = [j for j in range(m) if j != g and j not in keep]
-    cg = field._cg
-    rg = float(ws.radii[g])
-    found = []
-    for pts, logs, ins, periodic in (
-        (smp.polar, smp.log_polar, smp.in_polar, True),
-        (smp.grid, smp.log_grid, smp.in_grid, False),
-    ):
-        gam = np.sum((pts - cg) ** 2, axis=-1)
+    goal = terms.goal(g)
+    regions = [terms.region(j) for j in missing]
+    out = []
+    for n, (_, _, _, periodic) in enumerate(terms.sets):
+        a, b, free, outside = goal[n]
         with np.errstate(divide="ignore"):
-            psi = logs - np.log(np.abs(gam - rg * rg)) - field.k * np.log(gam)
-            for j in missing:
-                psi = psi - np.log(
-                    np.abs(np.sum((pts - ws.centers[j]) ** 2, axis=-1) - ws.radii[j] ** 2)
-                )
-        free = (ins == -1) | (ins == g)
-        for j in missing:
-            free |= ins == j
+            psi = a - field.k * b
+            for reg in regions:
+                psi = psi - reg[n][0]
+        if regions:
+            free = free.copy()
+            for reg in regions:
+                free |= reg[n][1]
         psi = np.where(free & np.isfinite(psi), psi, -np.inf)
-        mask = _local_max_mask(psi, periodic) & (gam > rg * rg)
+        mask = _local_max_mask(psi, periodic) & outside
         if periodic:  # the first and last ring lack a full neighbourhood
             mask[:, 0, :] = False
             mask[:, -1, :] = False
-        if mask.any():
-            found.append(pts[mask])
+        out.append((psi, mask))
+    return out
+
+
+def _spurious_minima(
+    field: NavigationField, smp: _Samples | _Terms, *, first_only: bool = False
+) -> np.ndarray:
+    """:func:`spurious_minima` on given samples (or their :class:`_Terms`, reused across
+    calls); with ``first_only`` it stops at the first minimum confirmed."""
+    terms = smp if isinstance(smp, _Terms) else _Terms(field.workspace, smp)
+    found = [
+        pts[mask]
+        for (pts, _, _, _), (_, mask) in zip(terms.sets, _candidate_masks(field, terms), strict=True)
+        if mask.any()
+    ]
     if not found:
         return np.zeros((0, 2))
-    cand = np.concatenate(found)
+    return _classify(field, np.concatenate(found), first_only=first_only)
+
+
+def _classify(field: NavigationField, cand: np.ndarray, *, first_only: bool) -> np.ndarray:
+    """Refine the candidates ``cand`` (n, 2) by Newton's method and keep the minima outside
+    the goal disk, and the candidates that do not converge from which the law (11) does not
+    reach the goal."""
+    ws = field.workspace
+    cg = field._cg
+    rg = float(ws.radii[field.goal])
     x, conv = _newton_critical(field, cand)
     _, jx, _ = _w_jac_batch(field, x)
     eig = np.linalg.eigvalsh(0.5 * (jx + np.transpose(jx, (0, 2, 1))))
@@ -330,7 +454,7 @@ def choose_k(
     m = len(workspace.regions)
     if all_starts is None:
         all_starts = m <= 12
-    smp = _samples(workspace)
+    terms = _Terms(workspace, _samples(workspace))
     ks = [float(k) for k in ladder]
     pairs = [
         (g, s)
@@ -340,7 +464,7 @@ def choose_k(
     for i, k in enumerate(ks[:-1]):
         for n, (g, s) in enumerate(pairs):
             f = NavigationField(workspace, g, avoid_set(workspace, g, s), k)
-            if _spurious_minima(f, smp, first_only=True).size:
+            if _spurious_minima(f, terms, first_only=True).size:
                 pairs.insert(0, pairs.pop(n))  # the hardest case first at the next k
                 break
         else:
