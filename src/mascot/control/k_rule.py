@@ -140,6 +140,76 @@ def _local_max_mask(psi: np.ndarray, periodic_last: bool) -> np.ndarray:
     return ok
 
 
+_LINE_SEARCH_TRIALS = 10
+
+
+def _line_search(
+    field: NavigationField,
+    xa: np.ndarray,
+    na: np.ndarray,
+    step: np.ndarray,
+    alpha: np.ndarray,
+    todo: np.ndarray,
+) -> np.ndarray:
+    """Backtracking on ``||w||`` for the rows ``todo`` of ``xa``: the first of the step
+    lengths ``alpha, alpha / 2, ..., alpha / 2^9`` that stays in the free space and decreases
+    ``||w||`` enough (Armijo, ``1e-4``) is taken. ``xa`` and ``na`` are updated in place for
+    the rows that move; returns the rows that found no step.
+
+    The full step is tried first for every row; the rows that reject it then try all nine
+    shorter steps in one evaluation of ``w``. Every row's trial points and tests are the same
+    floating-point operations as trying the steps one by one (``w`` is evaluated row by row,
+    and halving is repeated, not raised to a power), so the result is the same.
+
+    Parameters
+    ----------
+    field
+        The navigation field.
+    xa
+        Current points (n, 2); updated in place.
+    na
+        ``||w||`` at ``xa`` (n,); updated in place.
+    step
+        Newton steps (n, 2).
+    alpha
+        Initial step lengths (n,) (the trust region applied).
+    todo
+        Rows to search (n,) bool.
+    """
+    pending = todo.copy()
+    pi = np.nonzero(pending)[0]
+    if pi.size == 0:
+        return pending
+    trial = xa[pi] + step[pi] * alpha[pi, None]
+    tw, _, tcl = _w_jac_batch(field, trial, jacobian=False)
+    tn = np.linalg.norm(tw, axis=1)
+    ok = (tcl > 0) & np.isfinite(tn) & (tn <= (1 - 1e-4 * alpha[pi]) * na[pi])
+    acc = pi[ok]
+    xa[acc] = trial[ok]
+    na[acc] = tn[ok]
+    pending[acc] = False
+    ri = pi[~ok]
+    if ri.size == 0:
+        return pending
+    halves = [alpha[ri] * 0.5]
+    for _ in range(_LINE_SEARCH_TRIALS - 2):
+        halves.append(halves[-1] * 0.5)
+    al = np.stack(halves, axis=1)  # (r, 9): alpha / 2, ..., alpha / 2^9
+    trial = (xa[ri][:, None, :] + step[ri][:, None, :] * al[:, :, None]).reshape(-1, 2)
+    tw, _, tcl = _w_jac_batch(field, trial, jacobian=False)
+    tn = np.linalg.norm(tw, axis=1).reshape(al.shape)
+    tcl = tcl.reshape(al.shape)
+    ok2 = (tcl > 0) & np.isfinite(tn) & (tn <= (1 - 1e-4 * al) * na[ri][:, None])
+    hit = ok2.any(axis=1)
+    first = np.argmax(ok2, axis=1)
+    rows = np.nonzero(hit)[0]
+    acc = ri[rows]
+    xa[acc] = trial.reshape(*al.shape, 2)[rows, first[rows]]
+    na[acc] = tn[rows, first[rows]]
+    pending[acc] = False
+    return pending
+
+
 def _newton_critical(field: NavigationField, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Newton's method on ``w = 0`` from the rows of ``x``, with a backtracking line search on
     ``||w||`` and a trust region of ``0.8 * clearance``; returns points and a converged mask."""
@@ -169,20 +239,7 @@ def _newton_critical(field: NavigationField, x: np.ndarray) -> tuple[np.ndarray,
         ln = np.linalg.norm(step, axis=1)
         cap = _NEWTON_TRUST * ca
         alpha = np.where(ln > cap, cap / np.where(ln > 0, ln, 1.0), 1.0)
-        pending = good.copy()
-        for _ in range(10):
-            if not pending.any():
-                break
-            pi = np.nonzero(pending)[0]
-            trial = xa[pi] + step[pi] * alpha[pi, None]
-            tw, _, tcl = _w_jac_batch(field, trial, jacobian=False)
-            tn = np.linalg.norm(tw, axis=1)
-            ok = (tcl > 0) & np.isfinite(tn) & (tn <= (1 - 1e-4 * alpha[pi]) * na[pi])
-            acc = pi[ok]
-            xa[acc] = trial[ok]
-            na[acc] = tn[ok]
-            pending[acc] = False
-            alpha[pi[~ok]] *= 0.5
+        pending = _line_search(field, xa, na, step, alpha, good)
         x[idx] = xa
         moved = good & ~pending
         now_conv = moved & (na <= 1e-8 * (1 + size[idx]))
