@@ -117,25 +117,27 @@ def _samples(ws: Workspace, rings: int = 32, angles: int = 96, grid: int = 160) 
     return _Samples(polar, cart, lp, lg, ip, ig)
 
 
-def _local_max_mask(psi: np.ndarray, periodic_last: bool) -> np.ndarray:
+def _local_max_mask(
+    psi: np.ndarray, periodic_last: bool, finite: np.ndarray | None = None
+) -> np.ndarray:
     """Points not lower than any of their (up to) 8 neighbours; -inf marks non-free points.
 
     The neighbourhood is over the last two axes; the last one wraps around when
     ``periodic_last`` (the angles of a polar ring). A finite point is a local maximum when
     it is not lower than the maximum of its 3 x 3 neighbourhood (itself included), taken as
-    a separable maximum filter: comparisons only, so the mask is exact.
+    a separable maximum filter: comparisons only, so the mask is exact. ``finite`` is
+    ``isfinite(psi)`` when the caller has it.
     """
     rows = psi.copy()  # max over the rows i-1, i, i+1 (axis -2); missing rows count as -inf
     np.maximum(rows[..., 1:, :], psi[..., :-1, :], out=rows[..., 1:, :])
     np.maximum(rows[..., :-1, :], psi[..., 1:, :], out=rows[..., :-1, :])
+    nb = rows.copy()  # then over the columns j-1, j, j+1 (axis -1)
+    np.maximum(nb[..., 1:], rows[..., :-1], out=nb[..., 1:])
+    np.maximum(nb[..., :-1], rows[..., 1:], out=nb[..., :-1])
     if periodic_last:
-        nb = np.maximum(rows, np.roll(rows, 1, axis=-1))
-        np.maximum(nb, np.roll(rows, -1, axis=-1), out=nb)
-    else:
-        nb = rows.copy()
-        np.maximum(nb[..., 1:], rows[..., :-1], out=nb[..., 1:])
-        np.maximum(nb[..., :-1], rows[..., 1:], out=nb[..., :-1])
-    ok = np.isfinite(psi)
+        np.maximum(nb[..., 0], rows[..., -1], out=nb[..., 0])
+        np.maximum(nb[..., -1], rows[..., 0], out=nb[..., -1])
+    ok = np.isfinite(psi) if finite is None else finite.copy()
     ok &= psi >= nb
     return ok
 
@@ -379,24 +381,28 @@ def _candidate_masks(field: NavigationField, terms: _Terms) -> list[tuple[np.nda
     """
     ws = field.workspace
     g = field.goal
-    keep = set(field.avoid)
+    avoid = set(field.avoid)
     m = len(ws.regions)
-    missing = [j for j in range(m) if j != g and j not in keep]
+    missing = [j for j in range(m) if j != g and j not in avoid]
     goal = terms.goal(g)
     regions = [terms.region(j) for j in missing]
     out = []
     for n, (_, _, _, periodic) in enumerate(terms.sets):
         a, b, free, outside = goal[n]
         with np.errstate(divide="ignore"):
-            psi = a - field.k * b
+            psi = np.multiply(b, field.k)
+            np.subtract(a, psi, out=psi)  # A_g - k B_g
             for reg in regions:
-                psi = psi - reg[n][0]
-        if regions:
+                np.subtract(psi, reg[n][0], out=psi)
+        if regions:  # a region left out of beta is free space too
             free = free.copy()
             for reg in regions:
                 free |= reg[n][1]
-        psi = np.where(free & np.isfinite(psi), psi, -np.inf)
-        mask = _local_max_mask(psi, periodic) & outside
+        live = np.isfinite(psi)
+        live &= free
+        np.copyto(psi, -np.inf, where=~live)
+        mask = _local_max_mask(psi, periodic, live)
+        mask &= outside
         if periodic:  # the first and last ring lack a full neighbourhood
             mask[:, 0, :] = False
             mask[:, -1, :] = False
@@ -412,7 +418,9 @@ def _spurious_minima(
     terms = smp if isinstance(smp, _Terms) else _Terms(field.workspace, smp)
     found = [
         pts[mask]
-        for (pts, _, _, _), (_, mask) in zip(terms.sets, _candidate_masks(field, terms), strict=True)
+        for (pts, _, _, _), (_, mask) in zip(
+            terms.sets, _candidate_masks(field, terms), strict=True
+        )
         if mask.any()
     ]
     if not found:
