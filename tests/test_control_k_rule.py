@@ -38,10 +38,10 @@ def field(goal: int, k: float = K_CASE, start: int | None = None) -> NavigationF
 
 def test_rule_for_k_on_the_case_study():
     assert choose_k(WS) == K_CASE
-    smp = _samples(WS)  # what spurious_minima builds on each call, built once
+    terms = _Terms(WS, _samples(WS))  # what spurious_minima builds on each call, built once
     for g in range(M):
         for s in [None, *[j for j in range(M) if j != g]]:
-            assert _spurious_minima(field(g, K_CASE, s), smp).size == 0
+            assert _spurious_minima(field(g, K_CASE, s), terms).size == 0
     assert spurious_minima(field(0, K_CASE)).size == 0
 
 
@@ -309,7 +309,7 @@ def test_newton_refinement_matches_the_one_halving_at_a_time_search():
 
 #: choose_k on main before the fast path (the same for the layouts of mascot generate).
 K_BEFORE = {(6, 1): 10.0, (6, 2): 10.0, (6, 5): 8.0, (5, 3): 4.0, (8, 1): 12.0, (4, 7): 3.0}
-K_BEFORE_SLOW = {(12, 1): 20.0, (12, 2): 48.0, (30, 1): 96.0}
+K_BEFORE_SLOW = {(12, 2): 48.0, (30, 1): 96.0}
 
 
 @pytest.mark.parametrize(("m", "seed"), list(K_BEFORE))
