@@ -6,6 +6,10 @@ larger than needed, so :func:`choose_k` searches the actual layout instead: for 
 (and start) the field of Eq. (10) is searched for spurious minima
 (:func:`spurious_minima`) along a ladder of k values (:data:`K_LADDER`).
 
+:func:`choose_k` samples the workspace once and computes the parts of ``psi`` that do not
+depend on k once per goal and per region (:class:`_Terms`), with the same floating-point
+operations as the direct formula, so the ladder search gives the same k to the bit.
+
 Everything here is pure and deterministic: no clock, no globals, no randomness.
 
 References
