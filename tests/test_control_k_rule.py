@@ -309,7 +309,9 @@ def test_newton_refinement_matches_the_one_halving_at_a_time_search():
 
 #: choose_k on main before the fast path (the same for the layouts of mascot generate).
 K_BEFORE = {(6, 1): 10.0, (6, 2): 10.0, (6, 5): 8.0, (5, 3): 4.0, (8, 1): 12.0, (4, 7): 3.0}
-K_BEFORE_SLOW = {(12, 2): 48.0, (30, 1): 96.0}
+K_BEFORE_SLOW = {(12, 2): 48.0}
+# (30 regions: test_generate's test_default_draw_is_unchanged_by_the_new_option compares
+# `generate(8, 30, 1)`, whose k = 96 is choose_k's, with the golden scenario file)
 
 
 @pytest.mark.parametrize(("m", "seed"), list(K_BEFORE))
