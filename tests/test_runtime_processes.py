@@ -397,33 +397,54 @@ def test_ctrl_c_leaves_complete_files(tmp_path, launches):
 
 
 def test_forked_child_runs_the_runtime_command_with_its_status_and_log(tmp_path):
-    """The launcher's fork-server children (mascot.runtime.launch.ForkedChild): what
+    """The launcher's fork-server children (mascot.runtime.launch.ForkServer): what
     ``python -m mascot.runtime ARGV`` does, its output in its log, its exit status, a
     signal's death as a negative status, and :meth:`wait`'s timeout."""
     import mascot
-    from mascot.runtime.launch import ForkedChild, _forkserver
+    from mascot.runtime.launch import _forkserver
 
-    ctx = _forkserver()
-    if ctx is None:  # pragma: no cover - a platform without a fork server
+    forks = _forkserver()
+    if forks is None:  # pragma: no cover - a platform without a fork server
         pytest.skip("no fork server on this platform")
     log = tmp_path / "child.log"
     log.write_text("")
-    ok = ForkedChild(ctx, ["--version"], log, {})
+    ok = forks.start(["--version"], log, {})
     assert ok.wait(timeout=60) == 0 and ok.poll() == 0
     assert mascot.__version__ in log.read_text()
-    bad = ForkedChild(ctx, ["world", str(tmp_path / "missing.toml"), "--out", "x"], log, {})
+    bad = forks.start(["world", str(tmp_path / "missing.toml"), "--out", "x"], log, {})
     assert bad.wait(timeout=60) == 2
     assert "missing.toml" in log.read_text().splitlines()[-1]
     assert "Traceback" not in log.read_text()
     # a long-running child: an agent waiting for a world that never comes
     args = ["agent", str(CASE_STUDY), "--id", "1", "--endpoint", free_endpoint()]
-    slow = ForkedChild(ctx, args, log, {SECRET_ENV: SECRET})
+    slow = forks.start(args, log, {SECRET_ENV: SECRET})
     with pytest.raises(subprocess.TimeoutExpired):
         slow.wait(timeout=0.2)
     assert slow.poll() is None and _alive(slow.pid)
     slow.kill()
     assert slow.wait(timeout=30) == -signal.SIGKILL
     slow.send_signal(signal.SIGTERM)  # already gone: nothing happens
+
+
+def test_a_killed_launcher_leaves_no_process_behind(tmp_path, launches):
+    """SIGKILL the launcher mid-run: its world and agents (forked from its fork server,
+    which outlives it) stop by themselves, through the lifeline only it held."""
+    launch = Launch(tmp_path / "run", "--pace", "1", "--horizon", "60", team="orphans")
+    launches.append(launch)
+    bus, q = _watch(launch.endpoint, Keys("orphans").status)
+    try:
+        _wait_for(q, StatusWire, lambda s: s.state == "running" and s.t >= 0.5)
+    finally:
+        bus.close()
+    pids = launch.pids()
+    assert len(pids) == 5 and all(_alive(p) for p in pids)
+    launch.proc.kill()
+    launch.proc.wait()
+    deadline = time.monotonic() + 30
+    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [p for p in pids if _alive(p)], "processes outlived their launcher"
+    assert "Traceback" not in launch.log("world") + launch.log("agent-1")
 
 
 def test_launch_without_a_fork_server_starts_the_commands(tmp_path, monkeypatch, case_study):

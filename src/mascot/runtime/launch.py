@@ -18,8 +18,9 @@ ids, for operators and tests). It waits for the world to finish, then ends the a
   period). A second Ctrl-C does not interrupt the world while it writes.
 * An agent process that dies is restarted after ``respawn`` seconds when that is set; it
   rejoins from its journal (``OUT/journal/agent-<id>.jsonl``).
-* On Linux every child gets SIGTERM if the launcher itself dies (``PR_SET_PDEATHSIG``), so
-  no process is left behind.
+* Every child gets SIGTERM if the launcher itself dies, so no process is left behind: a
+  forked child when the launcher's lifeline pipe ends (:class:`ForkServer`), a started
+  command on Linux by ``PR_SET_PDEATHSIG``.
 * Every run gets a fresh secret (:mod:`mascot.runtime.auth`), handed to the children in
   their environment: every payload of the run is authenticated.
 
@@ -89,12 +90,23 @@ class Child(Protocol):
     def send_signal(self, sig: int) -> None: ...
 
 
-def _child_main(argv: list[str], log_path: str, env: dict[str, str]) -> None:  # pragma: no cover
+def _watch_lifeline(lifeline: Any) -> None:  # pragma: no cover - runs in the child
+    """Block on the launcher's lifeline; at its end (the launcher is gone, however it died)
+    stop this process with SIGTERM, as ``PR_SET_PDEATHSIG`` does for a started command."""
+    try:
+        lifeline.recv_bytes()
+    except (EOFError, OSError):
+        pass
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _child_main(  # pragma: no cover - runs in the child (its coverage is not measured)
+    argv: list[str], log_path: str, env: dict[str, str], lifeline: Any
+) -> None:
     """Body of a process forked from the fork server: ``python -m mascot.runtime ARGV``,
-    in its own session, its output appended to ``log_path``. Runs in the child (the
-    coverage of the children is not measured)."""
+    in its own session, its output appended to ``log_path``, stopped when the launcher's
+    ``lifeline`` ends."""
     os.setsid()  # Ctrl-C reaches the launcher only; it stops the others
-    die_with_parent()
     fd = os.open(log_path, os.O_WRONLY | os.O_APPEND)
     os.dup2(fd, 1)
     os.dup2(fd, 2)
@@ -103,31 +115,61 @@ def _child_main(argv: list[str], log_path: str, env: dict[str, str]) -> None:  #
         stream.reconfigure(line_buffering=True)  # type: ignore[union-attr]
     os.environ.update(env)
     sys.argv = ["mascot", *argv]
+    threading.Thread(target=_watch_lifeline, args=(lifeline,), name="lifeline", daemon=True).start()
     from ..cli import main
 
     sys.exit(main(argv))
 
 
+class ForkServer:
+    """The launcher's :mod:`multiprocessing` fork server, with :data:`FORKSERVER_PRELOAD`
+    imported once, and the children's lifeline.
+
+    The fork server, not the launcher, is the children's parent, so ``PR_SET_PDEATHSIG``
+    cannot tie them to the launcher; and the fork server outlives the launcher while any
+    child runs. Instead every child watches the read end of a pipe whose write end only the
+    launcher holds: when the launcher is gone (exited, or killed by any signal) the child
+    reads end-of-file and stops itself with SIGTERM (on macOS too, which has no
+    ``PR_SET_PDEATHSIG``).
+    """
+
+    def __init__(self) -> None:
+        self.ctx = multiprocessing.get_context("forkserver")
+        self.ctx.set_forkserver_preload(list(FORKSERVER_PRELOAD))
+        self._lifeline, self._held = self.ctx.Pipe(duplex=False)  # read end, write end
+
+    def start(self, argv: list[str], log_path: Path, env: dict[str, str]) -> ForkedChild:
+        """Fork a child running ``python -m mascot.runtime ARGV``.
+
+        Parameters
+        ----------
+        argv
+            The arguments after ``python -m mascot.runtime``.
+        log_path
+            The file its standard output and error are appended to.
+        env
+            Variables added to its environment (the run's secret).
+        """
+        proc = self.ctx.Process(
+            target=_child_main,
+            args=(argv, str(log_path), env, self._lifeline),
+            name=" ".join(argv[:1]),
+        )
+        proc.start()
+        return ForkedChild(proc)
+
+
 class ForkedChild:
-    """A child forked from the fork server, with the :class:`Child` methods.
+    """A child forked from the :class:`ForkServer`, with the :class:`Child` methods.
 
     Parameters
     ----------
-    ctx
-        The fork server's :mod:`multiprocessing` context.
-    argv
-        The arguments after ``python -m mascot.runtime``.
-    log_path
-        The file its standard output and error are appended to.
-    env
-        Variables added to its environment (the run's secret).
+    proc
+        Its started :class:`multiprocessing.Process`.
     """
 
-    def __init__(self, ctx: Any, argv: list[str], log_path: Path, env: dict[str, str]) -> None:
-        self._proc = ctx.Process(
-            target=_child_main, args=(argv, str(log_path), env), name=" ".join(argv[:1])
-        )
-        self._proc.start()
+    def __init__(self, proc: Any) -> None:
+        self._proc = proc
 
     @property
     def pid(self) -> int:
@@ -179,14 +221,11 @@ class ForkedChild:
                 pass
 
 
-def _forkserver() -> Any:
-    """The fork server's context with :data:`FORKSERVER_PRELOAD`, or None where the
-    platform has no fork server."""
+def _forkserver() -> ForkServer | None:
+    """A :class:`ForkServer`, or None where the platform has no fork server."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return None
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(list(FORKSERVER_PRELOAD))
-    return ctx
+    return ForkServer()
 
 
 def _signal_name(signum: int) -> str:
@@ -266,7 +305,7 @@ class Launcher:
         self._files: list[IO[bytes]] = []
         # one per run unless given, to the children in their environment (not argv)
         self._secret = options.secret.decode() if options.secret else new_secret()
-        self._ctx = _forkserver()
+        self._forks = _forkserver()
 
     # ------------------------------------------------------------ commands
     def _base(self) -> list[str]:
@@ -316,9 +355,9 @@ class Launcher:
         fh.write(f"--- {time.strftime('%H:%M:%S')} {' '.join(cmd)}\n".encode())
         fh.flush()
         extra = {"PYTHONUNBUFFERED": "1", SECRET_ENV: self._secret}
-        if self._ctx is not None:
+        if self._forks is not None:
             argv = cmd[1 + len(_RUNTIME_MODULE) :]  # what follows `python -m mascot.runtime`
-            child: Child = ForkedChild(self._ctx, argv, path, extra)
+            child: Child = self._forks.start(argv, path, extra)
             log.info("started %s (pid %d)", name, child.pid)
             return child
         env = dict(os.environ, **extra)
