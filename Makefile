@@ -12,8 +12,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # An editable install leaves src/ uncompiled, and where PYTHONDONTWRITEBYTECODE is set (as on
-# the project's CI machines) every process would compile mascot's modules again: about 0.2 s
-# of each `mascot` process, and a launch starts five (docs/performance.md, "Start-up").
+# the development machine) every process would compile mascot's modules again: about 0.2 s
+# of each `mascot` process (docs/performance.md, "Start-up").
 # compileall rewrites only what changed.
 bytecode: $(STAMP)
 	$(PY) -m compileall -q src
