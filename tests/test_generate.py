@@ -96,7 +96,12 @@ def test_bad_options_are_one_line(tmp_path, capsys, flag, value, reason):
     assert reason in capsys.readouterr().err
 
 
-def test_forbidden_followers_option_draws_formations_to_constrained_followers():
+def test_forbidden_followers_option_draws_formations_to_constrained_followers(monkeypatch):
+    # which requests are drawn does not depend on k, which generate computes last (the
+    # rule for k is most of each call's time here; test_default_draw_is_unchanged_by_the_new_option
+    # and the golden scenarios check k)
+    monkeypatch.setattr("mascot.generate.choose_k", lambda ws: 8.0)
+
     def constrained(data):
         bad = {a["id"] for a in data["agents"] if "G !" in a["task"]}
         return [r for r in data["requests"] if r["kind"] == "formation" and r["to"] in bad]
