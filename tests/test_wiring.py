@@ -222,8 +222,11 @@ def test_verify_notes_a_follower_that_moved_while_its_leader_was_beyond_r(tmp_pa
     assert not [v for v in check.violations if "range" in v.what]
 
 
-def test_generate_makes_only_holdable_formations_some_toward_forbidden_followers():
+def test_generate_makes_only_holdable_formations_some_toward_forbidden_followers(monkeypatch):
     import tomllib
+
+    # neither the draws nor holdability depend on k, which generate computes last
+    monkeypatch.setattr("mascot.generate.choose_k", lambda ws: 8.0)
 
     from mascot.generate import generate, to_toml
     from mascot.scenario import formation_unholdable
