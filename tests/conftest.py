@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 from pathlib import Path
 from types import ModuleType
@@ -45,8 +46,9 @@ def case_study_exclusive_run(tmp_path_factory):
     return out
 
 
+@functools.cache
 def golden_record() -> ModuleType:
-    """``tests/golden/record.py`` (a script, not a package), imported once."""
+    """``tests/golden/record.py`` (a script, not a package), loaded once per process."""
     spec = importlib.util.spec_from_file_location("record", ROOT / "tests" / "golden" / "record.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
