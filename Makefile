@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 bytecode: $(STAMP)
 	$(PY) -m compileall -q src
 
-demo: $(STAMP) bytecode
+demo: bytecode
 	$(VENV)/bin/mascot demo
 
 LINTED := src tests benchmarks tools examples
@@ -26,16 +26,16 @@ LINTED := src tests benchmarks tools examples
 # `make test PYTEST_PARALLEL=` runs it in one process.
 PYTEST_PARALLEL ?= -n auto --dist loadgroup
 
-test: $(STAMP) bytecode
+test: bytecode
 	$(VENV)/bin/ruff check $(LINTED)
 	$(VENV)/bin/ruff format --check $(LINTED)
 	$(VENV)/bin/mypy
 	$(PY) -m pytest -q $(PYTEST_PARALLEL)
 
-bench: $(STAMP) bytecode
+bench: bytecode
 	$(PY) benchmarks/run_all.py
 
-startup: $(STAMP) bytecode
+startup: bytecode
 	$(PY) benchmarks/startup_bench.py
 
 lint: $(STAMP)

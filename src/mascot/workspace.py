@@ -19,6 +19,10 @@ import numpy as np
 
 from .errors import WorkspaceError
 
+_FLOAT_REGIONS = 64
+"""Up to this many regions :meth:`Workspace.region_at` (every control period) loops over
+plain floats, which beats numpy's per-call overhead; above it, arrays."""
+
 __all__ = ["Region", "Workspace", "validate_geometry"]
 
 
@@ -98,7 +102,7 @@ class Workspace:
             A point ``(x, y)`` (m).
         """
         x, y = float(p[0]), float(p[1])
-        if len(self.regions) <= 64:  # called every control period: plain floats are faster
+        if len(self.regions) <= _FLOAT_REGIONS:
             for i, (cx, cy, r2) in enumerate(self._disks):
                 dx, dy = x - cx, y - cy
                 if dx * dx + dy * dy <= r2:

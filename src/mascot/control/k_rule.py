@@ -121,16 +121,14 @@ def _samples(ws: Workspace, rings: int = 32, angles: int = 96, grid: int = 160) 
     return _Samples(polar, cart, lp, lg, ip, ig)
 
 
-def _local_max_mask(
-    psi: np.ndarray, periodic_last: bool, finite: np.ndarray | None = None
-) -> np.ndarray:
+def _local_max_mask(psi: np.ndarray, periodic_last: bool, finite: np.ndarray) -> np.ndarray:
     """Points not lower than any of their (up to) 8 neighbours; -inf marks non-free points.
 
     The neighbourhood is over the last two axes; the last one wraps around when
     ``periodic_last`` (the angles of a polar ring). A finite point is a local maximum when
     it is not lower than the maximum of its 3 x 3 neighbourhood (itself included), taken as
     a separable maximum filter: comparisons only, so the mask is exact. ``finite`` is
-    ``isfinite(psi)`` when the caller has it.
+    ``isfinite(psi)``, which the caller has already.
     """
     rows = psi.copy()  # max over the rows i-1, i, i+1 (axis -2); missing rows count as -inf
     np.maximum(rows[..., 1:, :], psi[..., :-1, :], out=rows[..., 1:, :])
@@ -141,9 +139,7 @@ def _local_max_mask(
     if periodic_last:
         np.maximum(nb[..., 0], rows[..., -1], out=nb[..., 0])
         np.maximum(nb[..., -1], rows[..., 0], out=nb[..., -1])
-    ok = np.isfinite(psi) if finite is None else finite.copy()
-    ok &= psi >= nb
-    return ok
+    return finite & (psi >= nb)
 
 
 _LINE_SEARCH_TRIALS = 10
@@ -415,11 +411,10 @@ def _candidate_masks(field: NavigationField, terms: _Terms) -> list[tuple[np.nda
 
 
 def _spurious_minima(
-    field: NavigationField, smp: _Samples | _Terms, *, first_only: bool = False
+    field: NavigationField, terms: _Terms, *, first_only: bool = False
 ) -> np.ndarray:
-    """:func:`spurious_minima` on given samples (or their :class:`_Terms`, reused across
-    calls); with ``first_only`` it stops at the first minimum confirmed."""
-    terms = smp if isinstance(smp, _Terms) else _Terms(field.workspace, smp)
+    """:func:`spurious_minima` on the samples of ``terms`` (reused across calls); with
+    ``first_only`` it stops at the first minimum confirmed."""
     found = [
         pts[mask]
         for (pts, _, _, _), (_, mask) in zip(
@@ -481,7 +476,8 @@ def spurious_minima(field: NavigationField) -> np.ndarray:
         Shape ``(n, 2)``: the spurious minima (or unresolved candidates) found; empty when
         the field behaves as a navigation function on the samples.
     """
-    return _spurious_minima(field, _samples(field.workspace))
+    ws = field.workspace
+    return _spurious_minima(field, _Terms(ws, _samples(ws)))
 
 
 def choose_k(

@@ -40,6 +40,10 @@ from ..messages import Message
 from ..scenario import Scenario
 from ..transport import Transport
 
+_FLOAT_TEAM = 8
+"""Up to this many agents the pairwise distances of a period are computed with plain
+floats; above it with arrays (the same operations, the same bits)."""
+
 __all__ = ["World", "RunResult", "simulate", "Transport", "LoopbackTransport"]
 
 log = logging.getLogger(__name__)
@@ -198,7 +202,7 @@ class World:
     def _distances(self) -> list[list[float]]:
         # all pairwise distances, once per period (positions change only in advance())
         if self._dist_k != self.k:
-            if len(self.ids) <= 8:
+            if len(self.ids) <= _FLOAT_TEAM:
                 # plain floats: a handful of agents, read a few distances at a time
                 pts = [(float(p[0]), float(p[1])) for p in (self.positions[a] for a in self.ids)]
                 self._dist = [
