@@ -46,14 +46,20 @@ def case_study_exclusive_run(tmp_path_factory):
     return out
 
 
-@functools.cache
-def golden_record() -> ModuleType:
-    """``tests/golden/record.py`` (a script, not a package), loaded once per process."""
-    spec = importlib.util.spec_from_file_location("record", ROOT / "tests" / "golden" / "record.py")
+def load_script(path: Path, name: str | None = None) -> ModuleType:
+    """The Python file ``path`` (a script or an example, not a package module), executed
+    as a module named ``name`` (default: its stem)."""
+    spec = importlib.util.spec_from_file_location(name or path.stem, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+@functools.cache
+def golden_record() -> ModuleType:
+    """``tests/golden/record.py``, loaded once per process."""
+    return load_script(ROOT / "tests" / "golden" / "record.py")
 
 
 @pytest.fixture(scope="session")

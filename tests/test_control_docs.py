@@ -62,3 +62,34 @@ def test_library_uses_numpy_and_the_standard_library_only():
             mm = re.match(r"\s*(?:from|import)\s+([\w.]+)", line)
             if mm and not mm.group(1).startswith("."):
                 assert mm.group(1).split(".")[0] in allowed, f"{mod}: {line.strip()}"
+
+
+def _type_checking_imports(module) -> dict[str, str]:
+    """Name -> submodule of the ``from .x import ...`` lines under ``if TYPE_CHECKING:``
+    of a package's ``__init__`` (what type checkers see of its lazy names)."""
+    import ast
+
+    tree = ast.parse(inspect.getsource(module))
+    block = next(
+        n
+        for n in tree.body
+        if isinstance(n, ast.If) and getattr(n.test, "id", "") == "TYPE_CHECKING"
+    )
+    return {
+        alias.asname or alias.name: str(node.module)
+        for node in block.body
+        if isinstance(node, ast.ImportFrom) and node.level == 1
+        for alias in node.names
+    }
+
+
+@pytest.mark.parametrize("package", ["mascot", "mascot.control"])
+def test_the_three_lists_of_lazy_names_agree(package):
+    """A lazy package spells its names three times: the table ``__getattr__`` imports from,
+    the ``TYPE_CHECKING`` imports type checkers read, and ``__all__`` (a literal, which
+    ``from package import *`` needs for type checkers). They must not drift apart."""
+    m = importlib.import_module(package)
+    assert _type_checking_imports(m) == m._LAZY
+    assert set(m._LAZY) <= set(m.__all__)
+    if package == "mascot.control":  # every public name of mascot.control is lazy
+        assert set(m.__all__) == set(m._LAZY)

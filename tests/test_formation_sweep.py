@@ -8,18 +8,13 @@ region its task forbids, every request, every protocol rule)."""
 from __future__ import annotations
 
 import functools
-import importlib.util
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location(
-    "formation_sweep", ROOT / "benchmarks" / "formation_sweep.py"
-)
-assert _spec is not None and _spec.loader is not None
-sweep = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sweep)
+from .conftest import ROOT, load_script
+
+sweep = load_script(ROOT / "benchmarks" / "formation_sweep.py")
 
 SEEDS = 3
 IDS = [Path(f).stem for f in sweep.FIXED] + [f"generated_s{s}" for s in range(1, SEEDS + 1)]

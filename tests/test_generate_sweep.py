@@ -4,19 +4,13 @@ merged into the JSON as they finish and ``--resume`` does not run them again."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location(
-    "generate_sweep", ROOT / "benchmarks" / "generate_sweep.py"
-)
-assert _spec is not None and _spec.loader is not None
-sweep = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sweep)
+from .conftest import ROOT, load_script
+
+sweep = load_script(ROOT / "benchmarks" / "generate_sweep.py")
 
 GOOD = {
     "N": 4,
