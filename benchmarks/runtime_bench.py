@@ -33,7 +33,7 @@ TEAM = "bench"
 
 
 def _request_payload() -> bytes:
-    from mascot.protocol import Message
+    from mascot.agent.messages import Message
     from mascot.runtime.wire import encode, message_payload
 
     body = {

@@ -8,8 +8,8 @@ import copy
 import pytest
 
 from mascot.agent import Observation, Velocity, agents_from_scenario
-from mascot.messages import FormationRequest, Message, ServiceRequest
-from mascot.protocol import reply_order
+from mascot.agent.messages import FormationRequest, Message, ServiceRequest
+from mascot.agent.protocol import reply_order
 from mascot.scenario import parse_scenario
 
 BASE = {

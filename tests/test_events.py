@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from mascot.events import EVENT_FIELDS, Event, make_event, message_dropped
-from mascot.messages import Message
+from mascot.agent.events import EVENT_FIELDS, Event, make_event, message_dropped
+from mascot.agent.messages import Message
 from mascot.runtime.wire import EventWire, ResultWire, WireError, decode
 
 

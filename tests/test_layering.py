@@ -58,7 +58,7 @@ def core_modules() -> list[Path]:
 
 def test_the_core_is_found():
     names = {module_name(p) for p in core_modules()}
-    assert {"mascot.agent", "mascot.protocol", "mascot.control.hybrid"} <= names
+    assert {"mascot.agent", "mascot.agent.protocol", "mascot.control.hybrid"} <= names
     assert not any(n.startswith(("mascot.sim", "mascot.runtime")) for n in names)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from mascot.messages import (
+from mascot.agent.messages import (
     NO_BODY,
     Denial,
     FormationRequest,

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import pytest
 
+from mascot.agent.messages import NO_BODY, Denial, FormationRequest, Message, ServiceRequest
+from mascot.agent.period import AddTask, DropTask, Log, Period, Send, StartFollowing, StopFollowing
+from mascot.agent.protocol import Protocol, Timing, reply_order
 from mascot.control.formation import FormationLaw
 from mascot.control.hybrid import FormationConfirmed, initial_state, transition
-from mascot.messages import NO_BODY, Denial, FormationRequest, Message, ServiceRequest
-from mascot.period import AddTask, DropTask, Log, Period, Send, StartFollowing, StopFollowing
 from mascot.planning.adaptation import Finished
-from mascot.protocol import Protocol, Timing, reply_order
 from mascot.scenario import parse_scenario
 
 SCENARIO = {

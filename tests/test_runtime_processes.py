@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.messages import Message, ServiceRequest
+from mascot.agent.messages import Message, ServiceRequest
 from mascot.runfiles import load_run
 from mascot.runtime.auth import SECRET_ENV, seal
 from mascot.runtime.bus import Bus, BusConfig

@@ -9,7 +9,7 @@ from collections import Counter
 
 import pytest
 
-from mascot.messages import Message, ServiceRequest
+from mascot.agent.messages import Message, ServiceRequest
 from mascot.runtime.radio import DROP_DOWN, DROP_FAULT, RadioTransport
 from mascot.sim.run import request_timeline
 from mascot.sim.world import World

@@ -8,8 +8,8 @@ import json
 import pytest
 
 from mascot.agent import Event, FormationStatus, Observation, StepResult, Velocity
+from mascot.agent.messages import Confirmation, Denial, FormationRequest, Message, ServiceRequest
 from mascot.control.formation import FormationLaw
-from mascot.messages import Confirmation, Denial, FormationRequest, Message, ServiceRequest
 from mascot.runtime.journal import Journal
 from mascot.runtime.keys import KeyExprError, Keys, check_segment, parse_key
 from mascot.runtime.transport import ZenohTransport

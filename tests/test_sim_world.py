@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from mascot.agent import Observation, PlanStatus, Stepper, StepResult, Velocity
-from mascot.messages import Message
+from mascot.agent.messages import Message
+from mascot.agent.transport import Transport
 from mascot.scenario import parse_scenario
 from mascot.sim.world import LoopbackTransport, World
-from mascot.transport import Transport
 
 BASE = {
     "name": "world",

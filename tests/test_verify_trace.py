@@ -8,7 +8,7 @@ import random
 import numpy as np
 import pytest
 
-from mascot.monitor import EventMonitor
+from mascot.agent.monitor import EventMonitor
 from mascot.runfiles import (
     AgentTrajectory,
 )

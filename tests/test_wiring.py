@@ -12,8 +12,8 @@ import math
 import pytest
 
 from mascot.agent import Observation, StepResult, Velocity, agent_from_scenario
+from mascot.agent.messages import FormationRequest, Message
 from mascot.errors import ScenarioError
-from mascot.messages import FormationRequest, Message
 from mascot.scenario import parse_scenario
 from mascot.sim.run import write_outputs
 from mascot.sim.world import World, simulate
@@ -254,7 +254,7 @@ def test_unicycle_start_facing_out_of_the_workspace_is_rejected():
 
 
 def test_the_leader_learns_the_followers_forbidden_regions_from_the_confirmation():
-    from mascot.messages import Confirmation
+    from mascot.agent.messages import Confirmation
 
     data = copy.deepcopy(REPRO)
     data["agents"][1]["task"] = "GF A & G !B"

@@ -355,7 +355,7 @@ class Scenario(_Model):
     controller: ControllerSpec = ControllerSpec()
     planner: PlannerSpec = PlannerSpec()
     engagement: Literal["literal", "exclusive"] = "literal"
-    """How the receiving rule of Section IV-C is read (:class:`mascot.protocol.Protocol`):
+    """How the receiving rule of Section IV-C is read (:class:`mascot.agent.protocol.Protocol`):
     ``literal`` follows the text, ``exclusive`` takes one contingent engagement at a time."""
     source: str = Field(default="<scenario>", exclude=True)
     _geometry: Workspace | None = PrivateAttr(default=None)

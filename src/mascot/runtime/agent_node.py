@@ -37,9 +37,9 @@ from pathlib import Path
 from typing import Any
 
 from ..agent import Agent, Observation, StepResult, Velocity, agent_from_scenario
+from ..agent.events import Event, make_event
+from ..agent.messages import Message
 from ..errors import MascotError
-from ..events import Event, make_event
-from ..protocol import Message
 from ..scenario import Scenario
 from ..tolerances import TIME_EPS
 from .auth import NO_SECRET, Sealed, instance_name, unseal

@@ -1,7 +1,7 @@
 """The world's radio with faults: the communication radius, seeded message drops and delays,
 and agents that are down.
 
-:class:`RadioTransport` is a :class:`~mascot.transport.Transport` (the interface the
+:class:`RadioTransport` is a :class:`~mascot.agent.transport.Transport` (the interface the
 in-process simulator's :class:`~mascot.sim.world.LoopbackTransport` implements), so the
 runtime's world process, and a test in process, put it in a
 :class:`~mascot.sim.world.World` in place of the loopback and reuse ``World.advance``
@@ -41,8 +41,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..events import message_dropped
-from ..messages import Message
+from ..agent.events import message_dropped
+from ..agent.messages import Message
 from ..tolerances import TIME_EPS
 
 __all__ = ["RadioTransport", "DROP_FAULT", "DROP_DOWN"]

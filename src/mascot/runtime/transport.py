@@ -1,7 +1,7 @@
 """The transport interface and its two implementations.
 
 :class:`Transport` (``send(msg, distance) -> bool``, ``receive(agent) -> messages``) is the
-interface of :mod:`mascot.transport`, re-exported here. Implementations:
+interface of :mod:`mascot.agent.transport`, re-exported here. Implementations:
 
 * :class:`LoopbackTransport` -- in process, in memory, within the communication radius:
   the simulator's radio (and, wrapped with faults, :class:`~.radio.RadioTransport`, the
@@ -23,9 +23,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..messages import Message
+from ..agent.messages import Message
+from ..agent.transport import Transport
 from ..sim.world import LoopbackTransport
-from ..transport import Transport
 from .keys import KeyExprError, Keys
 from .wire import MessageWire, Team, decode, encode, message_payload, to_message
 

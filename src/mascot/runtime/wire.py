@@ -16,7 +16,7 @@ one-line reason; the nodes log it, count it and drop the payload. Nothing here t
 network.
 
 Models (one per key kind of :mod:`mascot.runtime.keys`): :class:`MessageWire` (a
-:class:`~mascot.protocol.Message` plus the radio's delivery number ``seq``),
+:class:`~mascot.agent.protocol.Message` plus the radio's delivery number ``seq``),
 :class:`TickWire` (an :class:`~mascot.agent.Observation` without the messages, which
 travel on the inbox keys and are listed by ``seq``), :class:`ResultWire` (a
 :class:`~mascot.agent.StepResult`: control incl. the :class:`FormationLaw` fields, outbox,
@@ -42,9 +42,8 @@ from pydantic import (
 )
 
 from ..agent import FormationStatus, Observation, StepResult, Velocity
-from ..errors import ProtocolError
-from ..events import EVENT_FIELDS, RESERVED, Event
-from ..messages import (
+from ..agent.events import EVENT_FIELDS, RESERVED, Event
+from ..agent.messages import (
     NO_BODY,
     Confirmation,
     Denial,
@@ -53,6 +52,7 @@ from ..messages import (
     MessageBody,
     ServiceRequest,
 )
+from ..errors import ProtocolError
 from ..runfiles import json_default
 from ..scenario import Scenario
 from .keys import check_segment
@@ -162,7 +162,7 @@ _BODIES: dict[str, type[_Wire]] = {
 
 
 class MessageWire(_Wire):
-    """A :class:`~mascot.messages.Message` on ``agent/<receiver>/inbox/<sender>`` (and in
+    """A :class:`~mascot.agent.messages.Message` on ``agent/<receiver>/inbox/<sender>`` (and in
     a result's ``outbox``); ``seq`` is the world radio's delivery number. The body is
     validated with the model of the message's type, kept as :attr:`body_model`."""
 
@@ -216,8 +216,8 @@ _EVENT_FIELD_TYPES: dict[str, Any] = {
 
 
 class EventWire(_Wire):
-    """An :class:`~mascot.events.Event`: the payload ``data`` is validated with the model of
-    its type (:data:`~mascot.events.EVENT_FIELDS`); it may not carry ``t``, ``type`` or
+    """An :class:`~mascot.agent.events.Event`: the payload ``data`` is validated with the model of
+    its type (:data:`~mascot.agent.events.EVENT_FIELDS`); it may not carry ``t``, ``type`` or
     ``agent``."""
 
     t: Time
@@ -521,7 +521,7 @@ def _typed_body(b: _Wire) -> MessageBody:
 
 
 def to_message(w: MessageWire) -> Message:
-    """The :class:`~mascot.messages.Message` of a validated payload (typed body).
+    """The :class:`~mascot.agent.messages.Message` of a validated payload (typed body).
 
     Parameters
     ----------

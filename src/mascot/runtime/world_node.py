@@ -49,8 +49,8 @@ from pathlib import Path
 from typing import Any
 
 from ..agent import FormationStatus, PlanStatus, StepResult, Velocity
+from ..agent.events import make_event
 from ..errors import MascotError
-from ..events import make_event
 from ..scenario import Scenario
 from ..sim.run import write_outputs
 from ..sim.world import World

@@ -34,11 +34,11 @@ from ..agent import (
     StepResult,
     agents_from_scenario,
 )
+from ..agent.events import message_dropped
+from ..agent.messages import Message
+from ..agent.transport import Transport
 from ..control.robots import SingleIntegrator, Unicycle
-from ..events import message_dropped
-from ..messages import Message
 from ..scenario import Scenario
-from ..transport import Transport
 
 _FLOAT_TEAM = 8
 """Up to this many agents the pairwise distances of a period are computed with plain
@@ -52,7 +52,7 @@ log = logging.getLogger(__name__)
 @dataclass
 class LoopbackTransport:
     """In-memory delivery within the communication radius (the simulator's radio, a
-    :class:`~mascot.transport.Transport`)."""
+    :class:`~mascot.agent.transport.Transport`)."""
 
     radius: float
     inboxes: dict[str, list[Message]] = field(default_factory=dict)

@@ -3,7 +3,7 @@
 The trace is the discrete-time signal the agent's LTL tasks are judged on: the label
 ``L(pi_0)`` of the start position (a region or none, Definition 2), then every region the
 agent *entered*, where entering needs the dwell time: the agent has been inside the region
-for at least ``delta_d``, exactly the rule of :class:`mascot.monitor.EventMonitor` (also a
+for at least ``delta_d``, exactly the rule of :class:`mascot.agent.monitor.EventMonitor` (also a
 *leave* needs ``delta_d`` outside). The samples are labelled in one vectorised pass; the
 dwell rule then walks the runs of equal labels, not the samples.
 """
@@ -33,7 +33,8 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 DWELL_EPS = TIME_EPS
-"""The float tolerance of the dwell comparison, as in :class:`~mascot.monitor.EventMonitor`."""
+"""The float tolerance of the dwell comparison, as in
+:class:`~mascot.agent.monitor.EventMonitor`."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -246,7 +247,7 @@ def region_trace(
     Returns
     -------
     RegionTrace
-        The same enter / leave events as :class:`mascot.monitor.EventMonitor` fed the same
+        The same enter / leave events as :class:`mascot.agent.monitor.EventMonitor` fed the same
         samples: a change of label starts a dwell at that sample; once the label has held
         for ``delta_d`` (``t - since >= delta_d - 1e-9``) and differs from the current
         region, the current region is left and the new one (if any) entered.

@@ -20,8 +20,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from .tolerances import TIME_EPS
-from .workspace import Workspace
+from ..tolerances import TIME_EPS
+from ..workspace import Workspace
 
 __all__ = ["RegionEvent", "EventMonitor"]
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
 if TYPE_CHECKING:
-    from .scenario import RequestSpec
+    from ..scenario import RequestSpec
 
 __all__ = [
     "Message",

@@ -8,8 +8,8 @@ events it records). It reads no clock, socket or global, so the in-process simul
 the distributed runtime run the very same object.
 
 Inside, :class:`Agent` composes the four modules of Figure 1: the event monitor
-(:class:`~mascot.monitor.EventMonitor`), the protocol of Section IV-C
-(:class:`~mascot.protocol.Protocol`, whose transitions return actions), the planner
+(:class:`~mascot.agent.monitor.EventMonitor`), the protocol of Section IV-C
+(:class:`~mascot.agent.protocol.Protocol`, whose transitions return actions), the planner
 (:class:`~mascot.planning.adaptation.Planner`) and the hybrid controller: the Figure 2
 automaton of :mod:`mascot.control.hybrid` (one frozen :class:`HybridState`, changed only
 by :func:`~mascot.control.hybrid.transition`) with the flow of each mode
@@ -31,8 +31,8 @@ from functools import partial
 from typing import Any, TypeVar
 from typing import Protocol as TypingProtocol
 
-from .control.formation import FormationLaw
-from .control.hybrid import (
+from ..control.formation import FormationLaw
+from ..control.hybrid import (
     FormationConfirmed,
     GoalReached,
     HybridState,
@@ -41,18 +41,22 @@ from .control.hybrid import (
     initial_state,
     transition,
 )
-from .control.k_rule import choose_k
-from .control.leader import leader_field
-from .control.navigation import NavigationField, avoid_set, nav_command
-from .control.robots import inflate_regions
-from .control.safety import SafetyFilter
-from .control.sampled import (
+from ..control.k_rule import choose_k
+from ..control.leader import leader_field
+from ..control.navigation import NavigationField, avoid_set, nav_command
+from ..control.robots import inflate_regions
+from ..control.safety import SafetyFilter
+from ..control.sampled import (
     FollowerMemory,
     SampledBounds,
     follower_command,
     limit_velocity_change,
 )
-from .errors import InfeasibleTaskError
+from ..errors import InfeasibleTaskError
+from ..planning.adaptation import Planner
+from ..scenario import ControllerSpec, PlannerSpec, RequestSpec, RobotSpec, Scenario
+from ..tolerances import TIME_EPS
+from ..workspace import Workspace
 from .events import Event
 from .messages import Message
 from .monitor import EventMonitor
@@ -66,11 +70,7 @@ from .period import (
     StartFollowing,
     StopFollowing,
 )
-from .planning.adaptation import Planner
 from .protocol import Engagement, Protocol, Timing, reply_order
-from .scenario import ControllerSpec, PlannerSpec, RequestSpec, RobotSpec, Scenario
-from .tolerances import TIME_EPS
-from .workspace import Workspace
 
 __all__ = [
     "Observation",

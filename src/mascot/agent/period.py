@@ -2,7 +2,7 @@
 
 :class:`Period` is the context every part of the agent's period reads (time, position,
 neighbours in range) and the record of what the period does (messages sent, events
-logged). The protocol's transitions (:mod:`mascot.protocol`) return :data:`Action` lists;
+logged). The protocol's transitions (:mod:`mascot.agent.protocol`) return :data:`Action` lists;
 the agent (:mod:`mascot.agent`) carries them out in order against its planner, its event
 monitor and its hybrid controller.
 """
@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from .control.formation import FormationLaw
+from ..control.formation import FormationLaw
 from .events import Event, make_event
 from .messages import Message
 

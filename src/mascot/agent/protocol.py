@@ -1,8 +1,8 @@
 """The request protocol of Section IV-C: the bookkeeping and the rules, as transitions.
 
 Each transition is a method that takes the message or the moment it reacts to and the
-period's context (:class:`~mascot.period.Period`), updates the protocol's own bookkeeping
-and returns what the agent must do, in order (:data:`~mascot.period.Action`: messages to
+period's context (:class:`~mascot.agent.period.Period`), updates the protocol's own bookkeeping
+and returns what the agent must do, in order (:data:`~mascot.agent.period.Action`: messages to
 send, events to log, planner calls, hybrid-controller events). Nothing here reads a clock,
 touches a network, the planner or the controller; the agent (:mod:`mascot.agent`) carries
 the actions out.
@@ -28,7 +28,7 @@ Messages that must arrive (a service's finish, a release) are resent until ackno
 Public API
 ----------
 Protocol (receive, finished, check_partners, send_requests, resend_unacked), Timing,
-RequestRound, reply_order, Message (re-exported from :mod:`mascot.messages`)
+RequestRound, reply_order, Message (re-exported from :mod:`mascot.agent.messages`)
 """
 
 from __future__ import annotations
@@ -38,8 +38,11 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from .control.formation import FormationLaw
-from .control.hybrid import HybridState
+from ..control.formation import FormationLaw
+from ..control.hybrid import HybridState
+from ..planning.adaptation import Finished
+from ..scenario import RequestSpec, TriggerAt, agent_order_key
+from ..tolerances import TIME_EPS
 from .messages import (
     NO_BODY,
     Confirmation,
@@ -61,9 +64,6 @@ from .period import (
     StartFollowing,
     StopFollowing,
 )
-from .planning.adaptation import Finished
-from .scenario import RequestSpec, TriggerAt, agent_order_key
-from .tolerances import TIME_EPS
 
 Engagement = Literal["literal", "exclusive"]
 """How the receiving rule of Section IV-C is read (:class:`Protocol`)."""
