@@ -6,6 +6,7 @@ STAMP := $(VENV)/.installed-stamp
 .PHONY: demo test bench startup lint clean bytecode
 
 $(STAMP): pyproject.toml
+	@echo "make: installing mascot and its dependencies into $(VENV) (Spot, numpy, matplotlib, Zenoh, ...; about a minute on a fresh machine)"
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[dev]'

@@ -59,17 +59,26 @@ EXPECTED = {
 """What the tour must leave behind: each ``--out`` and the files inside it."""
 
 
-def tour_commands(readme: Path = ROOT / "README.md") -> list[Command]:
-    """The commands of the README's first code block under "## A short tour"."""
+ACTIVATE = ["source", ".venv/bin/activate"]
+"""The tour's first line: the shell finds ``mascot`` in ``.venv/bin`` after it."""
+
+
+def tour_lines(readme: Path = ROOT / "README.md") -> list[Command]:
+    """Every line of the README's first code block under "## A short tour"."""
     text = readme.read_text(encoding="utf-8")
     section = text.split("## A short tour", 1)[1]
     block = section.split("```", 2)[1]
-    commands = []
+    lines = []
     for line in block.splitlines():
         line = line.split(" #", 1)[0].strip()
         if line:
-            commands.append(shlex.split(line))
-    return commands
+            lines.append(shlex.split(line))
+    return lines
+
+
+def tour_commands(readme: Path = ROOT / "README.md") -> list[Command]:
+    """The tour's ``mascot`` commands (every line after the activation)."""
+    return [line for line in tour_lines(readme) if line != ACTIVATE]
 
 
 def _out(cmd: Command) -> str | None:
@@ -100,6 +109,8 @@ def _chain_id(chain: list[Command]) -> str:
 
 
 def test_the_tour_is_found():
+    assert tour_lines()[0] == ACTIVATE, "the tour must start by activating .venv"
+    assert tour_lines().count(ACTIVATE) == 1
     cmds = tour_commands()
     assert len(cmds) >= 8
     assert all(c[0] == "mascot" for c in cmds)
@@ -135,6 +146,36 @@ def test_chains_of_a_made_up_tour():
     assert tour_chains(tour) == [[tour[0], tour[2]], [tour[1]], [tour[3], tour[4], tour[5]]]
 
 
+def unactivated_env(root: Path) -> dict[str, str]:
+    """The environment of a shell in which nothing is activated, at ``root``.
+
+    The running environment's bin directory is left off ``PATH`` (and ``VIRTUAL_ENV``
+    unset), so ``mascot`` is found only once the tour's first line activates ``.venv``:
+    at ``root`` a link to the environment running the tests, as ``make`` made it.
+    """
+    bin_dir = Path(sys.executable).parent
+    (root / ".venv").symlink_to(Path(sys.prefix), target_is_directory=True)
+    env = {k: v for k, v in os.environ.items() if k != "VIRTUAL_ENV"}
+    env["PATH"] = os.pathsep.join(
+        p for p in os.environ["PATH"].split(os.pathsep) if p and Path(p) != bin_dir
+    )
+    return env
+
+
+def test_mascot_is_found_only_after_the_activation(tmp_path):
+    env = unactivated_env(tmp_path)
+    assert shutil.which("mascot", path=env["PATH"]) is None
+    found = subprocess.run(
+        ["bash", "-c", f"{shlex.join(ACTIVATE)} && command -v mascot"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert Path(found.stdout.strip()).name == "mascot"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("chain", CHAINS, ids=_chain_id)
 def test_the_readme_tour_runs_as_written(tmp_path, chain):
@@ -144,15 +185,17 @@ def test_the_readme_tour_runs_as_written(tmp_path, chain):
     site = tmp_path / ".site"
     site.mkdir()
     (site / "sitecustomize.py").write_text(NO_ANIMATION)
-    path = os.pathsep.join(p for p in (str(site), os.environ.get("PYTHONPATH")) if p)
-    env = dict(
-        os.environ,
-        PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
-        PYTHONPATH=path,
-    )
+    env = unactivated_env(tmp_path)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(site), os.environ.get("PYTHONPATH")) if p)
     for cmd in chain:
+        script = f"{shlex.join(ACTIVATE)} && {shlex.join(cmd)}"
         res = subprocess.run(
-            cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
+            ["bash", "-c", script],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=600,
         )
         assert res.returncode == 0, f"{shlex.join(cmd)}: {res.stderr[-2000:]}"
         assert "Traceback" not in res.stderr, shlex.join(cmd)
