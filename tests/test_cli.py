@@ -409,7 +409,7 @@ def test_check_destination_messages(tmp_path):
 # ------------------------------------------------------------------------ benchmarks
 
 
-def test_bench_tables_keep_instance_names_whole_at_80_columns():
+def test_bench_tables_keep_instance_names_and_numbers_whole_at_80_columns():
     from rich.console import Console
 
     from mascot import data
@@ -428,10 +428,15 @@ def test_bench_tables_keep_instance_names_whole_at_80_columns():
     cols += [("optimum", "optimum")]
     bench_table("planning", rows, cols, con)
     text = con.export_text()
-    assert max(len(line) for line in text.splitlines()) <= 80
-    body = [line.split()[0] for line in text.splitlines() if line.strip()]
+    body = [line.split() for line in text.splitlines() if line.strip()]
     for n in names:
-        assert n in body, n  # whole, on one line: rows can be told apart
+        # whole, on one line, every number whole beside it (a pipe is 80 columns wide:
+        # the lines run longer rather than cut "optimum" to "optim" or 8.67 to "8.")
+        row = next(cells for cells in body if cells[0] == n)
+        assert row[1:] == ["100", "12", "12345", "123.4", "4568", "37.01", "123.5", "123.5"]
+    short = Console(width=80, record=True)
+    bench_table("planning", rows[:1], cols[:3], short)
+    assert max(len(line) for line in short.export_text().splitlines()) <= 80
 
 
 def test_bench_sim_reports_each_scenario_before_it_starts(tiny):

@@ -43,15 +43,18 @@ def _fmt(v: Any) -> str:
 
 _LONG = 16
 """Cells longer than this are free text that may wrap."""
+_UNBOUNDED = 10_000
+"""A width no table reaches: to measure a table's width unwrapped."""
 
 
 def bench_table(
     title: str, rows: list[dict[str, Any]], columns: list[tuple[str, str]], out: Any
 ) -> None:
-    """A benchmark table that stays readable at 80 columns.
+    """A benchmark table whose names and numbers are never cut.
 
     The first column (the row's name) is never cut or wrapped; the others are right-aligned
-    and their headers wrap instead.
+    and their headers wrap instead; where even so the table is wider than the console
+    (80 columns in a pipe), its lines run longer than the console.
 
     Parameters
     ----------
@@ -65,6 +68,7 @@ def bench_table(
         A rich console.
     """
     from rich import box
+    from rich.measure import Measurement
     from rich.table import Table
 
     table = Table(
@@ -82,7 +86,10 @@ def bench_table(
             table.add_column(head.replace(" ", "\n"), justify="right", min_width=width)
     for r in rows:
         table.add_row(*(_fmt(r.get(k)) for k, _ in columns))
-    out.print(table)
+    # Never cut a number: where the console (80 columns in a pipe) is narrower than the
+    # table's unwrapped width, the table gets its width and the lines run long.
+    needed = Measurement.get(out, out.options.update(width=_UNBOUNDED), table).minimum
+    out.print(table, width=max(out.width, needed), crop=False)
 
 
 def _instances(path: Path) -> list[dict[str, Any]]:
