@@ -26,11 +26,21 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from functools import partial
 from typing import Any, TypeVar
 from typing import Protocol as TypingProtocol
 
+from ..control.flows import (
+    FlowAction,
+    FormationFlow,
+    FunnelRestarted,
+    Lead,
+    LeaderUnsensed,
+    NavigationFlow,
+    SafetyOverride,
+    Velocity,
+)
 from ..control.formation import FormationLaw
 from ..control.hybrid import (
     FormationConfirmed,
@@ -42,23 +52,14 @@ from ..control.hybrid import (
     transition,
 )
 from ..control.k_rule import choose_k
-from ..control.leader import leader_field
-from ..control.navigation import NavigationField, avoid_set, nav_command
 from ..control.robots import inflate_regions
-from ..control.safety import SafetyFilter
-from ..control.sampled import (
-    FollowerMemory,
-    SampledBounds,
-    follower_command,
-    limit_velocity_change,
-)
+from ..control.sampled import SampledBounds
 from ..errors import InfeasibleTaskError
 from ..planning.adaptation import Planner
 from ..scenario import ControllerSpec, PlannerSpec, RequestSpec, RobotSpec, Scenario
-from ..tolerances import TIME_EPS
 from ..workspace import Workspace
 from .events import Event
-from .messages import Message
+from .messages import Message, RoundKey
 from .monitor import EventMonitor
 from .period import (
     Action,
@@ -112,15 +113,6 @@ class Observation:
     points: Mapping[str, tuple[float, float]] | None = None
     """The control points of the neighbours in ``neighbors`` whose control point is not
     their body (unicycles: a relative pose sensor); ``None`` when there are none."""
-
-
-@dataclass(frozen=True)
-class Velocity:
-    """The velocity command held over the period, in every mode: the navigation law (11)
-    in ``nav``, the sampled follower law (13) of :mod:`mascot.control.sampled` in
-    ``form``. It is the velocity of the robot's control point."""
-
-    u: tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -343,8 +335,6 @@ class Agent:
         )
         self.hybrid: HybridState = initial_state(ws.index(self.planner.next_goal()))
         """The Figure 2 automaton's state (changed only by :func:`transition`)."""
-        self._fields: dict[tuple[int, int | None], NavigationField] = {}
-        self._leg: tuple[str, int | None] | None = None  # (goal, start region of the leg)
         self._plan_seen: object = None
         self._status: PlanStatus | None = None
         self._status_of: object = None
@@ -352,12 +342,34 @@ class Agent:
         self._started = False
         self.nav_workspace = inflate_regions(ws, config.robot.body_margin())
         """The regions the control point keeps to: grown by the body margin (unicycle)."""
-        self._follow: _Following | None = None
+        ctl = config.controller
+        self.navigation = NavigationFlow(
+            self.nav_workspace,
+            config.k,
+            speed=ctl.speed,
+            slow_radius=ctl.slow_radius,
+            dt=ctl.dt,
+            leader_change=ctl.leader_change,
+            safety_margin=ctl.safety_margin,
+        )
+        """The flow of ``q_nav`` (Eq. (11)-(12))."""
+        self.formation = FormationFlow(
+            self.nav_workspace,
+            SampledBounds(
+                ctl.dt,
+                ctl.speed,
+                min(
+                    math.inf if ctl.follower_speed is None else ctl.follower_speed,
+                    self.cfg.robot.point_speed(),
+                ),
+                ctl.leader_change,
+            ),
+            safety_margin=ctl.safety_margin,
+            follower_safety=ctl.follower_safety,
+        )
+        """The flow of ``q_form`` (law (13), sampled)."""
         self._u_prev: tuple[float, float] | None = None
-        self._lead_fields: dict[tuple[str, int], NavigationField | None] = {}
-        self._safety: dict[tuple[int, ...], SafetyFilter] = {}
         self._points: Mapping[str, tuple[float, float]] = {}
-        self._sightings: dict[str, tuple[float, tuple[float, float]]] = {}
 
     @property
     def mode(self) -> str:
@@ -432,14 +444,17 @@ class Agent:
         )
 
     # ------------------------------------------------------------- actions
-    def _do(self, ctx: Period, actions: Sequence[Action]) -> None:
-        """Carry out the protocol's actions in order."""
+    def _do(self, ctx: Period, actions: Sequence[Action | FlowAction]) -> None:
+        """Carry out actions in order: the protocol's, the flows' and the agent's own. It is
+        the one place a period's messages are sent and its events logged."""
         for act in actions:
             match act:
                 case Send(msg):
                     ctx.outbox.append(msg)
                 case Log(event):
                     ctx.events.append(event)
+                case FunnelRestarted() | SafetyOverride() | LeaderUnsensed():
+                    self._do(ctx, [ctx.event(act.type, **asdict(act))])
                 case AddTask():
                     where = (ctx.t, ctx.position, self.monitor.current)
                     add = partial(self.planner.add_task, act.key, act.name, act.kind, act.peer)
@@ -457,14 +472,14 @@ class Agent:
                     self._plan(
                         ctx, partial(self.planner.replan, ctx.position, self.monitor.current)
                     )
-                    self._leg = None
+                    self.navigation.new_leg()
 
     def _switch(
         self, ctx: Period, event: FormationConfirmed | ReleaseReceived, **data: Any
     ) -> None:
         """Take the Figure 2 edge of ``event`` and record the new mode."""
         self.hybrid = transition(self.hybrid, event)
-        ctx.events.append(ctx.event("mode_changed", mode=self.mode, **data).event)
+        self._do(ctx, [ctx.event("mode_changed", mode=self.mode, **data)])
 
     def _plan(self, ctx: Period, fn: Callable[[], T]) -> T | None:
         """Run a planner update; a violated or infeasible task is recorded, not raised."""
@@ -472,7 +487,7 @@ class Agent:
             return fn()
         except InfeasibleTaskError as err:
             log.warning("agent %s at t=%.3f: %s", self.id, ctx.t, err)
-            ctx.events.append(ctx.event("task_violated", reason=str(err)).event)
+            self._do(ctx, [ctx.event("task_violated", reason=str(err))])
             return None
 
     def _plan_status(self) -> PlanStatus:
@@ -488,230 +503,37 @@ class Agent:
     def _control(
         self, ctx: Period, point: tuple[float, float]
     ) -> tuple[Velocity, str | None, FormationStatus | None]:
-        """The flow of the current Figure 2 mode, at the robot's control point."""
+        """The flow of the current Figure 2 mode at the robot's control point; what the flow
+        signals is carried out (logged) like every other action."""
         match self.hybrid.mode:
             case Mode.FORM:
-                u, status = self.form_control(ctx, point)
-                return u, None, status
+                law, key = self.hybrid.law, self.hybrid.key or ""
+                assert law is not None
+                request = RoundKey.parse(key).request if key else ""
+                leader = self._points.get(law.leader, ctx.neighbors.get(law.leader))
+                forbidden = self.planner.forbidden_regions()
+                u, acts = self.formation.command(ctx.t, point, law, key, request, leader, forbidden)
+                self._do(ctx, acts)
+                return u, None, FormationStatus(law, request)
             case Mode.NAV:
-                self._follow = None
-                self._sightings = {
-                    n: (ctx.t, self._points.get(n, q)) for n, q in ctx.neighbors.items()
-                }
-                u, goal = self.nav_control(point)
+                self.formation.sight(
+                    ctx.t, {n: self._points.get(n, q) for n, q in ctx.neighbors.items()}
+                )
+                goal = self.planner.next_goal()
+                g = self.nav_workspace.index(goal)
+                if self.hybrid.goal != g:
+                    self.hybrid = transition(self.hybrid, GoalReached(g))
+                u, acts = self.navigation.command(point, g, self._lead(), self._u_prev)
+                self._do(ctx, acts)
                 return u, goal, None
 
-    def _safety_filter(self, forbidden: tuple[int, ...]) -> SafetyFilter:
-        """The follower's safety filter: its forbidden regions (``controller.follower_safety``)
-        and the workspace boundary, on the regions its control point keeps to."""
-        if not self.cfg.controller.follower_safety:
-            forbidden = ()
-        if forbidden not in self._safety:
-            self._safety[forbidden] = SafetyFilter(
-                self.nav_workspace, forbidden, self.cfg.controller.safety_margin
-            )
-        return self._safety[forbidden]
-
-    def form_control(
-        self, ctx: Period, point: tuple[float, float]
-    ) -> tuple[Velocity, FormationStatus]:
-        """``f(q_form)``: the sampled follower law (13) of :mod:`mascot.control.sampled`,
-        computed on the robot from what it senses (the one place the form mode's output is
-        made).
-
-        The follower knows its own control point, the leader's control point only when the
-        world sensed it within ``r`` this period (``Observation.neighbors`` /
-        ``Observation.points``), and its
-        :class:`~mascot.control.sampled.FollowerMemory` (reset at the confirmation); it
-        differences its own sightings for the leader's velocity (assumption (A3)). Its
-        safety filter (``controller.follower_safety``) is part of the command. When the
-        sensed error is outside the funnel in force (safety won, or the leader came back
-        from beyond ``r`` farther than the funnel), a new funnel starts from it
-        (:meth:`~mascot.control.formation.FormationLaw.restarted`, ``funnel_restarted``).
-
-        Parameters
-        ----------
-        ctx
-            The period (time, neighbours sensed, the events it records).
-        point
-            The agent's control point.
-        """
-        law: FormationLaw | None = self.hybrid.law
-        assert law is not None
-        key = self.hybrid.key or ""
-        request = key.rsplit("#", 1)[0]
-        f = self._follow
-        if f is None or f.key != key:
-            # the memory starts from the leader's sighting of the period before, if any
-            seen = self._sightings.get(law.leader)
-            mem = FollowerMemory()
-            if seen is not None and abs(ctx.t - self.cfg.controller.dt - seen[0]) <= TIME_EPS:
-                mem = FollowerMemory(seen[1], seen[0], None)
-            f = self._follow = _Following(key, law, mem)
-        ctl = self.cfg.controller
-        leader = self._points.get(law.leader, ctx.neighbors.get(law.leader))
-        cur = f.law
-        if leader is not None:
-            mu, rho = cur.mu(leader, point), cur.rho(ctx.t)
-            if mu >= rho:
-                why = (
-                    "safety pushed the error out of the funnel"
-                    if f.overridden
-                    else "the leader was sensed outside the funnel"
-                )
-                cur = f.law = cur.restarted(ctx.t, mu)
-                f.memory = FollowerMemory()
-                self._do(
-                    ctx,
-                    [
-                        ctx.event(
-                            "funnel_restarted",
-                            peer=law.leader,
-                            request=request,
-                            rho0=cur.rho0,
-                            reason=why,
-                        )
-                    ],
-                )
-        bounds = SampledBounds(
-            ctl.dt,
-            ctl.speed,
-            min(
-                math.inf if ctl.follower_speed is None else ctl.follower_speed,
-                self.cfg.robot.point_speed(),
-            ),
-            ctl.leader_change,
-        )
-        cmd = follower_command(
-            cur,
-            bounds,
-            ctx.t,
-            point,
-            leader,
-            f.memory,
-            safety=self._safety_filter(self.planner.forbidden_regions()),
-        )
-        f.memory = cmd.memory
-        self._sightings = {}
-        if cmd.safety_override and not f.overridden:
-            self._do(
-                ctx,
-                [
-                    ctx.event(
-                        "safety_override",
-                        peer=law.leader,
-                        request=request,
-                        reason="follower safety filter changed the formation motion",
-                    )
-                ],
-            )
-        f.overridden = cmd.safety_override
-        if not cmd.sensed and not f.unsensed:
-            self._do(
-                ctx,
-                [
-                    ctx.event(
-                        "leader_unsensed",
-                        peer=law.leader,
-                        request=request,
-                        reason="leader beyond the communication radius: dead reckoning, "
-                        "then holding still",
-                    )
-                ],
-            )
-        f.unsensed = not cmd.sensed
-        return Velocity(cmd.velocity), FormationStatus(law, request)
-
-    def nav_control(self, pos: tuple[float, float]) -> tuple[Velocity, str]:
-        """``f(q_nav) = -grad Phi`` towards the planner's next goal (Eq. (11)-(12)).
-
-        While the agent leads a formation its field is ``Phi^f`` of Eq. (12), built where
-        it stands when the formation (or a new goal of it) starts
-        (:func:`~mascot.control.leader.leader_field`), and its velocity changes by at most
-        ``controller.leader_change`` per period (assumption (A2),
-        :func:`~mascot.control.sampled.limit_velocity_change`), after which the discrete
-        guard of law (11) (a step at most half the clearance) is applied again.
-
-        Parameters
-        ----------
-        pos
-            The agent's control point.
-        """
-        goal = self.planner.next_goal()
-        ws = self.nav_workspace
-        g = ws.index(goal)
-        if self.hybrid.goal != g:
-            self.hybrid = transition(self.hybrid, GoalReached(g))
-        if self._leg is None or self._leg[0] != goal:
-            here = ws.region_at(pos)
-            self._leg = (goal, None if here == g else here)
-        ctl = self.cfg.controller
-        leading = sorted(self.protocol.leading)
-        fld = self._leader_field(leading[0], g, pos) if leading else None
-        if fld is None or not fld.is_free(pos):
-            fld = None
-            start_region = self._leg[1]
-            fkey = (g, start_region)
-            fld = self._fields.get(fkey)
-            if fld is None:
-                fld = NavigationField(ws, g, avoid_set(ws, g, start_region), self.cfg.k)
-                self._fields[fkey] = fld
-        assert fld is not None
-        try:
-            ux, uy, clear = nav_command(fld, pos, ctl.speed, ctl.slow_radius, dt=ctl.dt)
-        except ValueError:
-            # Outside the field's free space (e.g. released inside a region that is not
-            # the leg's start): rebuild the leg from the region the agent is in.
-            here = ws.region_at(pos)
-            fld = NavigationField(ws, g, avoid_set(ws, g, None if here == g else here), self.cfg.k)
-            self._leg = (goal, here)
-            ux, uy, clear = nav_command(fld, pos, ctl.speed, ctl.slow_radius, dt=ctl.dt)
-        if leading:
-            ux, uy = limit_velocity_change((ux, uy), self._u_prev, ctl.leader_change)
-            cap = 0.5 * clear / ctl.dt
-            n = math.hypot(ux, uy)
-            if n > cap:
-                ux, uy = ux * cap / n, uy * cap / n
-        return Velocity((ux, uy)), goal
-
-    def _leader_field(
-        self, key: str, goal: int, pos: tuple[float, float]
-    ) -> NavigationField | None:
-        """``Phi^f`` of Eq. (12) for round ``key`` towards ``goal``, built once at its start
-        (inflated for the follower's forbidden regions when the confirmation named them);
-        ``None`` when the leader is not in its free space then (the leg's field is used)."""
-        if (key, goal) in self._lead_fields:
-            return self._lead_fields[(key, goal)]
-        fld: NavigationField | None = None
-        try:
-            name = key.rsplit("#", 1)[0]
-            spec = next((r for r in self.cfg.requests if r.name == name), None)
-            off = spec.offset if spec is not None and spec.offset is not None else (0.0, 0.0)
-            fld = leader_field(
-                self.nav_workspace,
-                goal,
-                pos,
-                self.cfg.k,
-                follower_forbidden=[
-                    self.nav_workspace.index(n)
-                    for n in self.protocol.follower_forbidden.get(key, ())
-                ],
-                offset=off,
-                margin=self.cfg.controller.safety_margin,
-            )
-        except ValueError:
-            fld = None
-        self._lead_fields[(key, goal)] = fld
-        return fld
-
-
-@dataclass
-class _Following:
-    """The follower's state in ``form`` for round ``key``."""
-
-    key: str
-    law: FormationLaw
-    """The funnel in force (the confirmed one, or its restart)."""
-    memory: FollowerMemory = FollowerMemory()
-    overridden: bool = False
-    unsensed: bool = False
+    def _lead(self) -> Lead | None:
+        """The formation this agent leads (the first key if several), as its request and
+        the follower's confirmation describe it; ``None`` when it leads none."""
+        if not self.protocol.leading:
+            return None
+        key = min(self.protocol.leading)
+        name = RoundKey.parse(key).request
+        spec = next((r for r in self.cfg.requests if r.name == name), None)
+        off = spec.offset if spec is not None and spec.offset is not None else (0.0, 0.0)
+        return Lead(key, off, self.protocol.follower_forbidden.get(key, ()))

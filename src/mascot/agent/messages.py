@@ -11,17 +11,22 @@ One :class:`Message` travels between two neighbours; its body depends on its typ
 
 Inside the library bodies are these dataclasses; :meth:`Message.to_dict` and
 :func:`body_dict` give the JSON objects written to the wire and to files.
+
+A message names the request round it concerns by its key ``"<request name>#<round>"``
+(the string on the wire and in ``events.jsonl``'s ``round``); :class:`RoundKey` is that key
+typed: it builds it and reads it back.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 if TYPE_CHECKING:
     from ..scenario import RequestSpec
 
 __all__ = [
+    "RoundKey",
     "Message",
     "MessageType",
     "ServiceRequest",
@@ -37,6 +42,57 @@ __all__ = [
 ]
 
 MessageType = Literal["request", "confirm", "deny", "done", "release", "ack"]
+
+
+class RoundKey(NamedTuple):
+    """The key of one round of a predefined request (Section IV-C: a request is sent again,
+    in a new round, by the trigger ``repeat``): ``str(key)`` is ``"<request>#<number>"``,
+    the form messages and run files carry; :meth:`parse` reads it back.
+
+    Attributes
+    ----------
+    request
+        The request's name (the scenario's ``requests[].name``).
+    number
+        The round, counted from 1 per request by its requester.
+
+    Examples
+    --------
+    >>> key = RoundKey("F12", 2)
+    >>> str(key)
+    'F12#2'
+    >>> RoundKey.parse("F12#2") == key
+    True
+    """
+
+    request: str
+    number: int
+
+    @classmethod
+    def parse(cls, key: str) -> RoundKey:
+        """The :class:`RoundKey` written as ``key``.
+
+        Parameters
+        ----------
+        key
+            ``"<request>#<number>"``: a non-empty name, ``#``, a decimal round number.
+
+        Raises
+        ------
+        ValueError
+            If ``key`` is not of that form (the message names the key and what is wrong).
+        """
+        name, sep, number = key.rpartition("#")
+        if not sep:
+            raise ValueError(f"round key {key!r}: no '#' (expected '<request>#<round>')")
+        if not name:
+            raise ValueError(f"round key {key!r}: no request name before '#'")
+        if not (number.isascii() and number.isdigit()):
+            raise ValueError(f"round key {key!r}: round {number!r} is not a decimal number")
+        return cls(name, int(number))
+
+    def __str__(self) -> str:
+        return f"{self.request}#{self.number}"
 
 
 @dataclass(frozen=True)
@@ -179,7 +235,7 @@ class Message:
     @property
     def request(self) -> str:
         """The request's name (the key without its round)."""
-        return self.key.rsplit("#", 1)[0]
+        return RoundKey.parse(self.key).request
 
     def again(self, t: float) -> Message:
         """The same message (same id) sent again at ``t``.

@@ -51,6 +51,7 @@ from .messages import (
     Message,
     MessageBody,
     MessageType,
+    RoundKey,
     ServiceRequest,
     request_body,
 )
@@ -647,7 +648,7 @@ class Protocol:
     def _new_round(self, trg: _Trigger) -> RequestRound:
         spec = trg.spec
         trg.rounds += 1
-        cur = RequestRound(f"{spec.name}#{trg.rounds}", spec.name, spec.to, spec.kind)
+        cur = RequestRound(str(RoundKey(spec.name, trg.rounds)), spec.name, spec.to, spec.kind)
         trg.current = cur
         trg.apart_since_finish = False
         self.rounds[cur.key] = cur
@@ -709,4 +710,4 @@ def _law(msg: Message, body: FormationRequest, follower: str, t0: float) -> Form
 
 
 def _name(key: str | None) -> str | None:
-    return None if key is None else key.rsplit("#", 1)[0]
+    return RoundKey.parse(key).request if key else key

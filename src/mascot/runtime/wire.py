@@ -50,6 +50,7 @@ from ..agent.messages import (
     FormationRequest,
     Message,
     MessageBody,
+    RoundKey,
     ServiceRequest,
 )
 from ..errors import ProtocolError
@@ -193,7 +194,7 @@ class MessageWire(_Wire):
     @property
     def request(self) -> str:
         """The request's name (the key without its round)."""
-        return self.key.rsplit("#", 1)[0]
+        return RoundKey.parse(self.key).request
 
 
 Name = Annotated[str, Field(max_length=100)]
