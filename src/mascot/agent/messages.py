@@ -19,8 +19,11 @@ typed: it builds it and reads it back.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
+
+from ..scenario import agent_order_key
 
 if TYPE_CHECKING:
     from ..scenario import RequestSpec
@@ -39,6 +42,7 @@ __all__ = [
     "RequestBody",
     "body_dict",
     "request_body",
+    "reply_order",
 ]
 
 MessageType = Literal["request", "confirm", "deny", "done", "release", "ack"]
@@ -116,6 +120,28 @@ class FormationRequest:
     gain: float
     kind: Literal["formation"] = "formation"
 
+    def infeasible(
+        self, follower: tuple[float, float], leader: tuple[float, float] | None
+    ) -> str | None:
+        """Why a follower at ``follower`` cannot start in the funnel (Eq. (5):
+        ``mu(0) < rho0``), or ``None`` when it can.
+
+        Parameters
+        ----------
+        follower
+            The receiver's position.
+        leader
+            The sender's position, ``None`` when it is not in range.
+        """
+        if leader is None:
+            return "leader not in range"
+        off = self.offset
+        e = (leader[0] - follower[0] - off[0], leader[1] - follower[1] - off[1])
+        mu = e[0] * e[0] + e[1] * e[1]
+        if mu >= self.rho0:
+            return f"initial formation error mu = {mu:.4g} >= rho0 = {self.rho0} (Eq. (5))"
+        return None
+
 
 @dataclass(frozen=True)
 class Denial:
@@ -143,6 +169,27 @@ NO_BODY = NoBody()
 
 RequestBody = ServiceRequest | FormationRequest
 MessageBody = ServiceRequest | FormationRequest | Denial | Confirmation | NoBody
+
+
+def reply_order(messages: Iterable[Message]) -> list[Message]:
+    """Order of messages received together (Section IV-C): non-requests first, then
+    formation requests before service requests, each from the larger sender id first.
+
+    Parameters
+    ----------
+    messages
+        The messages of one period, in arrival order.
+    """
+    msgs = list(messages)
+    if not msgs:  # most periods
+        return msgs
+    reqs = sorted(
+        (m for m in msgs if m.type == "request"),
+        key=lambda m: agent_order_key(m.sender),
+        reverse=True,
+    )
+    reqs.sort(key=lambda m: 0 if isinstance(m.body, FormationRequest) else 1)  # stable
+    return [m for m in msgs if m.type != "request"] + reqs
 
 
 def request_body(spec: RequestSpec, default_gain: float) -> RequestBody:

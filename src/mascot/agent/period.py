@@ -124,6 +124,32 @@ class Period:
         """
         return Log(make_event(self.t, type_, self.agent, **data))
 
+    def receipt(self, type_: str, msg: Message, kind: str, /, **extra: Any) -> Log:
+        """The record of a reply's arrival (``confirm_received``, ``deny_received``,
+        ``done_received``, ``release_received``): who sent it, for which round, and how far
+        away the sender is now.
+
+        Parameters
+        ----------
+        type_
+            The event type.
+        msg
+            The message received.
+        kind
+            The round's kind (``service`` or ``formation``).
+        **extra
+            Further payload (``reason``).
+        """
+        return self.event(
+            type_,
+            peer=msg.sender,
+            request=msg.request,
+            round=msg.key,
+            kind=kind,
+            **extra,
+            distance=self.distance(msg.sender),
+        )
+
     def distance(self, peer: str) -> float | None:
         """Distance to ``peer`` if it is in range, else ``None``.
 

@@ -27,21 +27,22 @@ Messages that must arrive (a service's finish, a release) are resent until ackno
 
 Public API
 ----------
-Protocol (receive, finished, check_partners, send_requests, resend_unacked), Timing,
-RequestRound, reply_order, Message (re-exported from :mod:`mascot.agent.messages`)
+Protocol (receive, finished, check_partners, send_requests, resend_unacked), Timing;
+re-exported: RequestRound (from :mod:`mascot.agent.rounds`), reply_order and Message (from
+:mod:`mascot.agent.messages`)
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Literal
 
 from ..control.formation import FormationLaw
 from ..control.hybrid import HybridState
 from ..planning.adaptation import Finished
-from ..scenario import RequestSpec, TriggerAt, agent_order_key
+from ..scenario import RequestSpec, agent_order_key
 from ..tolerances import TIME_EPS
 from .messages import (
     NO_BODY,
@@ -53,18 +54,19 @@ from .messages import (
     MessageType,
     RoundKey,
     ServiceRequest,
+    reply_order,
     request_body,
 )
 from .period import (
     Action,
     AddTask,
     DropTask,
-    Log,
     Period,
     Send,
     StartFollowing,
     StopFollowing,
 )
+from .rounds import Pending, RequestRound, Trigger
 
 Engagement = Literal["literal", "exclusive"]
 """How the receiving rule of Section IV-C is read (:class:`Protocol`)."""
@@ -78,63 +80,6 @@ __all__ = [
     "Protocol",
     "reply_order",
 ]
-
-
-def _receipt(event: str, msg: Message, ctx: Period, kind: str, **extra: Any) -> Log:
-    """The record of a reply's arrival (``confirm_received``, ``deny_received``,
-    ``done_received``, ``release_received``): who sent it, for which round, and how far
-    away the sender is now."""
-    return ctx.event(
-        event,
-        peer=msg.sender,
-        request=msg.request,
-        round=msg.key,
-        kind=kind,
-        **extra,
-        distance=ctx.distance(msg.sender),
-    )
-
-
-def reply_order(messages: Iterable[Message]) -> list[Message]:
-    """Order of messages received together (Section IV-C): non-requests first, then
-    formation requests before service requests, each from the larger sender id first.
-
-    Parameters
-    ----------
-    messages
-        The messages of one period, in arrival order.
-    """
-    msgs = list(messages)
-    if not msgs:  # most periods
-        return msgs
-    reqs = sorted(
-        (m for m in msgs if m.type == "request"),
-        key=lambda m: agent_order_key(m.sender),
-        reverse=True,
-    )
-    reqs.sort(key=lambda m: 0 if isinstance(m.body, FormationRequest) else 1)  # stable
-    return [m for m in msgs if m.type != "request"] + reqs
-
-
-@dataclass
-class RequestRound:
-    """One round of a predefined request, as its requester sees it."""
-
-    key: str
-    name: str
-    peer: str
-    kind: Literal["service", "formation"]
-    msg_id: str | None = None
-    sent_at: float | None = None
-    last_try: float | None = None
-    confirmed_at: float | None = None
-    denied_at: float | None = None
-    finished_at: float | None = None
-
-    @property
-    def outstanding(self) -> bool:
-        """Confirmed and not finished: the peer still serves it."""
-        return self.confirmed_at is not None and self.finished_at is None
 
 
 @dataclass(frozen=True)
@@ -159,27 +104,6 @@ class Timing:
     formation_timeout: float = 1.0
     retry_after_denial: float = 0.5
     remeet_after: float = 1.0
-
-
-@dataclass
-class _Trigger:
-    """Sending state of one predefined request (Section IV-C, "request triggers")."""
-
-    spec: RequestSpec
-    rounds: int = 0
-    current: RequestRound | None = None
-    apart_since_finish: bool = False
-    apart_since_denial: bool = False
-    apart_from: float | None = None
-    last_try: float = -math.inf
-
-
-@dataclass
-class _Pending:
-    """A message resent until acknowledged (service finish, release)."""
-
-    msg: Message
-    last_sent: float
 
 
 @dataclass
@@ -217,15 +141,15 @@ class Protocol:
     served: dict[str, tuple[str, str]] = field(default_factory=dict)
     """Confirmed requests this agent serves: key -> (requester, kind)."""
     leading: set[str] = field(default_factory=set)
+    """Keys of confirmed formations this agent leads (``r^f_ii``)."""
     follower_forbidden: dict[str, tuple[str, ...]] = field(default_factory=dict)
     """Per formation round led: the follower's forbidden regions from its confirmation."""
-    """Keys of confirmed formations this agent leads (``r^f_ii``)."""
     _seq: int = 0
-    _triggers: list[_Trigger] = field(init=False)
-    _unacked: dict[str, _Pending] = field(init=False, default_factory=dict)
+    _triggers: list[Trigger] = field(init=False)
+    _unacked: dict[str, Pending] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
-        self._triggers = [_Trigger(r) for r in self.requests]
+        self._triggers = [Trigger(r) for r in self.requests]
 
     # ------------------------------------------------------------------ ids
     def new_id(self) -> str:
@@ -348,7 +272,8 @@ class Protocol:
         if reason is None and isinstance(body, ServiceRequest) and not ctx.feasible(body.task):
             reason = "infeasible with the local task and the services already confirmed"
         if reason is None and isinstance(body, FormationRequest):
-            reason = self._awaiting_own_formation(msg) or _formation_infeasible(msg, body, ctx)
+            leader = ctx.neighbors.get(msg.sender)
+            reason = self._awaiting_own_formation(msg) or body.infeasible(ctx.position, leader)
         acts = self._reply(msg, body, ctx, reason)
         if reason is not None:
             return acts
@@ -409,7 +334,7 @@ class Protocol:
             return []  # duplicate or stale
         rnd.confirmed_at = ctx.t
         # o_ji at the requester: the moment it learns of the confirmation (t_0 of (8)/(9))
-        received = _receipt("confirm_received", msg, ctx, rnd.kind)
+        received = ctx.receipt("confirm_received", msg, rnd.kind)
         if rnd.kind != "formation":
             return [received]
         if following is not None:
@@ -433,7 +358,7 @@ class Protocol:
         if not first:
             return []
         reason = msg.body.reason if isinstance(msg.body, Denial) else None
-        return [_receipt("deny_received", msg, ctx, rnd.kind, reason=reason)]
+        return [ctx.receipt("deny_received", msg, rnd.kind, reason=reason)]
 
     def _on_done(self, msg: Message, ctx: Period) -> list[Action]:
         acts: list[Action] = [Send(self._msg(msg.sender, "ack", msg.key, ctx.t, ref=msg.msg_id))]
@@ -441,7 +366,7 @@ class Protocol:
         if rnd is not None and rnd.finished_at is None:
             rnd.confirmed_at = rnd.confirmed_at if rnd.confirmed_at is not None else ctx.t
             rnd.finished_at = ctx.t
-            acts.append(_receipt("done_received", msg, ctx, "service"))
+            acts.append(ctx.receipt("done_received", msg, "service"))
         return acts
 
     def _on_release(self, msg: Message, ctx: Period, following: str | None) -> list[Action]:
@@ -450,7 +375,7 @@ class Protocol:
             return acts  # duplicate
         self.served.pop(msg.key, None)
         acts += [
-            _receipt("release_received", msg, ctx, "formation"),
+            ctx.receipt("release_received", msg, "formation"),
             StopFollowing(f"released from {msg.request}"),
         ]
         return acts
@@ -513,7 +438,7 @@ class Protocol:
         return acts
 
     def _send_reliably(self, msg: Message, t: float) -> list[Action]:
-        self._unacked[msg.msg_id] = _Pending(msg, t)
+        self._unacked[msg.msg_id] = Pending(msg, t)
         return [Send(msg)]
 
     def resend_unacked(self, ctx: Period) -> list[Action]:
@@ -594,37 +519,12 @@ class Protocol:
         """
         acts: list[Action] = []
         for trg in self._triggers:
-            self._track_meeting(trg, ctx)
-            if self._due(trg, ctx):
+            trg.track_meeting(ctx, self.timing)
+            if trg.due(ctx, self.timing):
                 acts += self._try(trg, ctx, hybrid.key)
         return acts
 
-    def _track_meeting(self, trg: _Trigger, ctx: Period) -> None:
-        """Note when the two parted: a later meeting may repeat or retry the request."""
-        cur = trg.current
-        if ctx.in_range(trg.spec.to):
-            trg.apart_from = None
-        elif cur is not None:
-            trg.apart_from = ctx.t if trg.apart_from is None else trg.apart_from
-            if ctx.t - trg.apart_from >= self.timing.remeet_after - TIME_EPS:
-                # they parted: the next meeting is a new one
-                trg.apart_since_finish = cur.finished_at is not None
-                trg.apart_since_denial = cur.denied_at is not None
-
-    def _due(self, trg: _Trigger, ctx: Period) -> bool:
-        """In range, ``delta_d`` after the last try, past a denial's wait and the trigger's
-        time."""
-        t, spec, cur = ctx.t, trg.spec, trg.current
-        if not ctx.in_range(spec.to) or t - trg.last_try < self.timing.dwell - TIME_EPS:
-            return False
-        if cur is not None and cur.denied_at is not None and cur.confirmed_at is None:
-            # denied: try again at a later meeting, or after retry_after_denial in this one
-            wait = self.timing.retry_after_denial - TIME_EPS
-            if not trg.apart_since_denial and t - cur.denied_at < wait:
-                return False
-        return not (isinstance(spec.trigger, TriggerAt) and t < spec.trigger.at - TIME_EPS)
-
-    def _try(self, trg: _Trigger, ctx: Period, following: str | None) -> list[Action]:
+    def _try(self, trg: Trigger, ctx: Period, following: str | None) -> list[Action]:
         """Send the trigger's request now: a new round, the same message again (no reply
         yet), or a fresh message (first try, or a retry after a denial)."""
         spec, cur = trg.spec, trg.current
@@ -645,25 +545,21 @@ class Protocol:
             return []
         return self._send_fresh(trg, cur, ctx)
 
-    def _new_round(self, trg: _Trigger) -> RequestRound:
-        spec = trg.spec
-        trg.rounds += 1
-        cur = RequestRound(str(RoundKey(spec.name, trg.rounds)), spec.name, spec.to, spec.kind)
-        trg.current = cur
-        trg.apart_since_finish = False
+    def _new_round(self, trg: Trigger) -> RequestRound:
+        cur = trg.new_round()
         self.rounds[cur.key] = cur
         return cur
 
-    def _request(self, trg: _Trigger, cur: RequestRound, t: float) -> Message:
+    def _request(self, trg: Trigger, cur: RequestRound, t: float) -> Message:
         assert cur.msg_id is not None
         trg.last_try = cur.last_try = t
         body = request_body(trg.spec, self.formation_gain)
         return self._msg(trg.spec.to, "request", cur.key, t, body=body, msg_id=cur.msg_id)
 
-    def _resend_request(self, trg: _Trigger, cur: RequestRound, ctx: Period) -> Send:
+    def _resend_request(self, trg: Trigger, cur: RequestRound, ctx: Period) -> Send:
         return Send(self._request(trg, cur, ctx.t))
 
-    def _send_fresh(self, trg: _Trigger, cur: RequestRound, ctx: Period) -> list[Action]:
+    def _send_fresh(self, trg: Trigger, cur: RequestRound, ctx: Period) -> list[Action]:
         trg.apart_since_denial = False
         cur.msg_id = self.new_id()
         cur.denied_at = None
@@ -680,19 +576,6 @@ class Protocol:
                 distance=ctx.distance(spec.to),
             ),
         ]
-
-
-def _formation_infeasible(msg: Message, body: FormationRequest, ctx: Period) -> str | None:
-    """Why the follower cannot start in the funnel (Eq. (5): ``mu(0) < rho0``), or None."""
-    leader = ctx.neighbors.get(msg.sender)
-    if leader is None:
-        return "leader not in range"
-    off = body.offset
-    e = (leader[0] - ctx.position[0] - off[0], leader[1] - ctx.position[1] - off[1])
-    mu = e[0] * e[0] + e[1] * e[1]
-    if mu >= body.rho0:
-        return f"initial formation error mu = {mu:.4g} >= rho0 = {body.rho0} (Eq. (5))"
-    return None
 
 
 def _law(msg: Message, body: FormationRequest, follower: str, t0: float) -> FormationLaw:

@@ -1,0 +1,122 @@
+"""The requester's side of a predefined request (Section IV-C): its rounds and its trigger.
+
+A predefined request (the scenario's ``requests``) is sent in rounds: the first when its
+trigger fires, a new one after a finished round when the trigger is ``repeat`` and the two
+agents met again (Case III). :class:`RequestRound` is one round as its requester records
+it (keyed by :class:`~mascot.agent.messages.RoundKey`); :class:`Trigger` is the request's
+sending state and the rules of when it is due. The protocol
+(:class:`~mascot.agent.protocol.Protocol`) decides what is sent.
+
+Public API
+----------
+RequestRound, Trigger, Pending
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+from ..scenario import RequestSpec, TriggerAt
+from ..tolerances import TIME_EPS
+from .messages import Message, RoundKey
+from .period import Period
+
+if TYPE_CHECKING:
+    from .protocol import Timing
+
+__all__ = ["RequestRound", "Trigger", "Pending"]
+
+
+@dataclass
+class RequestRound:
+    """One round of a predefined request, as its requester sees it."""
+
+    key: str
+    name: str
+    peer: str
+    kind: Literal["service", "formation"]
+    msg_id: str | None = None
+    sent_at: float | None = None
+    last_try: float | None = None
+    confirmed_at: float | None = None
+    denied_at: float | None = None
+    finished_at: float | None = None
+
+    @property
+    def outstanding(self) -> bool:
+        """Confirmed and not finished: the peer still serves it."""
+        return self.confirmed_at is not None and self.finished_at is None
+
+
+@dataclass
+class Trigger:
+    """Sending state of one predefined request (Section IV-C, "request triggers")."""
+
+    spec: RequestSpec
+    rounds: int = 0
+    current: RequestRound | None = None
+    apart_since_finish: bool = False
+    apart_since_denial: bool = False
+    apart_from: float | None = None
+    last_try: float = -math.inf
+
+    def track_meeting(self, ctx: Period, timing: Timing) -> None:
+        """Note when the two parted: a later meeting may repeat or retry the request.
+
+        Parameters
+        ----------
+        ctx
+            The period.
+        timing
+            The protocol's times (``remeet_after``).
+        """
+        cur = self.current
+        if ctx.in_range(self.spec.to):
+            self.apart_from = None
+        elif cur is not None:
+            self.apart_from = ctx.t if self.apart_from is None else self.apart_from
+            if ctx.t - self.apart_from >= timing.remeet_after - TIME_EPS:
+                # they parted: the next meeting is a new one
+                self.apart_since_finish = cur.finished_at is not None
+                self.apart_since_denial = cur.denied_at is not None
+
+    def due(self, ctx: Period, timing: Timing) -> bool:
+        """In range, ``delta_d`` after the last try, past a denial's wait and the trigger's
+        time.
+
+        Parameters
+        ----------
+        ctx
+            The period.
+        timing
+            The protocol's times (``dwell``, ``retry_after_denial``).
+        """
+        t, spec, cur = ctx.t, self.spec, self.current
+        if not ctx.in_range(spec.to) or t - self.last_try < timing.dwell - TIME_EPS:
+            return False
+        if cur is not None and cur.denied_at is not None and cur.confirmed_at is None:
+            # denied: try again at a later meeting, or after retry_after_denial in this one
+            wait = timing.retry_after_denial - TIME_EPS
+            if not self.apart_since_denial and t - cur.denied_at < wait:
+                return False
+        return not (isinstance(spec.trigger, TriggerAt) and t < spec.trigger.at - TIME_EPS)
+
+    def new_round(self) -> RequestRound:
+        """Start the request's next round (keyed ``"<name>#<n>"``) and make it current."""
+        spec = self.spec
+        self.rounds += 1
+        key = RoundKey(spec.name, self.rounds)
+        cur = RequestRound(str(key), spec.name, spec.to, spec.kind)
+        self.current = cur
+        self.apart_since_finish = False
+        return cur
+
+
+@dataclass
+class Pending:
+    """A message resent until acknowledged (service finish, release)."""
+
+    msg: Message
+    last_sent: float
