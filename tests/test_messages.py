@@ -9,6 +9,7 @@ from mascot.agent.messages import (
     Denial,
     FormationRequest,
     Message,
+    RoundKey,
     ServiceRequest,
     body_dict,
     request_body,
@@ -49,3 +50,33 @@ def test_the_formation_request_takes_the_controller_gain_when_it_names_none():
 def test_again_keeps_the_id_and_moves_the_time():
     m = Message("1:1", "1", "2", "done", "S#1", 0.0)
     assert m.again(0.5) == Message("1:1", "1", "2", "done", "S#1", 0.5)
+
+
+@pytest.mark.parametrize("key", [RoundKey("F12", 1), RoundKey("S_a-b", 17), RoundKey("x", 0)])
+def test_round_keys_round_trip_through_their_string(key):
+    assert RoundKey.parse(str(key)) == key
+    assert str(key) == f"{key.request}#{key.number}"
+
+
+def test_a_round_key_is_the_string_messages_carry():
+    msg = Message("1:1", "1", "2", "request", str(RoundKey("F12", 3)), 0.0)
+    assert msg.key == "F12#3"
+    assert msg.request == "F12"
+    assert RoundKey.parse(msg.key).number == 3
+
+
+@pytest.mark.parametrize(
+    ("key", "reason"),
+    [
+        ("F12", "round key 'F12': no '#' (expected '<request>#<round>')"),
+        ("#3", "round key '#3': no request name before '#'"),
+        ("F12#", "round key 'F12#': round '' is not a decimal number"),
+        ("F12#x", "round key 'F12#x': round 'x' is not a decimal number"),
+        ("F12#-1", "round key 'F12#-1': round '-1' is not a decimal number"),
+        ("F12#\u0663", "round key 'F12#\u0663': round '\u0663' is not a decimal number"),
+    ],
+)
+def test_bad_round_keys_are_refused_with_the_reason(key, reason):
+    with pytest.raises(ValueError) as err:
+        RoundKey.parse(key)
+    assert str(err.value) == reason
