@@ -13,7 +13,9 @@ Inside, :class:`Agent` composes the four modules of Figure 1: the event monitor
 (:class:`~mascot.planning.adaptation.Planner`) and the hybrid controller: the Figure 2
 automaton of :mod:`mascot.control.hybrid` (one frozen :class:`HybridState`, changed only
 by :func:`~mascot.control.hybrid.transition`) with the flow of each mode
-(:meth:`Agent.nav_control`, :meth:`Agent.form_control`).
+(:class:`~mascot.control.flows.NavigationFlow`, :class:`~mascot.control.flows.FormationFlow`).
+Every part returns actions, which :meth:`Agent._do` carries out in order: it is the one
+place a period's messages are sent and its events logged.
 
 Public API
 ----------

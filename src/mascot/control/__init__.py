@@ -15,7 +15,8 @@ One module per concept; the public names are re-exported here:
 * :mod:`~mascot.control.leader`: the formation leader's field at ``t_0^f``, Eq. (12);
 * :mod:`~mascot.control.robots`: robot models (single integrator, unicycle through a
   look-ahead point);
-* :mod:`~mascot.control.hybrid`: the mode automaton of Figure 2.
+* :mod:`~mascot.control.hybrid`: the mode automaton of Figure 2;
+* :mod:`~mascot.control.flows`: the flows of its two modes, as objects.
 
 See docs/control.md for the design.
 """
@@ -26,6 +27,15 @@ from .._lazy import load_lazy
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
 if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
+    from .flows import (
+        FormationFlow,
+        FunnelRestarted,
+        Lead,
+        LeaderUnsensed,
+        NavigationFlow,
+        SafetyOverride,
+        Velocity,
+    )
     from .formation import (
         FormationLaw,
         follower_velocity,
@@ -91,6 +101,13 @@ _LAZY: dict[str, str] = {
     "ReleaseReceived": "hybrid",
     "initial_state": "hybrid",
     "transition": "hybrid",
+    "Velocity": "flows",
+    "Lead": "flows",
+    "NavigationFlow": "flows",
+    "FormationFlow": "flows",
+    "FunnelRestarted": "flows",
+    "SafetyOverride": "flows",
+    "LeaderUnsensed": "flows",
     "FollowerStep": "integrate",
     "integrate_follower": "integrate",
     "K_LADDER": "k_rule",
@@ -167,6 +184,13 @@ __all__ = [
     "ReleaseReceived",
     "initial_state",
     "transition",
+    "Velocity",
+    "Lead",
+    "NavigationFlow",
+    "FormationFlow",
+    "FunnelRestarted",
+    "SafetyOverride",
+    "LeaderUnsensed",
 ]
 
 
