@@ -371,7 +371,6 @@ class Agent:
         )
         """The flow of ``q_form`` (law (13), sampled)."""
         self._u_prev: tuple[float, float] | None = None
-        self._points: Mapping[str, tuple[float, float]] = {}
 
     @property
     def mode(self) -> str:
@@ -390,9 +389,8 @@ class Agent:
         point = (float(obs.position[0]), float(obs.position[1]))
         body = obs.body if obs.body is not None else obs.position
         pos = (float(body[0]), float(body[1]))
-        # the period reads bodies (regions, ranges, logged distances); the controllers
-        # steer the control point (point, and the neighbours' points in form_control)
-        self._points = obs.points or {}
+        # the period reads bodies (regions, ranges, logged distances); the flows steer the
+        # control point (point, and the neighbours' control points)
         ctx = Period(
             self.id,
             obs.t,
@@ -433,7 +431,7 @@ class Agent:
             self._do(ctx, [ctx.event("plan_changed", plan=self.planner.cursor.remaining())])
 
         # (d) hybrid controller
-        control, goal, status = self._control(ctx, point)
+        control, goal, status = self._control(ctx, point, obs.points or {})
         self._u_prev = control.u
         return StepResult(
             control,
@@ -503,24 +501,26 @@ class Agent:
 
     # --------------------------------------------------------------- control
     def _control(
-        self, ctx: Period, point: tuple[float, float]
+        self,
+        ctx: Period,
+        point: tuple[float, float],
+        points: Mapping[str, tuple[float, float]],
     ) -> tuple[Velocity, str | None, FormationStatus | None]:
-        """The flow of the current Figure 2 mode at the robot's control point; what the flow
-        signals is carried out (logged) like every other action."""
+        """The flow of the current Figure 2 mode at the robot's control point (``points``:
+        the neighbours' control points that are not their bodies); what the flow signals is
+        carried out (logged) like every other action."""
         match self.hybrid.mode:
             case Mode.FORM:
                 law, key = self.hybrid.law, self.hybrid.key or ""
                 assert law is not None
                 request = RoundKey.parse(key).request if key else ""
-                leader = self._points.get(law.leader, ctx.neighbors.get(law.leader))
+                leader = points.get(law.leader, ctx.neighbors.get(law.leader))
                 forbidden = self.planner.forbidden_regions()
                 u, acts = self.formation.command(ctx.t, point, law, key, request, leader, forbidden)
                 self._do(ctx, acts)
                 return u, None, FormationStatus(law, request)
             case Mode.NAV:
-                self.formation.sight(
-                    ctx.t, {n: self._points.get(n, q) for n, q in ctx.neighbors.items()}
-                )
+                self.formation.sight(ctx.t, {n: points.get(n, q) for n, q in ctx.neighbors.items()})
                 goal = self.planner.next_goal()
                 g = self.nav_workspace.index(goal)
                 if self.hybrid.goal != g:
