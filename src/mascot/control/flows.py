@@ -112,7 +112,8 @@ class Lead:
     key
         The round's key (``"<request name>#<round>"``).
     offset
-        The formation offset ``d_ij`` of the request (Eq. (3)).
+        The request's formation offset ``c_ij`` (Eq. (3): the follower holds
+        ``p_j = p_i - c_ij``).
     follower_forbidden
         The regions the follower's tasks forbid (names), from its confirmation.
     """
