@@ -11,17 +11,25 @@ One :class:`Message` travels between two neighbours; its body depends on its typ
 
 Inside the library bodies are these dataclasses; :meth:`Message.to_dict` and
 :func:`body_dict` give the JSON objects written to the wire and to files.
+
+A message names the request round it concerns by its key ``"<request name>#<round>"``
+(the string on the wire and in ``events.jsonl``'s ``round``); :class:`RoundKey` is that key
+typed: it builds it and reads it back.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
+
+from ..scenario import agent_order_key
 
 if TYPE_CHECKING:
     from ..scenario import RequestSpec
 
 __all__ = [
+    "RoundKey",
     "Message",
     "MessageType",
     "ServiceRequest",
@@ -34,9 +42,61 @@ __all__ = [
     "RequestBody",
     "body_dict",
     "request_body",
+    "reply_order",
 ]
 
 MessageType = Literal["request", "confirm", "deny", "done", "release", "ack"]
+
+
+class RoundKey(NamedTuple):
+    """The key of one round of a predefined request (Section IV-C: a request is sent again,
+    in a new round, by the trigger ``repeat``): ``str(key)`` is ``"<request>#<number>"``,
+    the form messages and run files carry; :meth:`parse` reads it back.
+
+    Attributes
+    ----------
+    request
+        The request's name (the scenario's ``requests[].name``).
+    number
+        The round, counted from 1 per request by its requester.
+
+    Examples
+    --------
+    >>> key = RoundKey("F12", 2)
+    >>> str(key)
+    'F12#2'
+    >>> RoundKey.parse("F12#2") == key
+    True
+    """
+
+    request: str
+    number: int
+
+    @classmethod
+    def parse(cls, key: str) -> RoundKey:
+        """The :class:`RoundKey` written as ``key``.
+
+        Parameters
+        ----------
+        key
+            ``"<request>#<number>"``: a non-empty name, ``#``, a decimal round number.
+
+        Raises
+        ------
+        ValueError
+            If ``key`` is not of that form (the message names the key and what is wrong).
+        """
+        name, sep, number = key.rpartition("#")
+        if not sep:
+            raise ValueError(f"round key {key!r}: no '#' (expected '<request>#<round>')")
+        if not name:
+            raise ValueError(f"round key {key!r}: no request name before '#'")
+        if not (number.isascii() and number.isdigit()):
+            raise ValueError(f"round key {key!r}: round {number!r} is not a decimal number")
+        return cls(name, int(number))
+
+    def __str__(self) -> str:
+        return f"{self.request}#{self.number}"
 
 
 @dataclass(frozen=True)
@@ -59,6 +119,28 @@ class FormationRequest:
     rate: float
     gain: float
     kind: Literal["formation"] = "formation"
+
+    def infeasible(
+        self, follower: tuple[float, float], leader: tuple[float, float] | None
+    ) -> str | None:
+        """Why a follower at ``follower`` cannot start in the funnel (Eq. (5):
+        ``mu(0) < rho0``), or ``None`` when it can.
+
+        Parameters
+        ----------
+        follower
+            The receiver's position.
+        leader
+            The sender's position, ``None`` when it is not in range.
+        """
+        if leader is None:
+            return "leader not in range"
+        off = self.offset
+        e = (leader[0] - follower[0] - off[0], leader[1] - follower[1] - off[1])
+        mu = e[0] * e[0] + e[1] * e[1]
+        if mu >= self.rho0:
+            return f"initial formation error mu = {mu:.4g} >= rho0 = {self.rho0} (Eq. (5))"
+        return None
 
 
 @dataclass(frozen=True)
@@ -87,6 +169,27 @@ NO_BODY = NoBody()
 
 RequestBody = ServiceRequest | FormationRequest
 MessageBody = ServiceRequest | FormationRequest | Denial | Confirmation | NoBody
+
+
+def reply_order(messages: Iterable[Message]) -> list[Message]:
+    """Order of messages received together (Section IV-C): non-requests first, then
+    formation requests before service requests, each from the larger sender id first.
+
+    Parameters
+    ----------
+    messages
+        The messages of one period, in arrival order.
+    """
+    msgs = list(messages)
+    if not msgs:  # most periods
+        return msgs
+    reqs = sorted(
+        (m for m in msgs if m.type == "request"),
+        key=lambda m: agent_order_key(m.sender),
+        reverse=True,
+    )
+    reqs.sort(key=lambda m: 0 if isinstance(m.body, FormationRequest) else 1)  # stable
+    return [m for m in msgs if m.type != "request"] + reqs
 
 
 def request_body(spec: RequestSpec, default_gain: float) -> RequestBody:
@@ -179,7 +282,7 @@ class Message:
     @property
     def request(self) -> str:
         """The request's name (the key without its round)."""
-        return self.key.rsplit("#", 1)[0]
+        return RoundKey.parse(self.key).request
 
     def again(self, t: float) -> Message:
         """The same message (same id) sent again at ``t``.
