@@ -11,6 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mascot.agent.messages import ServiceRequest, request_body
+from mascot.agent.protocol import formation_law
 from mascot.control.formation import (
     FormationLaw,
     follower_velocity,
@@ -127,7 +129,7 @@ def test_law_parameters_are_validated(kwargs, fragment):
 def test_law_from_the_case_study_requests():
     sc = load_scenario(CASE)
     laws = {
-        r.name: FormationLaw.from_request(r, 1.5, default_gain=sc.controller.formation_gain)
+        r.name: formation_law(r.from_, r.to, request_body(r, sc.controller.formation_gain), 1.5)
         for r in sc.requests
         if r.kind == "formation"
     }
@@ -135,8 +137,8 @@ def test_law_from_the_case_study_requests():
     f43 = laws["F43"]
     assert (f43.leader, f43.follower, f43.offset) == ("4", "3", (0.3, 0.0))
     assert (f43.rho0, f43.rho_inf, f43.rate, f43.gain, f43.t0) == (7.0, 1e-4, 10.0, 2.0, 1.5)
-    with pytest.raises(ValueError, match="not a formation"):
-        FormationLaw.from_request(next(r for r in sc.requests if r.kind == "service"), 0.0)
+    service = next(r for r in sc.requests if r.kind == "service")
+    assert isinstance(request_body(service, sc.controller.formation_gain), ServiceRequest)
 
 
 def test_admissible_and_restarted():

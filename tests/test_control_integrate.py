@@ -11,6 +11,8 @@ import pytest
 from hypothesis import HealthCheck, assume, given, note, settings, target
 from hypothesis import strategies as st
 
+from mascot.agent.messages import request_body
+from mascot.agent.protocol import formation_law
 from mascot.control.formation import FormationLaw
 from mascot.control.integrate import FollowerStep, integrate_follower
 from mascot.control.navigation import NavigationField, avoid_set, nav_velocity
@@ -24,7 +26,7 @@ M = len(WS.regions)
 K_CASE = 8.0
 DT = 0.01
 LAWS = {
-    r.name: FormationLaw.from_request(r, 0.0, default_gain=SC.controller.formation_gain)
+    r.name: formation_law(r.from_, r.to, request_body(r, SC.controller.formation_gain), 0.0)
     for r in SC.requests
     if r.kind == "formation"
 }

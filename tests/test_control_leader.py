@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mascot.control.formation import FormationLaw
+from mascot.agent.messages import request_body
+from mascot.agent.protocol import formation_law
 from mascot.control.leader import leader_field
 from mascot.control.navigation import avoid_set, nav_velocity
 from mascot.control.sampled import FollowerMemory, SampledBounds, follower_command, sensed_leader
@@ -23,7 +24,7 @@ K_CASE = 8.0
 DT = 0.01
 R0, R3, R4 = WS.index("R0"), WS.index("R3"), WS.index("R4")
 F43 = next(
-    FormationLaw.from_request(r, 0.0, default_gain=SC.controller.formation_gain)
+    formation_law(r.from_, r.to, request_body(r, SC.controller.formation_gain), 0.0)
     for r in SC.requests
     if r.name == "F43"
 )

@@ -11,7 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mascot.control.formation import FormationLaw
+from mascot.agent.messages import request_body
+from mascot.agent.protocol import formation_law
 from mascot.control.integrate import integrate_follower
 from mascot.control.navigation import NavigationField, avoid_set, nav_velocity
 from mascot.control.safety import SafetyFilter, inflate_for_follower
@@ -27,7 +28,7 @@ DT = 0.01
 R0 = WS.index("R0")
 R4 = WS.index("R4")
 F43 = next(
-    FormationLaw.from_request(r, 0.0, default_gain=SC.controller.formation_gain)
+    formation_law(r.from_, r.to, request_body(r, SC.controller.formation_gain), 0.0)
     for r in SC.requests
     if r.name == "F43"
 )

@@ -13,6 +13,7 @@ import pytest
 from mascot import scenario as sc_mod
 from mascot.errors import ScenarioError
 from mascot.planning import plan_task
+from mascot.scenario import load as sc_load
 from mascot.scenario import load_scenario, parse_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -131,6 +132,6 @@ def test_the_dotted_key_scan_is_linear(tmp_path):
     """A megabyte of keys and values without any deep key passes the scan quickly (no
     catastrophic backtracking): the scan is a single regular-expression search."""
     text = ("a.b.c = 1\n" + 'x = "' + "y." * 40 + '"\n') * 2000 + "z" * 200_000
-    assert sc_mod._DEEP_KEY.search(text) is not None  # "y.y.y..." inside a string: refused
+    assert sc_load._DEEP_KEY.search(text) is not None  # "y.y.y..." inside a string: refused
     clean = ("a.b.c = 1.5\n" * 20_000) + "z" * 500_000
-    assert sc_mod._DEEP_KEY.search(clean) is None
+    assert sc_load._DEEP_KEY.search(clean) is None

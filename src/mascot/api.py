@@ -195,8 +195,7 @@ def plan_agent(scenario: Scenario, agent: str) -> Plan:
         scenario.workspace_geometry(),
         spec.start,
         spec.task,
-        suffix_weight=scenario.planner.suffix_weight,
-        objective=scenario.planner.objective,
+        **scenario.planner.options(),
         agent=spec.id,
     )
 

@@ -31,6 +31,7 @@ from functools import partial
 from typing import Any, TypeVar
 from typing import Protocol as TypingProtocol
 
+from .. import defaults
 from ..control.formation import FormationLaw
 from ..control.hybrid import (
     FormationConfirmed,
@@ -41,7 +42,6 @@ from ..control.hybrid import (
     initial_state,
     transition,
 )
-from ..control.k_rule import choose_k
 from ..control.leader import leader_field
 from ..control.navigation import NavigationField, avoid_set, nav_command
 from ..control.robots import inflate_regions
@@ -212,19 +212,19 @@ class AgentConfig:
     controller: ControllerSpec
     planner: PlannerSpec
     k: float
-    formation_timeout: float = 1.0
+    formation_timeout: float = defaults.FORMATION_TIMEOUT
     """Seconds without a partner's state before a formation is abandoned."""
     robot: RobotSpec = RobotSpec()
     """The agent's robot model (the controllers steer its control point)."""
     comm_radius: float = math.inf
     """``r`` (the follower's sampled law uses it only through the observation)."""
-    retry_after_denial: float = 0.5
+    retry_after_denial: float = defaults.RETRY_AFTER_DENIAL
     """Seconds before a denied request is sent again while the two stay in range (at a
     later meeting it is sent again at once); never less than the dwell time."""
-    remeet_after: float = 1.0
+    remeet_after: float = defaults.REMEET_AFTER
     """Seconds out of range after which coming back in range is "a later meeting" (trigger
     ``repeat``); it keeps a pair hovering at the radius from re-sending every period."""
-    engagement: Engagement = "literal"
+    engagement: Engagement = defaults.ENGAGEMENT
     """How Section IV-C is read: ``literal`` or ``exclusive`` (see ``Protocol``)."""
 
 
@@ -248,13 +248,11 @@ def agent_config(
     KeyError
         If the scenario has no agent ``agent_id``.
     """
-    spec = next((a for a in scenario.agents if a.id == agent_id), None)
-    if spec is None:
-        raise KeyError(agent_id)
+    spec = scenario.agent(agent_id)
     ws = workspace if workspace is not None else scenario.workspace_geometry()
     ctl = scenario.controller
     if k is None:
-        k = choose_k(ws) if ctl.k == "auto" else float(ctl.k)
+        k = ctl.k_for(ws)
     return AgentConfig(
         id=spec.id,
         start=(float(spec.start[0]), float(spec.start[1])),
@@ -299,8 +297,7 @@ def agents_from_scenario(scenario: Scenario) -> list[Agent]:
         The validated scenario.
     """
     ws = scenario.workspace_geometry()
-    ctl = scenario.controller
-    k = choose_k(ws) if ctl.k == "auto" else float(ctl.k)
+    k = scenario.controller.k_for(ws)
     return [Agent(agent_config(scenario, a.id, workspace=ws, k=k)) for a in scenario.agents]
 
 
@@ -325,8 +322,7 @@ class Agent:
             ws,
             config.task,
             config.start,
-            suffix_weight=config.planner.suffix_weight,
-            objective=config.planner.objective,
+            **config.planner.options(),
         )
         self.monitor = EventMonitor(ws, config.dwell, config.start)
         self.protocol = Protocol(
@@ -576,10 +572,7 @@ class Agent:
         bounds = SampledBounds(
             ctl.dt,
             ctl.speed,
-            min(
-                math.inf if ctl.follower_speed is None else ctl.follower_speed,
-                self.cfg.robot.point_speed(),
-            ),
+            ctl.follower_speed_limit(self.cfg.robot),
             ctl.leader_change,
         )
         cmd = follower_command(

@@ -28,7 +28,7 @@ Messages that must arrive (a service's finish, a release) are resent until ackno
 Public API
 ----------
 Protocol (receive, finished, check_partners, send_requests, resend_unacked), Timing,
-RequestRound, reply_order, Message (re-exported from :mod:`mascot.agent.messages`)
+RequestRound, reply_order, formation_law, Message (re-exported from :mod:`mascot.agent.messages`)
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from .. import defaults
 from ..control.formation import FormationLaw
 from ..control.hybrid import HybridState
 from ..planning.adaptation import Finished
@@ -76,6 +77,7 @@ __all__ = [
     "Timing",
     "Protocol",
     "reply_order",
+    "formation_law",
 ]
 
 
@@ -155,9 +157,9 @@ class Timing:
     """
 
     dwell: float = 0.0
-    formation_timeout: float = 1.0
-    retry_after_denial: float = 0.5
-    remeet_after: float = 1.0
+    formation_timeout: float = defaults.FORMATION_TIMEOUT
+    retry_after_denial: float = defaults.RETRY_AFTER_DENIAL
+    remeet_after: float = defaults.REMEET_AFTER
 
 
 @dataclass
@@ -207,8 +209,8 @@ class Protocol:
     agent: str
     requests: tuple[RequestSpec, ...] = ()
     timing: Timing = field(default_factory=Timing)
-    formation_gain: float = 2.0
-    engagement: Engagement = "literal"
+    formation_gain: float = defaults.FORMATION_GAIN
+    engagement: Engagement = defaults.ENGAGEMENT
     rounds: dict[str, RequestRound] = field(default_factory=dict)
     """Rounds this agent requested, by key."""
     replies: dict[str, Message] = field(default_factory=dict)
@@ -696,8 +698,25 @@ def _formation_infeasible(msg: Message, body: FormationRequest, ctx: Period) -> 
 
 def _law(msg: Message, body: FormationRequest, follower: str, t0: float) -> FormationLaw:
     """The follower law (13) of a confirmed formation request, its funnel starting at ``t0``."""
+    return formation_law(msg.sender, follower, body, t0)
+
+
+def formation_law(leader: str, follower: str, body: FormationRequest, t0: float) -> FormationLaw:
+    """The follower law (13) a formation request's body gives, its funnel (Eq. (5))
+    starting at the confirmation time ``t0``: what the follower runs once it confirms.
+
+    Parameters
+    ----------
+    leader, follower
+        The requester ``i`` and the receiver ``j``.
+    body
+        The request's body (:func:`mascot.agent.messages.request_body` builds it from the
+        scenario's request and the controller's default gain).
+    t0
+        ``t_0^f`` (s).
+    """
     return FormationLaw(
-        leader=msg.sender,
+        leader=leader,
         follower=follower,
         offset=(float(body.offset[0]), float(body.offset[1])),
         rho0=float(body.rho0),

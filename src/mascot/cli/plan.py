@@ -65,8 +65,7 @@ def initial_plans(scenario: Scenario) -> list[dict[str, Any]]:
                 ws,
                 a.start,
                 a.task,
-                suffix_weight=scenario.planner.suffix_weight,
-                objective=scenario.planner.objective,
+                **scenario.planner.options(),
                 agent=a.id,
             )
         except InfeasibleTaskError as err:

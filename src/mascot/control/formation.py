@@ -39,14 +39,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import BarrierViolationError
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ..scenario import RequestSpec
 
 __all__ = [
     "FormationLaw",
@@ -126,45 +122,6 @@ class FormationLaw:
         object.__setattr__(self, "t0", t0)
         object.__setattr__(self, "leader", str(self.leader))
         object.__setattr__(self, "follower", str(self.follower))
-
-    @classmethod
-    def from_request(
-        cls, request: RequestSpec, t0: float, *, default_gain: float = 2.0
-    ) -> FormationLaw:
-        """The law of a scenario formation request confirmed at ``t0``.
-
-        ``request.gain`` is used when given, else ``default_gain``
-        (``controller.formation_gain``).
-
-        Parameters
-        ----------
-        request
-            A scenario request of kind ``formation`` (offset, ``rho0``, ``rho_inf``, rate).
-        t0
-            The confirmation time ``t_0^f`` (s) at which the funnel of Eq. (5) starts.
-        default_gain
-            ``K_ij`` of Eq. (13) when the request gives none.
-
-        Raises
-        ------
-        ValueError
-            If the request is not a formation request.
-        """
-        if request.kind != "formation":
-            raise ValueError(f"request {request.name} is a {request.kind} request, not a formation")
-        assert request.offset is not None and request.rho0 is not None
-        assert request.rho_inf is not None and request.rate is not None
-        return cls(
-            leader=request.from_,
-            follower=request.to,
-            offset=(float(request.offset[0]), float(request.offset[1])),
-            rho0=request.rho0,
-            rho_inf=request.rho_inf,
-            rate=request.rate,
-            gain=request.gain if request.gain is not None else default_gain,
-            t0=t0,
-            name=request.name,
-        )
 
     # ------------------------------------------------------------------ Eq. (5)
 

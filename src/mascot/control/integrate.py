@@ -61,6 +61,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import defaults
 from ..errors import BarrierViolationError
 from ..workspace import Workspace
 from .formation import FormationLaw
@@ -300,7 +301,7 @@ def integrate_follower(
     *,
     workspace: Workspace | None = None,
     forbidden: Sequence[int] = (),
-    margin: float = 0.02,
+    margin: float = defaults.SAFETY_MARGIN,
     safety: SafetyFilter | None = None,
     keep_inside: bool = True,
     tol: float = DEFAULT_TOL,

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from .. import defaults
 from ..workspace import Workspace
 from .navigation import NavigationField, avoid_set
 from .safety import inflate_for_follower
@@ -39,7 +40,7 @@ def leader_field(
     *,
     follower_forbidden: Sequence[int] = (),
     offset: Sequence[float] = (0.0, 0.0),
-    margin: float = 0.02,
+    margin: float = defaults.SAFETY_MARGIN,
 ) -> NavigationField:
     """The formation leader's navigation field ``Phi^f`` at ``t_0^f``, Eq. (12).
 

@@ -57,6 +57,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import defaults
 from ..tolerances import LENGTH_EPS
 from ..workspace import Region, Workspace
 
@@ -91,7 +92,7 @@ class SafetyFilter:
 
     workspace: Workspace
     forbidden: tuple[int, ...]
-    margin: float = 0.02
+    margin: float = defaults.SAFETY_MARGIN
     alpha: float = DEFAULT_ALPHA
     keep_inside: bool = True
     _disks: tuple[tuple[float, float, float, float], ...] = field(
@@ -243,7 +244,7 @@ def inflate_for_follower(
     forbidden: Sequence[int],
     offset: Sequence[float],
     *,
-    margin: float = 0.02,
+    margin: float = defaults.SAFETY_MARGIN,
     position: Sequence[float] | None = None,
     keep: Sequence[int] = (),
 ) -> Workspace:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from .. import defaults
 from ..workspace import Workspace
 from .fts import StartState, TransitionSystem
 from .product import Product, Search
@@ -29,8 +30,8 @@ def plan_task(
     start: Sequence[float],
     formula: str,
     *,
-    suffix_weight: float = 1.0,
-    objective: Objective = "optimal",
+    suffix_weight: float = defaults.SUFFIX_WEIGHT,
+    objective: Objective = defaults.OBJECTIVE,
     agent: str | None = None,
 ) -> Plan:
     """Initial plan of one agent (Section IV-D1): translate, build the product, search.

@@ -33,6 +33,7 @@ from typing import Literal
 
 import numpy as np
 
+from .. import defaults
 from ..automaton import Automaton, can_reach
 from ..errors import InfeasibleTaskError, ProtocolError
 from ..workspace import Workspace
@@ -294,8 +295,8 @@ class Planner:
     workspace: Workspace
     task: str
     start: tuple[float, float]
-    suffix_weight: float = 1.0
-    objective: Objective = "optimal"
+    suffix_weight: float = defaults.SUFFIX_WEIGHT
+    objective: Objective = defaults.OBJECTIVE
     local: Automaton = field(init=False)
     product: Product = field(init=False)
     cycles: CycleCosts = field(init=False)

@@ -24,6 +24,7 @@ from typing import Literal
 
 import numpy as np
 
+from .. import defaults
 from ..automaton import strongly_connected_components
 from ..errors import InfeasibleTaskError
 from .fts import StartState
@@ -118,7 +119,10 @@ class CycleCosts:
 
 
 def cycle_costs(
-    product: Product, *, suffix_weight: float = 1.0, objective: Objective = "optimal"
+    product: Product,
+    *,
+    suffix_weight: float = defaults.SUFFIX_WEIGHT,
+    objective: Objective = defaults.OBJECTIVE,
 ) -> CycleCosts:
     """Cost of the cheapest accepting cycle through every product state.
 
@@ -195,8 +199,8 @@ def optimal_run(
     product: Product,
     start: StartState,
     *,
-    suffix_weight: float = 1.0,
-    objective: Objective = "optimal",
+    suffix_weight: float = defaults.SUFFIX_WEIGHT,
+    objective: Objective = defaults.OBJECTIVE,
     agent: str | None = None,
 ) -> Plan:
     """The optimal accepting run of ``product`` from ``start`` and its plan (Section IV-D1).

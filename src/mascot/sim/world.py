@@ -135,18 +135,8 @@ class World:
         self.models: dict[str, SingleIntegrator | Unicycle] = {}
         self.states: dict[str, tuple[float, ...]] = {}
         for a in scenario.agents:
-            x, y = float(a.start[0]), float(a.start[1])
-            rb = a.robot
-            if rb.model == "unicycle":
-                self.models[a.id] = Unicycle(
-                    rb.offset,
-                    math.inf if rb.max_v is None else rb.max_v,
-                    math.inf if rb.max_omega is None else rb.max_omega,
-                )
-                self.states[a.id] = (x, y, float(rb.theta))
-            else:
-                self.models[a.id] = SingleIntegrator()
-                self.states[a.id] = (x, y)
+            self.models[a.id] = a.robot.robot_model()
+            self.states[a.id] = a.robot.initial_state(a.start)
         self.positions = {a: np.array(st[:2], dtype=float) for a, st in self.states.items()}
         """Body positions (regions and ranges refer to them)."""
         self.points = {a: self.models[a].control_point(st) for a, st in self.states.items()}

@@ -32,8 +32,10 @@ from typing import Any
 
 import numpy as np
 
+from .. import defaults
 from ..errors import RunDirError
 from ..runfiles import RunRecord
+from ..scenario.limits import MAX_DT
 from ..tolerances import LENGTH_EPS
 from .trace import Regions, RegionTrace, positions_at, region_trace, sample_labels
 
@@ -51,9 +53,9 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-LOG_PERIOD_BOUND = 0.01
+LOG_PERIOD_BOUND = MAX_DT
 """The largest control and log period the scenario format allows (``controller.dt``, s)."""
-DEFAULT_SPEED = 0.8
+DEFAULT_SPEED = defaults.SPEED
 """The scenario format's default speed cap ``controller.speed`` (m/s)."""
 
 
