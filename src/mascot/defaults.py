@@ -112,8 +112,6 @@ DEFAULTS: Final[Mapping[str, object]] = MappingProxyType(
         "requests.trigger": TRIGGER,
         "agents.robot.model": ROBOT_MODEL,
         "agents.robot.offset": ROBOT_OFFSET,
-        "agents.robot.max_v": None,
-        "agents.robot.max_omega": None,
         "agents.robot.theta": ROBOT_THETA,
         "controller.k": K,
         "controller.speed": SPEED,
@@ -123,10 +121,10 @@ DEFAULTS: Final[Mapping[str, object]] = MappingProxyType(
         "controller.follower_safety": FOLLOWER_SAFETY,
         "controller.safety_margin": SAFETY_MARGIN,
         "controller.leader_change": LEADER_CHANGE,
-        "controller.follower_speed": None,
         "planner.suffix_weight": SUFFIX_WEIGHT,
         "planner.objective": OBJECTIVE,
     }
 )
-"""Every optional scenario field (dotted, list items without an index) and its default;
-``None`` means the field is unset unless given (no limit)."""
+"""Every optional scenario field that has a default value (dotted, list items without an
+index) and that value. A field unset unless given (``max_v``, ``follower_speed``: no
+limit) has none and is not listed."""
