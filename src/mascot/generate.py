@@ -34,6 +34,7 @@ import random
 from collections.abc import Sequence
 from typing import Any
 
+from . import defaults
 from .control.k_rule import choose_k
 from .errors import InfeasibleTaskError
 from .planning import plan_task
@@ -258,18 +259,17 @@ _SPEED, _DT = 1.0, 0.01
 def _holdable(req: dict[str, Any], r_comm: float) -> bool:
     """The formation satisfies the sampled-data condition at the generated controller."""
     from .control.sampled import formation_holdable
-    from .scenario import ControllerSpec
 
     return (
         formation_holdable(
             req["rho0"],
             req["rho_inf"],
             req["rate"],
-            ControllerSpec().formation_gain,
+            defaults.FORMATION_GAIN,
             req["offset"],
             _DT,
             _SPEED,
-            leader_change=ControllerSpec().leader_change,
+            leader_change=defaults.LEADER_CHANGE,
             comm_radius=r_comm,
         )
         is None
