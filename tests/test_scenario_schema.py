@@ -4,6 +4,7 @@ come from, and that docs/scenario-format.md's field tables show every field and 
 from __future__ import annotations
 
 import ast
+import doctest
 import math
 import re
 from pathlib import Path
@@ -158,3 +159,9 @@ def test_the_planner_spec_gives_the_planners_arguments():
     assert plan.notation("tau_1") == "tau_1 = R2 R5 R6 (R3 R6)^w"
     with pytest.raises(KeyError):
         sc.agent("no such agent")
+
+
+@pytest.mark.parametrize("module", [scenario.schema, defaults], ids=lambda m: m.__name__)
+def test_examples_run(module):
+    failed, attempted = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
+    assert failed == 0 and attempted > 0

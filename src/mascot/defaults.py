@@ -13,6 +13,12 @@ This module imports nothing from mascot: it sits at the bottom of the import gra
 ``control`` and ``planning`` (below ``scenario``, whose checks call the controller) read
 it without an import circle. :mod:`mascot.scenario` re-exports it as
 ``mascot.scenario.defaults``.
+
+Examples
+--------
+>>> from mascot import defaults
+>>> defaults.SPEED, defaults.DEFAULTS["controller.speed"]
+(0.8, 0.8)
 """
 
 from __future__ import annotations

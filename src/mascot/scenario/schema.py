@@ -162,6 +162,11 @@ class RobotSpec(_Model):
         -------
         SingleIntegrator or Unicycle
             A unicycle's unset limits are ``inf``.
+
+        Examples
+        --------
+        >>> RobotSpec(model="unicycle", offset=0.1, max_v=0.5).robot_model()
+        Unicycle(offset=0.1, max_v=0.5, max_omega=inf)
         """
         from ..control.robots import robot_model  # noqa: PLC0415
 
@@ -182,6 +187,11 @@ class RobotSpec(_Model):
         ----------
         start
             The body's start ``p_i(0)`` (m).
+
+        Examples
+        --------
+        >>> RobotSpec(model="unicycle", theta=1.5).initial_state((0, 1))
+        (0.0, 1.0, 1.5)
         """
         x, y = float(start[0]), float(start[1])
         return (x, y, float(self.theta)) if self.model == "unicycle" else (x, y)
@@ -299,6 +309,13 @@ class ControllerSpec(_Model):
         ----------
         workspace
             The scenario's workspace geometry.
+
+        Examples
+        --------
+        >>> import mascot
+        >>> sc = mascot.load_case_study()
+        >>> sc.controller.k, sc.controller.k_for(sc.workspace_geometry())
+        (8.0, 8.0)
         """
         if self.k != "auto":
             return float(self.k)
@@ -315,6 +332,12 @@ class ControllerSpec(_Model):
         ----------
         robot
             The follower's robot model.
+
+        Examples
+        --------
+        >>> uni = RobotSpec(model="unicycle", offset=0.1, max_omega=2.0)
+        >>> ControllerSpec(follower_speed=0.5).follower_speed_limit(uni)
+        0.2
         """
         cap = math.inf if self.follower_speed is None else self.follower_speed
         return min(cap, robot.point_speed())
@@ -337,7 +360,13 @@ class PlannerSpec(_Model):
 
     def options(self) -> PlannerOptions:
         """The planner's keyword arguments (:func:`mascot.planning.plan_task`,
-        :class:`mascot.planning.Planner`): ``plan_task(ws, start, task, **spec.options())``."""
+        :class:`mascot.planning.Planner`): ``plan_task(ws, start, task, **spec.options())``.
+
+        Examples
+        --------
+        >>> PlannerSpec(objective="restricted").options()
+        {'suffix_weight': 1.0, 'objective': 'restricted'}
+        """
         return PlannerOptions(suffix_weight=self.suffix_weight, objective=self.objective)
 
 
@@ -392,6 +421,12 @@ class Scenario(_Model):
         ----------
         agent_id
             The agent id.
+
+        Examples
+        --------
+        >>> import mascot
+        >>> mascot.load_case_study().agent("1").task
+        'F(R2 & F R5) & GF R3 & GF R6'
         """
         for a in self.agents:
             if a.id == agent_id:
