@@ -23,6 +23,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
+from ..control.formation import FormationLaw
 from ..scenario import agent_order_key
 
 if TYPE_CHECKING:
@@ -43,6 +44,7 @@ __all__ = [
     "body_dict",
     "request_body",
     "reply_order",
+    "formation_law",
 ]
 
 MessageType = Literal["request", "confirm", "deny", "done", "release", "ack"]
@@ -308,3 +310,29 @@ class Message:
             "ref": self.ref,
             "body": body_dict(self.body),
         }
+
+
+def formation_law(leader: str, follower: str, body: FormationRequest, t0: float) -> FormationLaw:
+    """The follower law (13) a formation request's body gives, its funnel (Eq. (5))
+    starting at the confirmation time ``t0``: what the follower runs once it confirms.
+
+    Parameters
+    ----------
+    leader, follower
+        The requester ``i`` and the receiver ``j``.
+    body
+        The request's body (:func:`mascot.agent.messages.request_body` builds it from the
+        scenario's request and the controller's default gain).
+    t0
+        ``t_0^f`` (s).
+    """
+    return FormationLaw(
+        leader=leader,
+        follower=follower,
+        offset=(float(body.offset[0]), float(body.offset[1])),
+        rho0=float(body.rho0),
+        rho_inf=float(body.rho_inf),
+        rate=float(body.rate),
+        gain=float(body.gain),
+        t0=t0,
+    )

@@ -28,8 +28,8 @@ Messages that must arrive (a service's finish, a release) are resent until ackno
 Public API
 ----------
 Protocol (receive, finished, check_partners, send_requests, resend_unacked), Timing;
-re-exported: RequestRound (from :mod:`mascot.agent.rounds`), reply_order and Message (from
-:mod:`mascot.agent.messages`)
+formation_law; re-exported: RequestRound (from :mod:`mascot.agent.rounds`), reply_order and
+Message (from :mod:`mascot.agent.messages`)
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
+from .. import defaults
 from ..control.formation import FormationLaw
 from ..control.hybrid import HybridState
 from ..planning.adaptation import Finished
@@ -54,6 +55,7 @@ from .messages import (
     MessageType,
     RoundKey,
     ServiceRequest,
+    formation_law,
     reply_order,
     request_body,
 )
@@ -79,6 +81,7 @@ __all__ = [
     "Timing",
     "Protocol",
     "reply_order",
+    "formation_law",
 ]
 
 
@@ -101,9 +104,9 @@ class Timing:
     """
 
     dwell: float = 0.0
-    formation_timeout: float = 1.0
-    retry_after_denial: float = 0.5
-    remeet_after: float = 1.0
+    formation_timeout: float = defaults.FORMATION_TIMEOUT
+    retry_after_denial: float = defaults.RETRY_AFTER_DENIAL
+    remeet_after: float = defaults.REMEET_AFTER
 
 
 @dataclass
@@ -132,8 +135,8 @@ class Protocol:
     agent: str
     requests: tuple[RequestSpec, ...] = ()
     timing: Timing = field(default_factory=Timing)
-    formation_gain: float = 2.0
-    engagement: Engagement = "literal"
+    formation_gain: float = defaults.FORMATION_GAIN
+    engagement: Engagement = defaults.ENGAGEMENT
     rounds: dict[str, RequestRound] = field(default_factory=dict)
     """Rounds this agent requested, by key."""
     replies: dict[str, Message] = field(default_factory=dict)
@@ -580,16 +583,7 @@ class Protocol:
 
 def _law(msg: Message, body: FormationRequest, follower: str, t0: float) -> FormationLaw:
     """The follower law (13) of a confirmed formation request, its funnel starting at ``t0``."""
-    return FormationLaw(
-        leader=msg.sender,
-        follower=follower,
-        offset=(float(body.offset[0]), float(body.offset[1])),
-        rho0=float(body.rho0),
-        rho_inf=float(body.rho_inf),
-        rate=float(body.rate),
-        gain=float(body.gain),
-        t0=t0,
-    )
+    return formation_law(msg.sender, follower, body, t0)
 
 
 def _name(key: str | None) -> str | None:
