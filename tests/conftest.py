@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 import importlib.util
 from pathlib import Path
@@ -44,6 +45,38 @@ def case_study_exclusive_run(tmp_path_factory):
     sc = load_scenario(ROOT / "scenarios" / "paper_case_study_exclusive.toml")
     write_outputs(simulate(sc), out, figures=False)
     return out
+
+
+def two_agents(
+    *,
+    starts: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.3, 0.0)),
+    tasks: tuple[str, str] = ("GF A", "GF B"),
+    **changes: object,
+) -> dict:
+    """The two-agent scenario as a scenario file's data, for the protocol, world, agent,
+    wiring and API tests: agents ``"1"`` and ``"2"`` at ``starts``, each the other's
+    neighbour, with ``tasks``, in a 4 m workspace with regions A at (-2, 0) and B at (2, 0),
+    no requests, k = 4. A fresh copy each call; ``changes`` replace whole top-level fields
+    (``requests``, ``horizon``, ``regions``, ``agents`` ...)."""
+    data: dict = {
+        "name": "two",
+        "comm_radius": 1.0,
+        "dwell_time": 0.1,
+        "horizon": 10.0,
+        "workspace": {"center": [0.0, 0.0], "radius": 4.0},
+        "regions": [
+            {"name": "A", "center": [-2.0, 0.0], "radius": 0.3},
+            {"name": "B", "center": [2.0, 0.0], "radius": 0.3},
+        ],
+        "agents": [
+            {"id": "1", "start": list(starts[0]), "neighbors": ["2"], "task": tasks[0]},
+            {"id": "2", "start": list(starts[1]), "neighbors": ["1"], "task": tasks[1]},
+        ],
+        "requests": [],
+        "controller": {"k": 4.0},
+    }
+    data.update(copy.deepcopy(changes))
+    return data
 
 
 def load_script(path: Path, name: str | None = None) -> ModuleType:

@@ -12,26 +12,21 @@ from mascot.agent.messages import FormationRequest, Message, ServiceRequest
 from mascot.agent.protocol import reply_order
 from mascot.scenario import parse_scenario
 
-BASE = {
-    "name": "protocol",
-    "comm_radius": 1.0,
-    "dwell_time": 0.1,
-    "horizon": 10.0,
-    "workspace": {"center": [0.0, 0.0], "radius": 4.0},
-    "regions": [
+from .conftest import two_agents
+
+BASE = two_agents(
+    regions=[
         {"name": "A", "center": [-2.0, 0.0], "radius": 0.3},
         {"name": "B", "center": [2.0, 0.0], "radius": 0.3},
         {"name": "C", "center": [0.0, 2.0], "radius": 0.3},
         {"name": "D", "center": [0.0, -2.0], "radius": 0.3},
     ],
-    "agents": [
+    agents=[
         {"id": "1", "start": [0.0, 0.0], "neighbors": ["2", "3"], "task": "GF A & GF B"},
         {"id": "2", "start": [0.3, 0.0], "neighbors": ["1", "3"], "task": "GF A & GF B"},
         {"id": "3", "start": [0.0, 0.3], "neighbors": ["1", "2"], "task": "GF A & GF B & G !C"},
     ],
-    "requests": [],
-    "controller": {"k": 4.0},
-}
+)
 
 FORMATION = {"offset": [0.3, 0.0], "rho0": 5.0, "rho_inf": 0.01, "rate": 1.0}
 FLAW = FormationRequest("F D", (0.3, 0.0), 5.0, 0.01, 1.0, 2.0)

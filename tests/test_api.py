@@ -15,7 +15,7 @@ from mascot.errors import RunDirError, ScenarioError
 from mascot.runfiles import FORMATION_COLUMNS, load_run
 from mascot.scenario import load_scenario, parse_scenario
 
-from .conftest import CASE_STUDY
+from .conftest import CASE_STUDY, two_agents
 
 SHORT = 7.0
 """Horizon of the short case-study run: F43 (0.75-4.80 s) and S12 (1.80-6.32 s) happen."""
@@ -157,18 +157,15 @@ def _parts(**over):
 
 def _as_file_data(parts):
     """The same scenario as a TOML file would give it (an independent route)."""
-    return {
-        "name": "two",
-        "workspace": {"center": [0.0, 0.0], "radius": 3.0},
-        "regions": [
+    data = two_agents(
+        starts=((0.0, 1.0), (0.0, -1.0)),
+        tasks=("GF A & GF B", "GF B"),
+        workspace={"center": [0.0, 0.0], "radius": 3.0},
+        regions=[
             {"name": "A", "center": [1.5, 0.0], "radius": 0.3},
             {"name": "B", "center": [-1.5, 0.0], "radius": 0.3},
         ],
-        "agents": [
-            {"id": "1", "start": [0.0, 1.0], "neighbors": ["2"], "task": "GF A & GF B"},
-            {"id": "2", "start": [0.0, -1.0], "neighbors": ["1"], "task": "GF B"},
-        ],
-        "requests": [
+        requests=[
             {"name": "S21", "from": "2", "to": "1", "kind": "service", "task": "F A"},
             {
                 "name": "F12",
@@ -183,11 +180,12 @@ def _as_file_data(parts):
                 "trigger": {"at": 2.0},
             },
         ],
-        "comm_radius": 2.5,
-        "dwell_time": 0.1,
-        "horizon": 5.0,
-        "planner": {"objective": "restricted"},
-    }
+        comm_radius=2.5,
+        horizon=5.0,
+        planner={"objective": "restricted"},
+    )
+    del data["controller"]  # _parts names no controller: the defaults
+    return data
 
 
 def test_build_scenario_equals_the_file_route():

@@ -14,7 +14,8 @@ from mascot.agent.messages import (
     request_body,
 )
 from mascot.scenario import parse_scenario
-from tests.test_protocol import SCENARIO
+
+from .conftest import two_agents
 
 
 def test_body_dicts_are_the_wire_format():
@@ -39,7 +40,17 @@ def test_a_plain_dict_is_not_a_body():
 
 
 def test_the_formation_request_takes_the_controller_gain_when_it_names_none():
-    sc = parse_scenario(SCENARIO)
+    sc = parse_scenario(
+        two_agents(
+            requests=[
+                {"name": "S12", "from": "1", "to": "2", "kind": "service", "task": "F A"},
+                {
+                    **{"name": "F12", "from": "1", "to": "2", "kind": "formation", "task": "F B"},
+                    **{"offset": [0.3, 0.0], "rho0": 5.0, "rho_inf": 0.01, "rate": 1.0},
+                },
+            ]
+        )
+    )
     spec = next(r for r in sc.requests if r.kind == "formation")
     assert request_body(spec, 3.5) == FormationRequest("F B", (0.3, 0.0), 5.0, 0.01, 1.0, 3.5)
     svc = next(r for r in sc.requests if r.kind == "service")

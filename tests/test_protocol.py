@@ -13,21 +13,10 @@ from mascot.control.hybrid import FormationConfirmed, initial_state, transition
 from mascot.planning.adaptation import Finished
 from mascot.scenario import parse_scenario
 
-SCENARIO = {
-    "name": "protocol",
-    "comm_radius": 1.0,
-    "dwell_time": 0.1,
-    "horizon": 10.0,
-    "workspace": {"center": [0.0, 0.0], "radius": 4.0},
-    "regions": [
-        {"name": "A", "center": [-2.0, 0.0], "radius": 0.3},
-        {"name": "B", "center": [2.0, 0.0], "radius": 0.3},
-    ],
-    "agents": [
-        {"id": "1", "start": [0.0, 0.0], "neighbors": ["2"], "task": "GF A"},
-        {"id": "2", "start": [0.3, 0.0], "neighbors": ["1"], "task": "GF B"},
-    ],
-    "requests": [
+from .conftest import two_agents
+
+SCENARIO = two_agents(
+    requests=[
         {"name": "S12", "from": "1", "to": "2", "kind": "service", "task": "F A"},
         {
             "name": "F12",
@@ -40,9 +29,8 @@ SCENARIO = {
             "rho_inf": 0.01,
             "rate": 1.0,
         },
-    ],
-    "controller": {"k": 4.0},
-}
+    ]
+)
 SPECS = {r.name: r for r in parse_scenario(SCENARIO).requests}
 NAV = initial_state(0)
 LAW = FormationLaw("1", "2", (0.3, 0.0), 5.0, 0.01, 1.0, 2.0, 0.0)

@@ -14,23 +14,9 @@ from mascot.agent.transport import Transport
 from mascot.scenario import parse_scenario
 from mascot.sim.world import LoopbackTransport, World
 
-BASE = {
-    "name": "world",
-    "comm_radius": 1.0,
-    "dwell_time": 0.1,
-    "horizon": 1.0,
-    "workspace": {"center": [0.0, 0.0], "radius": 4.0},
-    "regions": [
-        {"name": "A", "center": [-2.0, 0.0], "radius": 0.3},
-        {"name": "B", "center": [2.0, 0.0], "radius": 0.3},
-    ],
-    "agents": [
-        {"id": "1", "start": [0.0, 0.0], "neighbors": ["2"], "task": "GF A"},
-        {"id": "2", "start": [0.5, 0.0], "neighbors": ["1"], "task": "GF B"},
-    ],
-    "requests": [],
-    "controller": {"k": 4.0, "dt": 0.01},
-}
+from .conftest import two_agents
+
+BASE = two_agents(starts=((0.0, 0.0), (0.5, 0.0)), horizon=1.0, controller={"k": 4.0, "dt": 0.01})
 
 
 class Walker:

@@ -19,23 +19,21 @@ from mascot.sim.run import write_outputs
 from mascot.sim.world import World, simulate
 from mascot.verify import verify_run
 
-# The reproduction: two agents 3 m apart, F12 with offset [0, 0], rho0 = 14,
-# rate = 10, the default gain 2, no forbidden regions.
-REPRO = {
-    "name": "repro",
-    "comm_radius": 4.0,
-    "dwell_time": 0.1,
-    "horizon": 8.0,
-    "workspace": {"center": [0.0, 0.0], "radius": 5.0},
-    "regions": [
+from .conftest import two_agents
+
+# Two agents 3 m apart, F12 with offset [0, 0], rho0 = 14, rate = 10, the default gain 2,
+# no forbidden regions: a wide funnel that shrinks fast, the follower far from its place.
+REPRO = two_agents(
+    starts=((-1.5, 0.0), (1.5, 0.0)),
+    tasks=("GF A", "GF A"),
+    comm_radius=4.0,
+    horizon=8.0,
+    workspace={"center": [0.0, 0.0], "radius": 5.0},
+    regions=[
         {"name": "A", "center": [-3.0, 0.0], "radius": 0.3},
         {"name": "B", "center": [3.0, 2.0], "radius": 0.3},
     ],
-    "agents": [
-        {"id": "1", "start": [-1.5, 0.0], "neighbors": ["2"], "task": "GF A"},
-        {"id": "2", "start": [1.5, 0.0], "neighbors": ["1"], "task": "GF A"},
-    ],
-    "requests": [
+    requests=[
         {
             "name": "F12",
             "from": "1",
@@ -49,8 +47,8 @@ REPRO = {
             "trigger": {"at": 0.0},
         }
     ],
-    "controller": {"k": 4.0, "dt": 0.01},
-}
+    controller={"k": 4.0, "dt": 0.01},
+)
 
 
 def _ratios(path):
