@@ -107,6 +107,16 @@ def case_study_launch_run(tmp_path_factory):
     return out
 
 
+@pytest.fixture
+def launches():
+    """The launches (``runtime_helpers.Launch``) a test starts: each is killed at the end of
+    the test, with every process it left behind."""
+    started: list = []
+    yield started
+    for launch in started:
+        launch.kill()
+
+
 # ------------------------------------------------------------------- parallel runs (xdist)
 
 PROCESS_GROUP = "processes"

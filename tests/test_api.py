@@ -101,12 +101,14 @@ def test_star_import_gives_every_name():
     assert set(mascot.__all__) <= set(ns)
 
 
-def test_sim_all_resolves():
+def test_sim_all_resolves(short_result):
     import mascot.sim as sim
 
     assert sim.__all__
-    for name in sim.__all__:
-        assert callable(getattr(sim, name)), name
+    for name in sim.__all__:  # each name loads the object of that name, from the package
+        obj = getattr(sim, name)
+        assert obj.__name__ == name and obj.__module__.startswith("mascot."), name
+    assert isinstance(short_result, sim.RunResult) and sim.simulate is mascot.simulate
 
 
 def test_import_without_spot_still_says_how_to_get_it():

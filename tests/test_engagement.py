@@ -12,6 +12,8 @@ import pytest
 from mascot.scenario import parse_scenario
 from mascot.verify import verify_run
 
+from .conftest import two_agents
+
 ROOT = Path(__file__).resolve().parents[1]
 #: Section V-B's order of confirmations; S12 and S31 are confirmed together (0.6 s).
 PAPER_ORDER = [{"F43"}, {"S12", "S31"}, {"S13"}, {"F24"}, {"F31"}]
@@ -105,8 +107,7 @@ def test_a_tampered_receipt_time_is_caught(case_study_run, tmp_path):
 
 def test_engagement_must_be_a_known_reading():
     from mascot.errors import ScenarioError
-    from tests.test_protocol import SCENARIO
 
     with pytest.raises(ScenarioError) as e:
-        parse_scenario({**SCENARIO, "engagement": "sometimes"})
+        parse_scenario(two_agents(engagement="sometimes"))
     assert "engagement" in str(e.value)

@@ -26,10 +26,7 @@ rosbags = pytest.importorskip("rosbags")
 from rosbags.rosbag2 import Reader  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-try:  # tests/ is a package in some checkouts and not in others
-    from .test_runfiles import build_synthetic_run
-except ImportError:
-    from test_runfiles import build_synthetic_run
+from .synthetic_run import build_synthetic_run  # noqa: E402
 
 HUMBLE = get_typestore(Stores.ROS2_HUMBLE)
 

@@ -27,7 +27,9 @@ def test_in_process_run_is_byte_identical(case, tmp_path):
 
 @pytest.mark.slow
 def test_lockstep_launch_is_byte_identical(case_study_launch_run):
-    assert list(record.LAUNCH_CASES) == ["case_study_launch"]  # the one the fixture launches
+    summary = json.loads((case_study_launch_run / "summary.json").read_text())
+    runtime = summary["runtime"]  # a distributed run, completed, in lockstep
+    assert runtime["clock"] == "lockstep" and runtime["completed"] and not runtime["agents_lost"]
     got = record.digests(case_study_launch_run)
     assert got == WANT["case_study_launch"]
     other = WANT[record.LAUNCH_CASES["case_study_launch"]]

@@ -46,7 +46,7 @@ from mascot.runtime.wire import (
 from mascot.runtime.world_node import WorldOptions
 
 from .conftest import CASE_STUDY
-from .test_runtime_processes import (
+from .runtime_helpers import (
     PY,
     RUN_TIMEOUT,
     SECRET,
@@ -54,8 +54,8 @@ from .test_runtime_processes import (
     _secret_file,
     _wait_for,
     _wait_for_tokens,
+    _wait_until,
     _watch,
-    launches,  # noqa: F401 - the fixture
 )
 
 # ----------------------------------------------------------------------- decoding
@@ -299,7 +299,8 @@ def test_a_hung_agent_is_the_only_one_lost(tmp_path, launches):  # noqa: F811
     victim = json.loads((launch.out / "logs" / "processes.json").read_text())["agents"]["2"]
     os.kill(victim, signal.SIGSTOP)
     try:
-        time.sleep(4.0)  # the fault: hung for twice the answer timeout
+        # the fault: hung until the world gives up on it (2 s without an answer)
+        _wait_until(lambda: "agent 2 lost" in launch.log("world"), "agent 2 declared lost")
     finally:
         os.kill(victim, signal.SIGCONT)
     assert launch.wait() == 0, launch.output

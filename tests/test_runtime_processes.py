@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import queue
+import shutil
 import signal
 import subprocess
 import sys
@@ -36,154 +37,25 @@ from mascot.runtime.wire import (
 )
 from mascot.sim.run import request_timeline
 from mascot.sim.world import simulate
+from mascot.verify import verify_run
 
 from .conftest import CASE_STUDY
-
-PY = [sys.executable, "-m", "mascot.runtime"]
-RUN_TIMEOUT = 150.0
-"""Wall seconds any one distributed run may take (a few on an idle machine)."""
+from .runtime_helpers import (
+    PY,
+    RUN_TIMEOUT,
+    SECRET,
+    Launch,
+    _alive,
+    _secret_file,
+    _wait_for,
+    _wait_for_tokens,
+    _watch,
+)
 
 pytestmark = pytest.mark.slow
 
 
 # --------------------------------------------------------------------------- helpers
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:  # a zombie is gone for our purposes
-        with open(f"/proc/{pid}/stat") as fh:
-            return fh.read().split(")")[-1].split()[0] != "Z"
-    except OSError:
-        return True
-
-
-class Launch:
-    """``mascot launch`` in a subprocess, with its own endpoint and team."""
-
-    def __init__(self, out: Path, *args: str, team: str = "t") -> None:
-        self.out = out
-        self.endpoint = free_endpoint()
-        self.team = team
-        cmd = [
-            *PY,
-            "launch",
-            str(CASE_STUDY),
-            "--out",
-            str(out),
-            "--no-figures",
-            "--endpoint",
-            self.endpoint,
-            "--team",
-            team,
-            *args,
-        ]
-        self.proc = subprocess.Popen(
-            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, preexec_fn=die_with_parent
-        )
-        self.output = ""
-
-    def pids(self) -> list[int]:
-        data = json.loads((self.out / "logs" / "processes.json").read_text())
-        return [data["world"], *data["agents"].values(), *(e["pid"] for e in data["exits"])]
-
-    def wait(self, timeout: float = RUN_TIMEOUT) -> int:
-        try:
-            out, _ = self.proc.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            self.kill()
-            pytest.fail(f"mascot launch did not finish within {timeout:.0f} s")
-        self.output = out.decode(errors="replace")
-        return self.proc.returncode
-
-    def kill(self) -> None:
-        """Leave nothing behind, whatever happened."""
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait()
-        try:
-            pids = self.pids()
-        except (OSError, ValueError, KeyError):
-            pids = []
-        for pid in pids:
-            if _alive(pid):
-                os.kill(pid, signal.SIGKILL)
-
-    def assert_nothing_left(self) -> None:
-        deadline = time.monotonic() + 10
-        while any(_alive(p) for p in self.pids()) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert not [p for p in self.pids() if _alive(p)], "processes left behind"
-
-    def log(self, name: str) -> str:
-        return (self.out / "logs" / f"{name}.log").read_text()
-
-
-@pytest.fixture
-def launches():
-    started: list[Launch] = []
-    yield started
-    for launch in started:
-        launch.kill()
-
-
-def _watch(endpoint: str, key: str) -> tuple[Bus, queue.Queue]:
-    bus = Bus(BusConfig(connect=(endpoint,)))
-    q: queue.Queue = queue.Queue()
-    bus.subscribe(key, lambda k, p: q.put((k, p)))
-    return bus, q
-
-
-def _wait_for(q: queue.Queue, model, pred, timeout: float = 60.0):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            _, payload = q.get(timeout=0.5)
-        except queue.Empty:
-            continue
-        data = json.loads(payload)
-        data.pop("mac", None)  # sealed with the run's secret, which the test does not hold
-        obj = model.model_validate(data)
-        if pred(obj):
-            return obj
-    pytest.fail("condition not seen in time")
-
-
-def _wait_for_tokens(bus: Bus, keys: Keys, ids: list[str], timeout: float = 30.0) -> None:
-    """Until this session sees every agent's liveliness token. Zenoh peers do not route
-    for each other: a publication reaches a process only once this session has connected
-    to it (gossip does that, shortly after the session opens)."""
-    seen: set[str] = set()
-    bus.watch_liveliness(
-        keys.alive("*"), lambda k, up: seen.add(keys.parse(k).agent or "") if up else None
-    )
-    deadline = time.monotonic() + timeout
-    while not set(ids) <= seen:
-        if time.monotonic() > deadline:
-            pytest.fail(f"agents {ids} not seen in time")
-        time.sleep(0.05)
-
-
-SECRET = "0123456789abcdef0123456789abcdef"
-"""The team's secret of the tests that act as an insider (a process holding it)."""
-
-
-def _secret_file(tmp_path: Path) -> Path:
-    f = tmp_path / "secret"
-    f.write_text(SECRET + "\n")
-    f.chmod(0o600)
-    return f
-
-
-def _verify(run_dir: Path):
-    try:
-        from mascot.verify import verify_run
-    except ImportError:  # pragma: no cover - mascot verify is written by someone else
-        return None
-    return verify_run(run_dir)
 
 
 def _confirmation_order(timeline) -> list[str]:
@@ -226,9 +98,8 @@ def test_lockstep_parity_with_the_simulator(case_study_launch_run, case_study):
         assert list(tr.mode) == [r[2] for r in by_agent[a]]
     rt = run.summary["runtime"]
     assert rt["completed"] and rt["clock"] == "lockstep" and rt["agents_lost"] == []
-    report = _verify(case_study_launch_run)
-    if report is not None:
-        assert report.ok, [str(v) for v in report.violations]
+    report = verify_run(case_study_launch_run)
+    assert report.ok, [str(v) for v in report.violations]
 
 
 # ---------------------------------------------------------------------------- faults
@@ -303,9 +174,8 @@ def test_twenty_percent_loss_and_hostile_input(tmp_path, launches, case_study):
     assert "rejected tick" in launch.log("agent-2")
     assert run.summary["runtime"]["rejected_payloads"] == {"out": 2}
     assert run.summary["runtime"]["agents_lost"] == []
-    report = _verify(tmp_path / "run")
-    if report is not None:
-        assert report.ok, [str(v) for v in report.violations]
+    report = verify_run(tmp_path / "run")
+    assert report.ok, [str(v) for v in report.violations]
 
 
 def test_agent_killed_mid_formation(tmp_path, launches, case_study):
@@ -392,8 +262,7 @@ def test_ctrl_c_leaves_complete_files(tmp_path, launches):
     assert all(len(tr) == len(run.trajectories["1"]) for tr in run.trajectories.values())
     assert not list((tmp_path / "run").glob("*.tmp"))
     assert "stopped at" in launch.output
-    if (report := _verify(tmp_path / "run")) is not None:
-        assert report.t_end == pytest.approx(run.t_end)
+    assert verify_run(tmp_path / "run").t_end == pytest.approx(run.t_end)
 
 
 def test_forked_child_runs_the_runtime_command_with_its_status_and_log(tmp_path):
@@ -505,14 +374,10 @@ def _receipt_gaps(events) -> dict[str, float]:
 def test_variable_delay_verifies_clean_and_a_tampered_receipt_is_caught(
     tmp_path, launches, case_study
 ):
-    """Issue: verify checks (9) exactly from the files in any runtime. Lockstep with a
+    """Verify checks (9) exactly from the files of a distributed run. Lockstep with a
     fixed delay of 2 periods and a jitter of up to 30 periods: every request is finished,
     the confirmations travel for different times (several periods), verify is clean; the
     same run with one receipt moved earlier than the radio can deliver is caught."""
-    from mascot.verify import verify_run
-
-    from .test_verify_tamper import Copy
-
     args = ("--delay", "0.02", "--jitter", "0.3", "--seed", "3")
     launch = Launch(tmp_path / "run", *args, team="jitter")
     launches.append(launch)
@@ -539,13 +404,14 @@ def test_variable_delay_verifies_clean_and_a_tampered_receipt_is_caught(
 
     # the leader's receipt of F43's confirmation (its o^f_ji) one period after the
     # confirmation: sooner than the radio delivers (one period plus the 0.02 s delay)
-    c = Copy.of(tmp_path / "run")
-    got = next(e for e in c.events if e["type"] == "confirm_received" and e["round"] == "F43#1")
-    t_c = next(
-        e["t"] for e in c.events if e["type"] == "request_confirmed" and e["round"] == "F43#1"
-    )
+    tampered = tmp_path / "tampered"
+    shutil.copytree(tmp_path / "run", tampered)
+    events = [json.loads(line) for line in (tampered / "events.jsonl").read_text().splitlines()]
+    got = next(e for e in events if e["type"] == "confirm_received" and e["round"] == "F43#1")
+    t_c = next(e["t"] for e in events if e["type"] == "request_confirmed" and e["round"] == "F43#1")
     got["t"] = round(t_c + dt, 6)
-    tampered = c.write(tmp_path / "tampered")
+    events.sort(key=lambda e: e["t"])
+    (tampered / "events.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
     report = verify_run(tampered)
     assert not report.ok
     assert "message received before it could arrive" in {v.what for v in report.violations}
@@ -576,7 +442,8 @@ def test_agent_process_rejects_bad_input_and_keeps_serving(tmp_path):
                 status = {"run": "r0", "state": "waiting", "alive": list(on_network)}
                 world.put(keys.status, encode(status))
 
-        threading.Thread(target=status_loop, daemon=True).start()
+        status_thread = threading.Thread(target=status_loop, daemon=True)
+        status_thread.start()
         cmd = [
             *PY,
             "-v",
@@ -606,7 +473,8 @@ def test_agent_process_rejects_bad_input_and_keeps_serving(tmp_path):
         assert twin.returncode == 2 and "already running" in twin.stderr
         assert agent.poll() is None  # still serving
         stop_status.set()
-        time.sleep(0.3)
+        status_thread.join(timeout=5)  # its last "waiting" is on the bus before "finished"
+        assert not status_thread.is_alive()
         world.put(keys.status, encode({"run": "r1", "state": "finished"}))
         log, _ = agent.communicate(timeout=30)
     finally:

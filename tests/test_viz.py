@@ -31,10 +31,7 @@ from mascot.viz import (
     snapshot_times,
 )
 
-try:  # tests/ is a package in some checkouts and not in others
-    from .test_runfiles import build_synthetic_run
-except ImportError:
-    from test_runfiles import build_synthetic_run
+from .synthetic_run import build_synthetic_run
 
 
 @pytest.fixture(scope="module")

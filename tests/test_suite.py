@@ -1,0 +1,30 @@
+"""The suite's own structure: test modules share code through conftest.py and helper
+modules, never by importing another test module (which would collect its tests twice and
+tie one module's edits to another's)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+TESTS = Path(__file__).resolve().parent
+
+
+def _imported_modules(path: Path) -> set[str]:
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module.rsplit(".", 1)[-1])
+        elif isinstance(node, ast.Import):
+            names.update(alias.name.rsplit(".", 1)[-1] for alias in node.names)
+    return names
+
+
+def test_no_test_module_imports_another():
+    offenders = {
+        path.relative_to(TESTS).as_posix(): sorted(
+            m for m in _imported_modules(path) if m.startswith("test_")
+        )
+        for path in sorted(TESTS.rglob("test_*.py"))
+    }
+    assert {p: ms for p, ms in offenders.items() if ms} == {}
