@@ -68,7 +68,8 @@ def test_the_wire_checks_field_values_per_type():
 
 
 def test_a_result_with_an_event_carrying_t_is_rejected_whole():
-    """Issue: an event with ``data: {"t": ...}`` killed the world at the horizon."""
+    """A result whose event's ``data`` carries a ``t`` (a field the event itself owns) is
+    rejected whole when decoded, naming the event."""
     payload = {
         "k": 0,
         "agent": "3",

@@ -241,8 +241,8 @@ def test_a_token_without_the_secret_is_not_admitted(case_study, tmp_path):
 
 @pytest.mark.slow
 def test_deeply_nested_payloads_kill_nothing(tmp_path, launches):  # noqa: F811
-    """Issue: a 200 KB ``[`` payload on an out key stopped the world, on an inbox key the
-    agent. Sent in clear (rejected unauthenticated) and sealed with the team's secret (so
+    """A 200 KB ``[`` payload on an out key and on an inbox key stops neither the world
+    nor the agent: each is rejected with one log line and the run completes. Sent in clear (rejected unauthenticated) and sealed with the team's secret (so
     that it reaches the parser)."""
     # 8 s at most twice real time: time enough to send them while it runs, a third of the
     # case study's periods
@@ -285,8 +285,8 @@ def test_deeply_nested_payloads_kill_nothing(tmp_path, launches):  # noqa: F811
 
 @pytest.mark.slow
 def test_a_hung_agent_is_the_only_one_lost(tmp_path, launches):  # noqa: F811
-    """Issue: after a long wait for one hung agent, every agent was "lost" and healthy
-    agents' messages dropped as "agent down"."""
+    """An agent hung past the answer timeout is the only one lost: it rejoins when it
+    resumes, and only messages to or from it are dropped as "agent down"."""
     launch = Launch(
         tmp_path / "run", "--pace", "1", "--answer-timeout", "2", "--horizon", "9", team="hung"
     )
@@ -316,8 +316,9 @@ def test_a_hung_agent_is_the_only_one_lost(tmp_path, launches):  # noqa: F811
 
 @pytest.mark.slow
 def test_spoofed_control_traffic_is_refused(tmp_path, launches):  # noqa: F811
-    """Issue: one `world/status` "finished" ended every agent; a tick of a foreign run
-    made an agent start afresh and truncate its journal; k = 10**9 froze an agent."""
+    """Spoofed control traffic is refused: a `world/status` "finished" from outside the
+    world ends no agent, a tick of a foreign run neither restarts an agent nor truncates
+    its journal, and a tick with k = 10**9 freezes none."""
     launch = Launch(tmp_path / "run", "--pace", "3", "--horizon", "6", team="spoof")
     launches.append(launch)
     keys = Keys("spoof")
@@ -423,7 +424,7 @@ def test_unauthenticated_agent_keeps_its_run_clock_and_journal(tmp_path):
 
 @pytest.mark.slow
 def test_two_processes_of_one_id_at_the_same_moment(tmp_path):
-    """Issue: two `mascot agent --id 1` started at once both ran. The world admits one
+    """Two `mascot agent --id 1` started at once: the world admits one
     per id (the first token it sees); the other exits with status 2."""
     endpoint = free_endpoint()
     env = dict(os.environ, **{SECRET_ENV: SECRET})
@@ -470,7 +471,8 @@ def test_two_processes_of_one_id_at_the_same_moment(tmp_path):
 
 @pytest.mark.slow
 def test_a_killed_world_leaves_its_last_checkpoint(tmp_path, launches):  # noqa: F811
-    """Issue: killing the world left no files and `launch` exited 247."""
+    """A killed world leaves complete files of its last checkpoint, and `launch` exits 3
+    saying the world was killed."""
     launch = Launch(tmp_path / "run", "--checkpoint", "0.5", "--pace", "2", team="ckpt")
     launches.append(launch)
     summary = launch.out / "summary.json"
