@@ -242,8 +242,9 @@ def test_a_token_without_the_secret_is_not_admitted(case_study, tmp_path):
 @pytest.mark.slow
 def test_deeply_nested_payloads_kill_nothing(tmp_path, launches):  # noqa: F811
     """A 200 KB ``[`` payload on an out key and on an inbox key stops neither the world
-    nor the agent: each is rejected with one log line and the run completes. Sent in clear (rejected unauthenticated) and sealed with the team's secret (so
-    that it reaches the parser)."""
+    nor the agent: each is rejected with one log line and the run completes. Sent in clear
+    (rejected unauthenticated) and sealed with the team's secret (so that it reaches the
+    parser)."""
     # 8 s at most twice real time: time enough to send them while it runs, a third of the
     # case study's periods
     secret = str(_secret_file(tmp_path))
