@@ -1,4 +1,5 @@
-"""An independent, exhaustive reference for the optimal lasso (for tests only).
+"""An independent, exhaustive reference for the product and the optimal lasso (for tests
+only).
 
 Builds the product of Definition 3 explicitly and runs textbook Dijkstra (heapq) from the
 start, from every product state and from every accepting state: no code shared with
@@ -11,6 +12,44 @@ import heapq
 import math
 
 import numpy as np
+
+Node = tuple[int, int]
+"""A product state ``<pi, q>`` as the pair ``(q, pi)``, as mascot.planning stores it."""
+
+
+def product_successors(aut, ws, node: Node) -> list[tuple[Node, float]]:
+    """Definition 3: ``<pi_c, q_m> -> <pi_d, q_n>`` iff ``q_n in delta(q_m, L(pi_c))``, at
+    cost ``W(pi_c, pi_d)``, the distance between the centres."""
+    q, p = node
+    col = aut.column(ws.regions[p].name)
+    return [
+        ((q2, p2), math.dist(ws.regions[p].center, r.center))
+        for q2 in aut.succ[q][col]
+        for p2, r in enumerate(ws.regions)
+    ]
+
+
+def product_predecessors(aut, ws, node: Node) -> list[tuple[Node, float]]:
+    """The transitions of Definition 3 into ``node``, by scanning every state."""
+    nodes = [(q, p) for q in range(aut.num_states) for p in range(len(ws.regions))]
+    return [(n, c) for n in nodes for m, c in product_successors(aut, ws, n) if m == node]
+
+
+def dijkstra(sources: dict[Node, float], edges) -> dict[Node, float]:
+    """Cheapest cost of every node reachable from ``sources`` (node -> starting cost) along
+    ``edges(node) -> [(node, cost), ...]``."""
+    best: dict[Node, float] = {}
+    heap = [(c, n) for n, c in sources.items()]
+    heapq.heapify(heap)
+    while heap:
+        c, n = heapq.heappop(heap)
+        if n in best:
+            continue
+        best[n] = c
+        for m, w in edges(n):
+            if m not in best:
+                heapq.heappush(heap, (c + w, m))
+    return best
 
 
 def optimal_lasso_cost(aut, ws, start, *, objective="optimal", weight=1.0):

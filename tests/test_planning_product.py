@@ -1,11 +1,10 @@
 """The product automaton of Definition 3 (planning/product.py), judged against the product
-written out state by state: every ``<pi, q>`` and every transition enumerated in plain
-Python, shortest costs by textbook Dijkstra (heapq), no code shared with the vectorised
-half-steps."""
+written out state by state (tests/reference.py): every ``<pi, q>`` and every transition
+enumerated in plain Python, shortest costs by textbook Dijkstra, no code shared with the
+vectorised half-steps."""
 
 from __future__ import annotations
 
-import heapq
 import math
 
 import numpy as np
@@ -16,11 +15,10 @@ from hypothesis import strategies as st
 from mascot import spot_adapter
 from mascot.planning import Product, StartState, TransitionSystem
 
+from .reference import Node, dijkstra, product_predecessors, product_successors
 from .strategies import formulas, layouts
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-
-Node = tuple[int, int]  # (q, pi), as the product stores a state <pi, q>
 
 
 @st.composite
@@ -33,38 +31,6 @@ def products(draw):
 
 def _label(ws, i: int) -> str:
     return ws.regions[i].name
-
-
-def _successors(aut, ws, node: Node) -> list[tuple[Node, float]]:
-    """Definition 3: ``<pi_c, q_m> -> <pi_d, q_n>`` iff ``q_n in delta(q_m, L(pi_c))``, at
-    cost ``W(pi_c, pi_d)`` (the Euclidean distance between the centres)."""
-    q, p = node
-    col = aut.column(_label(ws, p))
-    return [
-        ((q2, p2), math.dist(ws.regions[p].center, ws.regions[p2].center))
-        for q2 in aut.succ[q][col]
-        for p2 in range(len(ws.regions))
-    ]
-
-
-def _predecessors(aut, ws, node: Node) -> list[tuple[Node, float]]:
-    nodes = [(q, p) for q in range(aut.num_states) for p in range(len(ws.regions))]
-    return [(n, c) for n in nodes for m, c in _successors(aut, ws, n) if m == node]
-
-
-def _dijkstra(sources: dict[Node, float], edges) -> dict[Node, float]:
-    best: dict[Node, float] = {}
-    heap = [(c, n) for n, c in sources.items()]
-    heapq.heapify(heap)
-    while heap:
-        c, n = heapq.heappop(heap)
-        if n in best:
-            continue
-        best[n] = c
-        for m, w in edges(n):
-            if m not in best:
-                heapq.heappush(heap, (c + w, m))
-    return best
 
 
 def _finite(a: np.ndarray) -> dict[Node, float]:
@@ -113,13 +79,13 @@ def test_forward_costs_are_the_shortest_paths_of_the_product(inst):
     ws, start, aut, prod = inst
     init = prod.arrivals_from(StartState.initial(ws, start, aut.initial))
     search = prod.forward(init)
-    _assert_costs(search.dist, _dijkstra(_finite(init), lambda n: _successors(aut, ws, n)))
+    _assert_costs(search.dist, dijkstra(_finite(init), lambda n: product_successors(aut, ws, n)))
     for (q, p), cost in _finite(search.dist).items():  # and each path is one of the product's
         path = prod.path_to(search, q, p)
         assert path[-1] == (q, p) and np.isfinite(init[path[0]])
         total = init[path[0]]
         for a, b in zip(path, path[1:], strict=False):
-            step = dict(_successors(aut, ws, a))
+            step = dict(product_successors(aut, ws, a))
             assert b in step
             total += step[b]
         assert total == pytest.approx(cost, rel=1e-9, abs=1e-12)
@@ -135,13 +101,15 @@ def test_backward_costs_are_the_shortest_paths_to_the_target(inst):
     for q in aut.accepting:
         target[q] = np.arange(len(ws.regions), dtype=float)
     search = prod.backward(target)
-    _assert_costs(search.dist, _dijkstra(_finite(target), lambda n: _predecessors(aut, ws, n)))
+    _assert_costs(
+        search.dist, dijkstra(_finite(target), lambda n: product_predecessors(aut, ws, n))
+    )
     for (q, p), cost in _finite(search.dist).items():
         path = prod.path_from(search, q, p)
         assert path[0] == (q, p) and np.isfinite(target[path[-1]])
         total = target[path[-1]]
         for a, b in zip(path, path[1:], strict=False):
-            total += dict(_successors(aut, ws, a))[b]
+            total += dict(product_successors(aut, ws, a))[b]
         assert total == pytest.approx(cost, rel=1e-9, abs=1e-12)
 
 
