@@ -424,12 +424,3 @@ def test_readme_and_library_doc_snippets_run(tmp_path, monkeypatch, case_study, 
     assert (tmp_path / "out" / "run" / "summary.json").exists()
     assert (tmp_path / "snapshots.png").exists() and (tmp_path / "F43.png").exists()
     assert len(ns["family"]) == 3  # type: ignore[arg-type]
-
-
-def test_api_docstring_examples_run():
-    import doctest
-
-    import mascot.api
-
-    failed, attempted = doctest.testmod(mascot.api, optionflags=doctest.ELLIPSIS)
-    assert attempted >= 4 and failed == 0

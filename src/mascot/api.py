@@ -149,6 +149,13 @@ def load_case_study() -> Scenario:
     -------
     Scenario
         The scenario of ``scenarios/paper_case_study.toml`` (docs/case-study.md).
+
+    Examples
+    --------
+    >>> import mascot
+    >>> sc = mascot.load_case_study()
+    >>> [a.id for a in sc.agents], sc.horizon
+    (['1', '2', '3', '4'], 20.0)
     """
     from .scenario import load_scenario
 
@@ -187,6 +194,13 @@ def plan_agent(scenario: Scenario, agent: str) -> Plan:
         No agent has this id.
     InfeasibleTaskError
         No accepting run exists for the agent's task on this workspace.
+
+    Examples
+    --------
+    >>> import mascot
+    >>> plan = mascot.plan_agent(mascot.load_case_study(), "1")
+    >>> plan.notation("tau_1"), round(plan.cost, 2)
+    ('tau_1 = R2 R5 R6 (R3 R6)^w', 17.64)
     """
     from .planning import plan_task
 
@@ -218,6 +232,13 @@ def plan_scenario(scenario: Scenario) -> dict[str, Plan]:
     ------
     InfeasibleTaskError
         An agent's task has no accepting run; ``err.agent`` names the agent.
+
+    Examples
+    --------
+    >>> import mascot
+    >>> plans = mascot.plan_scenario(mascot.load_case_study())
+    >>> {agent: plan.suffix for agent, plan in plans.items()}
+    {'1': ('R3', 'R6'), '2': ('R5', 'R2'), '3': ('R5',), '4': ('R3', 'R4')}
     """
     return {a.id: plan_agent(scenario, a.id) for a in scenario.agents}
 
@@ -245,6 +266,18 @@ def as_record(run: RunLike) -> RunRecord:
         A run directory that is missing or malformed (one line naming file and reason).
     TypeError
         ``run`` is none of the above.
+
+    Examples
+    --------
+    >>> import mascot
+    >>> sc = mascot.build_scenario(
+    ...     workspace={"center": [0, 0], "radius": 3},
+    ...     regions=[{"name": "A", "center": [1, 0], "radius": 0.3}],
+    ...     agents=[{"id": "1", "start": [0, 1], "neighbors": [], "task": "GF A"}],
+    ...     comm_radius=2, dwell_time=0.1, horizon=1)
+    >>> record = mascot.as_record(mascot.simulate(sc))
+    >>> record.t_end, record.dt, len(record.trajectories["1"])
+    (1.0, 0.01, 101)
     """
     from .runfiles import RunRecord, load_run
     from .sim.world import RunResult
@@ -288,6 +321,19 @@ def verify_run(run: RunLike, *, tolerances: Tolerances | None = None) -> Report:
     ------
     RunDirError
         A run directory that is missing or malformed.
+
+    Examples
+    --------
+    >>> import mascot
+    >>> sc = mascot.build_scenario(
+    ...     workspace={"center": [0, 0], "radius": 3},
+    ...     regions=[{"name": "A", "center": [1, 0], "radius": 0.3},
+    ...              {"name": "B", "center": [-1, 0], "radius": 0.3}],
+    ...     agents=[{"id": "1", "start": [0, 1], "neighbors": [], "task": "GF A & GF B"}],
+    ...     comm_radius=2, dwell_time=0.1, horizon=4)
+    >>> report = mascot.verify_run(mascot.simulate(sc))
+    >>> report.ok, len(report.violations)
+    (True, 0)
     """
     from .verify import verify_record
 

@@ -56,6 +56,16 @@ class Workspace:
     centers, radii
         The regions' centres ``(M, 2)`` and radii ``(M,)`` as numpy arrays, in region order,
         for vectorised geometry.
+
+    Examples
+    --------
+    >>> from mascot.workspace import Region, Workspace
+    >>> regions = (Region("A", (1.0, 0.0), 0.3), Region("B", (-1.0, 0.0), 0.3))
+    >>> ws = Workspace((0.0, 0.0), 3.0, regions)
+    >>> ws.names, ws.region_at((1.1, 0.0)), ws.region_at((0.0, 0.0))
+    (('A', 'B'), 0, None)
+    >>> ws.distances_from((0.0, 1.0)).round(3).tolist()
+    [1.414, 1.414]
     """
 
     center: tuple[float, float]

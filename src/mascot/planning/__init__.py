@@ -55,6 +55,18 @@ def plan_task(
     ------
     InfeasibleTaskError
         When no accepting run exists on this workspace.
+
+    Examples
+    --------
+    >>> from mascot.planning import plan_task
+    >>> from mascot.workspace import Region, Workspace
+    >>> regions = (Region("A", (1.0, 0.0), 0.3), Region("B", (-1.0, 0.0), 0.3))
+    >>> ws = Workspace((0.0, 0.0), 3.0, regions)
+    >>> plan = plan_task(ws, (0.0, 1.0), "GF A & GF B")
+    >>> plan.notation(), round(plan.prefix_cost, 3), plan.suffix_cost
+    ('tau = p0 (A B)^w', 1.414, 4.0)
+    >>> plan.word(), plan.to_dict()
+    (([None], ['A', 'B']), {'prefix': [], 'suffix': ['A', 'B']})
     """
     from ..spot_adapter import translate
 

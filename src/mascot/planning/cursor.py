@@ -15,6 +15,18 @@ class PlanCursor:
 
     ``index`` counts the regions reached so far: ``prefix[index]`` is next while
     ``index < len(prefix)``, then the suffix repeats (the goal sequence of Eq. (22)).
+
+    Examples
+    --------
+    >>> import mascot
+    >>> plan = mascot.plan_agent(mascot.load_case_study(), "1")  # starts in R2
+    >>> plan.prefix, plan.suffix
+    (('R5', 'R6'), ('R3', 'R6'))
+    >>> cursor = PlanCursor(plan)
+    >>> [cursor.goal_at(k) for k in range(6)]
+    ['R5', 'R6', 'R3', 'R6', 'R3', 'R6']
+    >>> cursor.reached().next_goal, cursor.reached().remaining()
+    ('R6', {'prefix': ['R6'], 'suffix': ['R3', 'R6']})
     """
 
     plan: Plan
