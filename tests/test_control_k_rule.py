@@ -307,7 +307,7 @@ def test_newton_refinement_matches_the_one_halving_at_a_time_search():
     assert same_bits(x, rx) and np.array_equal(conv, rconv)
 
 
-#: choose_k on main before the fast path (the same for the layouts of mascot generate).
+#: k of these layouts (mascot generate's) as the direct per-call formula gives it, recorded.
 K_BEFORE = {(6, 1): 10.0, (6, 2): 10.0, (6, 5): 8.0, (5, 3): 4.0, (8, 1): 12.0, (4, 7): 3.0}
 K_BEFORE_SLOW = {(12, 2): 48.0}
 # (30 regions: test_generate's test_default_draw_is_unchanged_by_the_new_option compares

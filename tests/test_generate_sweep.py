@@ -1,4 +1,4 @@
-"""benchmarks/generate_sweep.py (issue 15's table in docs/performance.md), small: a row is
+"""benchmarks/generate_sweep.py (docs/performance.md, "Generated scenarios"), small: a row is
 clean only when every request finished, verify is clean and every funnel held; rows are
 merged into the JSON as they finish and ``--resume`` does not run them again."""
 
