@@ -81,7 +81,7 @@ def test_a_plan_costs_the_length_of_its_word_and_satisfies_its_task(inst, weight
     try:
         plan = optimal_run(prod, StartState.initial(ws, start, aut.initial), suffix_weight=weight)
     except InfeasibleTaskError:
-        return  # test_planning_properties judges infeasibility with Spot
+        return  # test_planning.py judges infeasibility with Spot
     centre = {r.name: r.center for r in ws.regions}
     walk = [start, *(centre[r] for r in plan.prefix), centre[plan.suffix[0]]]
     loop = [centre[r] for r in (*plan.suffix, plan.suffix[0])]
