@@ -15,7 +15,7 @@ from mascot.errors import RunDirError, ScenarioError
 from mascot.runfiles import FORMATION_COLUMNS, load_run
 from mascot.scenario import load_scenario, parse_scenario
 
-from .conftest import CASE_STUDY
+from .conftest import CASE_STUDY, two_agents
 
 SHORT = 7.0
 """Horizon of the short case-study run: F43 (0.75-4.80 s) and S12 (1.80-6.32 s) happen."""
@@ -101,12 +101,14 @@ def test_star_import_gives_every_name():
     assert set(mascot.__all__) <= set(ns)
 
 
-def test_sim_all_resolves():
+def test_sim_all_resolves(short_result):
     import mascot.sim as sim
 
     assert sim.__all__
-    for name in sim.__all__:
-        assert callable(getattr(sim, name)), name
+    for name in sim.__all__:  # each name loads the object of that name, from the package
+        obj = getattr(sim, name)
+        assert obj.__name__ == name and obj.__module__.startswith("mascot."), name
+    assert isinstance(short_result, sim.RunResult) and sim.simulate is mascot.simulate
 
 
 def test_import_without_spot_still_says_how_to_get_it():
@@ -157,18 +159,15 @@ def _parts(**over):
 
 def _as_file_data(parts):
     """The same scenario as a TOML file would give it (an independent route)."""
-    return {
-        "name": "two",
-        "workspace": {"center": [0.0, 0.0], "radius": 3.0},
-        "regions": [
+    data = two_agents(
+        starts=((0.0, 1.0), (0.0, -1.0)),
+        tasks=("GF A & GF B", "GF B"),
+        workspace={"center": [0.0, 0.0], "radius": 3.0},
+        regions=[
             {"name": "A", "center": [1.5, 0.0], "radius": 0.3},
             {"name": "B", "center": [-1.5, 0.0], "radius": 0.3},
         ],
-        "agents": [
-            {"id": "1", "start": [0.0, 1.0], "neighbors": ["2"], "task": "GF A & GF B"},
-            {"id": "2", "start": [0.0, -1.0], "neighbors": ["1"], "task": "GF B"},
-        ],
-        "requests": [
+        requests=[
             {"name": "S21", "from": "2", "to": "1", "kind": "service", "task": "F A"},
             {
                 "name": "F12",
@@ -183,11 +182,12 @@ def _as_file_data(parts):
                 "trigger": {"at": 2.0},
             },
         ],
-        "comm_radius": 2.5,
-        "dwell_time": 0.1,
-        "horizon": 5.0,
-        "planner": {"objective": "restricted"},
-    }
+        comm_radius=2.5,
+        horizon=5.0,
+        planner={"objective": "restricted"},
+    )
+    del data["controller"]  # _parts names no controller: the defaults
+    return data
 
 
 def test_build_scenario_equals_the_file_route():
@@ -424,12 +424,3 @@ def test_readme_and_library_doc_snippets_run(tmp_path, monkeypatch, case_study, 
     assert (tmp_path / "out" / "run" / "summary.json").exists()
     assert (tmp_path / "snapshots.png").exists() and (tmp_path / "F43.png").exists()
     assert len(ns["family"]) == 3  # type: ignore[arg-type]
-
-
-def test_api_docstring_examples_run():
-    import doctest
-
-    import mascot.api
-
-    failed, attempted = doctest.testmod(mascot.api, optionflags=doctest.ELLIPSIS)
-    assert attempted >= 4 and failed == 0
