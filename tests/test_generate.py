@@ -49,24 +49,26 @@ def test_structure():
     assert isinstance(sc.controller.k, float)
 
 
-def test_bad_arguments(tmp_path, capsys):
-    assert (
-        main(
-            [
-                "generate",
-                "--agents",
-                "0",
-                "--regions",
-                "5",
-                "--seed",
-                "1",
-                "--out",
-                str(tmp_path / "x"),
-            ]
-        )
-        == 2
-    )
-    assert "need --agents >= 1" in capsys.readouterr().err
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("--agents", "0", "argument --agents: 0 agents: between 1 and 64 are allowed"),
+        ("--agents", "65", "argument --agents: 65 agents: between 1 and 64 are allowed"),
+        ("--agents", "two", "argument --agents: 'two' is not a whole number"),
+        ("--regions", "3", "argument --regions: 3 regions: between 4 and 200 are allowed"),
+        ("--regions", "201", "argument --regions: 201 regions: between 4 and 200 are allowed"),
+    ],
+)
+def test_a_bad_count_is_blamed_on_its_option(tmp_path, capsys, option, value, message):
+    args = {"--agents": "2", "--regions": "5", "--seed": "1", "--out": str(tmp_path / "x")}
+    args[option] = value
+    with pytest.raises(SystemExit) as exc:
+        main(["generate", *(part for item in args.items() for part in item)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.strip().splitlines()[-1] == f"mascot generate: error: {message}"
+    assert str(tmp_path / "x") not in err  # not the output file's fault
+    assert not (tmp_path / "x").exists()
 
 
 @pytest.mark.slow

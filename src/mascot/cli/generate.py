@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 __all__ = ["configure", "run"]
 
@@ -31,6 +32,27 @@ def _horizon(text: str) -> float | str:
     return value
 
 
+def _count(what: str, low: int) -> Any:
+    """An argparse type: a whole number of ``what`` from ``low`` to the scenario format's
+    limit (``mascot.scenario.limits``), so that a bad count is blamed on its option."""
+
+    def parse(text: str) -> int:
+        from ..scenario import limits
+
+        high = {"agents": limits.MAX_AGENTS, "regions": limits.MAX_REGIONS}[what]
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(
+                f"{value} {what}: between {low} and {high} are allowed"
+            )
+        return value
+
+    return parse
+
+
 def _probability(text: str) -> float:
     try:
         value = float(text)
@@ -50,8 +72,15 @@ def configure(p: argparse.ArgumentParser) -> None:
         The subcommand's parser, to which its arguments are added.
     """
     p.description = DESCRIPTION
-    p.add_argument("--agents", type=int, required=True, help="number of agents N")
-    p.add_argument("--regions", type=int, required=True, help="number of regions M")
+    p.add_argument(
+        "--agents", type=_count("agents", 1), required=True, help="number of agents N (1 to 64)"
+    )
+    p.add_argument(
+        "--regions",
+        type=_count("regions", 4),
+        required=True,
+        help="number of regions M (4 to 200)",
+    )
     p.add_argument("--seed", type=int, required=True, help="random seed")
     p.add_argument(
         "--horizon",
@@ -105,13 +134,10 @@ def run(args: argparse.Namespace) -> int:
     """
     import tomllib
 
-    from ..errors import ScenarioError
     from ..generate import generate, to_toml
     from ..runfiles import atomic_write_text
     from ..scenario import parse_scenario
 
-    if args.agents < 1 or args.regions < 4:
-        raise ScenarioError(str(args.out), "", "need --agents >= 1 and --regions >= 4")
     options = {
         "comm_radius": args.comm_radius,
         "service_probability": args.services,
