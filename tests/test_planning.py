@@ -98,3 +98,15 @@ def _tiny():
 
     ws = Workspace((0.0, 0.0), 3.0, (Region("r0", (-1.0, 0.0), 0.3), Region("r1", (1.0, 0.5), 0.3)))
     return ws, (0.0, -1.0)
+
+
+def test_plan_task_takes_a_scenario_and_says_which_object_it_wants():
+    import mascot
+
+    sc = mascot.load_case_study()
+    spec = sc.agent("1")
+    by_scenario = mascot.plan_task(sc, spec.start, spec.task)
+    by_geometry = mascot.plan_task(sc.workspace_geometry(), spec.start, spec.task)
+    assert by_scenario.to_dict() == by_geometry.to_dict()
+    with pytest.raises(TypeError, match=r"not WorkspaceSpec \(a scenario's workspace table"):
+        mascot.plan_task(sc.workspace, spec.start, spec.task)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from .. import defaults
 from ..workspace import Workspace
@@ -26,7 +27,7 @@ __all__ = [
 
 
 def plan_task(
-    workspace: Workspace,
+    workspace: Workspace | Any,
     start: Sequence[float],
     formula: str,
     *,
@@ -39,7 +40,10 @@ def plan_task(
     Parameters
     ----------
     workspace
-        The workspace (regions and their centres).
+        The workspace (regions and their centres): a :class:`~mascot.workspace.Workspace`,
+        or a scenario, whose ``workspace_geometry()`` it is (a scenario's ``workspace``
+        table alone holds the disc, not the regions, and is refused with a ``TypeError``
+        saying so).
     start
         The agent's initial position ``p_i(0)`` (m).
     formula
@@ -56,6 +60,8 @@ def plan_task(
     ------
     InfeasibleTaskError
         When no accepting run exists on this workspace.
+    TypeError
+        When ``workspace`` is neither a workspace nor a scenario.
 
     Examples
     --------
@@ -71,6 +77,7 @@ def plan_task(
     """
     from ..spot_adapter import translate
 
+    workspace = _geometry(workspace)
     aut = translate(formula)
     product = Product(aut, TransitionSystem(workspace))
     return optimal_run(
@@ -79,4 +86,18 @@ def plan_task(
         suffix_weight=suffix_weight,
         objective=objective,
         agent=agent,
+    )
+
+
+def _geometry(workspace: Any) -> Workspace:
+    """The geometric workspace of what a user holds: a workspace or a scenario."""
+    if isinstance(workspace, Workspace):
+        return workspace
+    geometry = getattr(workspace, "workspace_geometry", None)
+    if callable(geometry):
+        return geometry()
+    raise TypeError(
+        f"plan_task needs a Workspace or a scenario, not {type(workspace).__name__}"
+        " (a scenario's workspace table holds only the disc: pass the scenario, or"
+        " scenario.workspace_geometry())"
     )
