@@ -40,7 +40,7 @@ from rich.console import Console
 from rich.table import Table
 
 from mascot.generate import to_toml
-from mascot.runfiles import atomic_write_text, load_run
+from mascot.run import atomic_write_text, load_run
 from mascot.scenario import load_scenario
 from mascot.sim.run import write_outputs
 from mascot.sim.screen import ScreeningError, generate_checked

@@ -5,7 +5,7 @@ Simulates the case study (scenarios/paper_case_study.toml) in process, writes it
 
 * ``simulate``: the run itself (the wall time verification is compared with);
 * ``write``: writing the four run files;
-* ``load``: :func:`mascot.runfiles.load_run` (parse and validate the files);
+* ``load``: :func:`mascot.run.read.load_run` (parse and validate the files);
 * ``verify, first``: the first :func:`mascot.verify.verify_run` in the process (includes the
   Spot translations of every task, which are cached afterwards);
 * ``verify``: the median of further calls (a tool verifying many runs of one scenario).
@@ -27,7 +27,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from mascot.runfiles import load_run
+from mascot.run import load_run
 from mascot.scenario import load_scenario
 from mascot.sim.run import write_outputs
 from mascot.sim.world import simulate

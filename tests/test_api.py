@@ -12,7 +12,7 @@ import pytest
 
 import mascot
 from mascot.errors import RunDirError, ScenarioError
-from mascot.runfiles import FORMATION_COLUMNS, load_run
+from mascot.run import FORMATION_COLUMNS, load_run
 from mascot.scenario import load_scenario, parse_scenario
 
 from .conftest import CASE_STUDY
@@ -72,8 +72,10 @@ def test_every_public_name_resolves_and_is_listed():
 
 
 def test_public_names_are_the_library_objects():
+    from mascot.api import to_pandas
     from mascot.planning import plan_task
-    from mascot.runfiles import RunRecord
+    from mascot.run.record import RunFrames, RunRecord
+    from mascot.run.summary import Summary
     from mascot.sim.run import write_outputs
     from mascot.sim.world import RunResult, simulate
 
@@ -83,6 +85,9 @@ def test_public_names_are_the_library_objects():
     assert mascot.RunResult is RunResult
     assert mascot.load_run is load_run
     assert mascot.RunRecord is RunRecord
+    assert mascot.RunResult is RunRecord  # simulate returns the run's record
+    assert mascot.Summary is Summary
+    assert mascot.RunFrames is RunFrames and mascot.to_pandas is to_pandas
     assert mascot.load_scenario is load_scenario
 
 
@@ -300,8 +305,9 @@ def _same_record(a, b):
             assert np.array_equal(getattr(fa, field), getattr(fb, field)), (name, field)
 
 
-def test_to_record_equals_what_the_files_give_back(short_result, short_dir):
+def test_the_simulated_record_equals_what_the_files_give_back(short_result, short_dir):
     mem = mascot.to_record(short_result)
+    assert mem is short_result  # the world built it: nothing to convert
     assert str(mem.run_dir) == "<paper_case_study>"
     assert mem.formations, "the short run should hold a formation (F43)"
     _same_record(mem, load_run(short_dir))
@@ -321,7 +327,7 @@ def test_verify_from_memory_equals_verify_from_files(short_result, short_dir):
 
 
 def test_as_record_rejects_other_things():
-    with pytest.raises(TypeError, match="expected a RunResult, a RunRecord or a run directory"):
+    with pytest.raises(TypeError, match="expected a RunRecord or a run directory"):
         mascot.as_record(42)  # type: ignore[arg-type]
 
 

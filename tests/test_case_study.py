@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from mascot.runfiles import load_run
+from mascot.run import load_run
 
 SIX = {"F43", "S12", "S31", "S13", "F24", "F31"}
 FORBIDDEN = {"2": ["R0"], "3": ["R0"]}  # G !R0 in the local tasks of R2 and R3

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import pytest
 
-from mascot import runfiles
 from mascot.cli import build_parser, main
 from mascot.cli.main import configure_logging
 from mascot.cli.registry import COMMANDS
 from mascot.errors import RunDirError
+from mascot.run import directory as run_directory
 
 from .conftest import CASE_STUDY, ROOT
 
@@ -219,7 +219,7 @@ def test_run_json_lists_the_files_and_the_verdict(tiny, tmp_path, capsys, restor
     code = main(["run", str(tiny), "--out", str(out), "--no-figures", "--json"])
     obj = json.loads(capsys.readouterr().out)
     assert obj["scenario"] == "generated_n2_m4_s1"
-    assert {Path(f).name for f in obj["files"]} == set(runfiles.RUN_DIR_ENTRIES) & {
+    assert {Path(f).name for f in obj["files"]} == set(run_directory.RUN_DIR_ENTRIES) & {
         "trajectory.csv",
         "events.jsonl",
         "formation.csv",
@@ -262,10 +262,10 @@ def _fake_verify(monkeypatch, ok: bool) -> None:
 
     violations = [] if ok else [Violation("1", 1.5, "sample in forbidden region", 0.1, "R0")]
 
-    def fake(run_dir):
-        return Report(ok=ok, agents=(), violations=violations, run_dir=str(run_dir))
+    def fake(run, **_):
+        return Report(ok=ok, agents=(), violations=violations, run_dir=str(run.run_dir))
 
-    monkeypatch.setattr(verify, "verify_run", fake)
+    monkeypatch.setattr(verify, "verify_record", fake)
 
 
 @pytest.mark.parametrize("ok", [True, False])
@@ -352,7 +352,7 @@ def test_previous_run_is_replaced_whole(tiny, tmp_path, capsys, restore_logging)
     (d / "figures").mkdir(parents=True)
     (d / "figures" / "animation.mp4").write_bytes(b"old video")
     (d / "summary.json").write_text("{}")
-    assert runfiles.is_run_dir(d)
+    assert run_directory.is_run_dir(d)
     assert main(["-q", "run", str(tiny), "--out", str(d), "--no-figures"]) in (0, 1)
     assert not (d / "figures").exists()  # nothing of the old run stays beside the new
     assert _files_below(d) == {"trajectory.csv", "events.jsonl", "formation.csv", "summary.json"}
@@ -364,12 +364,12 @@ def test_staged_run_dir_leaves_the_destination_alone_on_failure(tmp_path):
     d = tmp_path / "r"
     d.mkdir()
     (d / "summary.json").write_text("old")
-    with pytest.raises(RuntimeError), runfiles.staged_run_dir(d) as stage:
+    with pytest.raises(RuntimeError), run_directory.staged_run_dir(d) as stage:
         (stage / "summary.json").write_text("new, half written")
         raise RuntimeError("killed")
     assert (d / "summary.json").read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
-    with runfiles.staged_run_dir(d) as stage:
+    with run_directory.staged_run_dir(d) as stage:
         assert stage.parent == d.parent and stage != d
         (stage / "summary.json").write_text("new")
     assert (d / "summary.json").read_text() == "new"
@@ -387,7 +387,7 @@ def test_staged_run_dir_leaves_the_destination_alone_on_failure(tmp_path):
 def test_is_run_dir(tmp_path, names, ok):
     for n in names:
         (tmp_path / n).write_text("")
-    assert runfiles.is_run_dir(tmp_path) is ok
+    assert run_directory.is_run_dir(tmp_path) is ok
 
 
 def test_out_that_is_the_current_directory_is_refused(tiny, tmp_path, monkeypatch, capsys):
@@ -402,8 +402,8 @@ def test_check_destination_messages(tmp_path):
     f = tmp_path / "f"
     f.write_text("")
     with pytest.raises(RunDirError, match="exists and is not a directory"):
-        runfiles.check_destination(f)
-    assert runfiles.check_destination(tmp_path / "new" / "run") == tmp_path / "new" / "run"
+        run_directory.check_destination(f)
+    assert run_directory.check_destination(tmp_path / "new" / "run") == tmp_path / "new" / "run"
 
 
 # ------------------------------------------------------------------------ benchmarks

@@ -8,7 +8,7 @@ import pytest
 
 from mascot.cli import main
 from mascot.generate import generate, to_toml
-from mascot.runfiles import load_run
+from mascot.run import load_run
 from mascot.scenario import load_scenario, parse_scenario
 from mascot.sim.run import write_outputs
 from mascot.sim.world import simulate

@@ -1,7 +1,7 @@
 """Who may import whom (docs/ARCHITECTURE.md): the core never imports the shells.
 
 The core is every module of ``mascot`` outside ``cli``, ``sim``, ``runtime``, ``viz``,
-``bench`` and the flat API (the package ``__init__``, ``api``, ``frames``); it must not
+``bench`` and the flat API (the package ``__init__``, ``api``); it must not
 import ``mascot.cli``, ``mascot.sim``, ``mascot.runtime`` or
 ``mascot.viz`` (at module level or inside a function). Imports are read with :mod:`ast`.
 """
@@ -16,9 +16,9 @@ import pytest
 SRC = Path(__file__).resolve().parents[1] / "src" / "mascot"
 SHELLS = ("cli", "sim", "runtime", "viz", "bench")
 #: The flat library API (docs/library.md) is a facade over core and shells alike: the
-#: package ``__init__`` (lazy names), ``api`` and ``frames`` sit on top, like the shells
-#: (and ``python -m mascot`` is the command line).
-FACADE = ("mascot", "mascot.__main__", "mascot.api", "mascot.frames")
+#: package ``__init__`` (lazy names) and ``api`` sit on top, like the shells (and
+#: ``python -m mascot`` is the command line).
+FACADE = ("mascot", "mascot.__main__", "mascot.api")
 FORBIDDEN = ("mascot.cli", "mascot.sim", "mascot.runtime", "mascot.viz")
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from mascot.runfiles import load_run
+from mascot.run import load_run
 from mascot.scenario import load_scenario
 from mascot.sim.run import write_outputs
 from mascot.sim.world import simulate

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from mascot.errors import RunDirError
-from mascot.runfiles import (
+from mascot.run import (
     EVENTS_FILE,
     FORMATION_FILE,
     SUMMARY_FILE,
@@ -24,9 +24,7 @@ from mascot.runfiles import (
     RunRecord,
     atomic_write_bytes,
     atomic_write_text,
-    formation_rows,
     load_run,
-    trajectory_rows,
     write_events,
     write_formation,
     write_run,
@@ -366,8 +364,8 @@ def test_every_file_round_trips_byte_for_byte(synthetic, tmp_path):
     for name in FILES:
         assert (tmp_path / name).read_bytes() == (src / name).read_bytes(), name
     again = load_run(tmp_path)
-    assert trajectory_rows(again) == trajectory_rows(run)
-    assert formation_rows(again) == formation_rows(run)
+    assert again.trajectory_rows() == run.trajectory_rows()
+    assert again.formation_rows() == run.formation_rows()
     assert again.events == run.events and again.summary == run.summary
 
 
@@ -375,7 +373,7 @@ def test_run_record_fields(synthetic):
     d, data = synthetic
     run = load_run(d)
     assert isinstance(run, RunRecord) and run.run_dir == d
-    assert run.summary == json.loads(json.dumps(data["summary"]))
+    assert run.summary.to_json() == json.loads(json.dumps(data["summary"]))
     assert run.agents == ("1", "2", "3", "4")
     assert run.scenario["name"] == "paper_case_study"
     assert [r["name"] for r in run.requests] == ["F43", "S12", "S31", "S13", "F24", "F31"]
@@ -425,8 +423,8 @@ def test_extra_columns_and_keys_at_the_end_are_accepted(bad_run):
     assert len(run.trajectories["1"]) == int(round(HORIZON / DT)) + 1
 
 
-def test_runfiles_does_not_import_matplotlib():
-    code = "import sys, mascot.runfiles; assert 'matplotlib' not in sys.modules"
+def test_run_package_does_not_import_matplotlib():
+    code = "import sys, mascot.run.read, mascot.run.write; assert 'matplotlib' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -630,7 +628,7 @@ def test_missing_directory(tmp_path):
 
 
 def test_public_names_are_documented():
-    import mascot.runfiles as rf
+    import mascot.run as rf
 
     for name in rf.__all__:
         obj = getattr(rf, name)
@@ -639,14 +637,14 @@ def test_public_names_are_documented():
 
 
 def test_trajectory_theta_round_trips_and_old_files_load(tmp_path):
-    from mascot.runfiles import _load_trajectory, _Where
+    from mascot.run.read import _load_trajectory, _RunFile
 
     p = tmp_path / "t.csv"
     write_trajectory(
         p, [(0.0, "1", 0.0, 0.0, "nav", "R1", None), (0.0, "2", 1.0, 0.0, "nav", "R1", 1.25)]
     )
-    tr = _load_trajectory(_Where(p), ("1", "2"))
+    tr = _load_trajectory(_RunFile(p), ("1", "2"))
     assert tr["1"].theta is None and tr["2"].theta.tolist() == [1.25]
     p.write_text("t,agent,x,y,mode,goal\n0.000000,1,0.3,0.5,nav,R2\n")
-    old = _load_trajectory(_Where(p), ("1",))
+    old = _load_trajectory(_RunFile(p), ("1",))
     assert old["1"].theta is None and old["1"].x.tolist() == [0.3]

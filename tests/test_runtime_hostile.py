@@ -20,7 +20,7 @@ from dataclasses import fields
 import pytest
 
 from mascot.errors import MascotError
-from mascot.runfiles import load_run
+from mascot.run import load_run
 from mascot.runtime.auth import (
     SECRET_ENV,
     check_instance,

@@ -21,7 +21,8 @@ from pathlib import Path
 import pytest
 
 from mascot.agent.messages import Message, ServiceRequest
-from mascot.runfiles import load_run
+from mascot.run import load_run
+from mascot.run.summary import request_timeline
 from mascot.runtime.auth import SECRET_ENV, seal
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.keys import Keys
@@ -34,7 +35,6 @@ from mascot.runtime.wire import (
     encode,
     message_payload,
 )
-from mascot.sim.run import request_timeline
 from mascot.sim.world import simulate
 
 from .conftest import CASE_STUDY

@@ -10,8 +10,8 @@ from collections import Counter
 import pytest
 
 from mascot.agent.messages import Message, ServiceRequest
+from mascot.run.summary import request_timeline
 from mascot.runtime.radio import DROP_DOWN, DROP_FAULT, RadioTransport
-from mascot.sim.run import request_timeline
 from mascot.sim.world import World
 
 
@@ -223,7 +223,6 @@ def test_case_study_under_jitter_verifies_in_process(case_study, seed, tmp_path)
     logged receipts hold under variable delay. The one finding allowed is a funnel breach
     the follower itself logs as caused by its safety filter (the workspace boundary in
     F31; the timing under jitter moves the formation there, docs/runtime.md)."""
-    from mascot import runfiles
     from mascot.sim.run import write_outputs
     from mascot.verify import verify_run
 
@@ -233,9 +232,8 @@ def test_case_study_under_jitter_verifies_in_process(case_study, seed, tmp_path)
         w.step()
         w.events.extend(w.transport.take_dropped())
     out = tmp_path / "run"
-    summary = write_outputs(w.result(case_study.horizon), out, figures=False)
-    summary["runtime"] = {"clock": "lockstep", "delay": 0.02, "jitter": 0.3, "seed": seed}
-    runfiles.write_summary(out / runfiles.SUMMARY_FILE, summary)
+    runtime = {"clock": "lockstep", "delay": 0.02, "jitter": 0.3, "seed": seed}
+    write_outputs(w.result(case_study.horizon, runtime=runtime), out, figures=False)
     transit = {
         round(e["t"] - c["t"], 6)
         for c in w.events

@@ -1,5 +1,5 @@
 """The in-process world (sim/world.py): what it reads from the scenario, how it steps
-anything with an ``id`` and a ``step``, delivery within the radius, and the one RunResult."""
+anything with an ``id`` and a ``step``, delivery within the radius, and the one RunRecord."""
 
 from __future__ import annotations
 
@@ -103,13 +103,14 @@ def test_a_message_out_of_range_is_dropped_and_recorded():
     }
 
 
-def test_the_run_result_carries_the_reported_plans():
+def test_the_run_record_carries_the_reported_plans():
     w = World(scenario(), [Walker("1", (0.0, 0.0)), Walker("2", (0.0, 0.0))])
-    assert w.result(1.0).plans == {"1": None, "2": None}
+    assert [a["final_plan"] for a in w.result(1.0).summary.agents] == [None, None]
     w.step()
     res = w.result(1.0)
-    assert res.plans["1"] == PlanStatus(("A",), ("A",), 0)
-    assert res.horizon == 1.0 and res.dt == pytest.approx(0.01) and len(res.trajectory) == 2
+    assert res.summary.agents[0]["final_plan"] == PlanStatus(("A",), ("A",), 0).remaining()
+    assert res.summary.horizon == 1.0 and res.dt == pytest.approx(0.01)
+    assert [len(tr) for tr in res.trajectories.values()] == [1, 1]
 
 
 def test_loopback_is_a_transport():

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from mascot.errors import RunDirError
-from mascot.runfiles import AgentTrajectory, RunRecord, load_run, write_run
+from mascot.run import AgentTrajectory, RunRecord, Summary, load_run, write_run
 from mascot.verify import EXIT_OK, EXIT_VIOLATED, Report, main_verify, verify_run
 from mascot.verify.context import RunContext
 from mascot.verify.formations import performance
@@ -65,7 +65,7 @@ def _tamper(
     run = load_run(src)
     trajs = dict(run.trajectories)
     evs = [dict(e) for e in run.events]
-    summ = json.loads(json.dumps(run.summary))
+    summ = json.loads(json.dumps(run.summary.to_json()))
     if trajectories:
         trajectories(trajs)
     if events:
@@ -73,7 +73,12 @@ def _tamper(
         evs.sort(key=lambda e: e["t"])
     if summary:
         summary(summ)
-    write_run(dst, dataclasses.replace(run, trajectories=trajs, events=tuple(evs), summary=summ))
+    write_run(
+        dst,
+        dataclasses.replace(
+            run, trajectories=trajs, events=tuple(evs), summary=Summary.from_json(summ)
+        ),
+    )
     return dst
 
 

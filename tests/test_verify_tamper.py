@@ -35,13 +35,14 @@ import numpy as np
 import pytest
 
 from mascot.errors import RunDirError
-from mascot.runfiles import (
+from mascot.run import (
     EVENTS_FILE,
     SUMMARY_FILE,
     TRAJECTORY_FILE,
     AgentTrajectory,
     FormationTrace,
     RunRecord,
+    Summary,
     load_run,
     write_run,
 )
@@ -91,7 +92,7 @@ class Copy:
     def of(cls, run_dir: Path) -> Copy:
         run = load_run(run_dir)
         return cls(
-            summary=json.loads(json.dumps(run.summary)),
+            summary=json.loads(json.dumps(run.summary.to_json())),
             trajectories=dict(run.trajectories),
             events=[dict(e) for e in run.events],
             formations=dict(run.formations),
@@ -118,7 +119,7 @@ class Copy:
             dst,
             RunRecord(
                 run_dir=dst,
-                summary=self.summary,
+                summary=Summary.from_json(self.summary),
                 trajectories=self.trajectories,
                 events=tuple(self.events),
                 formations=self.formations,
@@ -579,7 +580,7 @@ def test_hostile_files_through_the_cli(
 def test_oversized_file_is_refused(
     runs: dict[str, tuple[Path, Path]], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import mascot.runfiles as rf
+    import mascot.run.read as rf
 
     d = tmp_path / "run"
     shutil.copytree(runs["case_study"][0], d)

@@ -9,9 +9,7 @@ import numpy as np
 import pytest
 
 from mascot.agent.monitor import EventMonitor
-from mascot.runfiles import (
-    AgentTrajectory,
-)
+from mascot.run.record import AgentTrajectory
 from mascot.verify.trace import Regions, region_trace, sample_labels
 from mascot.workspace import Region, Workspace
 

@@ -13,7 +13,7 @@ from PIL import Image
 
 import mascot
 from mascot.errors import RunDirError, ScenarioError
-from mascot.runfiles import load_run
+from mascot.run import load_run
 from mascot.viz import (
     Engagement,
     agent_colors,
@@ -94,7 +94,7 @@ def test_snapshot_times_beyond_the_end_clamp_to_it(run):
 
 
 def test_snapshot_without_a_workspace_in_the_summary(run):
-    bare = dataclasses.replace(run, summary={**run.summary, "scenario": {}})
+    bare = dataclasses.replace(run, summary=run.summary.replace(scenario={}))
     ax = snapshot_panels(bare, times=(3.0,)).axes[0]
     assert not _by_gid(ax, "region:")
     lo, hi = ax.get_xlim()
@@ -105,11 +105,11 @@ def test_snapshot_without_a_workspace_in_the_summary(run):
 def test_default_snapshot_times(run):
     assert snapshot_times(run) == (4.2, 10.5, 17.0, 20.0)  # the case study: the paper's
     other = dataclasses.replace(
-        run, summary={**run.summary, "scenario": {**run.scenario, "name": "g6"}}
+        run, summary=run.summary.replace(scenario={**run.scenario, "name": "g6"})
     )
     assert snapshot_times(other) == (5.0, 10.0, 15.0, 20.0)
     assert snapshot_times(other, 3) == (6.7, 13.3, 20.0)
-    longer = dataclasses.replace(run, summary={**run.summary, "horizon": 45.0})
+    longer = dataclasses.replace(run, summary=run.summary.replace(horizon=45.0))
     assert snapshot_times(longer)[-1] == run.t_end  # the case study run for longer
     titles = [ax.get_title() for ax in snapshot_panels(other).axes if ax.get_visible()]
     assert titles == ["t = 5 s", "t = 10 s", "t = 15 s", "t = 20 s"]
@@ -267,7 +267,7 @@ def test_engagement_chart_explains_colour_and_marks_requests_without_a_bar(run):
     assert any(t.get_text() == "$F_{31}$ denied" for t in ax.texts)
     never = {**run.requests[0], "name": "S42", "from": "4", "to": "2", "kind": "service"}
     never.update(sent_at=None, confirmed_at=None, finished_at=None)
-    more = dataclasses.replace(run, summary={**run.summary, "requests": [*run.requests, never]})
+    more = dataclasses.replace(run, summary=run.summary.replace(requests=[*run.requests, never]))
     texts = engagement_chart(more).findobj(lambda a: a.get_gid() == "never_sent")
     (note,) = texts
     assert note.get_text() == "never sent: $S_{42}$"
@@ -284,7 +284,7 @@ def test_overlapping_rounds_on_one_row_get_separate_lanes(run):
         "confirmed_at": 1.0,
         "finished_at": 3.0,
     }
-    more = dataclasses.replace(run, summary={**run.summary, "requests": [*run.requests, extra]})
+    more = dataclasses.replace(run, summary=run.summary.replace(requests=[*run.requests, extra]))
     bars = _by_gid(engagement_chart(more).axes[0], "engagement:")
     a, b = bars["engagement:S12:0:server"], bars["engagement:S42:0:server"]
     assert a.get_y() + a.get_height() <= b.get_y() or b.get_y() + b.get_height() <= a.get_y()
@@ -292,7 +292,7 @@ def test_overlapping_rounds_on_one_row_get_separate_lanes(run):
 
 def test_engagements_from_events_match_the_summary(run):
     from_summary = engagements(run)
-    no_requests = dataclasses.replace(run, summary={**run.summary, "requests": []})
+    no_requests = dataclasses.replace(run, summary=run.summary.replace(requests=[]))
     from_events = engagements(no_requests)
     key = lambda e: (e.name, e.kind, e.requester, e.server, e.finished)  # noqa: E731
     assert sorted(map(key, from_events)) == sorted(map(key, from_summary))

@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from mascot.runfiles import (
+from mascot.run import (
     EVENTS_FILE,
     FORMATION_FILE,
     SUMMARY_FILE,

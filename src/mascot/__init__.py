@@ -13,9 +13,9 @@ The common path is flat (docs/library.md)::
 
     sc = mascot.load_scenario("scenarios/paper_case_study.toml")  # or build_scenario(...)
     plans = mascot.plan_scenario(sc)          # Section IV-D1, the scenario's objective
-    result = mascot.simulate(sc)              # in memory: a RunResult
+    result = mascot.simulate(sc)              # in memory: the run's RunRecord
     report = mascot.verify_run(result)        # (7)-(9), no files needed
-    mascot.snapshot_panels(mascot.to_record(result), (4.2, 10.5))  # Figure 3
+    mascot.snapshot_panels(result, (4.2, 10.5))  # Figure 3
     mascot.write_outputs(result, "out/run")   # the files of docs/outputs.md
 
 Every name is imported on first use (PEP 562), so ``import mascot`` loads neither numpy,
@@ -70,11 +70,12 @@ if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
         plan_agent,
         plan_scenario,
         render_all,
+        to_pandas,
+        to_record,
         verify_run,
     )
-    from .frames import RunFrames, to_pandas
     from .planning import Plan, plan_task
-    from .runfiles import RunRecord, load_run
+    from .run import RunFrames, RunRecord, Summary, load_run
     from .scenario import (
         AgentSpec,
         ControllerSpec,
@@ -87,7 +88,7 @@ if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
         load_scenario,
         parse_scenario,
     )
-    from .sim import RunResult, simulate, to_record, write_outputs
+    from .sim import RunResult, simulate, write_outputs
     from .verify import Report
     from .viz import animate, engagement_chart, formation_error, snapshot_panels
     from .workspace import Region, Workspace
@@ -119,10 +120,11 @@ _LAZY: dict[str, str] = {
     "simulate": "sim",
     "RunResult": "sim",
     "write_outputs": "sim",
-    "to_record": "sim",
+    "to_record": "api",
     # reading, verifying, drawing
-    "load_run": "runfiles",
-    "RunRecord": "runfiles",
+    "load_run": "run",
+    "RunRecord": "run",
+    "Summary": "run",
     "as_record": "api",
     "verify_run": "api",
     "Report": "verify",
@@ -131,8 +133,8 @@ _LAZY: dict[str, str] = {
     "engagement_chart": "viz",
     "formation_error": "viz",
     "animate": "viz",
-    "to_pandas": "frames",
-    "RunFrames": "frames",
+    "to_pandas": "api",
+    "RunFrames": "run",
 }
 
 __all__ = [
@@ -172,6 +174,7 @@ __all__ = [
     "to_record",
     "load_run",
     "RunRecord",
+    "Summary",
     "as_record",
     "verify_run",
     "Report",

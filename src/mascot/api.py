@@ -2,9 +2,10 @@
 
 These are the functions of the flat API (``mascot.build_scenario``, ``mascot.plan_scenario``,
 ``mascot.verify_run``, ...) that are more than a re-export; docs/library.md is the tour.
-Everything that consumes a run takes a :data:`RunLike`: the :class:`~mascot.sim.world.RunResult`
-of :func:`~mascot.sim.world.simulate` (in memory, no files written), a
-:class:`~mascot.runfiles.RunRecord`, or the path of a run directory.
+Everything that consumes a run takes a :data:`RunLike`: its
+:class:`~mascot.run.record.RunRecord` (what :func:`~mascot.sim.world.simulate` returns, in
+memory, no files written, or what :func:`~mascot.run.read.load_run` read), or the path of a
+run directory.
 """
 
 from __future__ import annotations
@@ -17,9 +18,8 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 
 if TYPE_CHECKING:
     from .planning import Plan
-    from .runfiles import RunRecord
+    from .run.record import RunFrames, RunRecord
     from .scenario import Scenario
-    from .sim.world import RunResult
     from .verify import Report, Tolerances
 
 __all__ = [
@@ -30,12 +30,14 @@ __all__ = [
     "plan_agent",
     "plan_scenario",
     "as_record",
+    "to_record",
+    "to_pandas",
     "verify_run",
     "render_all",
 ]
 
-RunLike: TypeAlias = "RunResult | RunRecord | str | os.PathLike[str]"
-"""A run in any of its forms: in memory (``RunResult``), read (``RunRecord``), or on disk."""
+RunLike: TypeAlias = "RunRecord | str | os.PathLike[str]"
+"""A run: its record (simulated, or read), or the path of its run directory."""
 
 CASE_STUDY_RESOURCE = "paper_case_study.toml"
 """The case study's scenario file, shipped in ``mascot/data/``."""
@@ -226,14 +228,13 @@ def plan_scenario(scenario: Scenario) -> dict[str, Plan]:
 
 
 def as_record(run: RunLike) -> RunRecord:
-    """Any form of a run as the :class:`~mascot.runfiles.RunRecord` that verify and viz read.
+    """A run as the :class:`~mascot.run.record.RunRecord` that verify and viz read.
 
     Parameters
     ----------
     run
-        A :class:`~mascot.sim.world.RunResult` (converted in memory by
-        :func:`~mascot.sim.record.to_record`), a ``RunRecord`` (returned as it is) or a run
-        directory (read by :func:`~mascot.runfiles.load_run`).
+        A ``RunRecord`` (returned as it is: what ``simulate`` returns, or what ``load_run``
+        read) or a run directory (read by :func:`~mascot.run.read.load_run`).
 
     Returns
     -------
@@ -244,22 +245,72 @@ def as_record(run: RunLike) -> RunRecord:
     RunDirError
         A run directory that is missing or malformed (one line naming file and reason).
     TypeError
-        ``run`` is none of the above.
+        ``run`` is neither.
     """
-    from .runfiles import RunRecord, load_run
-    from .sim.world import RunResult
+    from .run.record import RunRecord
 
     if isinstance(run, RunRecord):
         return run
-    if isinstance(run, RunResult):
-        from .sim.record import to_record
-
-        return to_record(run)
     if isinstance(run, str | os.PathLike):
+        from .run.read import load_run
+
         return load_run(run)
-    raise TypeError(
-        f"expected a RunResult, a RunRecord or a run directory, got {type(run).__name__}"
-    )
+    raise TypeError(f"expected a RunRecord or a run directory, got {type(run).__name__}")
+
+
+def to_record(result: RunRecord, *, run_dir: str | os.PathLike[str] | None = None) -> RunRecord:
+    """The record of a simulated run, without writing files: ``result`` itself (the world
+    builds the record once, equal to what ``load_run`` reads back from its files), named
+    ``run_dir`` in messages and reports when given.
+
+    Parameters
+    ----------
+    result
+        What :func:`~mascot.sim.world.simulate` returned.
+    run_dir
+        What the record calls its directory (nothing is read or written there).
+
+    Returns
+    -------
+    RunRecord
+    """
+    if run_dir is None:
+        return result
+    from dataclasses import replace
+
+    return replace(result, run_dir=Path(run_dir))
+
+
+def to_pandas(run: RunLike) -> RunFrames:
+    """A run's trajectories, events and formation errors as pandas DataFrames
+    (:meth:`~mascot.run.record.RunRecord.to_pandas`).
+
+    Parameters
+    ----------
+    run
+        A ``RunRecord`` or a run directory.
+
+    Returns
+    -------
+    RunFrames
+        ``.trajectory``, ``.events`` and ``.formation``.
+
+    Raises
+    ------
+    ImportError
+        pandas is not installed (the message says how to install it).
+    RunDirError
+        A run directory that is missing or malformed.
+
+    Examples
+    --------
+    >>> frames = mascot.to_pandas("out/run")                      # doctest: +SKIP
+    >>> frames.trajectory.groupby("agent")["mode"].value_counts()  # doctest: +SKIP
+    """
+    from .run.record import _pandas
+
+    _pandas()  # the hint, before a run directory is read
+    return as_record(run).to_pandas()
 
 
 def verify_run(run: RunLike, *, tolerances: Tolerances | None = None) -> Report:
@@ -272,8 +323,8 @@ def verify_run(run: RunLike, *, tolerances: Tolerances | None = None) -> Report:
     Parameters
     ----------
     run
-        The run: a ``RunResult`` straight from :func:`~mascot.sim.world.simulate` (nothing
-        is written), a ``RunRecord``, or a run directory (``mascot verify DIR``).
+        The run: the ``RunRecord`` straight from :func:`~mascot.sim.world.simulate`
+        (nothing is written) or read, or a run directory (``mascot verify DIR``).
     tolerances
         Slack of the comparisons; default :class:`~mascot.verify.Tolerances` (one log
         period).
@@ -298,13 +349,13 @@ def render_all(run: RunLike, out_dir: str | os.PathLike[str], **options: Any) ->
     """Write every figure of a run into ``out_dir/figures/`` (what ``mascot figures`` does).
 
     Figure 3's snapshots, Figure 4's engagement chart and formation errors, and the
-    animation (docs/figures.md). A ``RunResult`` is drawn from memory: no run file is
+    animation (docs/figures.md). A run in memory is drawn from its record: no run file is
     written, only the figures.
 
     Parameters
     ----------
     run
-        A ``RunResult``, a ``RunRecord`` or a run directory.
+        A ``RunRecord`` or a run directory.
     out_dir
         Where ``figures/`` is created.
     **options

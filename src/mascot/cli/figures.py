@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     args
         The parsed command line.
     """
-    from ..runfiles import load_run
+    from ..run.read import load_run
     from ..viz import parse_snapshot_times, render_all
 
     times = None if args.snapshots is None else parse_snapshot_times(args.snapshots)

@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import ScenarioError
     from ..generate import generate, to_toml
-    from ..runfiles import atomic_write_text
+    from ..run.write import atomic_write_text
     from ..scenario import parse_scenario
 
     if args.agents < 1 or args.regions < 4:

@@ -2,7 +2,7 @@
 
 The destination is checked before the simulation starts, and the run is written into a
 fresh directory next to it that is renamed into place when complete
-(:func:`mascot.runfiles.staged_run_dir`): ``DIR`` is always one whole run. Exit status 1
+(:func:`mascot.run.directory.staged_run_dir`): ``DIR`` is always one whole run. Exit status 1
 when the run's own verdict lists violations.
 """
 
@@ -40,9 +40,9 @@ def run_scenario(
 ) -> dict[str, Any]:
     """Simulate, write the output files (and figures), verify them; return the summary.
 
-    The verdict of :func:`mascot.verify.verify_run` on the written files is added to
-    ``summary.json`` (key ``verdict``) and returned under ``report``; ``wall_s`` is the
-    simulation's wall time and ``files`` the paths written (below ``out``).
+    The verdict of :func:`mascot.verify.verify_record` on the run's record (what its files
+    hold) is part of ``summary.json`` (key ``verdict``) and returned under ``report``;
+    ``wall_s`` is the simulation's wall time and ``files`` the paths written (below ``out``).
 
     Parameters
     ----------
@@ -67,15 +67,18 @@ def run_scenario(
     ScenarioError
         A local task with no accepting run.
     """
-    from .. import runfiles
+    from dataclasses import replace
+
     from ..errors import InfeasibleTaskError
-    from ..sim.run import write_outputs
+    from ..run.directory import staged_run_dir
+    from ..run.record import SUMMARY_FILE
+    from ..run.write import write_logs, write_summary
     from ..sim.world import simulate
-    from ..verify import verify_run
+    from ..verify import verify_record
     from .plan import in_file
 
     status = status or Status()
-    with runfiles.staged_run_dir(out, force=force) as stage:
+    with staged_run_dir(out, force=force) as stage:
         t0 = time.perf_counter()
         with status.simulation(scenario.horizon, f"simulating {scenario.name}") as tick:
             try:
@@ -83,29 +86,31 @@ def run_scenario(
             except InfeasibleTaskError as err:  # a local task with no accepting run
                 raise in_file(scenario, err) from None
         wall = time.perf_counter() - t0
+        record = replace(result, run_dir=stage)
         with status.stage("writing run files"):
-            summary = write_outputs(result, stage, figures=False)
+            write_logs(stage, record)
         if figures:
             from ..viz import render_all
 
             with status.stage("drawing figures", spinner=False):  # the GIF has its own bar
-                run = runfiles.load_run(stage)
-                render_all(run, stage, times=snapshots, progress=status.tty)
+                render_all(record, stage, times=snapshots, progress=status.tty)
         with status.stage("verifying"):
-            report = verify_run(stage)
-        summary["verdict"] = report.verdict()
-        runfiles.write_summary(stage / runfiles.SUMMARY_FILE, summary)
+            report = verify_record(record)
+        # summary.json is written once, whole: the run's summary with the verdict
+        summary = record.summary.replace(verdict=report.verdict())
+        write_summary(stage / SUMMARY_FILE, summary)
         written = sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file())
-    summary["wall_s"] = wall
-    summary["report"] = report
-    summary["files"] = [out / p for p in written]
+    outcome = summary.to_json()
+    outcome["wall_s"] = wall
+    outcome["report"] = report
+    outcome["files"] = [out / p for p in written]
     log.info(
         "simulated %.1f s in %.2f s (%.0fx real time)",
         scenario.horizon,
         wall,
         scenario.horizon / wall,
     )
-    return summary
+    return outcome
 
 
 def _out_args(p: argparse.ArgumentParser) -> None:
@@ -202,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
     args
         The parsed command line.
     """
-    from ..runfiles import check_destination
+    from ..run.directory import check_destination
     from ..scenario import load_scenario
     from .console import console, print_requests, print_verdict
 
@@ -246,7 +251,7 @@ def run_demo(args: argparse.Namespace) -> int:
         The parsed command line.
     """
     from .. import data
-    from ..runfiles import check_destination
+    from ..run.directory import check_destination
     from ..scenario import load_scenario
     from .console import console, print_verdict, seconds
     from .plan import initial_plans, print_plans

@@ -38,7 +38,8 @@ import numpy as np
 from mcap_ros2.writer import Writer
 
 from ..errors import RunDirError, ScenarioError
-from ..runfiles import EVENTS_FILE, RunRecord, load_run
+from ..run.read import load_run
+from ..run.record import EVENTS_FILE, RunRecord
 from .msgdefs import MSGDEFS
 
 __all__ = ["export_mcap", "topic_name", "FRAME_ID", "quaternion_from_yaw"]
@@ -297,7 +298,7 @@ def export_mcap(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]) -
     Parameters
     ----------
     run_dir
-        A run directory (docs/outputs.md): read with :func:`mascot.runfiles.load_run`.
+        A run directory (docs/outputs.md): read with :func:`mascot.run.read.load_run`.
     path
         The MCAP file to write; its name must end in ``.mcap`` (that is how ``ros2 bag
         play`` and Foxglove recognise it). Parent directories are created.

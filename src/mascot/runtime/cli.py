@@ -293,7 +293,7 @@ def cmd_world(args: argparse.Namespace) -> int:
     args
         The parsed command line.
     """
-    from ..runfiles import check_destination
+    from ..run.directory import check_destination
     from .world_node import WorldNode, WorldOptions
 
     run = _run_options(args)
@@ -374,7 +374,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
     args
         The parsed command line.
     """
-    from ..runfiles import check_destination
+    from ..run.directory import check_destination
     from .launch import Launcher, LaunchOptions, check_endpoint, free_endpoint
 
     run = _run_options(args)

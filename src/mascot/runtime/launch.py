@@ -45,8 +45,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Protocol
 
-from .. import runfiles
 from ..errors import MascotError
+from ..run.record import EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE, TRAJECTORY_FILE
+from ..run.write import atomic_write_text
 from ..scenario import Scenario
 from .auth import SECRET_ENV, new_secret
 from .options import RunOptions
@@ -381,7 +382,7 @@ class Launcher:
             "agents": {a: p.pid for a, p in self.agents.items()},
             "exits": self.exits,
         }
-        runfiles.atomic_write_text(self.logs / "processes.json", json.dumps(data, indent=2) + "\n")
+        atomic_write_text(self.logs / "processes.json", json.dumps(data, indent=2) + "\n")
 
     # ----------------------------------------------------------------- run
     def run(self, stop: threading.Event) -> int:
@@ -396,10 +397,10 @@ class Launcher:
         o.out.mkdir(parents=True, exist_ok=True)
         self.logs.mkdir(exist_ok=True)
         for name in (
-            runfiles.TRAJECTORY_FILE,
-            runfiles.EVENTS_FILE,
-            runfiles.FORMATION_FILE,
-            runfiles.SUMMARY_FILE,
+            TRAJECTORY_FILE,
+            EVENTS_FILE,
+            FORMATION_FILE,
+            SUMMARY_FILE,
         ):
             (o.out / name).unlink(missing_ok=True)  # never mistake an old run for this one
         self.journals.mkdir(exist_ok=True)

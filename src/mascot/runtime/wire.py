@@ -53,7 +53,7 @@ from ..agent.messages import (
     ServiceRequest,
 )
 from ..errors import ProtocolError
-from ..runfiles import json_default
+from ..run.record import json_default
 from ..scenario import Scenario
 from .keys import check_segment
 

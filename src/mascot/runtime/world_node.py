@@ -507,18 +507,13 @@ class WorldNode:
         checkpoint is due after ``checkpoint`` wall seconds, or ten times as long as this
         one took, whichever is longer (the cost stays below a tenth of the run).
         """
-        from .. import runfiles
+        from ..run.record import EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE, TRAJECTORY_FILE
 
         c0 = time.monotonic()
         stage = Path(self.options.out) / ".checkpoint.tmp"
         try:
             if self._write(stage, stopped=True, checkpoint=True):
-                for name in (
-                    runfiles.TRAJECTORY_FILE,
-                    runfiles.EVENTS_FILE,
-                    runfiles.FORMATION_FILE,
-                    runfiles.SUMMARY_FILE,
-                ):
+                for name in (TRAJECTORY_FILE, EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE):
                     os.replace(stage / name, Path(self.options.out) / name)
                 self._checkpoints += 1
         except OSError as err:
@@ -538,18 +533,15 @@ class WorldNode:
             )
 
     def _write(self, out: Path, *, stopped: bool, checkpoint: bool) -> bool:
-        """Write the run files into ``out``; False if nothing ran yet."""
+        """Write the run files into ``out``, summary.json with its ``runtime`` part; False
+        if nothing ran yet."""
         w = self.world
-        t_end = w.trajectory[-1][0] if w.trajectory else 0.0
-        result = w.result(t_end if stopped else self.horizon)
         if not w.trajectory:
             if not checkpoint:
                 log.warning("nothing ran; no files written")
             return False
-        from .. import runfiles
-
-        summary = write_outputs(result, out, figures=self.options.figures and not stopped)
-        summary["runtime"] = {
+        t_end = w.trajectory[-1][0]
+        runtime = {
             "team": self.options.team,
             "run": self.run_id,
             "clock": self.options.clock,
@@ -568,5 +560,6 @@ class WorldNode:
             "authenticated": self.options.secret is not None,
             "timing": {k: round(v, 6) for k, v in self.timing.items()},
         }
-        runfiles.write_summary(out / runfiles.SUMMARY_FILE, summary)
+        record = w.result(t_end if stopped else self.horizon, runtime=runtime)
+        write_outputs(record, out, figures=self.options.figures and not stopped)
         return True

@@ -40,7 +40,7 @@ from typing import Any, Literal
 
 from ..generate import generate, to_toml
 from ..scenario import parse_scenario
-from .run import request_timeline, write_outputs
+from .run import write_outputs
 from .world import simulate
 
 __all__ = ["ScreeningError", "Screening", "screen", "generate_checked"]
@@ -99,7 +99,7 @@ def _failing_requests(scenario: Any, result: Any, run_dir: Path) -> tuple[dict[s
     bad: dict[str, str] = {}
     last = 0.0
     kinds = {r.name: r for r in scenario.requests}
-    for entry in request_timeline(scenario, result.events):
+    for entry in result.requests:
         name = entry["name"]
         if entry["sent_at"] is None:
             bad.setdefault(name, _NEVER_SENT)
@@ -112,7 +112,7 @@ def _failing_requests(scenario: Any, result: Any, run_dir: Path) -> tuple[dict[s
     for name, spec in kinds.items():
         if spec.kind != "formation":
             continue
-        worst = result.max_mu_hat.get(f"{spec.from_}->{spec.to}", 0.0)
+        worst = (result.summary.max_normalised_error or {}).get(f"{spec.from_}->{spec.to}", 0.0)
         if not math.isfinite(worst) or worst > 1.0 - FUNNEL_MARGIN:
             bad.setdefault(name, f"left its funnel (max mu/rho = {worst:.3f})")
     for e in result.events:

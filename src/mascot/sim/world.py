@@ -6,8 +6,9 @@ advances it one control period at a time (:meth:`World.step`): sense, let every 
 step, deliver messages within the communication radius, integrate every agent's velocity
 command through its robot model (:mod:`mascot.control.robots`). It holds no controller:
 the follower's formation law runs on the agent (:mod:`mascot.control.sampled`).
-:func:`simulate` loops it to the horizon and returns a :class:`RunResult` of plain
-records. There is no randomness; the same scenario gives the same run.
+:func:`simulate` loops it to the horizon and returns the run's
+:class:`~mascot.run.record.RunRecord`, built once at the end (:meth:`World.result`). There
+is no randomness; the same scenario gives the same run.
 
 Sensing (Section III-A): an agent observes its own control point (and body), and the body
 (and, for a unicycle, the control point) of a neighbour only while their bodies are within
@@ -38,6 +39,8 @@ from ..agent.events import message_dropped
 from ..agent.messages import Message
 from ..agent.transport import Transport
 from ..control.robots import SingleIntegrator, Unicycle
+from ..run.record import FormationRow, RunRecord, TrajectoryRow
+from ..run.summary import Summary
 from ..scenario import Scenario
 
 _FLOAT_TEAM = 8
@@ -84,25 +87,9 @@ class LoopbackTransport:
         return tuple(msgs)
 
 
-@dataclass
-class RunResult:
-    """Everything a run records, as plain data (files are written by :mod:`mascot.sim.run`).
-
-    Built by :meth:`World.result`. ``plans`` holds each agent's last reported plan
-    (``None`` when it never reported one). ``trajectory`` rows are ``(t, agent, x, y,
-    mode, goal, theta)`` with the body position and, for a unicycle, its heading (else
-    ``None``); ``max_mu_hat`` is the largest ``mu / rho`` of each formation pair over
-    ``formation`` (the one place it is computed: :meth:`World.record_formation`).
-    """
-
-    scenario: Scenario
-    trajectory: list[tuple[float, str, float, float, str, str | None, float | None]]
-    events: list[dict[str, Any]]
-    formation: list[tuple[float, str, str, float, float, bool, str]]
-    plans: dict[str, PlanStatus | None]
-    dt: float
-    horizon: float
-    max_mu_hat: dict[str, float]
+RunResult = RunRecord
+"""What :func:`simulate` returns: the run's :class:`~mascot.run.record.RunRecord` (the same
+class; the name says where it comes from)."""
 
 
 class World:
@@ -159,9 +146,9 @@ class World:
         )
         self.plans: dict[str, PlanStatus | None] = {a: None for a in self.ids}
         self.k = 0
-        self.trajectory: list[tuple[float, str, float, float, str, str | None, float | None]] = []
+        self.trajectory: list[TrajectoryRow] = []
         self.events: list[dict[str, Any]] = []
-        self.formation: list[tuple[float, str, str, float, float, bool, str]] = []
+        self.formation: list[FormationRow] = []
         self.max_mu_hat: dict[str, float] = {}
         self._index = {a: i for i, a in enumerate(self.ids)}
         self._dist: list[list[float]] = []
@@ -311,23 +298,29 @@ class World:
         key = f"{law.leader}->{follower}"
         self.max_mu_hat[key] = max(self.max_mu_hat.get(key, 0.0), mu / rho)
 
-    def result(self, horizon: float) -> RunResult:
-        """The :class:`RunResult` of the run so far (the one place it is built).
+    def result(self, horizon: float, *, runtime: dict[str, Any] | None = None) -> RunRecord:
+        """The :class:`~mascot.run.record.RunRecord` of the run so far, with its
+        :class:`~mascot.run.summary.Summary` (the one place both are built).
 
         Parameters
         ----------
         horizon
             The horizon the run is recorded with (s).
+        runtime
+            The distributed runtime's part of the summary (docs/runtime.md), if any.
         """
-        return RunResult(
-            scenario=self.scenario,
-            trajectory=self.trajectory,
-            events=sorted(self.events, key=lambda e: e["t"]),  # stable: late results, rejoins
-            formation=self.formation,
-            plans=dict(self.plans),
+        events = sorted(self.events, key=lambda e: e["t"])  # stable: late results, rejoins
+        summary = Summary.build(
+            self.scenario,
+            events,
+            self.plans,
             dt=self.dt,
             horizon=horizon,
-            max_mu_hat=self.max_mu_hat,
+            max_normalised_error=self.max_mu_hat,
+            runtime=runtime,
+        )
+        return RunRecord.from_logs(
+            summary, self.trajectory, events, self.formation, agents=self.ids
         )
 
 
@@ -336,7 +329,7 @@ def simulate(
     *,
     horizon: float | None = None,
     on_progress: Callable[[float], None] | None = None,
-) -> RunResult:
+) -> RunRecord:
     """Run a scenario to its horizon (or ``horizon``) in the in-process world.
 
     Parameters

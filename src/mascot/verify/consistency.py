@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..runfiles import FormationTrace
+from ..run.record import FormationTrace
 from .context import RunContext, round_key, same_round
 from .formations import FormationWindow, formation_error, performance
 from .report import CheckResult, Violation, status_of

@@ -1,7 +1,7 @@
 """What every check needs from a run, computed once: parameters, traces, look-ups.
 
 :class:`Tolerances` holds the slack each comparison allows; :class:`RunContext` wraps a
-:class:`~mascot.runfiles.RunRecord` with the scenario's parameters (``r``, ``delta_d``,
+:class:`~mascot.run.record.RunRecord` with the scenario's parameters (``r``, ``delta_d``,
 the regions), every agent's :class:`~mascot.verify.trace.RegionTrace`, positions at
 arbitrary times, and the request rounds with their events.
 
@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import RunDirError
-from ..runfiles import RunRecord
+from ..run.record import RunRecord
 from ..tolerances import LENGTH_EPS
 from .trace import Regions, RegionTrace, positions_at, region_trace, sample_labels
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ..runfiles import RunRecord, load_run
+from ..run.record import RunRecord
 from .consistency import check_consistency, check_reported_faults
 from .context import RunContext, Tolerances
 from .formations import check_formations
@@ -145,7 +145,7 @@ def verify_run(
     scenario: str | os.PathLike[str] | None = None,
 ) -> Report:
     """Judge a run from its files alone: summary.json, trajectory.csv, events.jsonl and
-    formation.csv (docs/outputs.md, read with :func:`mascot.runfiles.load_run`).
+    formation.csv (docs/outputs.md, read with :func:`mascot.run.read.load_run`).
 
     Per agent ``i``: the local task ``phi_i^1`` on its region trace (check 1), its
     trajectory against the scenario (start, coverage, speed), every service it confirmed
@@ -174,6 +174,8 @@ def verify_run(
     RunDirError
         A file is missing or unreadable, or summary.json lacks what the checks need.
     """
+    from ..run.read import load_run  # the one function of verify that reads files
+
     run = load_run(run_dir)
     if scenario is None:
         return verify_record(run, tolerances=tolerances)

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..runfiles import AgentTrajectory
+from ..run.record import AgentTrajectory
 from ..tolerances import TIME_EPS
 
 __all__ = [

@@ -1,7 +1,7 @@
 """Figures of a run: the paper's Figures 3 and 4, and an animation (docs/figures.md).
 
-Every function takes a :class:`~mascot.runfiles.RunRecord` (from
-:func:`~mascot.runfiles.load_run`) and never simulates. matplotlib is imported only inside
+Every function takes a :class:`~mascot.run.record.RunRecord` (from
+:func:`~mascot.run.read.load_run`) and never simulates. matplotlib is imported only inside
 this package, and only through the Agg canvas (no pyplot, no global backend switch).
 """
 

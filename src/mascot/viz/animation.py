@@ -27,7 +27,7 @@ from PIL import Image
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-from ..runfiles import RunRecord
+from ..run.record import RunRecord
 from .common import new_figure
 from .snapshots import Scene, legend_handles
 
@@ -208,7 +208,7 @@ def animate(
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`.
+        A run read by :func:`mascot.run.read.load_run`.
     path_gif
         The GIF to write.
     path_mp4

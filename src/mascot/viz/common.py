@@ -21,7 +21,8 @@ from matplotlib.colors import hsv_to_rgb, to_hex
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ..runfiles import RunRecord, atomic_write_bytes
+from ..run.record import RunRecord
+from ..run.write import atomic_write_bytes
 
 __all__ = [
     "PALETTE",

@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
-from ..runfiles import RunRecord
+from ..run.record import RunRecord
 from ..tolerances import TIME_EPS
 from .common import agent_colors, new_figure, save_figure
 from .intervals import Engagement, engagements
@@ -87,7 +87,7 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`. Intervals come from summary.json
+        A run read by :func:`mascot.run.read.load_run`. Intervals come from summary.json
         ``requests`` (events.jsonl when the summary lists none).
     path
         When given, the figure is written there (atomically; format from the extension).

@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..errors import RunDirError
-from ..runfiles import FORMATION_FILE, RunRecord
+from ..run.record import FORMATION_FILE, RunRecord
 from ..tolerances import TIME_EPS
 from .common import agent_colors, new_figure, save_figure
 
@@ -43,7 +43,7 @@ def formation_error(
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`.
+        A run read by :func:`mascot.run.read.load_run`.
     request
         The formation request's name (a key of ``run.formations``).
     path

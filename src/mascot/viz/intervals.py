@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..runfiles import RunRecord
+from ..run.record import RunRecord
 
 __all__ = ["Engagement", "engagements"]
 
@@ -51,7 +51,7 @@ def engagements(run: RunRecord) -> list[Engagement]:
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`.
+        A run read by :func:`mascot.run.read.load_run`.
 
     Returns
     -------

@@ -7,7 +7,7 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..runfiles import RunRecord
+from ..run.record import RunRecord
 from .animation import animate
 from .engagement import engagement_chart
 from .formation import formation_error
@@ -44,7 +44,7 @@ def render_all(
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`.
+        A run read by :func:`mascot.run.read.load_run`.
     out_dir
         The run directory (figures go to its ``figures/`` subdirectory).
     times

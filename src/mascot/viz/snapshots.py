@@ -28,7 +28,7 @@ from matplotlib.lines import Line2D
 from matplotlib.text import Annotation, Text
 
 from ..errors import ScenarioError
-from ..runfiles import RunRecord
+from ..run.record import RunRecord
 from ..tolerances import TIME_EPS
 from .common import (
     agent_colors,
@@ -78,7 +78,7 @@ def snapshot_times(run: RunRecord, n: int = 4) -> tuple[float, ...]:
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`.
+        A run read by :func:`mascot.run.read.load_run`.
     n
         Number of panels (at least 1).
 
@@ -423,7 +423,7 @@ def snapshot_panels(
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`.
+        A run read by :func:`mascot.run.read.load_run`.
     times
         Panel times (s); :func:`snapshot_times` when omitted (the paper's times for the case
         study, times spread over the run otherwise). Times beyond the run's end (or before

@@ -1,0 +1,159 @@
+"""Run directories: checking where a run may be written, and staging it there whole.
+
+A run directory holds the files of docs/outputs.md and nothing else
+(:data:`RUN_DIR_ENTRIES`). :func:`staged_run_dir` writes a run next to its destination and
+renames it into place when it is complete, so that ``DIR`` is always one whole run.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import NoReturn
+
+from ..errors import RunDirError
+from .record import EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE, TRAJECTORY_FILE
+from .write import fsync_dir
+
+__all__ = ["RUN_DIR_ENTRIES", "is_run_dir", "check_destination", "staged_run_dir"]
+
+PathLike = str | os.PathLike[str]
+
+RUN_DIR_ENTRIES = frozenset(
+    {TRAJECTORY_FILE, EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE, "figures", "logs", "journal"}
+)
+"""The names a run directory may hold: the four files, ``figures/``, and the distributed
+runtime's ``logs/`` and ``journal/`` (``NAME.tmp`` leftovers of an interrupted write too)."""
+
+
+def is_run_dir(path: PathLike) -> bool:
+    """Whether ``path`` is a directory that holds only what a run directory holds.
+
+    Parameters
+    ----------
+    path
+        A directory.
+
+    Returns
+    -------
+    bool
+        ``True`` for an empty directory or one whose every entry is in
+        :data:`RUN_DIR_ENTRIES` (or is such a name with ``.tmp`` appended).
+    """
+    d = Path(path)
+    if not d.is_dir():
+        return False
+    for entry in d.iterdir():
+        name = entry.name.removesuffix(".tmp")
+        if name not in RUN_DIR_ENTRIES:
+            return False
+    return True
+
+
+def _fail(path: Path, reason: str) -> NoReturn:
+    raise RunDirError(f"{path}: {reason}")
+
+
+def check_destination(out: PathLike, *, force: bool = False) -> Path:
+    """Check, before any work, that a run can be written to the directory ``out``.
+
+    A destination is accepted when it does not exist (its parents are created), or is an
+    empty directory, or a previous run directory (:func:`is_run_dir`), or, with ``force``,
+    any directory; it must be on a file system where a directory can be made next to it
+    (the run is staged there, see :func:`staged_run_dir`).
+
+    Parameters
+    ----------
+    out
+        The run directory asked for (``--out``).
+    force
+        Accept a non-empty directory that is not a run directory (it will be replaced).
+
+    Returns
+    -------
+    Path
+        ``out`` as an absolute path.
+
+    Raises
+    ------
+    RunDirError
+        One line naming ``out`` and the reason: an existing file, a foreign non-empty
+        directory without ``force``, the current directory (or one that contains it), or a
+        place where nothing can be written.
+    """
+    dest = Path(os.path.abspath(out))
+    here = Path.cwd()
+    if dest == here or dest in here.parents:
+        _fail(dest, "is the current directory or contains it; give a directory below it")
+    try:
+        if dest.exists() and not dest.is_dir():
+            _fail(dest, "exists and is not a directory")
+        if dest.is_dir() and not force and not is_run_dir(dest):
+            _fail(
+                dest,
+                "is not empty and not a mascot run directory; choose another --out, "
+                "or give --force to replace it",
+            )
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".check", dir=dest.parent)
+        os.rmdir(probe)
+    except OSError as err:
+        _fail(dest, f"cannot write here ({err.strerror or err})")
+    return dest
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+@contextmanager
+def staged_run_dir(out: PathLike, *, force: bool = False) -> Iterator[Path]:
+    """A fresh directory next to ``out`` to write a run into; renamed to ``out`` when the
+    ``with`` block completes, so that ``out`` is always one whole run.
+
+    The destination is checked first (:func:`check_destination`). The run is written into
+    ``.NAME.XXXX.part`` in ``out``'s parent; when the block ends without an exception an
+    existing ``out`` (a previous run, or with ``force`` any directory) is renamed aside and
+    removed, and the staging directory renamed to ``out``. On an exception (or a kill) the
+    staging directory is removed (or left as a hidden ``.part`` directory) and ``out`` is
+    left as it was.
+
+    Parameters
+    ----------
+    out
+        The run directory to create or replace.
+    force
+        Replace a non-empty directory that is not a run directory.
+
+    Yields
+    ------
+    Path
+        The staging directory (write every file there).
+
+    Raises
+    ------
+    RunDirError
+        The destination cannot take a run (raised before the block runs).
+    """
+    dest = check_destination(out, force=force)
+    stage = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent))
+    try:
+        os.chmod(stage, 0o777 & ~_umask())
+        yield stage
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    old: Path | None = None
+    if dest.exists() or dest.is_symlink():
+        old = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".old", dir=dest.parent))
+        os.replace(dest, old / dest.name)
+    os.replace(stage, dest)
+    fsync_dir(dest.parent)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
