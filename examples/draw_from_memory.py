@@ -1,8 +1,7 @@
 """A run verified and drawn straight from memory: no trajectory.csv, no events.jsonl.
 
-``mascot.simulate`` returns a ``RunResult``; ``mascot.to_record`` turns it into the
-``RunRecord`` that ``mascot verify`` and ``mascot figures`` would read from the files, so
-the figures of Section V (Figure 3's snapshots, Figure 4's engagement chart and formation
+``mascot.simulate`` returns the run's ``RunRecord``, equal to what ``mascot verify`` and
+``mascot figures`` would read from the files, so the figures of Section V (Figure 3's snapshots, Figure 4's engagement chart and formation
 errors) are drawn without writing the run first. Only the figures are written.
 
     python examples/draw_from_memory.py                    # the case study, 20 s
@@ -26,8 +25,7 @@ def main(argv: Sequence[str] | None = None) -> list[Path]:
     args = p.parse_args(argv)
 
     scenario = mascot.load_case_study()
-    result = mascot.simulate(scenario, horizon=args.horizon)
-    record = mascot.to_record(result)  # the RunRecord load_run would give, in memory
+    record = mascot.simulate(scenario, horizon=args.horizon)  # what load_run would give
 
     print(mascot.verify_run(record).format_text())
 

@@ -52,7 +52,7 @@ def analyse(run_dir: Path) -> dict[str, pd.DataFrame]:
     # 4. What happened, by event type.
     kinds = events["type"].value_counts().rename_axis("type").to_frame("count")
 
-    # mascot.to_pandas reads the same tables (and works on a RunResult in memory too).
+    # mascot.to_pandas reads the same tables (and so does record.to_pandas() in memory).
     frames = mascot.to_pandas(run_dir)
     assert frames.trajectory[["t", "x", "y"]].equals(traj[["t", "x", "y"]])
     return {"agents": agents, "formations": formations, "events": kinds}
