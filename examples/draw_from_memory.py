@@ -1,8 +1,9 @@
 """A run verified and drawn straight from memory: no trajectory.csv, no events.jsonl.
 
 ``mascot.simulate`` returns the run's ``RunRecord``, equal to what ``mascot verify`` and
-``mascot figures`` would read from the files, so the figures of Section V (Figure 3's snapshots, Figure 4's engagement chart and formation
-errors) are drawn without writing the run first. Only the figures are written.
+``mascot figures`` would read from the files, so the figures of Section V (Figure 3's
+snapshots, Figure 4's engagement chart and formation errors) are drawn without writing the
+run first. Only the figures are written.
 
     python examples/draw_from_memory.py                    # the case study, 20 s
     python examples/draw_from_memory.py --horizon 7 --out out/quick
