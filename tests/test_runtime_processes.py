@@ -22,7 +22,6 @@ import pytest
 
 from mascot.agent.messages import Message, ServiceRequest
 from mascot.run import load_run
-from mascot.run.summary import request_timeline
 from mascot.runtime.auth import SECRET_ENV, seal
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.keys import Keys
@@ -201,7 +200,7 @@ def test_lockstep_parity_with_the_simulator(case_study_launch_run, case_study):
     assert len(procs["agents"]) == len(case_study.agents) and not [p for p in pids if _alive(p)]
 
     ref = simulate(case_study)
-    ref_timeline = request_timeline(case_study, ref.events)
+    ref_timeline = ref.requests
     run = load_run(case_study_launch_run)
     timeline = run.requests
     assert [r["name"] for r in timeline] == [r["name"] for r in ref_timeline]
@@ -216,14 +215,11 @@ def test_lockstep_parity_with_the_simulator(case_study_launch_run, case_study):
     # in fact the same run: same trajectories, same events
     assert len(run.events) == len(ref.events)
     assert [e["type"] for e in run.events] == [e["type"] for e in ref.events]
-    by_agent = {}
-    for _, a, x, y, mode, *_ in ref.trajectory:
-        by_agent.setdefault(a, []).append((x, y, mode))
     for a, tr in run.trajectories.items():
-        assert len(tr) == len(by_agent[a])
-        rows = zip(tr.x, tr.y, by_agent[a], strict=True)
-        assert max(abs(x - r[0]) + abs(y - r[1]) for x, y, r in rows) < 1e-6
-        assert list(tr.mode) == [r[2] for r in by_agent[a]]
+        ours = ref.trajectories[a]
+        assert len(tr) == len(ours)
+        assert max(abs(tr.x - ours.x) + abs(tr.y - ours.y)) < 1e-6
+        assert list(tr.mode) == list(ours.mode)
     rt = run.summary["runtime"]
     assert rt["completed"] and rt["clock"] == "lockstep" and rt["agents_lost"] == []
     report = _verify(case_study_launch_run)

@@ -13,20 +13,53 @@ import json
 import logging
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .console import Status
 
 if TYPE_CHECKING:
+    from ..run.summary import Summary
     from ..scenario import Scenario
+    from ..verify import Report
 
-__all__ = ["configure", "run", "configure_demo", "run_demo", "run_scenario", "RUN_FILES"]
+__all__ = [
+    "configure",
+    "run",
+    "configure_demo",
+    "run_demo",
+    "run_scenario",
+    "RunOutcome",
+    "RUN_FILES",
+]
 
 log = logging.getLogger("mascot.cli")
 
 RUN_FILES = ("trajectory.csv", "events.jsonl", "formation.csv", "summary.json")
 """The four files of every run, in the order they are listed (docs/outputs.md)."""
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What :func:`run_scenario` did.
+
+    Attributes
+    ----------
+    summary
+        The summary written (summary.json, its ``verdict`` included).
+    report
+        The verification of the run.
+    wall_s
+        The simulation's wall time (s).
+    files
+        The paths written (below the run directory), sorted.
+    """
+
+    summary: Summary
+    report: Report
+    wall_s: float
+    files: list[Path]
 
 
 def run_scenario(
@@ -37,12 +70,12 @@ def run_scenario(
     force: bool = False,
     status: Status | None = None,
     snapshots: Sequence[float] | None = None,
-) -> dict[str, Any]:
-    """Simulate, write the output files (and figures), verify them; return the summary.
+) -> RunOutcome:
+    """Simulate, write the output files (and figures), verify the run; say what was done.
 
     The verdict of :func:`mascot.verify.verify_record` on the run's record (what its files
-    hold) is part of ``summary.json`` (key ``verdict``) and returned under ``report``;
-    ``wall_s`` is the simulation's wall time and ``files`` the paths written (below ``out``).
+    hold) is part of ``summary.json`` (key ``verdict``); the outcome holds the summary, the
+    report, the simulation's wall time and the paths written (below ``out``).
 
     Parameters
     ----------
@@ -100,17 +133,13 @@ def run_scenario(
         summary = record.summary.replace(verdict=report.verdict())
         write_summary(stage / SUMMARY_FILE, summary)
         written = sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file())
-    outcome = summary.to_json()
-    outcome["wall_s"] = wall
-    outcome["report"] = report
-    outcome["files"] = [out / p for p in written]
     log.info(
         "simulated %.1f s in %.2f s (%.0fx real time)",
         scenario.horizon,
         wall,
         scenario.horizon / wall,
     )
-    return outcome
+    return RunOutcome(summary, report, wall, [out / p for p in written])
 
 
 def _out_args(p: argparse.ArgumentParser) -> None:
@@ -146,7 +175,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     _out_args(p)
 
 
-def json_summary(scenario: Scenario, out: Path, summary: dict[str, Any]) -> dict[str, Any]:
+def json_summary(scenario: Scenario, out: Path, outcome: RunOutcome) -> dict[str, Any]:
     """The ``--json`` object of ``mascot run`` and ``mascot demo``.
 
     Parameters
@@ -155,7 +184,7 @@ def json_summary(scenario: Scenario, out: Path, summary: dict[str, Any]) -> dict
         The scenario simulated.
     out
         The run directory.
-    summary
+    outcome
         :func:`run_scenario`'s result.
     """
     from .console import verdict_of
@@ -165,10 +194,10 @@ def json_summary(scenario: Scenario, out: Path, summary: dict[str, Any]) -> dict
         "source": scenario.source,
         "out": str(out),
         "horizon": scenario.horizon,
-        "wall_s": summary["wall_s"],
-        "files": [str(p) for p in summary["files"]],
-        "requests": summary["requests"],
-        "verdict": verdict_of(summary["report"]),
+        "wall_s": outcome.wall_s,
+        "files": [str(p) for p in outcome.files],
+        "requests": outcome.summary.requests,
+        "verdict": verdict_of(outcome.report),
     }
 
 
@@ -183,7 +212,7 @@ def _snapshots(args: argparse.Namespace) -> tuple[float, ...] | None:
 
 def _run_from_args(
     scenario: Scenario, args: argparse.Namespace, snapshots: tuple[float, ...] | None
-) -> dict[str, Any]:
+) -> RunOutcome:
     """:func:`run_scenario` with the options ``mascot run`` and ``mascot demo`` share."""
     return run_scenario(
         scenario,
@@ -195,8 +224,8 @@ def _run_from_args(
     )
 
 
-def _exit_status(summary: dict[str, Any]) -> int:
-    return 0 if summary["report"].ok else 1
+def _exit_status(outcome: RunOutcome) -> int:
+    return 0 if outcome.report.ok else 1
 
 
 def run(args: argparse.Namespace) -> int:
@@ -214,15 +243,15 @@ def run(args: argparse.Namespace) -> int:
     check_destination(args.out, force=args.force)
     snapshots = _snapshots(args)
     sc = load_scenario(args.scenario)
-    summary = _run_from_args(sc, args, snapshots)
+    outcome = _run_from_args(sc, args, snapshots)
     if args.json:
-        print(json.dumps(json_summary(sc, args.out, summary), indent=2))
-        return _exit_status(summary)
+        print(json.dumps(json_summary(sc, args.out, outcome), indent=2))
+        return _exit_status(outcome)
     con = console(bool(args.quiet))
-    print_requests(summary, con)
-    con.print(f"simulated {sc.horizon:.1f} s in {summary['wall_s']:.2f} s; files in {args.out}")
-    print_verdict(summary["report"], con)
-    return _exit_status(summary)
+    print_requests(outcome.summary.to_json(), con)
+    con.print(f"simulated {sc.horizon:.1f} s in {outcome.wall_s:.2f} s; files in {args.out}")
+    print_verdict(outcome.report, con)
+    return _exit_status(outcome)
 
 
 # ------------------------------------------------------------------------------ demo
@@ -262,15 +291,15 @@ def run_demo(args: argparse.Namespace) -> int:
     con = console(bool(args.quiet) or args.json)
     plans = initial_plans(sc)
     print_plans(sc, plans, con)
-    summary = _run_from_args(sc, args, snapshots)
+    outcome = _run_from_args(sc, args, snapshots)
     if args.json:
-        obj = json_summary(sc, args.out, summary)
+        obj = json_summary(sc, args.out, outcome)
         obj["plans"] = [{k: v for k, v in p.items() if k != "notation"} for p in plans]
         obj["paper_timeline"] = {
             k: {"confirmed": c, "finished": f} for k, (c, f) in data.paper_timeline().items()
         }
         print(json.dumps(obj, indent=2))
-        return _exit_status(summary)
+        return _exit_status(outcome)
     from rich.table import Table
 
     paper_timeline = data.paper_timeline()
@@ -280,7 +309,8 @@ def run_demo(args: argparse.Namespace) -> int:
     for col in ("task", "paper confirmed", "paper finished", "confirmed", "finished"):
         table.add_column(col)
     order = sorted(
-        summary["requests"], key=lambda r: (r["confirmed_at"] is None, r["confirmed_at"] or 0)
+        outcome.summary.requests,
+        key=lambda r: (r["confirmed_at"] is None, r["confirmed_at"] or 0),
     )
     for r in order:
         paper = paper_timeline.get(r["name"], (None, None))
@@ -293,13 +323,12 @@ def run_demo(args: argparse.Namespace) -> int:
         )
     con.print(table)
     con.print(
-        f"simulated {sc.horizon:.1f} s in {summary['wall_s']:.2f} s; "
-        f"files and figures in {args.out}"
+        f"simulated {sc.horizon:.1f} s in {outcome.wall_s:.2f} s; files and figures in {args.out}"
     )
     con.print(
         "why this timeline differs from the paper's (its times cannot hold with the 1 m "
         "communication radius; requests are sent when robots first meet; S13 and F31 are "
         "confirmed at one meeting): docs/case-study.md, Timeline"
     )
-    print_verdict(summary["report"], con)
-    return _exit_status(summary)
+    print_verdict(outcome.report, con)
+    return _exit_status(outcome)

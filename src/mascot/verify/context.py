@@ -455,7 +455,7 @@ class RunContext:
         specs = {str(q["name"]): q for q in sc.get("requests", [])}
         tolerances = tol or Tolerances()
         findings: list[tuple[str, str]] = []
-        logged_dt = run.summary.get("dt")
+        logged_dt = run.summary.dt
         if logged_dt is not None and abs(float(logged_dt) - dt) > tolerances.time_eps:
             findings.append(
                 (
@@ -464,7 +464,7 @@ class RunContext:
                     f"controller.dt is {dt:g} s (tolerances use the scenario's)",
                 )
             )
-        rt = run.summary.get("runtime")
+        rt = run.summary.runtime
         claimed = rt.get("delay") if isinstance(rt, dict) else None
         delay = plausible_delay(claimed, _reply_gaps(run), tolerances.time_eps)
         if delay is None:

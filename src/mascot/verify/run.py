@@ -47,7 +47,7 @@ def check_claims(ctx: RunContext) -> CheckResult:
     """
     findings = list(ctx.claims.findings)
     eps = ctx.tol.time_eps
-    h = ctx.run.summary.get("horizon")
+    h = ctx.run.summary.horizon
     if h is not None and abs(float(h) - ctx.horizon) > eps:
         findings.append(
             ("horizon", f"summary.json horizon = {h!r} s, the scenario's is {ctx.horizon:g} s")

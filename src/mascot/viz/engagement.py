@@ -175,7 +175,7 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
         )
         ax.text(t, row_of[j] + 0.2, f"{label} {why}", ha="center", va="bottom", fontsize=7)
         marks += 1
-    t_end = max(run.t_end, float(run.summary.get("horizon") or 0.0))
+    t_end = max(run.t_end, float(run.summary.horizon or 0.0))
     ax.set_xlim(min(0.0, run.t_start), t_end)
     ax.set_ylim(-0.6, len(agents) - 0.4)
     ax.set_yticks([row_of[a] for a in agents], [f"agent {a}" for a in agents])

@@ -89,7 +89,7 @@ def snapshot_times(run: RunRecord, n: int = 4) -> tuple[float, ...]:
     """
     if n < 1:
         raise ValueError(f"snapshot_times: need `n` >= 1, got {n}")
-    horizon = run.summary.get("horizon")
+    horizon = run.summary.horizon
     if run.scenario.get("name") == CASE_STUDY_NAME and horizon == SNAPSHOT_TIMES[-1]:
         return SNAPSHOT_TIMES
     t0, t1 = run.t_start, run.t_end
