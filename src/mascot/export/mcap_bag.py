@@ -38,7 +38,6 @@ import numpy as np
 from mcap_ros2.writer import Writer
 
 from ..errors import RunDirError, ScenarioError
-from ..run.read import load_run
 from ..run.record import EVENTS_FILE, RunRecord
 from .msgdefs import MSGDEFS
 
@@ -318,6 +317,8 @@ def export_mcap(run_dir: str | os.PathLike[str], path: str | os.PathLike[str]) -
     out = Path(path)
     if out.suffix != ".mcap":
         raise ScenarioError("--mcap", "", f"{out}: the file name must end in .mcap")
+    from ..run.read import load_run  # the one function of export that reads a run directory
+
     run = load_run(run_dir)
     msgs = _messages(run)
     out.parent.mkdir(parents=True, exist_ok=True)
