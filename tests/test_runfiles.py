@@ -604,6 +604,21 @@ CASES = {
         E,
         "line 2: not UTF-8 text (byte 11)",
     ),
+    "an event number that overflows a float": (
+        lambda d: _edit_line(d / E, 2, '{"t": 1e400, "type": "x", "agent": "1"}'),
+        E,
+        "line 2: not valid JSON (1e400 is not a finite number)",
+    ),
+    "NaN in summary.json": (
+        lambda d: (d / S).write_text('{"dt": NaN}'),
+        S,
+        "not valid JSON (NaN is not a finite number)",
+    ),
+    "summary.json not JSON": (
+        lambda d: (d / S).write_text('{\n"dt": }'),
+        S,
+        "line 2: not valid JSON (Expecting value at column 7)",
+    ),
 }
 
 
