@@ -423,6 +423,14 @@ def test_extra_columns_and_keys_at_the_end_are_accepted(bad_run):
     assert len(run.trajectories["1"]) == int(round(HORIZON / DT)) + 1
 
 
+def test_the_record_type_comes_without_the_readers_and_writers():
+    code = (
+        "import sys, mascot.verify, mascot.export, mascot.runtime.wire; "
+        "assert not {'mascot.run.read', 'mascot.run.write'} & set(sys.modules), sys.modules"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
 def test_run_package_does_not_import_matplotlib():
     code = "import sys, mascot.run.read, mascot.run.write; assert 'matplotlib' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
