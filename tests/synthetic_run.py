@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mascot.runfiles import (
+from mascot.run import (
     EVENTS_FILE,
     FORMATION_FILE,
     SUMMARY_FILE,

@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from mascot.runfiles import (
+from mascot.run import (
     EVENTS_FILE,
     FORMATION_FILE,
     SUMMARY_FILE,
@@ -26,7 +26,7 @@ from mascot.verify import Report
 @pytest.fixture(autouse=True)
 def no_fsync(monkeypatch: pytest.MonkeyPatch) -> None:
     """The test runs are scratch copies: skip the writers' fsync (durability is tested in
-    test_runfiles.py), which dominates the time of a tampered copy on a busy disk."""
+    test_run.py), which dominates the time of a tampered copy on a busy disk."""
     monkeypatch.setattr(os, "fsync", lambda fd: None)
 
 

@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     import tomllib
 
     from ..generate import generate, to_toml
-    from ..runfiles import atomic_write_text
+    from ..run.write import atomic_write_text
     from ..scenario import parse_scenario
 
     options = {

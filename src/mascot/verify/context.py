@@ -1,7 +1,7 @@
 """What every check needs from a run, computed once: parameters, traces, look-ups.
 
 :class:`Tolerances` holds the slack each comparison allows; :class:`RunContext` wraps a
-:class:`~mascot.runfiles.RunRecord` with the scenario's parameters (``r``, ``delta_d``,
+:class:`~mascot.run.record.RunRecord` with the scenario's parameters (``r``, ``delta_d``,
 the regions), every agent's :class:`~mascot.verify.trace.RegionTrace`, positions at
 arbitrary times, and the request rounds with their events.
 
@@ -34,7 +34,7 @@ import numpy as np
 
 from .. import defaults
 from ..errors import RunDirError
-from ..runfiles import RunRecord
+from ..run.record import RunRecord
 from ..scenario.limits import MAX_DT
 from ..tolerances import LENGTH_EPS
 from .trace import Regions, RegionTrace, positions_at, region_trace, sample_labels
@@ -457,7 +457,7 @@ class RunContext:
         specs = {str(q["name"]): q for q in sc.get("requests", [])}
         tolerances = tol or Tolerances()
         findings: list[tuple[str, str]] = []
-        logged_dt = run.summary.get("dt")
+        logged_dt = run.summary.dt
         if logged_dt is not None and abs(float(logged_dt) - dt) > tolerances.time_eps:
             findings.append(
                 (
@@ -466,7 +466,7 @@ class RunContext:
                     f"controller.dt is {dt:g} s (tolerances use the scenario's)",
                 )
             )
-        rt = run.summary.get("runtime")
+        rt = run.summary.runtime
         claimed = rt.get("delay") if isinstance(rt, dict) else None
         delay = plausible_delay(claimed, _reply_gaps(run), tolerances.time_eps)
         if delay is None:

@@ -25,7 +25,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
-from ..runfiles import RunRecord
+from ..run.record import RunRecord
 from ..tolerances import TIME_EPS
 from .common import agent_colors, new_figure, save_figure
 from .intervals import Engagement, engagements
@@ -87,7 +87,7 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`. Intervals come from summary.json
+        A run read by :func:`mascot.run.read.load_run`. Intervals come from summary.json
         ``requests`` (events.jsonl when the summary lists none).
     path
         When given, the figure is written there (atomically; format from the extension).
@@ -175,7 +175,7 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
         )
         ax.text(t, row_of[j] + 0.2, f"{label} {why}", ha="center", va="bottom", fontsize=7)
         marks += 1
-    t_end = max(run.t_end, float(run.summary.get("horizon") or 0.0))
+    t_end = max(run.t_end, float(run.summary.horizon or 0.0))
     ax.set_xlim(min(0.0, run.t_start), t_end)
     ax.set_ylim(-0.6, len(agents) - 0.4)
     ax.set_yticks([row_of[a] for a in agents], [f"agent {a}" for a in agents])

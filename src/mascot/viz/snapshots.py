@@ -28,7 +28,7 @@ from matplotlib.lines import Line2D
 from matplotlib.text import Annotation, Text
 
 from ..errors import ScenarioError
-from ..runfiles import RunRecord
+from ..run.record import RunRecord
 from ..tolerances import TIME_EPS
 from .common import (
     agent_colors,
@@ -78,7 +78,7 @@ def snapshot_times(run: RunRecord, n: int = 4) -> tuple[float, ...]:
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`.
+        A run read by :func:`mascot.run.read.load_run`.
     n
         Number of panels (at least 1).
 
@@ -89,7 +89,7 @@ def snapshot_times(run: RunRecord, n: int = 4) -> tuple[float, ...]:
     """
     if n < 1:
         raise ValueError(f"snapshot_times: need `n` >= 1, got {n}")
-    horizon = run.summary.get("horizon")
+    horizon = run.summary.horizon
     if run.scenario.get("name") == CASE_STUDY_NAME and horizon == SNAPSHOT_TIMES[-1]:
         return SNAPSHOT_TIMES
     t0, t1 = run.t_start, run.t_end
@@ -423,7 +423,7 @@ def snapshot_panels(
     Parameters
     ----------
     run
-        A run read by :func:`mascot.runfiles.load_run`.
+        A run read by :func:`mascot.run.read.load_run`.
     times
         Panel times (s); :func:`snapshot_times` when omitted (the paper's times for the case
         study, times spread over the run otherwise). Times beyond the run's end (or before
