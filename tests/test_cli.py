@@ -334,17 +334,36 @@ def test_out_under_proc_is_refused(tiny, capsys):
     _one_error_line(capsys, "/proc/mascot-run", "cannot write here")
 
 
-def test_foreign_directory_needs_force(tiny, tmp_path, capsys, restore_logging):
+@pytest.mark.parametrize("force", [[], ["--force"]], ids=["plain", "force"])
+def test_a_foreign_directory_is_never_replaced(tiny, tmp_path, capsys, restore_logging, force):
     d = tmp_path / "mine"
-    d.mkdir()
+    (d / "figures").mkdir(parents=True)
     (d / "thesis.tex").write_text("precious")
-    assert main(["run", str(tiny), "--out", str(d), "--no-figures"]) == 2
-    _one_error_line(capsys, "not a mascot run directory", "--force")
+    (d / "figures" / "plot.pdf").write_text("mine too")
+    (d / "summary.json").write_text("{}")
+    assert main(["run", str(tiny), "--out", str(d), "--no-figures", *force]) == 2
+    _one_error_line(
+        capsys,
+        "is not a mascot run directory (it holds figures/plot.pdf, thesis.tex, which mascot"
+        " did not write and never deletes); choose another --out",
+    )
     assert (d / "thesis.tex").read_text() == "precious"
-    code = main(["-q", "run", str(tiny), "--out", str(d), "--no-figures", "--force"])
-    assert code in (0, 1)
-    assert not (d / "thesis.tex").exists()
-    assert (d / "summary.json").is_file()
+    assert (d / "figures" / "plot.pdf").read_text() == "mine too"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine"]
+
+
+def test_a_file_put_in_the_destination_during_the_run_is_kept(tmp_path):
+    d = tmp_path / "r"
+    d.mkdir()
+    (d / "summary.json").write_text("old")
+    with pytest.raises(RunDirError, match="gained files mascot did not write during the run"):
+        with run_directory.staged_run_dir(d) as stage:
+            (stage / "summary.json").write_text("new")
+            (d / "notes.txt").write_text("written meanwhile")
+    assert (d / "notes.txt").read_text() == "written meanwhile"
+    assert (d / "summary.json").read_text() == "old"
+    (kept,) = (p for p in tmp_path.iterdir() if p.name.endswith(".part"))
+    assert (kept / "summary.json").read_text() == "new"  # the new run is not lost either
 
 
 def test_previous_run_is_replaced_whole(tiny, tmp_path, capsys, restore_logging):
@@ -377,17 +396,26 @@ def test_staged_run_dir_leaves_the_destination_alone_on_failure(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("names", "ok"),
+    ("names", "foreign"),
     [
-        ([], True),
-        (["summary.json", "trajectory.csv.tmp", "figures", "logs", "journal"], True),
-        (["summary.json", "notes.txt"], False),
+        ([], []),
+        (["summary.json", "trajectory.csv.tmp", "figures/", "logs/", "journal/"], []),
+        (["figures/snapshots.png", "figures/formation_F43.png", "figures/animation.mp4.tmp"], []),
+        (["logs/world.log", "logs/processes.json", "journal/agent-1.jsonl"], []),
+        (["summary.json", "notes.txt"], ["notes.txt"]),
+        (["figures/snapshots.png", "figures/fig1.pdf"], ["figures/fig1.pdf"]),
+        (["figures/sub/"], ["figures/sub"]),
+        (["figures", "summary.json/"], ["figures", "summary.json"]),  # wrong kinds
+        (["journal/notes.md", "logs/a.log"], ["journal/notes.md"]),
     ],
 )
-def test_is_run_dir(tmp_path, names, ok):
+def test_foreign_entries_and_is_run_dir(tmp_path, names, foreign):
     for n in names:
-        (tmp_path / n).write_text("")
-    assert run_directory.is_run_dir(tmp_path) is ok
+        path = tmp_path / n.rstrip("/")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.mkdir() if n.endswith("/") else path.write_text("")
+    assert run_directory.foreign_entries(tmp_path) == foreign
+    assert run_directory.is_run_dir(tmp_path) is (not foreign)
 
 
 def test_out_that_is_the_current_directory_is_refused(tiny, tmp_path, monkeypatch, capsys):

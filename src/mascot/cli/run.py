@@ -148,7 +148,8 @@ def _out_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--force",
         action="store_true",
-        help="replace --out even if it is a non-empty directory that is not a run directory",
+        help="replace a previous run in --out (as without it); a directory holding files "
+        "mascot did not write is refused, with or without --force",
     )
     p.add_argument(
         "--json",

@@ -7,6 +7,7 @@ renames it into place when it is complete, so that ``DIR`` is always one whole r
 
 from __future__ import annotations
 
+import fnmatch
 import os
 import shutil
 import tempfile
@@ -19,7 +20,14 @@ from ..errors import RunDirError
 from .record import EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE, TRAJECTORY_FILE
 from .write import fsync_dir
 
-__all__ = ["RUN_DIR_ENTRIES", "is_run_dir", "check_destination", "staged_run_dir"]
+__all__ = [
+    "RUN_DIR_ENTRIES",
+    "RUN_SUBDIR_ENTRIES",
+    "foreign_entries",
+    "is_run_dir",
+    "check_destination",
+    "staged_run_dir",
+]
 
 PathLike = str | os.PathLike[str]
 
@@ -28,6 +36,58 @@ RUN_DIR_ENTRIES = frozenset(
 )
 """The names a run directory may hold: the four files, ``figures/``, and the distributed
 runtime's ``logs/`` and ``journal/`` (``NAME.tmp`` leftovers of an interrupted write too)."""
+
+
+RUN_SUBDIR_ENTRIES: dict[str, tuple[str, ...]] = {
+    "figures": (
+        "snapshots.png",
+        "engagement.png",
+        "formation_*.png",
+        "animation.gif",
+        "animation.mp4",
+    ),
+    "logs": ("*.log", "processes.json"),
+    "journal": ("agent-*.jsonl",),
+}
+"""What mascot writes inside a run directory's sub-directories (:mod:`mascot.viz.render`'s
+figures, the distributed runtime's logs and journals), as :mod:`fnmatch` patterns."""
+
+
+def foreign_entries(path: PathLike) -> list[str]:
+    """The entries of the directory ``path`` that mascot does not write into a run
+    directory, as paths relative to it, sorted.
+
+    Parameters
+    ----------
+    path
+        A directory.
+
+    Returns
+    -------
+    list of str
+        Every top-level entry not in :data:`RUN_DIR_ENTRIES`, every entry of ``figures/``,
+        ``logs/`` and ``journal/`` that matches none of :data:`RUN_SUBDIR_ENTRIES`, and a
+        run entry of the wrong kind (a directory named like a file, or the converse);
+        ``NAME.tmp`` leftovers of an interrupted write count as ``NAME``.
+    """
+    d = Path(path)
+    out: list[str] = []
+    for entry in d.iterdir():
+        name = entry.name.removesuffix(".tmp")
+        if name not in RUN_DIR_ENTRIES:
+            out.append(entry.name)
+        elif name in RUN_SUBDIR_ENTRIES:
+            if entry.is_symlink() or not entry.is_dir():
+                out.append(entry.name)
+                continue
+            patterns = RUN_SUBDIR_ENTRIES[name]
+            for inner in entry.iterdir():
+                base = inner.name.removesuffix(".tmp")
+                if inner.is_dir() or not any(fnmatch.fnmatchcase(base, p) for p in patterns):
+                    out.append(f"{entry.name}/{inner.name}")
+        elif entry.is_dir() and not entry.is_symlink():
+            out.append(entry.name)
+    return sorted(out)
 
 
 def is_run_dir(path: PathLike) -> bool:
@@ -41,17 +101,10 @@ def is_run_dir(path: PathLike) -> bool:
     Returns
     -------
     bool
-        ``True`` for an empty directory or one whose every entry is in
-        :data:`RUN_DIR_ENTRIES` (or is such a name with ``.tmp`` appended).
+        ``True`` for an empty directory or one with no :func:`foreign_entries`.
     """
     d = Path(path)
-    if not d.is_dir():
-        return False
-    for entry in d.iterdir():
-        name = entry.name.removesuffix(".tmp")
-        if name not in RUN_DIR_ENTRIES:
-            return False
-    return True
+    return d.is_dir() and not foreign_entries(d)
 
 
 def _fail(path: Path, reason: str) -> NoReturn:
@@ -62,8 +115,9 @@ def check_destination(out: PathLike, *, force: bool = False) -> Path:
     """Check, before any work, that a run can be written to the directory ``out``.
 
     A destination is accepted when it does not exist (its parents are created), or is an
-    empty directory, or a previous run directory (:func:`is_run_dir`), or, with ``force``,
-    any directory; it must be on a file system where a directory can be made next to it
+    empty directory, or a previous run directory (:func:`is_run_dir`); a directory that
+    holds anything mascot did not write is refused, ``force`` or not, since replacing it
+    would delete it. It must be on a file system where a directory can be made next to it
     (the run is staged there, see :func:`staged_run_dir`).
 
     Parameters
@@ -71,7 +125,8 @@ def check_destination(out: PathLike, *, force: bool = False) -> Path:
     out
         The run directory asked for (``--out``).
     force
-        Accept a non-empty directory that is not a run directory (it will be replaced).
+        ``--force``: replace a previous run, which is what happens without it too (the
+        option stays for the scripts that give it); it never lets a foreign file be deleted.
 
     Returns
     -------
@@ -81,9 +136,9 @@ def check_destination(out: PathLike, *, force: bool = False) -> Path:
     Raises
     ------
     RunDirError
-        One line naming ``out`` and the reason: an existing file, a foreign non-empty
-        directory without ``force``, the current directory (or one that contains it), or a
-        place where nothing can be written.
+        One line naming ``out`` and the reason: an existing file, a directory holding what
+        mascot did not write (the first three such entries named), the current directory
+        (or one that contains it), or a place where nothing can be written.
     """
     dest = Path(os.path.abspath(out))
     here = Path.cwd()
@@ -92,11 +147,15 @@ def check_destination(out: PathLike, *, force: bool = False) -> Path:
     try:
         if dest.exists() and not dest.is_dir():
             _fail(dest, "exists and is not a directory")
-        if dest.is_dir() and not force and not is_run_dir(dest):
+        foreign = foreign_entries(dest) if dest.is_dir() else []
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (
+                f" and {len(foreign) - 3} more" if foreign[3:] else ""
+            )
             _fail(
                 dest,
-                "is not empty and not a mascot run directory; choose another --out, "
-                "or give --force to replace it",
+                f"is not a mascot run directory (it holds {shown}, which mascot did not "
+                "write and never deletes); choose another --out",
             )
         dest.parent.mkdir(parents=True, exist_ok=True)
         probe = tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".check", dir=dest.parent)
@@ -119,7 +178,7 @@ def staged_run_dir(out: PathLike, *, force: bool = False) -> Iterator[Path]:
 
     The destination is checked first (:func:`check_destination`). The run is written into
     ``.NAME.XXXX.part`` in ``out``'s parent; when the block ends without an exception an
-    existing ``out`` (a previous run, or with ``force`` any directory) is renamed aside and
+    existing ``out`` (a previous run: nothing else passes the check) is renamed aside and
     removed, and the staging directory renamed to ``out``. On an exception (or a kill) the
     staging directory is removed (or left as a hidden ``.part`` directory) and ``out`` is
     left as it was.
@@ -129,7 +188,7 @@ def staged_run_dir(out: PathLike, *, force: bool = False) -> Iterator[Path]:
     out
         The run directory to create or replace.
     force
-        Replace a non-empty directory that is not a run directory.
+        ``--force`` (see :func:`check_destination`: it replaces only a previous run).
 
     Yields
     ------
@@ -150,6 +209,9 @@ def staged_run_dir(out: PathLike, *, force: bool = False) -> Iterator[Path]:
         shutil.rmtree(stage, ignore_errors=True)
         raise
     old: Path | None = None
+    if dest.is_dir() and not dest.is_symlink() and foreign_entries(dest):
+        # something was put there while the run was written: keep both
+        _fail(dest, f"gained files mascot did not write during the run; the run is in {stage}")
     if dest.exists() or dest.is_symlink():
         old = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".old", dir=dest.parent))
         os.replace(dest, old / dest.name)
