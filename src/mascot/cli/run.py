@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -70,6 +71,7 @@ def run_scenario(
     force: bool = False,
     status: Status | None = None,
     snapshots: Sequence[float] | None = None,
+    horizon: float | None = None,
 ) -> RunOutcome:
     """Simulate, write the output files (and figures), verify the run; say what was done.
 
@@ -86,12 +88,16 @@ def run_scenario(
     figures
         Also draw the figures and the animation.
     force
-        Replace ``out`` even when it is a non-empty directory that is not a run directory.
+        ``--force``: replace a previous run in ``out`` (as without it; a directory holding
+        what mascot did not write is refused either way).
     status
         Where progress goes (default: standard error, rich bars on a terminal).
     snapshots
         Times of Figure 3's panels (s); default: the paper's for the case study, spread
         over the run otherwise (docs/figures.md).
+    horizon
+        Simulate this long (s, at most the scenario's horizon; ``None``: the scenario's):
+        a shorter run, recorded and verified as one (summary.json ``horizon``).
 
     Raises
     ------
@@ -111,11 +117,12 @@ def run_scenario(
     from .plan import in_file
 
     status = status or Status()
+    end = scenario.horizon if horizon is None else horizon
     with staged_run_dir(out, force=force) as stage:
         t0 = time.perf_counter()
-        with status.simulation(scenario.horizon, f"simulating {scenario.name}") as tick:
+        with status.simulation(end, f"simulating {scenario.name}") as tick:
             try:
-                result = simulate(scenario, on_progress=tick)
+                result = simulate(scenario, horizon=end, on_progress=tick)
             except InfeasibleTaskError as err:  # a local task with no accepting run
                 raise in_file(scenario, err) from None
         wall = time.perf_counter() - t0
@@ -137,7 +144,7 @@ def run_scenario(
         "simulated %.1f s in %.2f s (%.0fx real time)",
         scenario.horizon,
         wall,
-        scenario.horizon / wall,
+        end / wall,
     )
     return RunOutcome(summary, report, wall, [out / p for p in written])
 
@@ -156,6 +163,38 @@ def _out_args(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="print one JSON object: the files written and the verdict",
     )
+    p.add_argument(
+        "--horizon",
+        type=_horizon,
+        default=None,
+        help="simulated seconds, at most the scenario's horizon (default: the scenario's); "
+        "the run is recorded and verified as a run of that horizon",
+    )
+
+
+def _horizon(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of seconds")
+    return value
+
+
+def _run_horizon(scenario: Scenario, args: argparse.Namespace) -> float | None:
+    """``--horizon``, checked against the scenario before anything runs (exit 2)."""
+    h: float | None = getattr(args, "horizon", None)
+    if h is not None and h > scenario.horizon:
+        from ..errors import ScenarioError
+
+        raise ScenarioError(
+            scenario.source or scenario.name,
+            "horizon",
+            f"--horizon {h:g} s is longer than the scenario's {scenario.horizon:g} s "
+            "(a run may be shortened; lengthen the scenario's horizon instead)",
+        )
+    return h
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -194,7 +233,7 @@ def json_summary(scenario: Scenario, out: Path, outcome: RunOutcome) -> dict[str
         "scenario": scenario.name,
         "source": scenario.source,
         "out": str(out),
-        "horizon": scenario.horizon,
+        "horizon": outcome.summary.horizon,
         "wall_s": outcome.wall_s,
         "files": [str(p) for p in outcome.files],
         "requests": outcome.summary.requests,
@@ -222,6 +261,7 @@ def _run_from_args(
         force=args.force,
         status=Status(quiet=bool(args.quiet)),
         snapshots=snapshots,
+        horizon=_run_horizon(scenario, args),
     )
 
 
@@ -250,7 +290,8 @@ def run(args: argparse.Namespace) -> int:
         return _exit_status(outcome)
     con = console(bool(args.quiet))
     print_requests(outcome.summary.to_json(), con)
-    con.print(f"simulated {sc.horizon:.1f} s in {outcome.wall_s:.2f} s; files in {args.out}")
+    horizon, wall = outcome.summary.horizon, outcome.wall_s
+    con.print(f"simulated {horizon:.1f} s in {wall:.2f} s; files in {args.out}")
     print_verdict(outcome.report, con)
     return _exit_status(outcome)
 
@@ -324,7 +365,8 @@ def run_demo(args: argparse.Namespace) -> int:
         )
     con.print(table)
     con.print(
-        f"simulated {sc.horizon:.1f} s in {outcome.wall_s:.2f} s; files and figures in {args.out}"
+        f"simulated {outcome.summary.horizon:.1f} s in {outcome.wall_s:.2f} s; "
+        f"files and figures in {args.out}"
     )
     con.print(
         "why this timeline differs from the paper's (its times cannot hold with the 1 m "
