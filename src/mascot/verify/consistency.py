@@ -25,9 +25,10 @@ from typing import Any
 import numpy as np
 
 from ..runfiles import FormationTrace
-from .context import RunContext, round_key, same_round
+from .context import RunContext
 from .formations import FormationWindow, formation_error, performance
 from .report import CheckResult, Violation, status_of
+from .rounds import round_key, same_round
 
 __all__ = ["check_consistency", "check_reported_faults"]
 

@@ -11,22 +11,21 @@ Two rules keep a doctored file from loosening its own judgement (docs/verificati
   ``controller.dt``, bounded by the scenario format (at most :data:`LOG_PERIOD_BOUND`);
   summary.json's ``dt`` is only cross-checked against it and against the samples. A
   message delay claimed by a distributed run (``runtime.delay``) widens the latency only
-  when the run bears it out: the radio delays every message, so no reply can come sooner
-  than the delay (:func:`plausible_delay`). Its variable delay (``runtime.jitter``) widens
-  it further only when the run shows variable delay: the exact transit times of the
-  messages whose sending and receipt are both logged (a reply and its ``confirm_received``
-  / ``deny_received``, a ``service_done`` and its ``done_received``, a ``release_sent`` and
-  its ``release_received``) differ (:func:`plausible_jitter`).
+  when the run bears it out, and its variable delay (``runtime.jitter``) only when the run
+  shows variable delay (:mod:`~mascot.verify.delays`).
 * **Obligations come from the events.** Every round that events.jsonl shows confirmed is
   an obligation (:meth:`RunContext.obligations`), whatever summary.json lists; the two are
   compared by :mod:`~mascot.verify.consistency`.
+
+The scenario's fields are checked first (:mod:`~mascot.verify.scenario_fields`), so that a
+missing one is one line naming it, not a failure inside a check.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -35,16 +34,14 @@ import numpy as np
 from ..errors import RunDirError
 from ..runfiles import RunRecord
 from ..tolerances import LENGTH_EPS
+from .delays import plausible_delay, plausible_jitter, reply_gaps, transits
+from .rounds import round_key, same_round
+from .scenario_fields import check_scenario_fields
 from .trace import Regions, RegionTrace, positions_at, region_trace, sample_labels
 
 __all__ = [
     "Tolerances",
     "RunContext",
-    "round_key",
-    "same_round",
-    "plausible_delay",
-    "plausible_jitter",
-    "check_scenario_fields",
     "LOG_PERIOD_BOUND",
     "DEFAULT_SPEED",
 ]
@@ -139,235 +136,6 @@ class Tolerances:
         return float(self.latency or 0.0)
 
 
-def round_key(entry: Mapping[str, Any]) -> str:
-    """The round a summary request entry or an event concerns (``round``, else its name).
-
-    Parameters
-    ----------
-    entry
-        A summary.json request entry or an event record.
-    """
-    r = entry.get("round")
-    return str(r) if r else str(entry.get("request") or entry.get("name"))
-
-
-def same_round(entry: Mapping[str, Any], event: Mapping[str, Any]) -> bool:
-    """Whether ``event`` concerns the request round ``entry`` of summary.json: the same
-    ``round`` when both name one, else the same request name.
-
-    Parameters
-    ----------
-    entry
-        A request entry of summary.json.
-    event
-        An event record of events.jsonl.
-    """
-    if entry.get("round") and event.get("round"):
-        return str(entry["round"]) == str(event["round"])
-    return str(entry.get("name")) == str(event.get("request"))
-
-
-# ---------------------------------------------------------------------- scenario fields
-
-
-def _fail(where: str, field: str, reason: str) -> RunDirError:
-    return RunDirError(f"{where}: {field}: {reason}")
-
-
-def _number(v: Any, where: str, field: str, *, positive: bool = True) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        raise _fail(where, field, f"expected a number, got {v!r}")
-    f = float(v)
-    if not math.isfinite(f):
-        raise _fail(where, field, f"{v!r} is not a finite number")
-    if positive and f <= 0:
-        raise _fail(where, field, f"expected a number > 0, got {v!r}")
-    return f
-
-
-def _point(v: Any, where: str, field: str) -> tuple[float, float]:
-    if not isinstance(v, list | tuple) or len(v) != 2:
-        raise _fail(where, field, f"expected [x, y], got {v!r}")
-    return (
-        _number(v[0], where, f"{field}[0]", positive=False),
-        _number(v[1], where, f"{field}[1]", positive=False),
-    )
-
-
-def _obj(v: Any, where: str, field: str) -> Mapping[str, Any]:
-    if not isinstance(v, dict):
-        raise _fail(where, field, "missing" if v is None else "expected an object")
-    return v
-
-
-def check_scenario_fields(sc: Mapping[str, Any], where: str) -> None:
-    """Check that the resolved scenario has every field the checks need, each finite.
-
-    Parameters
-    ----------
-    sc
-        summary.json's ``scenario`` (or the resolved original of ``--scenario``).
-    where
-        The file and key, for the message (e.g. ``run/summary.json: scenario``).
-
-    Raises
-    ------
-    RunDirError
-        One line naming the field and the reason: a missing ``workspace``, a non-finite or
-        non-positive radius, an empty agent list, a formation without ``rho0``...
-    """
-    for key in ("comm_radius", "dwell_time", "horizon"):
-        if key not in sc:
-            raise _fail(where, key, "missing")
-        _number(sc[key], where, key)
-    ws = _obj(sc.get("workspace"), where, "workspace")
-    _point(ws.get("center"), where, "workspace.center")
-    _number(ws.get("radius"), where, "workspace.radius")
-    _check_regions(sc.get("regions"), where)
-    _check_agents(sc.get("agents"), where)
-    _check_controller(sc.get("controller"), where)
-    _check_requests(sc.get("requests", []), where)
-    for k, a in enumerate(sc["agents"]):
-        _formula(a["task"], where, f"agents[{k}].task")
-    for k, q in enumerate(sc.get("requests", [])):
-        _formula(q["task"], where, f"requests[{k}].task")
-
-
-def _formula(task: str, where: str, field: str) -> None:
-    """A task Spot can parse (one line naming the field otherwise)."""
-    from .. import spot_adapter as sa
-    from ..errors import FormulaError
-
-    try:
-        sa.top_conjuncts(task)
-    except FormulaError as err:
-        raise _fail(where, field, str(err)) from None
-
-
-def _check_regions(regions: Any, where: str) -> None:
-    if not isinstance(regions, list):
-        raise _fail(where, "regions", "expected a list")
-    names: set[str] = set()
-    for k, r in enumerate(regions):
-        f = f"regions[{k}]"
-        r = _obj(r, where, f)
-        if not isinstance(r.get("name"), str) or not r["name"] or r["name"] in names:
-            raise _fail(where, f"{f}.name", f"expected a new non-empty name, got {r.get('name')!r}")
-        names.add(r["name"])
-        _point(r.get("center"), where, f"{f}.center")
-        _number(r.get("radius"), where, f"{f}.radius")
-
-
-def _check_agents(agents: Any, where: str) -> None:
-    if not isinstance(agents, list) or not agents:
-        raise _fail(where, "agents", "expected a non-empty list of agents")
-    ids = {str(a.get("id")) for a in agents if isinstance(a, dict)}
-    for k, a in enumerate(agents):
-        f = f"agents[{k}]"
-        a = _obj(a, where, f)
-        if not isinstance(a.get("task"), str):
-            raise _fail(where, f"{f}.task", f"expected a formula, got {a.get('task')!r}")
-        _point(a.get("start"), where, f"{f}.start")
-        nb = a.get("neighbors")
-        if not isinstance(nb, list) or not all(isinstance(n, str) and n in ids for n in nb):
-            raise _fail(where, f"{f}.neighbors", f"expected a list of agent ids, got {nb!r}")
-
-
-def _check_controller(ctl: Any, where: str) -> None:
-    if ctl is None:
-        return
-    ctl = _obj(ctl, where, "controller")
-    for key in ("dt", "speed"):
-        if key in ctl:
-            _number(ctl[key], where, f"controller.{key}")
-    if float(ctl.get("dt", LOG_PERIOD_BOUND)) > LOG_PERIOD_BOUND:
-        raise _fail(where, "controller.dt", f"{ctl['dt']!r} exceeds the bound {LOG_PERIOD_BOUND} s")
-
-
-def _check_requests(reqs: Any, where: str) -> None:
-    if not isinstance(reqs, list):
-        raise _fail(where, "requests", "expected a list")
-    for k, q in enumerate(reqs):
-        f = f"requests[{k}]"
-        q = _obj(q, where, f)
-        for key in ("name", "from", "to", "task"):
-            if not isinstance(q.get(key), str):
-                raise _fail(where, f"{f}.{key}", f"expected a string, got {q.get(key)!r}")
-        if q.get("kind") == "formation":
-            _point(q.get("offset", [0.0, 0.0]), where, f"{f}.offset")
-            for key in ("rho0", "rho_inf", "rate"):
-                _number(q.get(key), where, f"{f}.{key}")
-
-
-def plausible_delay(claimed: Any, reply_gaps: Sequence[float], eps: float) -> float | None:
-    """The message delay of a distributed run, if the run bears it out.
-
-    Parameters
-    ----------
-    claimed
-        summary.json's ``runtime.delay`` (anything; a non-number counts as none).
-    reply_gaps
-        Every answered request's time from ``request_sent`` to its reply (s).
-    eps
-        Time comparison slack (s).
-
-    Returns
-    -------
-    float or None
-        ``0.0`` when nothing is claimed, the delay when it is a finite number ``>= 0`` and
-        no reply came sooner than it (the radio delays every message by at least the delay,
-        docs/runtime.md), ``None`` when the claim is implausible (the caller reports it and
-        uses no delay).
-    """
-    if claimed is None:
-        return 0.0
-    if isinstance(claimed, bool) or not isinstance(claimed, int | float):
-        return None
-    d = float(claimed)
-    if not math.isfinite(d) or d < 0:
-        return None
-    if reply_gaps and min(reply_gaps) < d - eps:
-        return None
-    return d
-
-
-def plausible_jitter(claimed: Any, transit_gaps: Sequence[float], eps: float) -> float | None:
-    """The variable message delay of a distributed run, if the run bears it out.
-
-    Parameters
-    ----------
-    claimed
-        summary.json's ``runtime.jitter`` (anything; a non-number counts as none).
-    transit_gaps
-        The exact transit times of the messages whose sending and receipt are both logged
-        and none of whose copies was dropped in between (s, :func:`transits`).
-    eps
-        Time comparison slack (s).
-
-    Returns
-    -------
-    float or None
-        ``0.0`` when nothing (or 0) is claimed, the jitter when it is a finite number
-        ``> 0`` and the transit times differ by more than ``eps`` (a radio with a fixed
-        delay delivers every message equally late, docs/runtime.md), ``None`` when the
-        claim is implausible (the caller reports it and uses no jitter). A jitter larger
-        than the run's delays cannot be refuted from the files: the latency it gives is
-        reported in the ``claims`` check's data.
-    """
-    if claimed is None:
-        return 0.0
-    if isinstance(claimed, bool) or not isinstance(claimed, int | float):
-        return None
-    j = float(claimed)
-    if not math.isfinite(j) or j < 0:
-        return None
-    if j == 0.0:
-        return 0.0
-    if not transit_gaps or max(transit_gaps) - min(transit_gaps) <= eps:
-        return None
-    return j
-
-
 @dataclass(frozen=True)
 class Plausibility:
     """What the context found implausible in the run's own claims (reported by the run
@@ -431,7 +199,7 @@ class RunContext:
         """
         sc = run.scenario if scenario is None else scenario
         where = f"{run.run_dir / 'summary.json'}: scenario" if scenario is None else "scenario"
-        check_scenario_fields(sc, where)
+        check_scenario_fields(sc, where, dt_bound=LOG_PERIOD_BOUND)
         regions = Regions.from_scenario(sc)
         agents = sc["agents"]
         tasks = {str(a["id"]): str(a["task"]) for a in agents}
@@ -466,13 +234,13 @@ class RunContext:
             )
         rt = run.summary.get("runtime")
         claimed = rt.get("delay") if isinstance(rt, dict) else None
-        delay = plausible_delay(claimed, _reply_gaps(run), tolerances.time_eps)
+        delay = plausible_delay(claimed, reply_gaps(run), tolerances.time_eps)
         if delay is None:
             findings.append(
                 (
                     "runtime.delay",
                     f"summary.json runtime.delay = {claimed!r} s is not borne out by the run: "
-                    f"the fastest reply took {min(_reply_gaps(run), default=math.nan):.3f} s "
+                    f"the fastest reply took {min(reply_gaps(run), default=math.nan):.3f} s "
                     "(the radio delays every message); latency is one period",
                 )
             )
@@ -650,66 +418,3 @@ class RunContext:
             and same_round(entry, e)
             and (agent is None or e["agent"] == agent)
         ]
-
-
-def _reply_gaps(run: RunRecord) -> list[float]:
-    """Time from each ``request_sent`` to its reply, for every answered request."""
-    sent: dict[tuple[str, str, str], float] = {}
-    gaps = []
-    for e in run.events:
-        if e.get("peer") is None:
-            continue
-        if e["type"] == "request_sent":
-            sent[(str(e["agent"]), str(e["peer"]), round_key(e))] = float(e["t"])
-        elif e["type"] in ("request_confirmed", "request_denied"):
-            t0 = sent.get((str(e["peer"]), str(e["agent"]), round_key(e)))
-            if t0 is not None:
-                gaps.append(float(e["t"]) - t0)
-    return gaps
-
-
-_RECEIPTS = {  # receipt -> (the send it receives, msg_type of its message_dropped)
-    "confirm_received": ("request_confirmed", "confirm"),
-    "deny_received": ("request_denied", "deny"),
-    "done_received": ("service_done", "done"),
-    "release_received": ("release_sent", "release"),
-}
-
-
-_SENDS = frozenset(send for send, _ in _RECEIPTS.values())
-
-
-def transits(run: RunRecord) -> list[tuple[dict[str, Any], float]]:
-    """``(receipt, time of its send)`` of every message whose sending and receipt are both
-    logged (:data:`_RECEIPTS`; the send is the latest of the round from the peer before the
-    receipt), leaving out those with a copy of the message dropped in between (a resend,
-    not logged, would then be the one received).
-
-    Parameters
-    ----------
-    run
-        The run files.
-    """
-    sent: dict[tuple[str, str, str, str], float] = {}
-    drops: list[tuple[float, tuple[str, str, str, str]]] = []
-    out: list[tuple[dict[str, Any], float]] = []
-    for e in run.events:
-        typ, peer = e["type"], e.get("peer")
-        if peer is None:
-            continue
-        if typ == "message_dropped":
-            key = (str(e["agent"]), str(peer), str(e.get("request")), str(e.get("msg_type")))
-            drops.append((float(e["t"]), key))
-        elif typ in _SENDS:
-            sent[(typ, str(e["agent"]), str(peer), round_key(e))] = float(e["t"])
-        elif typ in _RECEIPTS:
-            send, msg_type = _RECEIPTS[typ]
-            t0 = sent.get((send, str(peer), str(e["agent"]), round_key(e)))
-            if t0 is None:
-                continue
-            t1, name = float(e["t"]), str(e.get("request"))
-            link = (str(peer), str(e["agent"]), name, msg_type)
-            if any(t0 <= t <= t1 and d == link for t, d in drops):
-                continue
-            out.append((e, t0))
-    return out

@@ -36,9 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from .context import RunContext, same_round
+from .context import RunContext
 from .progress import task_progress
 from .report import CheckResult, Violation, status_of
+from .rounds import same_round
 from .trace import positions_at, runs_of
 
 __all__ = [

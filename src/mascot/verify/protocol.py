@@ -38,8 +38,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..scenario import agent_order_key
-from .context import RunContext, round_key, transits
+from .context import RunContext
+from .delays import transits
 from .report import CheckResult, Violation, status_of
+from .rounds import round_key
 
 __all__ = ["check_protocol", "ProtocolChecks"]
 
