@@ -6,14 +6,19 @@ semantics by Spot), every confirmed service (8), every formation (9) with ``h_ij
 recomputed from the trajectories, and the protocol of Section IV-C. docs/verification.md
 is the user's guide.
 
-Modules, one job each: :mod:`~mascot.verify.trace` (samples to region trace),
-:mod:`~mascot.verify.progress` (when a task was met), :mod:`~mascot.verify.local`,
-:mod:`~mascot.verify.services`, :mod:`~mascot.verify.formations`,
-:mod:`~mascot.verify.protocol` (checks 1-4), :mod:`~mascot.verify.kinematics` (the
-trajectory against the scenario), :mod:`~mascot.verify.consistency` (files against each
-other), :mod:`~mascot.verify.specification` (summary.json's scenario against the original
-file), :mod:`~mascot.verify.report` (the result values), :mod:`~mascot.verify.run` (the
-driver).
+Modules, one job each: :mod:`~mascot.verify.context` (the run with the scenario's
+parameters, and the tolerances), :mod:`~mascot.verify.scenario_fields` (the fields the
+checks read), :mod:`~mascot.verify.rounds` (request rounds), :mod:`~mascot.verify.delays`
+(a distributed run's claimed message delay), :mod:`~mascot.verify.trace` (samples to
+region trace), :mod:`~mascot.verify.progress` (when a task was met),
+:mod:`~mascot.verify.local`, :mod:`~mascot.verify.services`,
+:mod:`~mascot.verify.formations` (checks 1-3), :mod:`~mascot.verify.protocol` (check 4,
+over :mod:`~mascot.verify.protocol_state`, with :mod:`~mascot.verify.messages`,
+:mod:`~mascot.verify.requests_sent`, :mod:`~mascot.verify.replies`),
+:mod:`~mascot.verify.kinematics` (the trajectory against the scenario),
+:mod:`~mascot.verify.consistency` (files against each other),
+:mod:`~mascot.verify.specification` (summary.json's scenario against the original file),
+:mod:`~mascot.verify.report` (the result values), :mod:`~mascot.verify.run` (the driver).
 """
 
 from __future__ import annotations
