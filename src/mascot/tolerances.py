@@ -1,16 +1,13 @@
-"""Named numerical tolerances, one place for every module.
+"""Another import path of :mod:`mascot.epsilons`: the same two constants, the same objects.
 
-Each constant says what it compares. A module that needs a tolerance imports it from here
-instead of writing a bare literal, so that a reader can find every use of one meaning.
+The modules that import ``TIME_EPS`` / ``LENGTH_EPS`` from here get exactly
+:data:`mascot.epsilons.TIME_EPS` and :data:`mascot.epsilons.LENGTH_EPS`; new code imports
+:mod:`mascot.epsilons`, whose name says what the constants are (floating-point slack, not
+the verifier's :class:`mascot.verify.Tolerances`).
 """
 
 from __future__ import annotations
 
+from .epsilons import LENGTH_EPS, TIME_EPS
+
 __all__ = ["TIME_EPS", "LENGTH_EPS"]
-
-#: Slack when comparing simulated times, which are multiples ``k * dt`` computed in floating
-#: point (a dwell of ``delta_d`` has passed when ``t - since >= delta_d - TIME_EPS``), s.
-TIME_EPS = 1e-9
-
-#: Slack when comparing distances and radii in the workspace, m.
-LENGTH_EPS = 1e-9

@@ -58,6 +58,9 @@ DEFAULT_SPEED = 0.8
 class Tolerances:
     """Slack of the comparisons (docs/verification.md, "Tolerances").
 
+    The slack a judgement of a recorded run allows, which the user may set; the
+    floating-point slack of the library's own exact comparisons is :mod:`mascot.epsilons`.
+
     Attributes
     ----------
     time_eps

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from ..tolerances import TIME_EPS
+from ..epsilons import TIME_EPS
 from .trace import RegionTrace
 from .trace_monitor import trace_monitor
 
