@@ -194,8 +194,9 @@ def generate(
                     {"name": f"S{frm}_{to}", "from": frm, "to": to, "kind": "service", "task": task}
                 )
             # By default a formation only towards a follower whose task forbids no region
-            # (the option draws only when it is on, so that the default draws what earlier
-            # versions drew); the leader's formation task then avoids those regions too.
+            # (the option draws a number only when it is on, so that with it off a seed's
+            # scenario does not depend on it); the leader's formation task then avoids
+            # those regions too.
             allowed = not forbidden[to] or (
                 forbidden_followers > 0 and rng.random() < forbidden_followers
             )
