@@ -48,7 +48,7 @@ When the leader is not sensed the follower uses only its memory: it steers towar
 dead-reckoned leader position ``p_i(t_last) + (t - t_last) u_hat_last`` for at most
 ``predict_for`` seconds (default :data:`DEFAULT_PREDICT_FOR`), with the same law and guard
 (the guard with the (A1) bound), then holds still (velocity 0). It never sees where the
-leader went; giving up is the protocol's timeout, as before.
+leader went; giving up is left to the protocol's timeout.
 
 Public API
 ----------

@@ -221,7 +221,7 @@ class Report:
         return status_of(self.violations, True, self.pending)
 
     def verdict(self) -> dict[str, Any]:
-        """summary.json's ``verdict`` object: ``ok`` and ``violations`` (as before), and
+        """summary.json's ``verdict`` object: ``ok``, ``violations`` (their number),
         ``pending`` (the number of open obligations) and ``status``."""
         return {
             "ok": self.ok,
