@@ -1,4 +1,5 @@
-"""mascot.verify.protocol (check 4): the rules of Section IV-C on small runs."""
+"""mascot.verify.protocol (check 4: messages, requests_sent, replies over protocol_state): the
+rules of Section IV-C on small runs."""
 
 from __future__ import annotations
 
