@@ -42,9 +42,9 @@ from typing import Literal
 from .. import defaults
 from ..control.formation import FormationLaw
 from ..control.hybrid import HybridState
+from ..epsilons import TIME_EPS
 from ..planning.adaptation import Finished
 from ..scenario import RequestSpec, agent_order_key
-from ..tolerances import TIME_EPS
 from .messages import (
     NO_BODY,
     Confirmation,

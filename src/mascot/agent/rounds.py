@@ -18,8 +18,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
+from ..epsilons import TIME_EPS
 from ..scenario import RequestSpec, TriggerAt
-from ..tolerances import TIME_EPS
 from .messages import Message, RoundKey
 from .period import Period
 

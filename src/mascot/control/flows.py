@@ -26,7 +26,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
-from ..tolerances import TIME_EPS
+from ..epsilons import TIME_EPS
 from ..workspace import Workspace
 from .formation import FormationLaw
 from .leader import leader_field

@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import defaults
-from ..tolerances import LENGTH_EPS
+from ..epsilons import LENGTH_EPS
 from ..workspace import Region, Workspace
 
 __all__ = ["SafetyFilter", "inflate_for_follower", "DEFAULT_ALPHA"]

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..tolerances import TIME_EPS
+from ..epsilons import TIME_EPS
 from .summary import Summary
 
 if TYPE_CHECKING:

@@ -39,9 +39,9 @@ from typing import Any
 from ..agent import Agent, Observation, StepResult, Velocity, agent_from_scenario
 from ..agent.events import Event, make_event
 from ..agent.messages import Message
+from ..epsilons import TIME_EPS
 from ..errors import MascotError
 from ..scenario import Scenario
-from ..tolerances import TIME_EPS
 from .auth import NO_SECRET, Sealed, instance_name, unseal
 from .bus import Bus, BusConfig
 from .journal import Journal

@@ -43,7 +43,7 @@ from typing import Any
 
 from ..agent.events import message_dropped
 from ..agent.messages import Message
-from ..tolerances import TIME_EPS
+from ..epsilons import TIME_EPS
 
 __all__ = ["RadioTransport", "DROP_FAULT", "DROP_DOWN"]
 

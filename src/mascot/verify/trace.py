@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
+from ..epsilons import TIME_EPS
 from ..run.record import AgentTrajectory
-from ..tolerances import TIME_EPS
 
 __all__ = [
     "Regions",

@@ -25,8 +25,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
+from ..epsilons import TIME_EPS
 from ..run.record import RunRecord
-from ..tolerances import TIME_EPS
 from .common import agent_colors, new_figure, save_figure
 from .intervals import Engagement, engagements
 

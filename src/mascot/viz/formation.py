@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..epsilons import TIME_EPS
 from ..errors import RunDirError
 from ..run.record import FORMATION_FILE, RunRecord
-from ..tolerances import TIME_EPS
 from .common import agent_colors, new_figure, save_figure
 
 __all__ = ["formation_error"]

@@ -27,9 +27,9 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.text import Annotation, Text
 
+from ..epsilons import TIME_EPS
 from ..errors import ScenarioError
 from ..run.record import RunRecord
-from ..tolerances import TIME_EPS
 from .common import (
     agent_colors,
     draw_workspace,
