@@ -530,4 +530,4 @@ def test_launch_json_and_out_checks(tiny, tmp_path):
     assert set(obj["verdict"]) >= {"ok", "violations", "pending"}
     assert (out / "logs" / "world.log").is_file()
     # the world logs its start-up at INFO by default (launch passes no -v)
-    assert "INFO mascot.runtime.cli: world of" in (out / "logs" / "world.log").read_text()
+    assert "INFO mascot.cli.runtime: world of" in (out / "logs" / "world.log").read_text()

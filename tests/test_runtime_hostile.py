@@ -175,7 +175,7 @@ def test_world_and_launch_share_one_definition_of_the_run_options():
     assert shared <= {f.name for f in fields(WorldOptions)}
     assert shared <= {f.name for f in fields(LaunchOptions)}
     # launch passes the shared fields on to the world as arguments the world parses back
-    from mascot.runtime.cli import configure_world
+    from mascot.cli.runtime import configure_world
 
     opts = RunOptions(clock="realtime", drop_rate=0.2, horizon=3.0, pace=2.0, figures=False)
     p = argparse.ArgumentParser()

@@ -401,9 +401,10 @@ def test_forked_child_runs_the_runtime_command_with_its_status_and_log(tmp_path)
     ``python -m mascot.runtime ARGV`` does, its output in its log, its exit status, a
     signal's death as a negative status, and :meth:`wait`'s timeout."""
     import mascot
+    from mascot.cli import main
     from mascot.runtime.launch import _forkserver
 
-    forks = _forkserver()
+    forks = _forkserver(main)
     if forks is None:  # pragma: no cover - a platform without a fork server
         pytest.skip("no fork server on this platform")
     log = tmp_path / "child.log"
@@ -452,10 +453,11 @@ def test_launch_without_a_fork_server_starts_the_commands(tmp_path, monkeypatch,
     command line; the run is the same."""
     import threading
 
+    from mascot.cli import main
     from mascot.runtime import launch as launch_mod
     from mascot.runtime.launch import Launcher, LaunchOptions
 
-    monkeypatch.setattr(launch_mod, "_forkserver", lambda: None)
+    monkeypatch.setattr(launch_mod, "_forkserver", lambda *args: None)
     opts = LaunchOptions(
         scenario_path=CASE_STUDY,
         out=tmp_path / "run",
@@ -464,7 +466,7 @@ def test_launch_without_a_fork_server_starts_the_commands(tmp_path, monkeypatch,
         horizon=0.5,
         figures=False,
     )
-    launcher = Launcher(case_study, opts)
+    launcher = Launcher(case_study, opts, child_main=main)
     assert launcher.run(threading.Event()) == 0
     assert all(isinstance(p, subprocess.Popen) for p in [launcher.world, *launcher.agents.values()])
     run = load_run(tmp_path / "run")

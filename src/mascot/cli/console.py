@@ -1,6 +1,6 @@
 """What the commands print: tables, the verdict line, progress and status lines.
 
-Shared by the in-process commands and the distributed runtime's (:mod:`mascot.runtime.cli`).
+Shared by the in-process commands and the distributed runtime's (:mod:`mascot.cli.launch`).
 Tables go to standard output; progress (a rich bar on a terminal) and plain status lines
 (one per stage, when standard error is not a terminal) go to standard error, so that
 ``--json`` output stays one JSON object.

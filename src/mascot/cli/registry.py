@@ -107,25 +107,26 @@ COMMANDS: tuple[Command, ...] = (
         configure="configure_demo",
         handler="run_demo",
     ),
-    # The distributed runtime's commands live next to the code they drive.
+    # The distributed runtime's commands: their parsing and printing here, the runtime a
+    # library they call.
     Command(
         "agent",
         "run one agent as a process on the team's Zenoh network (docs/runtime.md)",
-        "mascot.runtime.cli",
+        "mascot.cli.runtime",
         configure="configure_agent",
         handler="cmd_agent",
     ),
     Command(
         "world",
         "run the world of a distributed run: dynamics, radio, clock, records",
-        "mascot.runtime.cli",
+        "mascot.cli.runtime",
         configure="configure_world",
         handler="cmd_world",
     ),
     Command(
         "launch",
         "start a world and one process per agent here; write the run files",
-        "mascot.runtime.cli",
+        "mascot.cli.launch",
         configure="configure_launch",
         handler="cmd_launch",
     ),

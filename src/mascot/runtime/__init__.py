@@ -10,8 +10,13 @@ Modules, one job each:
 * :mod:`~mascot.runtime.journal` -- an agent's observation journal (restart with memory);
 * :mod:`~mascot.runtime.bus` -- the Zenoh adapter (the only module that imports ``zenoh``);
 * :mod:`~mascot.runtime.agent_node`, :mod:`~mascot.runtime.world_node` -- the processes;
-* :mod:`~mascot.runtime.launch` -- the supervisor of ``mascot launch``;
-* :mod:`~mascot.runtime.cli` -- the ``agent``, ``world`` and ``launch`` commands.
+* :mod:`~mascot.runtime.options` -- the options ``mascot world`` and ``mascot launch`` share;
+* :mod:`~mascot.runtime.auth` -- the team's secret and the payloads' authentication;
+* :mod:`~mascot.runtime.launch` -- the supervisor of ``mascot launch``.
+
+The ``agent``, ``world`` and ``launch`` commands are :mod:`mascot.cli.runtime` and
+:mod:`mascot.cli.launch`: they parse the arguments and call this library, which never
+imports the command line (``python -m mascot.runtime ...`` is ``mascot ...``).
 
 Importing this package does not import Zenoh; the nodes and :mod:`~.bus` do.
 """

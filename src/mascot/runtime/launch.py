@@ -5,13 +5,16 @@ one ``mascot agent`` per scenario agent (connecting to it), each in its own sess
 its output in ``OUT/logs/<name>.log``, and writes ``OUT/logs/processes.json`` (the process
 ids, for operators and tests). It waits for the world to finish, then ends the agents.
 
-* Where the platform has it (Linux, macOS), the processes are forked from a
+* Where the platform has it (Linux, macOS) and the caller gives the command line's entry
+  point (``child_main``, :class:`Launcher`), the processes are forked from a
   :mod:`multiprocessing` fork server that has imported the runtime once
-  (:data:`FORKSERVER_PRELOAD`), instead of each starting a fresh interpreter that imports
-  it again: each is still its own process, in its own session, running exactly what
-  ``python -m mascot.runtime world|agent ...`` runs (the command written at the top of its
-  log), but starts without the 0.6 s of imports (docs/performance.md, "Start-up").
-  Elsewhere they are started with that command.
+  (:data:`FORKSERVER_PRELOAD` and the caller's modules), instead of each starting a fresh
+  interpreter that imports it again: each is still its own process, in its own session,
+  running exactly what ``python -m mascot.runtime world|agent ...`` runs (the command
+  written at the top of its log), but starts without the 0.6 s of imports
+  (docs/performance.md, "Start-up"). Otherwise they are started with that command.
+  This library never imports the command line: :mod:`mascot.cli.launch` passes its entry
+  point in.
 
 * SIGINT / SIGTERM (Ctrl-C): the world is asked to stop (SIGINT), writes the files of the
   part that ran and exits; then the agents are ended (SIGTERM, SIGKILL after a grace
@@ -41,6 +44,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any, Protocol
@@ -66,12 +70,14 @@ by a signal, or an internal error): the run files are the world's last checkpoin
 
 _RUNTIME_MODULE = ("-m", "mascot.runtime")
 
-FORKSERVER_PRELOAD = (
-    "mascot.runtime.cli",
-    "mascot.runtime.world_node",
-    "mascot.runtime.agent_node",
-)
-"""Modules the fork server imports once, so that every process forked from it has them."""
+FORKSERVER_PRELOAD = ("mascot.runtime.world_node", "mascot.runtime.agent_node")
+"""Modules the fork server imports once, so that every process forked from it has them
+(with those of the entry point it is given)."""
+
+ChildMain = Callable[[Sequence[str]], int]
+"""The entry point a forked child runs: ``main(argv) -> exit status``, where ``argv`` is
+what follows ``python -m mascot.runtime`` (``mascot.cli.main``; module-level, so that it
+can be sent to the fork server)."""
 
 
 class Child(Protocol):
@@ -101,11 +107,11 @@ def _watch_lifeline(lifeline: Any) -> None:  # pragma: no cover - runs in the ch
 
 
 def _child_main(  # pragma: no cover - runs in the child (its coverage is not measured)
-    argv: list[str], log_path: str, env: dict[str, str], lifeline: Any
+    main: ChildMain, argv: list[str], log_path: str, env: dict[str, str], lifeline: Any
 ) -> None:
-    """Body of a process forked from the fork server: ``python -m mascot.runtime ARGV``,
-    in its own session, its output appended to ``log_path``, stopped when the launcher's
-    ``lifeline`` ends."""
+    """Body of a process forked from the fork server: ``main(ARGV)``, what
+    ``python -m mascot.runtime ARGV`` runs, in its own session, its output appended to
+    ``log_path``, stopped when the launcher's ``lifeline`` ends."""
     os.setsid()  # Ctrl-C reaches the launcher only; it stops the others
     fd = os.open(log_path, os.O_WRONLY | os.O_APPEND)
     os.dup2(fd, 1)
@@ -116,14 +122,19 @@ def _child_main(  # pragma: no cover - runs in the child (its coverage is not me
     os.environ.update(env)
     sys.argv = ["mascot", *argv]
     threading.Thread(target=_watch_lifeline, args=(lifeline,), name="lifeline", daemon=True).start()
-    from ..cli import main
-
     sys.exit(main(argv))
 
 
 class ForkServer:
     """The launcher's :mod:`multiprocessing` fork server, with :data:`FORKSERVER_PRELOAD`
     imported once, and the children's lifeline.
+
+    Parameters
+    ----------
+    main
+        What every child runs (:data:`ChildMain`).
+    preload
+        Further modules to import once in the fork server (the entry point's commands).
 
     The fork server, not the launcher, is the children's parent, so ``PR_SET_PDEATHSIG``
     cannot tie them to the launcher; and the fork server outlives the launcher while any
@@ -133,9 +144,11 @@ class ForkServer:
     ``PR_SET_PDEATHSIG``).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, main: ChildMain, preload: Sequence[str] = ()) -> None:
+        self.main = main
         self.ctx = multiprocessing.get_context("forkserver")
-        self.ctx.set_forkserver_preload(list(FORKSERVER_PRELOAD))
+        modules = dict.fromkeys([main.__module__, *preload, *FORKSERVER_PRELOAD])
+        self.ctx.set_forkserver_preload(list(modules))
         self._lifeline, self._held = self.ctx.Pipe(duplex=False)  # read end, write end
 
     def start(self, argv: list[str], log_path: Path, env: dict[str, str]) -> ForkedChild:
@@ -152,7 +165,7 @@ class ForkServer:
         """
         proc = self.ctx.Process(
             target=_child_main,
-            args=(argv, str(log_path), env, self._lifeline),
+            args=(self.main, argv, str(log_path), env, self._lifeline),
             name=" ".join(argv[:1]),
         )
         proc.start()
@@ -221,11 +234,11 @@ class ForkedChild:
                 pass
 
 
-def _forkserver() -> ForkServer | None:
-    """A :class:`ForkServer`, or None where the platform has no fork server."""
+def _forkserver(main: ChildMain, preload: Sequence[str] = ()) -> ForkServer | None:
+    """A :class:`ForkServer` running ``main``, or None where the platform has no fork server."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return None
-    return ForkServer()
+    return ForkServer(main, preload)
 
 
 def _signal_name(signum: int) -> str:
@@ -261,7 +274,7 @@ def die_with_parent() -> None:  # pragma: no cover - runs in the child
 
 @dataclass(frozen=True, kw_only=True)
 class LaunchOptions(RunOptions):
-    """Arguments of ``mascot launch`` (see :mod:`mascot.runtime.cli`): the fields shared
+    """Arguments of ``mascot launch`` (see :mod:`mascot.cli.launch`): the fields shared
     with ``mascot world`` (:class:`~mascot.runtime.options.RunOptions`, passed on to the
     world) and the launcher's own.
 
@@ -291,9 +304,30 @@ class LaunchOptions(RunOptions):
 
 
 class Launcher:
-    """Starts, supervises and stops the processes of one run."""
+    """Starts, supervises and stops the processes of one run.
 
-    def __init__(self, scenario: Scenario, options: LaunchOptions) -> None:
+    Parameters
+    ----------
+    scenario
+        The run's scenario (the file at ``options.scenario_path``).
+    options
+        The launcher's options.
+    child_main
+        The command line's entry point (:data:`ChildMain`): given, and where the platform
+        has a fork server, every process is forked from one that runs it; None, every
+        process is started as the command ``python -m mascot.runtime ...``.
+    child_preload
+        Modules the fork server imports once besides :data:`FORKSERVER_PRELOAD`.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        options: LaunchOptions,
+        *,
+        child_main: ChildMain | None = None,
+        child_preload: Sequence[str] = (),
+    ) -> None:
         self.scenario = scenario
         self.o = options
         self.ids = [a.id for a in scenario.agents]
@@ -305,7 +339,7 @@ class Launcher:
         self._files: list[IO[bytes]] = []
         # one per run unless given, to the children in their environment (not argv)
         self._secret = options.secret.decode() if options.secret else new_secret()
-        self._forks = _forkserver()
+        self._forks = None if child_main is None else _forkserver(child_main, child_preload)
 
     # ------------------------------------------------------------ commands
     def _base(self) -> list[str]:

@@ -1,28 +1,30 @@
-"""The runtime's sub-commands: ``mascot agent``, ``mascot world`` and ``mascot launch``.
+"""The distributed runtime's process commands, ``mascot agent`` and ``mascot world``, and
+what they share with ``mascot launch`` (:mod:`mascot.cli.launch`): the Zenoh, clock and
+secret arguments and the signal handling.
 
+The commands parse their arguments and call the library :mod:`mascot.runtime`
+(:class:`~mascot.runtime.agent_node.AgentNode`, :class:`~mascot.runtime.world_node.WorldNode`).
 They are registered in :data:`mascot.cli.registry.COMMANDS` (``configure_*`` adds a
-command's arguments, ``cmd_*`` runs it); this module is imported only when one of them is
-chosen. ``world`` and ``agent`` log at INFO by default (their start-up lines). Bad input
-raises a :class:`~mascot.errors.MascotError` (one line, exit status 2); SIGINT and SIGTERM
-stop a command cleanly (exit status 130 when a run was cut short; ``mascot agent`` exits 0).
-``mascot launch`` exits 3 when the world process died without finishing. Every status is
-listed in docs/runtime.md ("Exit statuses").
+command's arguments, ``cmd_*`` runs it); this module is imported only when one of the
+runtime's commands is chosen. ``world`` and ``agent`` log at INFO by default (their
+start-up lines). Bad input raises a :class:`~mascot.errors.MascotError` (one line, exit
+status 2); SIGINT and SIGTERM stop a command cleanly (exit status 130 when a run was cut
+short; ``mascot agent`` exits 0). Every status is listed in docs/runtime.md ("Exit
+statuses").
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import signal
 import threading
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..errors import MascotError
+from ..runtime.keys import KeyExprError, check_segment
 from ..scenario import load_scenario
-from .keys import KeyExprError, check_segment
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -31,10 +33,13 @@ __all__ = [
     "DEFAULT_ENDPOINT",
     "configure_agent",
     "configure_world",
-    "configure_launch",
     "cmd_agent",
     "cmd_world",
-    "cmd_launch",
+    "stop_on_signals",
+    "team_of",
+    "add_world_args",
+    "run_options",
+    "secret_of",
 ]
 
 log = logging.getLogger(__name__)
@@ -45,8 +50,14 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 # ---------------------------------------------------------------------- shared
 
 
-def _stop_on_signals() -> threading.Event:
-    """An event set by SIGINT or SIGTERM (repeated signals only set it again)."""
+def stop_on_signals() -> threading.Event:
+    """An event set by SIGINT or SIGTERM (repeated signals only set it again).
+
+    Returns
+    -------
+    threading.Event
+        Set when the process is asked to stop; the runtime's loops poll it.
+    """
     stop = threading.Event()
 
     def handler(signum: int, frame: Any) -> None:
@@ -68,7 +79,21 @@ def _timestamped_logs() -> None:
         h.setFormatter(fmt)
 
 
-def _team(args: argparse.Namespace, scenario: Scenario) -> str:
+def team_of(args: argparse.Namespace, scenario: Scenario) -> str:
+    """The team namespace: ``--team``, else the scenario's name, checked as a key segment.
+
+    Parameters
+    ----------
+    args
+        The parsed command line (its ``team``).
+    scenario
+        The loaded scenario.
+
+    Raises
+    ------
+    MascotError
+        The name cannot be a key-expression segment.
+    """
     team = args.team if args.team is not None else scenario.name
     try:
         return check_segment("--team", team)
@@ -121,8 +146,8 @@ def _bus_args(p: argparse.ArgumentParser, *, listen_default: str | None) -> None
 def _bus_config(
     args: argparse.Namespace, *, listen_default: str | None, connect_default: str | None
 ) -> Any:
-    from .bus import BusConfig, endpoints
-    from .launch import check_endpoint
+    from ..runtime.bus import BusConfig, endpoints
+    from ..runtime.launch import check_endpoint
 
     connect = endpoints(args.endpoint) or (
         (connect_default,) if connect_default and not args.listen else ()
@@ -141,7 +166,15 @@ def _bus_config(
     )
 
 
-def _world_args(p: argparse.ArgumentParser) -> None:
+def add_world_args(p: argparse.ArgumentParser) -> None:
+    """Add the arguments ``mascot world`` and ``mascot launch`` share (the clock, the
+    radio's fault model, the horizon, the timeouts; :class:`~mascot.runtime.options.RunOptions`).
+
+    Parameters
+    ----------
+    p
+        The subcommand's parser.
+    """
     p.add_argument(
         "--clock",
         choices=["lockstep", "realtime"],
@@ -195,8 +228,16 @@ def _world_args(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _run_options(args: argparse.Namespace) -> dict[str, Any]:
-    from .options import RunOptions
+def run_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The shared run options of the parsed arguments, validated
+    (:meth:`~mascot.runtime.options.RunOptions.from_args`).
+
+    Parameters
+    ----------
+    args
+        The parsed command line.
+    """
+    from ..runtime.options import RunOptions
 
     return RunOptions.from_args(args)
 
@@ -212,8 +253,16 @@ def _secret_arg(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _secret(args: argparse.Namespace) -> bytes | None:
-    from .auth import load_secret
+def secret_of(args: argparse.Namespace) -> bytes | None:
+    """The team's secret: ``--secret-file``, else ``$MASCOT_SECRET``, else None
+    (:func:`~mascot.runtime.auth.load_secret`).
+
+    Parameters
+    ----------
+    args
+        The parsed command line (its ``secret_file``).
+    """
+    from ..runtime.auth import load_secret
 
     return load_secret(args.secret_file)
 
@@ -249,12 +298,12 @@ def cmd_agent(args: argparse.Namespace) -> int:
     args
         The parsed command line.
     """
-    from .agent_node import AgentNode, AgentOptions
+    from ..runtime.agent_node import AgentNode, AgentOptions
 
     sc = load_scenario(args.scenario)
     bus = _bus_config(args, listen_default=None, connect_default=DEFAULT_ENDPOINT)
-    team = _team(args, sc)
-    opts = AgentOptions(team=team, bus=bus, journal=args.journal, secret=_secret(args))
+    team = team_of(args, sc)
+    opts = AgentOptions(team=team, bus=bus, journal=args.journal, secret=secret_of(args))
     node = AgentNode(sc, str(args.id), opts)
     _timestamped_logs()
     log.info(
@@ -264,7 +313,7 @@ def cmd_agent(args: argparse.Namespace) -> int:
         team,
         ", ".join(bus.connect) or "(listening only)",
     )
-    return node.run(_stop_on_signals())
+    return node.run(stop_on_signals())
 
 
 # ----------------------------------------------------------------------- world
@@ -280,7 +329,7 @@ def configure_world(p: argparse.ArgumentParser) -> None:
     """
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
-    _world_args(p)
+    add_world_args(p)
     _secret_arg(p)
     _bus_args(p, listen_default=DEFAULT_ENDPOINT)
 
@@ -294,13 +343,15 @@ def cmd_world(args: argparse.Namespace) -> int:
         The parsed command line.
     """
     from ..runfiles import check_destination
-    from .world_node import WorldNode, WorldOptions
+    from ..runtime.world_node import WorldNode, WorldOptions
 
-    run = _run_options(args)
+    run = run_options(args)
     sc = load_scenario(args.scenario)
     check_destination(args.out)
     bus = _bus_config(args, listen_default=DEFAULT_ENDPOINT, connect_default=None)
-    opts = WorldOptions(team=_team(args, sc), bus=bus, out=args.out, secret=_secret(args), **run)
+    opts = WorldOptions(
+        team=team_of(args, sc), bus=bus, out=args.out, secret=secret_of(args), **run
+    )
     _timestamped_logs()
     log.info(
         "world of %s: team %s, %s clock, %d agents, listening on %s; files to %s",
@@ -311,148 +362,4 @@ def cmd_world(args: argparse.Namespace) -> int:
         ", ".join(bus.listen) or "(connecting only)",
         args.out,
     )
-    return WorldNode(sc, opts).run(_stop_on_signals())
-
-
-# ---------------------------------------------------------------------- launch
-
-
-def configure_launch(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``mascot launch``.
-
-    Parameters
-    ----------
-    p
-        The subcommand's parser, to which its arguments are added.
-    """
-    p.add_argument("scenario", type=Path, help="scenario TOML file")
-    p.add_argument("--out", type=Path, required=True, help="output directory")
-    _world_args(p)
-    p.add_argument(
-        "--team", default=None, help="team namespace mascot/<team>/ (default: the scenario's name)"
-    )
-    p.add_argument(
-        "--endpoint",
-        default=None,
-        metavar="LOCATOR",
-        help="where the world listens and the agents connect (default: a free tcp/127.0.0.1 port)",
-    )
-    p.add_argument(
-        "--respawn",
-        type=float,
-        default=None,
-        metavar="SECONDS",
-        help="restart an agent process that died after this delay (default: never)",
-    )
-    p.add_argument(
-        "--zenoh-config",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="Zenoh configuration file passed to every process (docs/runtime.md)",
-    )
-    p.add_argument(
-        "--secret-file",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="the team's secret (first line; mode 600) for every process, e.g. to add an "
-        "agent from another machine (default: a fresh secret for each run)",
-    )
-    p.add_argument(
-        "--json",
-        action="store_true",
-        help="print one JSON object: the files written, the runtime's record and the verdict",
-    )
-
-
-def cmd_launch(args: argparse.Namespace) -> int:
-    """``mascot launch SCENARIO --out DIR``.
-
-    Parameters
-    ----------
-    args
-        The parsed command line.
-    """
-    from ..runfiles import check_destination
-    from .launch import Launcher, LaunchOptions, check_endpoint, free_endpoint
-
-    run = _run_options(args)
-    if args.respawn is not None and args.respawn < 0:
-        raise MascotError(f"--respawn must be >= 0, got {args.respawn}")
-    if args.zenoh_config is not None and not args.zenoh_config.is_file():
-        raise MascotError(f"--zenoh-config {args.zenoh_config}: no such file")
-    sc = load_scenario(args.scenario)
-    check_destination(args.out)
-    from .wire import Team
-
-    try:
-        Team(sc)  # ids usable as key segments
-    except KeyExprError as err:
-        raise MascotError(f"{args.scenario}: {err}") from None
-    opts = LaunchOptions(
-        scenario_path=args.scenario.resolve(),
-        out=args.out.resolve(),
-        team=_team(args, sc),
-        endpoint=check_endpoint(args.endpoint) if args.endpoint else free_endpoint(),
-        respawn=args.respawn,
-        zenoh_config=args.zenoh_config.resolve() if args.zenoh_config else None,
-        # world and agent log at INFO by default; -v more (launch -vv: their debug lines)
-        verbose=max(0, getattr(args, "verbose", 0) - 1),
-        secret=_secret(args),
-        **run,
-    )
-    t0 = time.perf_counter()
-    rc = Launcher(sc, opts).run(_stop_on_signals())
-    wall = time.perf_counter() - t0
-    if getattr(args, "json", False):
-        print(json.dumps(_json_report(opts.out, rc, wall), indent=2))
-    else:
-        _report(opts.out, rc, wall, quiet=bool(getattr(args, "quiet", 0)))
-    return rc
-
-
-def _json_report(out: Path, rc: int, wall: float) -> dict[str, Any]:
-    """``mascot launch --json``: what was written, the runtime's record and the verdict."""
-    from ..errors import RunDirError
-
-    summary_path = out / "summary.json"
-    obj: dict[str, Any] = {"out": str(out), "status": rc, "wall_s": wall, "files": []}
-    obj["files"] = sorted(str(p) for p in out.rglob("*") if p.is_file())
-    if not summary_path.exists():
-        obj.update(runtime=None, requests=None, verdict=None)
-        return obj
-    from ..cli.console import verdict_of
-    from ..verify import verify_run
-
-    summary = json.loads(summary_path.read_text())
-    obj["runtime"] = summary.get("runtime")
-    obj["requests"] = summary.get("requests")
-    try:
-        obj["verdict"] = verdict_of(verify_run(out))
-    except RunDirError as err:
-        obj["verdict"] = {"ok": False, "error": str(err)}
-    return obj
-
-
-def _report(out: Path, rc: int, wall: float, *, quiet: bool = False) -> None:
-    from ..cli.console import console as make_console
-    from ..cli.console import print_requests
-
-    console = make_console(quiet)
-    summary_path = out / "summary.json"
-    if not summary_path.exists():
-        console.print(f"no run files written (status {rc}); logs in {out / 'logs'}")
-        return
-    summary = json.loads(summary_path.read_text())
-    print_requests(summary, console, title="contingent requests (distributed run)")
-    rt = summary.get("runtime", {})
-    lost = rt.get("agents_lost") or []
-    state = "completed" if rt.get("completed") else f"stopped at t = {rt.get('t_end', 0):.2f} s"
-    if rt.get("checkpoint"):
-        state += " (the world died: these are its last checkpoint's files)"
-    console.print(
-        f"{rt.get('clock', '?')} run {state} in {wall:.1f} s wall; "
-        f"{len(lost)} agent losses; rejected payloads {rt.get('rejected_payloads') or 0}; "
-        f"files in {out}"
-    )
+    return WorldNode(sc, opts).run(stop_on_signals())
