@@ -69,12 +69,12 @@ DEEP = b"[" * 200_000
     [
         (DEEP, "nested too deeply"),
         (b'{"k":' + b"[" * 150_000 + b"}", "nested too deeply"),
-        (b'{"k": ' + b"9" * 5000 + b"}", "too large"),
-        (b'{"k": 1' + b"0" * 30 + b"}", "too large"),
-        (b'{"run": "r", "k": 0, "t": 1e400}', "out of range"),
+        (b'{"k": ' + b"9" * 5000 + b"}", "an integer of 5000 digits"),
+        (b'{"k": 1' + b"0" * 30 + b"}", "an integer of 31 digits"),
+        (b'{"run": "r", "k": 0, "t": 1e400}', "1e400 is not a finite number"),
         (b'{"run": "\\ud800", "k": 0}', "lone surrogate"),
         (b'{"\\udfff": 1}', "lone surrogate"),
-        (b'{"run": NaN}', "NaN is not allowed"),
+        (b'{"run": NaN}', "NaN is not a finite number"),
         (b"\xff\xfe", "not valid JSON"),
         (b"[]", "expected a JSON object"),
         (b" " * (MAX_PAYLOAD + 1), "exceeds"),
@@ -98,7 +98,7 @@ def test_a_number_out_of_range_in_a_free_form_field_is_refused():
         "events": [{"t": 0.0, "type": "x", "agent": "1", "data": {"v": 1e400}}],
     }
     payload = json.dumps(res).replace("Infinity", "1e400").encode()
-    with pytest.raises(WireError, match="out of range"):
+    with pytest.raises(WireError, match="1e400 is not a finite number"):
         decode(ResultWire, payload)
 
 
@@ -278,7 +278,7 @@ def test_deeply_nested_payloads_kill_nothing(tmp_path, launches):  # noqa: F811
     world, agent1 = launch.log("world"), launch.log("agent-1")
     for text in (world, agent1):
         assert "not authenticated: no mac" in text
-        assert "nested too deeply" in text and "too large" in text
+        assert "nested too deeply" in text and "an integer of 41 digits" in text
         assert "lone surrogate" in text
         assert "Traceback" not in text
 

@@ -22,6 +22,7 @@ InputError, read_bytes, read_text, decode_utf8, parse_json, MAX_INT_DIGITS
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -160,13 +161,16 @@ def decode_utf8(data: bytes) -> str:
         raise InputError(f"not UTF-8 text (byte {err.start})", line) from None
 
 
-def parse_json(text: str | bytes) -> Any:
+def parse_json(text: str | bytes, *, max_int_digits: int = MAX_INT_DIGITS) -> Any:
     """The value of strict JSON text.
 
     Parameters
     ----------
     text
         The JSON text (bytes are decoded as UTF-8).
+    max_int_digits
+        The most digits an integer may have (default :data:`MAX_INT_DIGITS`; the wire
+        format's integers fit in 64 bits, so it allows fewer).
 
     Returns
     -------
@@ -177,7 +181,7 @@ def parse_json(text: str | bytes) -> Any:
     ------
     InputError
         Not JSON (``line`` is set), ``NaN`` / ``Infinity``, a number that overflows a float,
-        an integer of more than :data:`MAX_INT_DIGITS` digits, or nesting too deep.
+        an integer of more than ``max_int_digits`` digits, or nesting too deep.
 
     Examples
     --------
@@ -195,7 +199,7 @@ def parse_json(text: str | bytes) -> Any:
             text,
             parse_constant=_reject_constant,
             parse_float=_finite_float,
-            parse_int=_bounded_int,
+            parse_int=functools.partial(_bounded_int, limit=max_int_digits),
         )
     except InputError:
         raise
@@ -218,9 +222,9 @@ def _finite_float(s: str) -> float:
     return f
 
 
-def _bounded_int(s: str) -> int:
+def _bounded_int(s: str, limit: int) -> int:
     digits = len(s.lstrip("-"))
-    if digits > MAX_INT_DIGITS:
+    if digits > limit:
         raise InputError(f"not valid JSON (an integer of {digits} digits)")
     return int(s)
 

@@ -32,11 +32,13 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import MascotError
+from ..safe_input import InputError, read_text
 from .wire import WireError
 
 __all__ = [
     "SECRET_ENV",
     "MIN_SECRET",
+    "MAX_SECRET_FILE_BYTES",
     "NO_SECRET",
     "new_secret",
     "load_secret",
@@ -51,6 +53,8 @@ SECRET_ENV = "MASCOT_SECRET"
 """Environment variable holding the team's secret."""
 MIN_SECRET = 16
 """Fewest characters of a secret."""
+MAX_SECRET_FILE_BYTES = 64 * 2**10
+"""Largest secret file read (64 KiB; the secret is its first line)."""
 NO_SECRET = (
     "no secret (--secret-file or $MASCOT_SECRET): payloads are not authenticated; anyone "
     "on the network can control this process (docs/runtime.md, threat model)"
@@ -93,9 +97,9 @@ def load_secret(path: Path | None, environ: Mapping[str, str] | None = None) -> 
         if st.st_mode & 0o077:
             raise MascotError(f"--secret-file {path}: readable by others (chmod 600 it)")
         try:
-            lines = path.read_text(encoding="utf-8").splitlines()
-        except (OSError, UnicodeDecodeError) as err:
-            raise MascotError(f"--secret-file {path}: cannot be read ({err})") from None
+            lines = read_text(path, MAX_SECRET_FILE_BYTES).splitlines()
+        except InputError as err:
+            raise MascotError(f"--secret-file {path}: {err.reason}") from None
         text, where = (lines[0].strip() if lines else ""), f"--secret-file {path}"
     elif env.get(SECRET_ENV):
         text, where = env[SECRET_ENV].strip(), f"${SECRET_ENV}"

@@ -41,6 +41,7 @@ from pydantic import (
     model_validator,
 )
 
+from .. import safe_input
 from ..agent import FormationStatus, Observation, StepResult, Velocity
 from ..agent.events import EVENT_FIELDS, RESERVED, Event
 from ..agent.messages import (
@@ -54,6 +55,7 @@ from ..agent.messages import (
 )
 from ..errors import ProtocolError
 from ..runfiles import json_default
+from ..safe_input import InputError
 from ..scenario import Scenario
 from .keys import check_segment
 
@@ -352,23 +354,6 @@ MAX_INT_DIGITS = 18
 format (periods, delivery numbers, region indices) fits in a signed 64-bit word."""
 
 
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not allowed")
-
-
-def _finite_float(text: str) -> float:
-    x = float(text)
-    if not math.isfinite(x):  # 1e400 parses as inf without passing parse_constant
-        raise ValueError(f"number {text[:40]} is out of range")
-    return x
-
-
-def _bounded_int(text: str) -> int:
-    if len(text.lstrip("-")) > MAX_INT_DIGITS:
-        raise ValueError(f"integer of {len(text)} digits is too large")
-    return int(text)
-
-
 def _lone_surrogate(obj: Any) -> bool:
     """Whether a parsed JSON value holds a string with a lone surrogate (``"\\ud800"``):
     valid JSON, but not text; it would fail when the world writes its files."""
@@ -401,22 +386,19 @@ def parse_json(payload: bytes | str) -> Any:
     WireError
         Too large, not UTF-8, not JSON, nested too deeply (``RecursionError``), a number
         out of range (``1e400``, more than :data:`MAX_INT_DIGITS` digits), ``NaN`` /
-        ``Infinity``, or a lone surrogate in a string. Every failure of the parser is
+        ``Infinity`` (:func:`mascot.safe_input.parse_json`, strict JSON), or a lone
+        surrogate in a string. Every failure of the parser is
         turned into a ``WireError``: nothing a peer sends escapes as another exception.
     """
     if len(payload) > MAX_PAYLOAD:
         raise WireError(f"payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
     try:
-        data = json.loads(
-            payload,
-            parse_constant=_reject_constant,
-            parse_float=_finite_float,
-            parse_int=_bounded_int,
-        )
-    except RecursionError:
-        raise WireError("not valid JSON (nested too deeply)") from None
-    except Exception as err:  # ValueError, UnicodeDecodeError, MemoryError, ...
-        raise WireError(f"not valid JSON ({type(err).__name__}: {str(err)[:200]})") from None
+        data = safe_input.parse_json(payload, max_int_digits=MAX_INT_DIGITS)
+    except InputError as err:  # not UTF-8 is not JSON either (RFC 8259: JSON is UTF-8)
+        why = err.reason
+        raise WireError(
+            why if why.startswith("not valid JSON") else f"not valid JSON ({why})"
+        ) from None
     escaped = b"\\u" in payload if isinstance(payload, bytes) else "\\u" in payload
     if escaped and _lone_surrogate(data):
         raise WireError("not valid JSON (a string holds a lone surrogate)")
