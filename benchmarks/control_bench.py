@@ -25,7 +25,7 @@ Run: ``.venv/bin/python benchmarks/control_bench.py [--no-choose-k]``.
 ``--follower`` measures only the follower's period before and after the sampled-data law, on the
 case study, interleaving the two in alternate batches and reporting the *minimum* batch
 (the uncontended cost, robust when other processes share the machine) and the median:
-``integrate_follower`` (the world integrates (13) over the period, today) against
+``integrate_follower`` (tests/reference_integrate.py: (13) integrated over the period) against
 ``follower_command`` (the follower computes its held velocity), each in steady state and over
 the first second of a formation, with the safety filter on the 3 nearest regions.
 """
@@ -56,13 +56,16 @@ from mascot.control import (
     avoid_set,
     choose_k,
     follower_command,
-    integrate_follower,
     nav_velocity,
 )
 from mascot.scenario import load_scenario
 from mascot.workspace import Region, Workspace
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+# the continuous-time reference of the follower's period lives with the tests
+from tests.reference_integrate import integrate_follower  # noqa: E402
+
 START = (0.3, 0.5)
 
 

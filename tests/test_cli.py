@@ -127,7 +127,7 @@ def test_help_and_plan_import_only_what_they_use():
         assert heavy not in planned, heavy
     # the validator's holdability check loads its own controller, not the rule for k or
     # the navigation functions (mascot.control's names are imported on first use)
-    for heavy in ("mascot.control.k_rule", "mascot.control.integrate", "mascot.control.hybrid"):
+    for heavy in ("mascot.control.k_rule", "mascot.control.hybrid"):
         assert heavy not in planned, heavy
     assert "matplotlib" not in planned and "zenoh" not in planned
 

@@ -13,7 +13,6 @@ import mascot.control as control
 MODULES = [
     "navigation",
     "formation",
-    "integrate",
     "safety",
     "hybrid",
     "sampled",

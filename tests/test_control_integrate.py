@@ -1,5 +1,5 @@
 """Lemma 2 and the barrier-preserving integration of the follower
-(mascot.control.integrate)."""
+(tests/reference_integrate.py)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,11 @@ from hypothesis import HealthCheck, assume, given, note, settings, target
 from hypothesis import strategies as st
 
 from mascot.control.formation import FormationLaw
-from mascot.control.integrate import FollowerStep, integrate_follower
 from mascot.control.navigation import NavigationField, avoid_set, nav_velocity
 from mascot.errors import BarrierViolationError
 from mascot.scenario import load_scenario
+
+from .reference_integrate import FollowerStep, integrate_follower
 
 CASE = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case_study.toml"
 SC = load_scenario(CASE)
@@ -263,7 +264,7 @@ def test_one_step_lands_strictly_inside_the_funnel(
 ):
     """The invariant behind the scheme, in floating point: from any state inside the funnel,
     any leader velocity, step, funnel shrink and gain, one step ends with |e_n|^2 < rho_n."""
-    from mascot.control.integrate import _implicit_step
+    from .reference_integrate import _implicit_step
 
     rho = 10.0**log_rho
     rho_n = rho * (1.0 - 0.999999 * shrink)

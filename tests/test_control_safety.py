@@ -12,12 +12,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mascot.control.formation import FormationLaw
-from mascot.control.integrate import integrate_follower
 from mascot.control.navigation import NavigationField, avoid_set, nav_velocity
 from mascot.control.safety import SafetyFilter, inflate_for_follower
 from mascot.errors import BarrierViolationError
 from mascot.scenario import load_scenario
 from mascot.workspace import validate_geometry
+
+from .reference_integrate import integrate_follower
 
 CASE = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case_study.toml"
 SC = load_scenario(CASE)

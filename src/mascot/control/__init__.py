@@ -7,8 +7,6 @@ One module per concept; the public names are re-exported here:
 * :mod:`~mascot.control.k_rule`: the rule for ``k = "auto"`` (spurious minima of Eq. (10));
 * :mod:`~mascot.control.formation`: prescribed-performance formation control,
   Eq. (3)-(6), (13), (14);
-* :mod:`~mascot.control.integrate`: the follower's closed loop over one control period,
-  keeping ``mu_hat < 1`` in the numerics (Lemma 2);
 * :mod:`~mascot.control.safety`: beyond the paper, the follower keeps its own ``G !R``;
 * :mod:`~mascot.control.sampled`: the follower's law as a robot runs it (sampled data,
   zero-order hold, own sensing) and the condition under which it holds the funnel;
@@ -45,7 +43,6 @@ if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
         initial_state,
         transition,
     )
-    from .integrate import FollowerStep, integrate_follower
     from .k_rule import K_LADDER, choose_k, spurious_minima
     from .leader import leader_field
     from .navigation import NavigationField, avoid_set, nav_command, nav_velocity
@@ -91,8 +88,6 @@ _LAZY: dict[str, str] = {
     "ReleaseReceived": "hybrid",
     "initial_state": "hybrid",
     "transition": "hybrid",
-    "FollowerStep": "integrate",
-    "integrate_follower": "integrate",
     "K_LADDER": "k_rule",
     "choose_k": "k_rule",
     "spurious_minima": "k_rule",
@@ -138,8 +133,6 @@ __all__ = [
     "transformed_error",
     "proposition_h",
     "follower_velocity",
-    "integrate_follower",
-    "FollowerStep",
     "SafetyFilter",
     "inflate_for_follower",
     "SampledBounds",

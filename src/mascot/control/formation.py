@@ -457,8 +457,8 @@ def follower_velocity(
 
     This is the law at one instant; the closed loop is high-gain (``(K/2) eps / rho``
     reaches 1e3/s when ``rho -> rho_inf = 1e-4``): a robot runs its sampled-data form
-    :func:`mascot.control.sampled.follower_command` (the continuous-time reference
-    integrates it with :func:`mascot.control.integrate.integrate_follower`), never forward
+    :func:`mascot.control.sampled.follower_command` (the tests' continuous-time reference,
+    ``tests/reference_integrate.py``, integrates it exactly over a period), never forward
     Euler.
 
     Parameters

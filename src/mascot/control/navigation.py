@@ -389,23 +389,6 @@ class NavigationField:
             return 0.0, 0.0, clear
         return -wx / n, -wy / n, clear
 
-    def w_and_jacobian(self, p: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-        """``w(p)`` and its Jacobian ``Dw(p)`` (analytic), on the free space.
-
-        At a critical point (``w = 0``) ``Hess Phi = c(p) beta(p) Dw`` with ``c beta > 0``,
-        so the eigenvalues of ``Dw`` classify it (used by
-        :func:`mascot.control.k_rule.spurious_minima`).
-
-        Parameters
-        ----------
-        p
-            The position ``(x, y)`` (m).
-        """
-        pts = np.asarray(p, dtype=float).reshape(1, 2)
-        w, jac, clear = _w_jac_batch(self, pts)
-        self._require_free(p, float(clear[0]))
-        return w[0], jac[0]
-
 
 def _w_jac_batch(
     f: NavigationField, pts: np.ndarray, *, jacobian: bool = True

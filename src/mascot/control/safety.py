@@ -6,8 +6,8 @@ pi_0. Two mechanisms make Theorem 4's claim "every local task holds" true:
 
 1. **The guarantee: a safety filter on the follower** (:class:`SafetyFilter`), applied by
    the follower to its held command (:func:`mascot.control.sampled.follower_command`, one
-   substep of length ``dt``) and, in the continuous-time reference,
-   inside :func:`mascot.control.integrate.integrate_follower` on every substep. It is a
+   substep of length ``dt``) and, in the tests' continuous-time reference
+   (``tests/reference_integrate.py``), on every substep. It is a
    discrete-time control barrier function per forbidden disk, in closed form. For a
    forbidden disk ``B(c_o, r_o)`` let ``R_o = r_o + margin``, ``d_o = ||p - c_o||``,
    ``n_o = (p - c_o) / d_o``. Over a substep of length ``h`` the follower's displacement

@@ -108,11 +108,6 @@ class ContingentTask:
         """The task's deterministic automaton."""
         return task_automaton(self.formula)[0]
 
-    @property
-    def done_states(self) -> frozenset[int]:
-        """Universal states of :attr:`automaton`."""
-        return task_automaton(self.formula)[1]
-
 
 @dataclass(frozen=True)
 class Finished:

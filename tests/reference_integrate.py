@@ -1,6 +1,12 @@
-"""Integration of the follower's closed loop over one control period, keeping the barrier.
+"""The tests' continuous-time reference of the follower's closed loop over one control
+period, keeping the barrier (Lemma 2, Eq. (13)-(15)).
 
-In form mode the world does not hold a velocity over the period: the follower's law (13)
+The robots run the sampled-data law (:mod:`mascot.control.sampled`: the follower's own
+command, held over the period); this module integrates the continuous law (13) with the
+leader's exact motion instead, so the tests can compare the two and check that the
+barrier ``mu_hat < 1`` is a property of the discrete map. It is not part of the library.
+
+The follower's law (13)
 is high-gain (``g = (K/2) eps / rho`` reaches ~1e3-1e4 /s as ``rho -> rho_inf = 1e-4``), so
 forward Euler at ``dt = 0.01`` s is unstable. With the leader's velocity ``u_i`` held over
 the period (Eq. (1): the leader moves ``p_i(s) = p_i(t) + (s - t) u_i``), the formation
@@ -61,10 +67,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import BarrierViolationError
-from ..workspace import Workspace
-from .formation import FormationLaw
-from .safety import SafetyFilter
+from mascot.control.formation import FormationLaw
+from mascot.control.safety import SafetyFilter
+from mascot.errors import BarrierViolationError
+from mascot.workspace import Workspace
 
 __all__ = ["integrate_follower", "FollowerStep", "DEFAULT_TOL"]
 
