@@ -63,17 +63,34 @@ def test_library_uses_numpy_and_the_standard_library_only():
                 assert mm.group(1).split(".")[0] in allowed, f"{mod}: {line.strip()}"
 
 
+def _type_checking_block(module):
+    import ast
+
+    tree = ast.parse(inspect.getsource(module))
+    return next(
+        n
+        for n in tree.body
+        if isinstance(n, ast.If) and getattr(n.test, "id", "") == "TYPE_CHECKING"
+    )
+
+
+def _type_checking_aliases_reexport(module) -> bool:
+    import ast
+
+    return all(
+        alias.asname == alias.name
+        for node in _type_checking_block(module).body
+        if isinstance(node, ast.ImportFrom)
+        for alias in node.names
+    )
+
+
 def _type_checking_imports(module) -> dict[str, str]:
     """Name -> submodule of the ``from .x import ...`` lines under ``if TYPE_CHECKING:``
     of a package's ``__init__`` (what type checkers see of its lazy names)."""
     import ast
 
-    tree = ast.parse(inspect.getsource(module))
-    block = next(
-        n
-        for n in tree.body
-        if isinstance(n, ast.If) and getattr(n.test, "id", "") == "TYPE_CHECKING"
-    )
+    block = _type_checking_block(module)
     return {
         alias.asname or alias.name: str(node.module)
         for node in block.body
@@ -82,13 +99,17 @@ def _type_checking_imports(module) -> dict[str, str]:
     }
 
 
-@pytest.mark.parametrize("package", ["mascot", "mascot.control"])
-def test_the_three_lists_of_lazy_names_agree(package):
-    """A lazy package spells its names three times: the table ``__getattr__`` imports from,
-    the ``TYPE_CHECKING`` imports type checkers read, and ``__all__`` (a literal, which
-    ``from package import *`` needs for type checkers). They must not drift apart."""
+@pytest.mark.parametrize("package", ["mascot", "mascot.control", "mascot.sim"])
+def test_a_lazy_package_names_its_public_names_once(package):
+    """A lazy package writes its names in its table ``_LAZY`` (and the root package its
+    eager ones in ``_EAGER``), from which ``__all__`` and ``dir()`` follow; its
+    ``TYPE_CHECKING`` imports, which type checkers read, say the same, in the ``X as X``
+    form that re-exports ``X``."""
     m = importlib.import_module(package)
+    eager = tuple(getattr(m, "_EAGER", ()))
+    assert m.__all__ == [*eager, *m._LAZY]
     assert _type_checking_imports(m) == m._LAZY
-    assert set(m._LAZY) <= set(m.__all__)
-    if package == "mascot.control":  # every public name of mascot.control is lazy
-        assert set(m.__all__) == set(m._LAZY)
+    assert _type_checking_aliases_reexport(m)
+    assert set(m.__all__) <= set(dir(m))
+    for name in eager:
+        assert name == "__version__" or name in vars(m), name  # imported eagerly

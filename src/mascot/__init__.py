@@ -29,6 +29,18 @@ import importlib.machinery
 import os
 import sys
 
+from ._lazy import load_lazy
+from .errors import BarrierViolationError as BarrierViolationError
+from .errors import FormulaError as FormulaError
+from .errors import InfeasibleTaskError as InfeasibleTaskError
+from .errors import MascotError as MascotError
+from .errors import ProtocolError as ProtocolError
+from .errors import RunDirError as RunDirError
+from .errors import ScenarioError as ScenarioError
+from .errors import SpotUnavailableError as SpotUnavailableError
+
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (~30 ms)
+
 
 def _spot_missing() -> bool:
     """Whether ``import spot`` would fail to find Spot, without importing it (~0.3 s)."""
@@ -44,53 +56,46 @@ if _spot_missing():
     if os.path.basename(sys.argv[0] if sys.argv else "") == "mascot":
         sys.stderr.write(f"mascot: error: {_HINT}\n")
         raise SystemExit(2) from None
-    from .errors import SpotUnavailableError as _SpotErr
-
-    raise _SpotErr(_HINT)
-
-TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing (~30 ms)
-from ._lazy import load_lazy  # noqa: E402
-from .errors import (  # noqa: E402
-    BarrierViolationError,
-    FormulaError,
-    InfeasibleTaskError,
-    MascotError,
-    ProtocolError,
-    RunDirError,
-    ScenarioError,
-    SpotUnavailableError,
-)
+    raise SpotUnavailableError(_HINT)
 
 if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
-    from .api import (
-        as_record,
-        build_scenario,
-        check_scenario,
-        load_case_study,
-        plan_agent,
-        plan_scenario,
-        render_all,
-        verify_run,
+    from .api import as_record as as_record
+    from .api import build_scenario as build_scenario
+    from .api import check_scenario as check_scenario
+    from .api import load_case_study as load_case_study
+    from .api import plan_agent as plan_agent
+    from .api import plan_scenario as plan_scenario
+    from .api import render_all as render_all
+    from .api import verify_run as verify_run
+    from .frames import RunFrames as RunFrames
+    from .frames import to_pandas as to_pandas
+    from .planning import Plan as Plan
+    from .planning import plan_task as plan_task
+    from .runfiles import RunRecord as RunRecord
+    from .runfiles import load_run as load_run
+    from .scenario import AgentSpec as AgentSpec
+    from .scenario import ControllerSpec as ControllerSpec
+    from .scenario import PlannerSpec as PlannerSpec
+    from .scenario import RegionSpec as RegionSpec
+    from .scenario import RequestSpec as RequestSpec
+    from .scenario import Scenario as Scenario
+    from .scenario import TriggerAt as TriggerAt
+    from .scenario import WorkspaceSpec as WorkspaceSpec
+    from .scenario import load_scenario as load_scenario
+    from .scenario import parse_scenario as parse_scenario
+    from .sim import RunResult as RunResult
+    from .sim import simulate as simulate
+    from .sim import to_record as to_record
+    from .sim import write_outputs as write_outputs
+    from .verify import (
+        Report as Report,
     )
-    from .frames import RunFrames, to_pandas
-    from .planning import Plan, plan_task
-    from .runfiles import RunRecord, load_run
-    from .scenario import (
-        AgentSpec,
-        ControllerSpec,
-        PlannerSpec,
-        RegionSpec,
-        RequestSpec,
-        Scenario,
-        TriggerAt,
-        WorkspaceSpec,
-        load_scenario,
-        parse_scenario,
-    )
-    from .sim import RunResult, simulate, to_record, write_outputs
-    from .verify import Report
-    from .viz import animate, engagement_chart, formation_error, snapshot_panels
-    from .workspace import Region, Workspace
+    from .viz import animate as animate
+    from .viz import engagement_chart as engagement_chart
+    from .viz import formation_error as formation_error
+    from .viz import snapshot_panels as snapshot_panels
+    from .workspace import Region as Region
+    from .workspace import Workspace as Workspace
 
 # name -> module that defines it; imported by __getattr__ on first access.
 _LAZY: dict[str, str] = {
@@ -135,54 +140,22 @@ _LAZY: dict[str, str] = {
     "RunFrames": "frames",
 }
 
-__all__ = [
+# The public names: the package's version, the errors (imported above) and the lazy
+# table's. Type checkers read the TYPE_CHECKING imports and the errors' import (their
+# "X as X" form re-exports X); tests/test_control_docs.py checks them against this.
+_EAGER = (
     "__version__",
-    # errors (imported eagerly)
-    "MascotError",
-    "ScenarioError",
-    "SpotUnavailableError",
+    "BarrierViolationError",
     "FormulaError",
     "InfeasibleTaskError",
-    "BarrierViolationError",
+    "MascotError",
     "ProtocolError",
     "RunDirError",
-    # the flat API (imported on first use)
-    "Scenario",
-    "WorkspaceSpec",
-    "RegionSpec",
-    "AgentSpec",
-    "RequestSpec",
-    "TriggerAt",
-    "ControllerSpec",
-    "PlannerSpec",
-    "load_scenario",
-    "parse_scenario",
-    "build_scenario",
-    "check_scenario",
-    "load_case_study",
-    "Region",
-    "Workspace",
-    "plan_task",
-    "plan_agent",
-    "plan_scenario",
-    "Plan",
-    "simulate",
-    "RunResult",
-    "write_outputs",
-    "to_record",
-    "load_run",
-    "RunRecord",
-    "as_record",
-    "verify_run",
-    "Report",
-    "render_all",
-    "snapshot_panels",
-    "engagement_chart",
-    "formation_error",
-    "animate",
-    "to_pandas",
-    "RunFrames",
-]
+    "ScenarioError",
+    "SpotUnavailableError",
+)
+if not TYPE_CHECKING:
+    __all__ = [*_EAGER, *_LAZY]
 
 
 def __getattr__(name: str) -> object:
@@ -199,4 +172,4 @@ def __getattr__(name: str) -> object:
 
 def __dir__() -> list[str]:
     """The public names, loaded or not (for ``dir()`` and tab completion)."""
-    return sorted(set(globals()) | set(__all__))
+    return sorted(set(globals()) | set(_EAGER) | set(_LAZY))

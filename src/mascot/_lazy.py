@@ -1,5 +1,12 @@
-"""Names of a package imported on first access (PEP 562), for ``mascot`` and
-``mascot.control``: importing the package then costs only what the caller uses."""
+"""Names of a package imported on first access (PEP 562), for ``mascot``,
+``mascot.control`` and ``mascot.sim``: importing the package then costs only what the
+caller uses.
+
+Each such package writes its public names once, in its table ``_LAZY`` (name -> the
+submodule that defines it), from which its ``__all__``, ``__getattr__`` (through
+:func:`load_lazy`) and ``__dir__`` follow; its ``if TYPE_CHECKING:`` imports, in the
+``from .m import X as X`` form that re-exports ``X``, say the same for type checkers, and
+tests/test_control_docs.py checks that they agree with the table."""
 
 from __future__ import annotations
 

@@ -24,50 +24,50 @@ from .._lazy import load_lazy
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
 if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
-    from .formation import (
-        FormationLaw,
-        follower_velocity,
-        formation_error,
-        normalized_error,
-        performance,
-        performance_rate,
-        proposition_h,
-        transformed_error,
+    from .formation import FormationLaw as FormationLaw
+    from .formation import follower_velocity as follower_velocity
+    from .formation import formation_error as formation_error
+    from .formation import normalized_error as normalized_error
+    from .formation import performance as performance
+    from .formation import performance_rate as performance_rate
+    from .formation import proposition_h as proposition_h
+    from .formation import transformed_error as transformed_error
+    from .hybrid import FormationConfirmed as FormationConfirmed
+    from .hybrid import GoalReached as GoalReached
+    from .hybrid import HybridState as HybridState
+    from .hybrid import Mode as Mode
+    from .hybrid import ReleaseReceived as ReleaseReceived
+    from .hybrid import initial_state as initial_state
+    from .hybrid import transition as transition
+    from .k_rule import K_LADDER as K_LADDER
+    from .k_rule import choose_k as choose_k
+    from .k_rule import spurious_minima as spurious_minima
+    from .leader import (
+        leader_field as leader_field,
     )
-    from .hybrid import (
-        FormationConfirmed,
-        GoalReached,
-        HybridState,
-        Mode,
-        ReleaseReceived,
-        initial_state,
-        transition,
-    )
-    from .k_rule import K_LADDER, choose_k, spurious_minima
-    from .leader import leader_field
-    from .navigation import NavigationField, avoid_set, nav_command, nav_velocity
-    from .robots import (
-        RobotStep,
-        SingleIntegrator,
-        Unicycle,
-        displacement_inputs,
-        inflate_regions,
-        point_velocity,
-        robot_model,
-        saturate_inputs,
-        unicycle_step,
-        velocity_inputs,
-    )
-    from .safety import SafetyFilter, inflate_for_follower
-    from .sampled import (
-        FollowerCommand,
-        FollowerMemory,
-        SampledBounds,
-        follower_command,
-        formation_holdable,
-        limit_velocity_change,
-        sensed_leader,
-    )
+    from .navigation import NavigationField as NavigationField
+    from .navigation import avoid_set as avoid_set
+    from .navigation import nav_command as nav_command
+    from .navigation import nav_velocity as nav_velocity
+    from .robots import RobotStep as RobotStep
+    from .robots import SingleIntegrator as SingleIntegrator
+    from .robots import Unicycle as Unicycle
+    from .robots import displacement_inputs as displacement_inputs
+    from .robots import inflate_regions as inflate_regions
+    from .robots import point_velocity as point_velocity
+    from .robots import robot_model as robot_model
+    from .robots import saturate_inputs as saturate_inputs
+    from .robots import unicycle_step as unicycle_step
+    from .robots import velocity_inputs as velocity_inputs
+    from .safety import SafetyFilter as SafetyFilter
+    from .safety import inflate_for_follower as inflate_for_follower
+    from .sampled import FollowerCommand as FollowerCommand
+    from .sampled import FollowerMemory as FollowerMemory
+    from .sampled import SampledBounds as SampledBounds
+    from .sampled import follower_command as follower_command
+    from .sampled import formation_holdable as formation_holdable
+    from .sampled import limit_velocity_change as limit_velocity_change
+    from .sampled import sensed_leader as sensed_leader
 
 # name -> submodule that defines it; imported by __getattr__ on first access, so that
 # importing one submodule (e.g. the scenario validator's mascot.control.sampled) does not
@@ -117,50 +117,10 @@ _LAZY: dict[str, str] = {
     "sensed_leader": "sampled",
 }
 
-__all__ = [
-    "NavigationField",
-    "avoid_set",
-    "nav_velocity",
-    "nav_command",
-    "choose_k",
-    "spurious_minima",
-    "K_LADDER",
-    "FormationLaw",
-    "performance",
-    "performance_rate",
-    "formation_error",
-    "normalized_error",
-    "transformed_error",
-    "proposition_h",
-    "follower_velocity",
-    "SafetyFilter",
-    "inflate_for_follower",
-    "SampledBounds",
-    "FollowerMemory",
-    "FollowerCommand",
-    "follower_command",
-    "formation_holdable",
-    "sensed_leader",
-    "limit_velocity_change",
-    "leader_field",
-    "SingleIntegrator",
-    "Unicycle",
-    "RobotStep",
-    "robot_model",
-    "unicycle_step",
-    "point_velocity",
-    "velocity_inputs",
-    "saturate_inputs",
-    "displacement_inputs",
-    "inflate_regions",
-    "Mode",
-    "HybridState",
-    "GoalReached",
-    "FormationConfirmed",
-    "ReleaseReceived",
-    "initial_state",
-    "transition",
-]
+# the public names are the table's; type checkers read the TYPE_CHECKING imports (their
+# "X as X" form re-exports X), which tests/test_control_docs.py checks against the table
+if not TYPE_CHECKING:
+    __all__ = list(_LAZY)
 
 
 def __getattr__(name: str) -> object:
@@ -170,4 +130,4 @@ def __getattr__(name: str) -> object:
 
 def __dir__() -> list[str]:
     """The public names, loaded or not."""
-    return sorted(set(globals()) | set(__all__))
+    return sorted(set(globals()) | set(_LAZY))

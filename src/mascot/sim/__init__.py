@@ -9,14 +9,19 @@ Names are imported on first use (PEP 562).
 
 from __future__ import annotations
 
-import importlib
+from .._lazy import load_lazy
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
 
 if TYPE_CHECKING:
-    from .record import to_record
-    from .run import request_timeline, summary_of, write_outputs
-    from .world import RunResult, simulate
+    from .record import (
+        to_record as to_record,
+    )
+    from .run import request_timeline as request_timeline
+    from .run import summary_of as summary_of
+    from .run import write_outputs as write_outputs
+    from .world import RunResult as RunResult
+    from .world import simulate as simulate
 
 _LAZY: dict[str, str] = {
     "simulate": "world",
@@ -27,19 +32,17 @@ _LAZY: dict[str, str] = {
     "to_record": "record",
 }
 
-__all__ = ["simulate", "RunResult", "write_outputs", "summary_of", "request_timeline", "to_record"]
+# the public names are the table's; type checkers read the TYPE_CHECKING imports (their
+# "X as X" form re-exports X), which tests/test_control_docs.py checks against the table
+if not TYPE_CHECKING:
+    __all__ = list(_LAZY)
 
 
 def __getattr__(name: str) -> object:
     """Import a public name on first access (PEP 562)."""
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'mascot.sim' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
+    return load_lazy(__name__, _LAZY, globals(), name)
 
 
 def __dir__() -> list[str]:
     """The public names, loaded or not."""
-    return sorted(set(globals()) | set(__all__))
+    return sorted(set(globals()) | set(_LAZY))
