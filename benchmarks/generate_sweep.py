@@ -5,7 +5,7 @@
         [--markdown] [--render]
 
 For each size (N agents x M regions) and seed, ``mascot generate`` (screening by
-simulation, horizon auto; :func:`mascot.sim.screen.generate_checked`) writes a scenario;
+simulation, horizon auto; :func:`mascot.sim.generate_checked.generate_checked`) writes a scenario;
 the file is then simulated afresh and judged from its run files by ``mascot verify``,
 independently of the screening. Prints one JSON row per scenario on stderr as it finishes,
 then the table, the wall time per size and the total; the table goes into
@@ -42,8 +42,8 @@ from rich.table import Table
 from mascot.generate import to_toml
 from mascot.runfiles import atomic_write_text, load_run
 from mascot.scenario import load_scenario
+from mascot.sim.generate_checked import ScreeningError, generate_checked
 from mascot.sim.run import write_outputs
-from mascot.sim.screen import ScreeningError, generate_checked
 from mascot.sim.world import simulate
 from mascot.verify import verify_run
 

@@ -123,7 +123,7 @@ def test_default_draw_is_unchanged_by_the_new_option():
 
 @pytest.mark.slow
 def test_screening_drops_requests_that_can_never_be_sent():
-    from mascot.sim.screen import screen
+    from mascot.sim.generate_checked import screen
 
     data = generate(2, 6, 4, comm_radius=0.05)
     assert data["requests"], "the draw should ask for something"

@@ -99,7 +99,7 @@ def generate(
     """A random statically valid scenario as TOML-ready data (see the module docstring).
 
     Every task is feasible for the agents involved; whether every request also *happens*
-    in a run is decided by simulation in :func:`mascot.sim.screen.generate_checked`, which
+    in a run is decided by simulation in :func:`mascot.sim.generate_checked.generate_checked`, which
     is what ``mascot generate`` calls.
 
     Parameters

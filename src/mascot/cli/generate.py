@@ -1,5 +1,5 @@
 """``mascot generate``: a random scenario in which every request happens (same seed, same
-file); the screening by simulation is :mod:`mascot.sim.screen`."""
+file); the screening by simulation is :mod:`mascot.sim.generate_checked`."""
 
 from __future__ import annotations
 
@@ -123,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         horizon = 60.0 if args.horizon == "auto" else args.horizon
         data = generate(args.agents, args.regions, args.seed, horizon=horizon, **options)
     else:
-        from ..sim.screen import ScreeningError, generate_checked
+        from ..sim.generate_checked import ScreeningError, generate_checked
 
         def progress(line: str) -> None:
             if not args.quiet:

@@ -1,5 +1,6 @@
 """The in-process simulator: the deterministic world (:mod:`.world`), its files
-(:mod:`.run`) and its in-memory record (:mod:`.record`).
+(:mod:`.run`), its in-memory record (:mod:`.record`), and the generated scenarios whose
+requests all happen, kept by simulating them (:mod:`.generate_checked`).
 
 ``simulate(scenario)`` returns a :class:`RunResult`; :func:`write_outputs` writes the files
 of docs/outputs.md, :func:`to_record` turns the result into the
