@@ -34,7 +34,8 @@ TEAM = "bench"
 
 def _request_payload() -> bytes:
     from mascot.agent.messages import Message
-    from mascot.runtime.wire import encode, message_payload
+    from mascot.runtime.payloads import message_payload
+    from mascot.runtime.wire import encode
 
     body = {
         "kind": "formation",

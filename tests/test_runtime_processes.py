@@ -26,14 +26,8 @@ from mascot.runtime.auth import SECRET_ENV, seal
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.keys import Keys
 from mascot.runtime.launch import die_with_parent, free_endpoint
-from mascot.runtime.wire import (
-    ResultWire,
-    StateWire,
-    StatusWire,
-    decode,
-    encode,
-    message_payload,
-)
+from mascot.runtime.payloads import message_payload
+from mascot.runtime.wire import ResultWire, StateWire, StatusWire, decode, encode
 from mascot.sim.run import request_timeline
 from mascot.sim.world import simulate
 

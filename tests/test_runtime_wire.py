@@ -12,23 +12,25 @@ from mascot.agent.messages import Confirmation, Denial, FormationRequest, Messag
 from mascot.control.formation import FormationLaw
 from mascot.runtime.journal import Journal
 from mascot.runtime.keys import KeyExprError, Keys, check_segment, parse_key
-from mascot.runtime.transport import ZenohTransport
-from mascot.runtime.wire import (
-    MAX_PAYLOAD,
-    MessageWire,
-    ResultWire,
-    StatusWire,
-    Team,
-    TickWire,
-    WireError,
-    decode,
-    encode,
+from mascot.runtime.payloads import (
     message_payload,
     observation_dict,
     observation_from_dict,
     result_payload,
     to_message,
     to_step_result,
+)
+from mascot.runtime.team import Team
+from mascot.runtime.transport import ZenohTransport
+from mascot.runtime.wire import (
+    MAX_PAYLOAD,
+    MessageWire,
+    ResultWire,
+    StatusWire,
+    TickWire,
+    WireError,
+    decode,
+    encode,
 )
 
 KEYS = Keys("t1")

@@ -89,7 +89,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
     """
     from ..runfiles import check_destination
     from ..runtime.launch import Launcher, LaunchOptions, check_endpoint, free_endpoint
-    from ..runtime.wire import Team
+    from ..runtime.team import Team
     from .main import main
 
     run = run_options(args)

@@ -4,7 +4,10 @@ same :class:`~mascot.agent.Agent` as the in-process simulator (docs/runtime.md).
 Modules, one job each:
 
 * :mod:`~mascot.runtime.keys` -- the team's key expressions and the namespace gate;
-* :mod:`~mascot.runtime.wire` -- JSON payloads, pydantic schemas and the team's rules;
+* :mod:`~mascot.runtime.wire` -- JSON payloads and their pydantic schemas (gate 1);
+* :mod:`~mascot.runtime.team` -- the team's rules from the scenario (gate 2);
+* :mod:`~mascot.runtime.payloads` -- the agent's messages, results and observations as
+  payloads, and back;
 * :mod:`~mascot.runtime.radio` -- the world's radio: range, seeded drops and delays;
 * :mod:`~mascot.runtime.transport` -- the transport interface and its two implementations;
 * :mod:`~mascot.runtime.journal` -- an agent's observation journal (restart with memory);
@@ -23,6 +26,7 @@ Importing this package does not import Zenoh; the nodes and :mod:`~.bus` do.
 
 from .keys import KeyExprError, Keys, parse_key
 from .radio import RadioTransport
-from .wire import Team, WireError
+from .team import Team
+from .wire import WireError
 
 __all__ = ["Keys", "KeyExprError", "parse_key", "RadioTransport", "Team", "WireError"]

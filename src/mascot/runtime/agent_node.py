@@ -46,17 +46,10 @@ from .auth import NO_SECRET, Sealed, instance_name, unseal
 from .bus import Bus, BusConfig
 from .journal import Journal
 from .keys import KeyExprError, Keys
+from .payloads import result_payload
+from .team import Team
 from .transport import ZenohTransport
-from .wire import (
-    StatusWire,
-    Team,
-    TickWire,
-    WireError,
-    decode,
-    encode,
-    result_payload,
-    should_log,
-)
+from .wire import StatusWire, TickWire, WireError, decode, encode, should_log
 
 __all__ = ["AgentOptions", "AgentNode"]
 

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from ..agent import Observation
-from .wire import observation_dict, observation_from_dict
+from .payloads import observation_dict, observation_from_dict
 
 __all__ = ["Journal"]
 

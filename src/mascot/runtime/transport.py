@@ -27,7 +27,9 @@ from ..agent.messages import Message
 from ..agent.transport import Transport
 from ..sim.world import LoopbackTransport
 from .keys import KeyExprError, Keys
-from .wire import MessageWire, Team, decode, encode, message_payload, to_message
+from .payloads import message_payload, to_message
+from .team import Team
+from .wire import MessageWire, decode, encode
 
 __all__ = ["Transport", "LoopbackTransport", "ZenohTransport"]
 
@@ -45,7 +47,7 @@ class ZenohTransport:
     keys
         The team's key expressions.
     team
-        The team's rules (:class:`~mascot.runtime.wire.Team`).
+        The team's rules (:class:`~mascot.runtime.team.Team`).
     radius
         Messages sent farther than this are not sent (``send`` returns False); the world
         process checks the radius itself and leaves the default.

@@ -6,10 +6,11 @@ Every payload is one UTF-8 JSON object (at most :data:`MAX_PAYLOAD` bytes; ``NaN
 
 1. **schema** (:func:`decode`): the pydantic models below, ``extra="forbid"``, finite
    numbers, bounded strings and lists; a request body must have the fields of its kind;
-2. **team** (:class:`Team`): what the scenario allows. The sender id must be the id in the
-   key the payload arrived on, both ends of a message must be agents of the team and
-   neighbours in the scenario's graph, a message must concern a request of the scenario
-   between those two agents, and a request must carry that request's kind and task.
+2. **team** (:class:`~mascot.runtime.team.Team`): what the scenario allows. The sender
+   id must be the id in the key the payload arrived on, both ends of a message must be
+   agents of the team and neighbours in the scenario's graph, a message must concern a
+   request of the scenario between those two agents, and a request must carry that
+   request's kind and task.
 
 Failing either raises :class:`WireError` (a :class:`~mascot.errors.ProtocolError`) with a
 one-line reason; the nodes log it, count it and drop the payload. Nothing here touches the
@@ -21,14 +22,13 @@ Models (one per key kind of :mod:`mascot.runtime.keys`): :class:`MessageWire` (a
 travel on the inbox keys and are listed by ``seq``), :class:`ResultWire` (a
 :class:`~mascot.agent.StepResult`: control incl. the :class:`FormationLaw` fields, outbox,
 events, mode, goal, and the plan still to go), :class:`StateWire`, :class:`StatusWire`.
+The agent's objects become payloads and back in :mod:`mascot.runtime.payloads`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
-import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Annotated, Any, Literal, TypeVar
 
 from pydantic import (
@@ -42,22 +42,10 @@ from pydantic import (
 )
 
 from .. import safe_input
-from ..agent import FormationStatus, Observation, StepResult, Velocity
-from ..agent.events import EVENT_FIELDS, RESERVED, Event
-from ..agent.messages import (
-    NO_BODY,
-    Confirmation,
-    Denial,
-    FormationRequest,
-    Message,
-    MessageBody,
-    ServiceRequest,
-)
+from ..agent.events import EVENT_FIELDS, RESERVED
 from ..errors import ProtocolError
 from ..runfiles import json_default
 from ..safe_input import InputError
-from ..scenario import Scenario
-from .keys import check_segment
 
 __all__ = [
     "MAX_PAYLOAD",
@@ -71,18 +59,11 @@ __all__ = [
     "TickWire",
     "StateWire",
     "StatusWire",
-    "Team",
     "should_log",
     "decode",
     "parse_json",
     "validate",
     "encode",
-    "message_payload",
-    "to_message",
-    "result_payload",
-    "to_step_result",
-    "observation_dict",
-    "observation_from_dict",
 ]
 
 MAX_PAYLOAD = 256 * 1024
@@ -468,191 +449,6 @@ def validate(model: type[W], data: Any) -> W:
         raise WireError(f"{model.__name__}: {type(err).__name__}: {str(err)[:200]}") from None
 
 
-# -------------------------------------------------------------- domain <-> wire
-
-
-def message_payload(msg: Message, seq: int | None = None) -> dict[str, Any]:
-    """The JSON object of ``msg`` (``Message.to_dict`` plus ``seq``).
-
-    Parameters
-    ----------
-    msg
-        The message.
-    seq
-        The radio's delivery number of the message (see :mod:`mascot.runtime.transport`),
-        left out when None.
-    """
-    d = msg.to_dict()
-    if seq is not None:
-        d["seq"] = seq
-    return d
-
-
-def _typed_body(b: _Wire) -> MessageBody:
-    if isinstance(b, RequestBody):
-        if b.kind == "service":
-            return ServiceRequest(b.task)
-        assert b.offset is not None and b.rho0 is not None and b.rho_inf is not None
-        assert b.rate is not None and b.gain is not None
-        return FormationRequest(b.task, b.offset, b.rho0, b.rho_inf, b.rate, b.gain)
-    if isinstance(b, DenyBody):
-        return Denial(b.reason)
-    if isinstance(b, ConfirmBody) and b.forbidden is not None:
-        return Confirmation(tuple(b.forbidden))
-    return NO_BODY
-
-
-def to_message(w: MessageWire) -> Message:
-    """The :class:`~mascot.agent.messages.Message` of a validated payload (typed body).
-
-    Parameters
-    ----------
-    w
-        The validated message payload.
-    """
-    return Message(
-        w.msg_id, w.sender, w.receiver, w.type, w.key, w.t, w.ref, _typed_body(w.body_model)
-    )
-
-
-def _event_payload(e: Event) -> dict[str, Any]:
-    return {"t": e.t, "type": e.type, "agent": e.agent, "data": dict(e.data)}
-
-
-def _law_fields(law: Any) -> dict[str, Any]:
-    if dataclasses.is_dataclass(law) and not isinstance(law, type):
-        return {f.name: getattr(law, f.name) for f in dataclasses.fields(law)}
-    raise WireError(f"a formation status needs a FormationLaw dataclass, got {type(law).__name__}")
-
-
-def result_payload(
-    k: int,
-    agent: str,
-    t: float,
-    res: StepResult,
-    *,
-    plan: Mapping[str, Sequence[str]] | None = None,
-    replans: int | None = None,
-    extra_events: Sequence[Event] = (),
-) -> dict[str, Any]:
-    """The JSON object of agent ``agent``'s result of period ``k``.
-
-    Parameters
-    ----------
-    k
-        The period index.
-    agent
-        The agent id.
-    t
-        The period's time (s).
-    res
-        The agent's step result of the period.
-    plan
-        The plan's remaining ``prefix`` and ``suffix`` (region names), sent only when changed.
-    replans
-        The number of replans so far, sent only when changed.
-    extra_events
-        Events logged before ``res.events`` (e.g. those of the periods replayed on a rejoin).
-    """
-    c = res.control
-    control: dict[str, Any] = {"kind": "velocity", "u": [float(c.u[0]), float(c.u[1])]}
-    d: dict[str, Any] = {
-        "k": k,
-        "agent": agent,
-        "t": t,
-        "control": control,
-        "outbox": [message_payload(m) for m in res.outbox],
-        "events": [_event_payload(e) for e in (*extra_events, *res.events)],
-        "mode": res.mode,
-        "goal": res.goal,
-    }
-    if res.formation is not None:
-        d["formation"] = {"law": _law_fields(res.formation.law), "request": res.formation.request}
-    if plan is not None:
-        d["plan"] = {"prefix": list(plan["prefix"]), "suffix": list(plan["suffix"])}
-    if replans is not None:
-        d["replans"] = replans
-    return d
-
-
-def to_step_result(w: ResultWire) -> StepResult:
-    """The :class:`~mascot.agent.StepResult` of a validated result (a formation's law
-    rebuilt as a :class:`~mascot.control.formation.FormationLaw`).
-
-    Parameters
-    ----------
-    w
-        The validated result payload.
-
-    Raises
-    ------
-    WireError
-        If the law's fields do not make a valid FormationLaw.
-    """
-    c = w.control
-    control = Velocity((c.u[0], c.u[1]))
-    status: FormationStatus | None = None
-    if w.formation is not None:
-        from ..control.formation import FormationLaw
-
-        try:
-            law = FormationLaw(**w.formation.law)
-        except Exception as err:  # TypeError, ValueError, anything the fields provoke
-            raise WireError(f"formation.law: not a FormationLaw ({err})") from None
-        status = FormationStatus(law, w.formation.request)
-    events = tuple(Event(e.t, e.type, e.agent, dict(e.data)) for e in w.events)
-    return StepResult(
-        control,
-        tuple(to_message(m) for m in w.outbox),
-        events,
-        w.mode,
-        w.goal,
-        None,
-        status,
-    )
-
-
-def observation_dict(obs: Observation) -> dict[str, Any]:
-    """JSON object of an observation with its messages (the agent's journal).
-
-    Parameters
-    ----------
-    obs
-        The observation.
-    """
-    return {
-        "t": obs.t,
-        "position": list(obs.position),
-        "neighbors": {k: list(v) for k, v in obs.neighbors.items()},
-        "inbox": [message_payload(m) for m in obs.inbox],
-        **({} if obs.body is None else {"body": list(obs.body)}),
-        **({} if obs.points is None else {"points": {k: list(v) for k, v in obs.points.items()}}),
-    }
-
-
-def observation_from_dict(d: Mapping[str, Any]) -> Observation:
-    """Inverse of :func:`observation_dict` (messages validated).
-
-    Parameters
-    ----------
-    d
-        A JSON object written by :func:`observation_dict`.
-    """
-    inbox = tuple(to_message(MessageWire.model_validate(m)) for m in d["inbox"])
-    nb = {str(k): (float(v[0]), float(v[1])) for k, v in d["neighbors"].items()}
-    p = d["position"]
-    b = d.get("body")
-    pts = d.get("points")
-    return Observation(
-        float(d["t"]),
-        (float(p[0]), float(p[1])),
-        nb,
-        inbox,
-        None if b is None else (float(b[0]), float(b[1])),
-        None if pts is None else {str(k): (float(v[0]), float(v[1])) for k, v in pts.items()},
-    )
-
-
 def should_log(count: int) -> bool:
     """Log the first 20 rejections of a kind, then every 1000th (a flood must not fill
     the disk; every one is counted).
@@ -663,134 +459,3 @@ def should_log(count: int) -> bool:
         The number of rejections of this kind so far, this one included.
     """
     return count <= 20 or count % 1000 == 0
-
-
-# ------------------------------------------------------------------------- team
-
-
-class Team:
-    """What the scenario allows on the wire: the second gate of every payload.
-
-    Parameters
-    ----------
-    scenario
-        The validated scenario every process of the team runs.
-    """
-
-    def __init__(self, scenario: Scenario) -> None:
-        self.ids = tuple(a.id for a in scenario.agents)
-        for a in self.ids:
-            check_segment("agent id", a)
-        self.neighbors = {a.id: frozenset(a.neighbors) for a in scenario.agents}
-        self.requests = {r.name: r for r in scenario.requests}
-        self.regions = tuple(r.name for r in scenario.regions)
-        self.max_speed = 1.5 * scenario.controller.speed + 1e-6
-        fs = scenario.controller.follower_speed
-        self.max_follow_speed = math.inf if fs is None else 1.5 * fs + 1e-6
-
-    def _member(self, what: str, a: str) -> None:
-        if a not in self.neighbors:
-            raise WireError(f"{what} {a!r} is not an agent of the team")
-
-    def check_message(self, w: MessageWire, *, sender: str, receiver: str | None = None) -> None:
-        """A message that arrived on a key of ``sender`` (and, for an inbox, ``receiver``).
-
-        Parameters
-        ----------
-        w
-            The validated message payload.
-        sender
-            The agent whose key the message arrived on.
-        receiver
-            The agent whose inbox key it arrived on, or None for an ``out`` key.
-
-        Raises
-        ------
-        WireError
-            Spoofed sender, unknown agents, not neighbours, unknown request, or a request
-            that does not match the scenario's.
-        """
-        if w.sender != sender:
-            raise WireError(
-                f"message {w.msg_id}: sender {w.sender!r} does not match the key's {sender!r}"
-            )
-        if not w.msg_id.startswith(f"{w.sender}:"):
-            raise WireError(f"message {w.msg_id}: id is not one of sender {w.sender!r}")
-        if receiver is not None and w.receiver != receiver:
-            raise WireError(
-                f"message {w.msg_id}: receiver {w.receiver!r} does not match the key's {receiver!r}"
-            )
-        self._member("sender", w.sender)
-        self._member("receiver", w.receiver)
-        if w.receiver not in self.neighbors[w.sender]:
-            raise WireError(f"message {w.msg_id}: {w.sender} and {w.receiver} are not neighbours")
-        spec = self.requests.get(w.request)
-        if spec is None:
-            raise WireError(f"message {w.msg_id}: no request {w.request!r} in the scenario")
-        if {spec.from_, spec.to} != {w.sender, w.receiver}:
-            raise WireError(
-                f"message {w.msg_id}: request {spec.name} is not between "
-                f"{w.sender} and {w.receiver}"
-            )
-        if w.type == "request":
-            body = w.body_model
-            assert isinstance(body, RequestBody)
-            if w.sender != spec.from_ or body.kind != spec.kind or body.task != spec.task:
-                raise WireError(
-                    f"message {w.msg_id}: does not match request {spec.name} of the scenario"
-                )
-
-    def check_result(self, w: ResultWire, *, agent: str) -> None:
-        """A result that arrived on ``agent``'s ``out`` key.
-
-        Parameters
-        ----------
-        w
-            The validated result payload.
-        agent
-            The agent whose ``out`` key the result arrived on.
-
-        Raises
-        ------
-        WireError
-            Spoofed agent, a message or event of another agent, an impossible control.
-        """
-        if w.agent != agent:
-            raise WireError(f"result of {w.agent!r} arrived on the key of {agent!r}")
-        self._member("agent", agent)
-        for m in w.outbox:
-            self.check_message(m, sender=agent)
-        for e in w.events:
-            if e.agent != agent:
-                raise WireError(f"result of {agent}: event of agent {e.agent!r}")
-        c = w.control
-        cap = self.max_speed if w.mode == "nav" else self.max_follow_speed
-        if math.hypot(*c.u) > cap:
-            raise WireError(f"result of {agent}: speed {math.hypot(*c.u):.3g} m/s exceeds the cap")
-        f = w.formation
-        if f is not None:
-            leader = f.law.get("leader")
-            if (
-                not isinstance(leader, str)
-                or leader == agent
-                or leader not in self.neighbors[agent]
-            ):
-                raise WireError(f"result of {agent}: cannot follow {leader!r}")
-            if f.law.get("follower") != agent:
-                raise WireError(f"result of {agent}: formation law is not {leader}->{agent}")
-        if w.goal is not None and w.goal not in self.regions:
-            raise WireError(f"result of {agent}: unknown goal region {w.goal!r}")
-
-    def check_tick(self, w: TickWire, *, agent: str) -> None:
-        """A tick for ``agent``: its neighbours must be scenario neighbours.
-
-        Parameters
-        ----------
-        w
-            The validated tick.
-        agent
-            The agent the tick is for.
-        """
-        extra = (set(w.neighbors) | set(w.points or ())) - self.neighbors[agent]
-        if extra:
-            raise WireError(f"tick for {agent}: {sorted(extra)} are not its neighbours")

@@ -58,9 +58,11 @@ from .auth import NO_SECRET, Sealed, check_instance, unseal
 from .bus import Bus, BusConfig
 from .keys import KeyExprError, Keys
 from .options import CLOCKS, RunOptions
+from .payloads import to_step_result
 from .radio import RadioTransport
+from .team import Team
 from .transport import ZenohTransport
-from .wire import ResultWire, Team, WireError, decode, encode, should_log, to_step_result
+from .wire import ResultWire, WireError, decode, encode, should_log
 
 __all__ = ["CLOCKS", "WorldOptions", "WorldNode"]
 
