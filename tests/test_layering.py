@@ -53,7 +53,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 
 #: Arrows from a lower layer to a higher one that are known and being removed. Each
-#: names the importing module, the imported one and the issue that removes it.
+#: names the importing module, the imported module or package (its modules included) and
+#: the issue that removes it.
 KNOWN_UPWARD: dict[tuple[str, str], str] = {
     # control names the scenario's RequestSpec in a signature while the scenario's checks
     # call control: the circle scenario <-> control that issue 20 part B breaks (delete
@@ -180,9 +181,13 @@ def test_no_arrow_from_a_lower_layer_to_a_higher_one(module):
     for target, what in imports(MODULES[module]):
         if target == "mascot" and what.rsplit(".", 1)[-1] in ROOT_METADATA:
             continue
-        if layer_of(target) > mine and (module, target) not in KNOWN_UPWARD:
+        if layer_of(target) > mine and not _known_upward(module, target):
             bad.add(f"{target} ({LAYERS[layer_of(target)][0]})")
     assert not bad, f"{module} ({LAYERS[mine][0]}) imports from above: {sorted(bad)}"
+
+
+def _known_upward(module: str, target: str) -> bool:
+    return any(module == m and (target == t or target.startswith(t + ".")) for m, t in KNOWN_UPWARD)
 
 
 def test_known_upward_arrows_still_exist():
@@ -190,7 +195,9 @@ def test_known_upward_arrows_still_exist():
     for (module, target), why in KNOWN_UPWARD.items():
         assert module in MODULES, f"{module} is gone: delete its entry ({why})"
         found = {t for t, _ in imports(MODULES[module])}
-        assert target in found, f"{module} no longer imports {target}: delete it ({why})"
+        assert any(t == target or t.startswith(target + ".") for t in found), (
+            f"{module} no longer imports {target}: delete its entry ({why})"
+        )
 
 
 def _module_graph() -> dict[str, set[str]]:
