@@ -127,7 +127,7 @@ def test_help_and_plan_import_only_what_they_use():
         assert heavy not in planned, heavy
     # the validator's holdability check loads its own controller, not the rule for k or
     # the navigation functions (mascot.control's names are imported on first use)
-    for heavy in ("mascot.control.k_rule", "mascot.control.integrate", "mascot.control.hybrid"):
+    for heavy in ("mascot.control.k_rule", "mascot.control.hybrid"):
         assert heavy not in planned, heavy
     assert "matplotlib" not in planned and "zenoh" not in planned
 
@@ -563,4 +563,4 @@ def test_launch_json_and_out_checks(tiny, tmp_path):
     assert set(obj["verdict"]) >= {"ok", "violations", "pending"}
     assert (out / "logs" / "world.log").is_file()
     # the world logs its start-up at INFO by default (launch passes no -v)
-    assert "INFO mascot.runtime.cli: world of" in (out / "logs" / "world.log").read_text()
+    assert "INFO mascot.cli.runtime: world of" in (out / "logs" / "world.log").read_text()

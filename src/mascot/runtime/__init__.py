@@ -4,20 +4,29 @@ same :class:`~mascot.agent.Agent` as the in-process simulator (docs/runtime.md).
 Modules, one job each:
 
 * :mod:`~mascot.runtime.keys` -- the team's key expressions and the namespace gate;
-* :mod:`~mascot.runtime.wire` -- JSON payloads, pydantic schemas and the team's rules;
+* :mod:`~mascot.runtime.wire` -- JSON payloads and their pydantic schemas (gate 1);
+* :mod:`~mascot.runtime.team` -- the team's rules from the scenario (gate 2);
+* :mod:`~mascot.runtime.payloads` -- the agent's messages, results and observations as
+  payloads, and back;
 * :mod:`~mascot.runtime.radio` -- the world's radio: range, seeded drops and delays;
 * :mod:`~mascot.runtime.transport` -- the transport interface and its two implementations;
 * :mod:`~mascot.runtime.journal` -- an agent's observation journal (restart with memory);
 * :mod:`~mascot.runtime.bus` -- the Zenoh adapter (the only module that imports ``zenoh``);
 * :mod:`~mascot.runtime.agent_node`, :mod:`~mascot.runtime.world_node` -- the processes;
-* :mod:`~mascot.runtime.launch` -- the supervisor of ``mascot launch``;
-* :mod:`~mascot.runtime.cli` -- the ``agent``, ``world`` and ``launch`` commands.
+* :mod:`~mascot.runtime.options` -- the options ``mascot world`` and ``mascot launch`` share;
+* :mod:`~mascot.runtime.auth` -- the team's secret and the payloads' authentication;
+* :mod:`~mascot.runtime.launch` -- the supervisor of ``mascot launch``.
+
+The ``agent``, ``world`` and ``launch`` commands are :mod:`mascot.cli.runtime` and
+:mod:`mascot.cli.launch`: they parse the arguments and call this library, which never
+imports the command line (``python -m mascot.runtime ...`` is ``mascot ...``).
 
 Importing this package does not import Zenoh; the nodes and :mod:`~.bus` do.
 """
 
 from .keys import KeyExprError, Keys, parse_key
 from .radio import RadioTransport
-from .wire import Team, WireError
+from .team import Team
+from .wire import WireError
 
 __all__ = ["Keys", "KeyExprError", "parse_key", "RadioTransport", "Team", "WireError"]

@@ -1,5 +1,6 @@
-"""The in-process simulator: the deterministic world (:mod:`.world`) and its files
-(:mod:`.run`).
+"""The in-process simulator: the deterministic world (:mod:`.world`), its files
+(:mod:`.run`), and the generated scenarios whose requests all happen, kept by simulating
+them (:mod:`.generate_checked`).
 
 ``simulate(scenario)`` returns the run's :class:`~mascot.run.record.RunRecord` (also named
 :data:`RunResult`); :func:`write_outputs` writes the files of docs/outputs.md (and the
@@ -13,8 +14,9 @@ from .._lazy import load_lazy
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
 
 if TYPE_CHECKING:
-    from .run import write_outputs
-    from .world import RunResult, simulate
+    from .run import write_outputs as write_outputs
+    from .world import RunResult as RunResult
+    from .world import simulate as simulate
 
 _LAZY: dict[str, str] = {
     "simulate": "world",
@@ -22,7 +24,10 @@ _LAZY: dict[str, str] = {
     "write_outputs": "run",
 }
 
-__all__ = ["simulate", "RunResult", "write_outputs"]
+# the public names are the table's; type checkers read the TYPE_CHECKING imports (their
+# "X as X" form re-exports X), which tests/test_control_docs.py checks against the table
+if not TYPE_CHECKING:
+    __all__ = list(_LAZY)
 
 
 def __getattr__(name: str) -> object:
@@ -32,4 +37,4 @@ def __getattr__(name: str) -> object:
 
 def __dir__() -> list[str]:
     """The public names, loaded or not."""
-    return sorted(set(globals()) | set(__all__))
+    return sorted(set(globals()) | set(_LAZY))
