@@ -264,7 +264,8 @@ def test_the_core_is_below_every_shell():
 def test_the_checker_sees_relative_imports():
     found = {t for t, _ in imports(SRC / "control" / "hybrid.py")}
     assert {"mascot.control.formation", "mascot.errors"} <= found
-    deferred = {t for t, _ in imports(SRC / "scenario.py")} - {
-        t for t, _ in imports(SRC / "scenario.py", module_level_only=True)
+    checks = SRC / "scenario" / "checks.py"
+    deferred = {t for t, _ in imports(checks)} - {
+        t for t, _ in imports(checks, module_level_only=True)
     }
     assert "mascot.control.sampled" in deferred
