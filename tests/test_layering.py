@@ -1,9 +1,9 @@
 """Who may import whom (docs/ARCHITECTURE.md): the core never imports the shells.
 
 The core is every module of ``mascot`` outside ``cli``, ``sim``, ``runtime``, ``viz``,
-``bench`` and the flat API (the package ``__init__``, ``api``, ``frames``); it must not
-import ``mascot.cli``, ``mascot.sim``, ``mascot.runtime`` or
-``mascot.viz`` (at module level or inside a function). Imports are read with :mod:`ast`.
+``bench``, ``campaign`` and the flat API (the package ``__init__``, ``api``, ``frames``);
+it must not import ``mascot.cli``, ``mascot.sim``, ``mascot.runtime`` or ``mascot.viz`` (at
+module level or inside a function). Imports are read with :mod:`ast`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "mascot"
-SHELLS = ("cli", "sim", "runtime", "viz", "bench")
+SHELLS = ("cli", "sim", "runtime", "viz", "bench", "campaign")
 #: The flat library API (docs/library.md) is a facade over core and shells alike: the
 #: package ``__init__`` (lazy names), ``api`` and ``frames`` sit on top, like the shells
 #: (and ``python -m mascot`` is the command line).

@@ -98,6 +98,11 @@ COMMANDS: tuple[Command, ...] = (
     ),
     Command("export", "write a run as a ROS 2 bag in MCAP (docs/export.md)", "mascot.cli.export"),
     Command(
+        "sweep",
+        "run an experiment campaign on every core or a Dask cluster (docs/campaigns.md)",
+        "mascot.cli.sweep",
+    ),
+    Command(
         "bench", "benchmarks: plan, replan or sim (docs/performance.md)", "mascot.cli.benchmark"
     ),
     Command(
