@@ -19,7 +19,7 @@ from typing import Any
 
 from ..errors import ScenarioError
 from ..safe_input import InputError, read_text
-from .schema import GENERATOR_AXES, Campaign, CampaignError, Range, lengths_of
+from .schema import GENERATOR_AXES, Campaign, CampaignError, lengths_of
 
 __all__ = ["Case", "expand", "fingerprint", "base_data", "case_data", "set_path", "check_axes"]
 
@@ -68,8 +68,8 @@ def expand(campaign: Campaign) -> list[Case]:
     list of Case
         Sorted by id.
     """
-    grid = {k: _values(v) for k, v in campaign.grid.items()}
-    zipped = {k: _values(v) for k, v in campaign.zip.items()}
+    grid = campaign.grid
+    zipped = campaign.zip
     rows = list(zip(*zipped.values(), strict=True)) if zipped else [()]
     points: list[dict[str, Any]] = []
     for combo in itertools.product(*grid.values()):
@@ -82,10 +82,6 @@ def expand(campaign: Campaign) -> list[Case]:
         points = [{**p, "seed": gen.seed + r} for p in points for r in range(campaign.repetitions)]
     width = max(4, len(str(len(points) - 1)))
     return [Case(f"{i:0{width}d}", p) for i, p in enumerate(points)]
-
-
-def _values(axis: Any) -> list[Any]:
-    return axis.values() if isinstance(axis, Range) else list(axis)
 
 
 def fingerprint(campaign: Campaign) -> str:
@@ -257,7 +253,7 @@ def check_axes(campaign: Campaign) -> None:
 
     tables = [("grid", campaign.grid), ("zip", campaign.zip)]
     scenario_axes = [
-        (t, k, _values(v))
+        (t, k, list(v))
         for t, axes in tables
         for k, v in axes.items()
         if not (k in GENERATOR_AXES and campaign.base.generate is not None)

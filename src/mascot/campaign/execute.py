@@ -11,11 +11,14 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import pickle
 import signal
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +89,10 @@ def run_case(task: Task) -> dict[str, Any]:
     """
     t0 = time.perf_counter()
     case = task.case
+    if task.timeout is not None and threading.current_thread() is not threading.main_thread():
+        record = _run_in_child(task)  # no SIGALRM off the main thread (a Dask worker's task)
+        record["row"]["wall_s"] = round(time.perf_counter() - t0, 3)
+        return record
     try:
         with _deadline(task.timeout):
             record = _run(task)
@@ -186,6 +193,35 @@ def failed_row(case: Case, status: str, reason: str) -> dict[str, Any]:
     row.update({k: None for k in MEASURES})
     row.update(status=status, clean=False, error=" ".join(reason.splitlines())[:500])
     return {"row": row, "summary": None, "verdict": None}
+
+
+_CHILD = (
+    "import pickle, sys; from mascot.campaign.execute import run_case; "
+    "t = pickle.load(sys.stdin.buffer); "
+    "sys.stdout.buffer.write(pickle.dumps(run_case(t)))"
+)
+
+
+def _run_in_child(task: Task) -> dict[str, Any]:
+    """Run the case in a new interpreter, killed at the timeout (a thread cannot be
+    stopped, and a Dask worker's daemon process may not fork children)."""
+    inner = replace(task, timeout=None)
+    try:
+        done = subprocess.run(
+            [sys.executable, "-c", _CHILD],
+            input=pickle.dumps(inner),
+            capture_output=True,
+            timeout=task.timeout,
+            check=False,
+        )
+    except subprocess.TimeoutExpired:
+        return failed_row(task.case, "timeout", f"ran past the case timeout of {task.timeout:g} s")
+    if done.returncode != 0:
+        tail = done.stderr.decode("utf-8", "replace").strip().splitlines()[-1:] or [""]
+        why = f"the case's process exited with status {done.returncode}: {tail[0]}"
+        return failed_row(task.case, "error", why)
+    record: dict[str, Any] = pickle.loads(done.stdout)
+    return record
 
 
 @contextlib.contextmanager

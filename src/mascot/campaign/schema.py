@@ -145,7 +145,8 @@ class Range(_Model):
         return [round(self.start + i * self.step, 12) for i in range(self.count)]
 
 
-Axis = Annotated[list[Scalar], Field(min_length=1, max_length=MAX_CASES)] | Range
+Value = Scalar | list[Scalar]
+"""An axis value: a TOML scalar, or an array of them (a point such as ``[1.0, 2.0]``)."""
 
 
 class Campaign(_Model):
@@ -154,9 +155,9 @@ class Campaign(_Model):
     name: Annotated[StrictStr, Field(min_length=1, max_length=200)]
     description: StrictStr = ""
     base: Base
-    grid: dict[str, Axis] = {}
+    grid: dict[str, list[Value]] = {}
     """Axes of which every combination is a case (the last varies fastest)."""
-    zip: dict[str, Axis] = {}
+    zip: dict[str, list[Value]] = {}
     """Axes varied together (lists of one length); each of their rows meets every grid point."""
     repetitions: Annotated[StrictInt, Field(ge=1, le=MAX_CASES)] = 1
     """Per grid point, this many generator seeds: ``seed``, ``seed + 1``, ..."""
@@ -167,13 +168,9 @@ class Campaign(_Model):
     source: str = Field(default="<campaign>", exclude=True)
     """The campaign file (for messages and to find a relative base scenario)."""
 
-    def axes(self) -> dict[str, list[Scalar]]:
+    def axes(self) -> dict[str, list[Value]]:
         """Every axis (grid, then zip) with its values."""
-        out: dict[str, list[Scalar]] = {}
-        for table in (self.grid, self.zip):
-            for k, v in table.items():
-                out[k] = v.values() if isinstance(v, Range) else list(v)
-        return out
+        return {**self.grid, **self.zip}
 
     def scenario_path(self) -> Path | None:
         """The base scenario file, resolved against the campaign file's folder."""
@@ -236,6 +233,10 @@ def parse_campaign(data: dict[str, Any], *, source: str = "<campaign>") -> Campa
     """
     if "source" in data:
         raise CampaignError(source, "source", "unknown field")
+    data = dict(data)
+    for table in ("grid", "zip"):
+        if table in data:
+            data[table] = _axes(data[table], table, source)
     try:
         c = Campaign.model_validate({**data, "source": source})
     except ValidationError as err:
@@ -243,6 +244,51 @@ def parse_campaign(data: dict[str, Any], *, source: str = "<campaign>") -> Campa
         raise CampaignError(source, _loc(e["loc"]), _reason(e)) from None
     _check_axes(c)
     return c
+
+
+def _axes(table: Any, name: str, source: str) -> dict[str, list[Any]]:
+    """A ``grid`` or ``zip`` table with every axis as its list of values (ranges expanded),
+    each value checked: a finite TOML scalar or an array of them."""
+    if not isinstance(table, dict):
+        raise CampaignError(source, name, "must be a table of axes")
+    out = {}
+    for axis, values in table.items():
+        field = f"{name}.{axis}"
+        if isinstance(values, dict):
+            try:
+                values = Range.model_validate(values).values()
+            except ValidationError as err:
+                e = err.errors()[0]
+                raise CampaignError(source, _loc((field, *e["loc"])), _reason(e)) from None
+        elif not isinstance(values, list):
+            raise CampaignError(
+                source, field, "must be an array of values or { start, count, step }"
+            )
+        if not values:
+            raise CampaignError(source, field, "no values")
+        if len(values) > MAX_CASES:
+            raise CampaignError(source, field, f"more than {MAX_CASES} values")
+        for i, v in enumerate(values):
+            why = _bad_value(v)
+            if why:
+                raise CampaignError(source, f"{field}[{i}]", why)
+        out[axis] = values
+    return out
+
+
+def _bad_value(v: Any, *, nested: bool = False) -> str:
+    if isinstance(v, float) and not math.isfinite(v):
+        return f"must be a finite number, got {v!r}"
+    if isinstance(v, bool | int | float | str):
+        return ""
+    if isinstance(v, list) and not nested:
+        return next((w for w in (_bad_value(x, nested=True) for x in v) if w), "")
+    return f"must be a number, a string, true/false or an array of them, got {_show(v)}"
+
+
+def _show(v: Any) -> str:
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _loc(loc: tuple[Any, ...]) -> str:
@@ -259,12 +305,21 @@ def _loc(loc: tuple[Any, ...]) -> str:
     return out
 
 
+_BOUNDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">=")}
+_BOUNDS |= {"less_than": ("lt", "<"), "less_than_equal": ("le", "<=")}
+
+
 def _reason(e: Any) -> str:
     kind = e.get("type", "")
+    ctx = e.get("ctx") or {}
     if kind == "extra_forbidden":
         return "unknown field"
     if kind == "missing":
         return "missing field"
+    if kind in _BOUNDS and _BOUNDS[kind][0] in ctx:
+        return f"must be {_BOUNDS[kind][1]} {ctx[_BOUNDS[kind][0]]}, got {_show(e.get('input'))}"
+    if kind == "finite_number":
+        return f"must be a finite number, got {_show(e.get('input'))}"
     msg = str(e.get("msg", "invalid value"))
     msg = msg[len("Value error, ") :] if msg.startswith("Value error, ") else msg
     got = e.get("input")
@@ -293,7 +348,7 @@ def _check_axes(c: Campaign) -> None:
                 )
             if name in ("name", "source"):
                 raise CampaignError(src, field, "the case names the scenario; it is no axis")
-    lengths = {k: len(v.values() if isinstance(v, Range) else v) for k, v in c.zip.items()}
+    lengths = {k: len(v) for k, v in c.zip.items()}
     if len(set(lengths.values())) > 1:
         first = next(iter(lengths))
         odd = next(k for k, n in lengths.items() if n != lengths[first])
@@ -326,4 +381,4 @@ def lengths_of(axes: dict[str, Any]) -> list[int]:
     axes
         A ``grid`` or ``zip`` table.
     """
-    return [len(v.values() if isinstance(v, Range) else v) for v in axes.values()]
+    return [len(v) for v in axes.values()]
