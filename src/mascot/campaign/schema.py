@@ -317,7 +317,9 @@ def _reason(e: Any) -> str:
     if kind == "missing":
         return "missing field"
     if kind in _BOUNDS and _BOUNDS[kind][0] in ctx:
-        return f"must be {_BOUNDS[kind][1]} {ctx[_BOUNDS[kind][0]]}, got {_show(e.get('input'))}"
+        bound = ctx[_BOUNDS[kind][0]]
+        shown = f"{bound:g}" if isinstance(bound, float) else str(bound)
+        return f"must be {_BOUNDS[kind][1]} {shown}, got {_show(e.get('input'))}"
     if kind == "finite_number":
         return f"must be a finite number, got {_show(e.get('input'))}"
     msg = str(e.get("msg", "invalid value"))
