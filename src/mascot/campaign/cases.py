@@ -123,7 +123,9 @@ def base_text(campaign: Campaign) -> str:
         raise CampaignError(campaign.source, "base.scenario", f"{path}: {err.reason}") from None
 
 
-def base_data(campaign: Campaign, params: dict[str, Any] | None = None) -> dict[str, Any]:
+def base_data(
+    campaign: Campaign, params: dict[str, Any] | None = None, *, text: str | None = None
+) -> dict[str, Any]:
     """The base scenario as TOML data: the file's, or the generator's draw for ``params``
     (its generator axes; the base's arguments otherwise).
 
@@ -133,6 +135,9 @@ def base_data(campaign: Campaign, params: dict[str, Any] | None = None) -> dict[
         The campaign.
     params
         A case's parameters (only its generator axes are used here).
+    text
+        The base scenario file's text, when the caller read it already (a worker on
+        another machine need not see the file).
 
     Raises
     ------
@@ -146,7 +151,7 @@ def base_data(campaign: Campaign, params: dict[str, Any] | None = None) -> dict[
     if gen is None:
         path = campaign.scenario_path()
         try:
-            return tomllib.loads(base_text(campaign))
+            return tomllib.loads(base_text(campaign) if text is None else text)
         except tomllib.TOMLDecodeError as err:
             raise CampaignError(
                 campaign.source, "base.scenario", f"{path}: TOML syntax error: {err}"

@@ -66,12 +66,16 @@ class Task:
         Where to write the case's run files (``runs_dir/CASE``), or ``None``.
     timeout
         Seconds the case may take, or ``None``.
+    base
+        The base scenario file's text (read once by the sweep and sent with each case,
+        so that a worker on another machine needs no copy of the file).
     """
 
     campaign: Campaign
     case: Case
     runs_dir: str | None = None
     timeout: float | None = None
+    base: str | None = None
 
 
 class CaseTimeout(Exception):
@@ -111,7 +115,7 @@ def _run(task: Task) -> dict[str, Any]:
     from .. import parse_scenario, simulate, to_record, verify_run, write_outputs
 
     campaign, case = task.campaign, task.case
-    data = case_data(campaign, case.params, base_data(campaign, case.params))
+    data = case_data(campaign, case.params, base_data(campaign, case.params, text=task.base))
     scenario = parse_scenario(data, source=f"{campaign.source}: case {case.id}")
     result = simulate(scenario)
     report = verify_run(result)

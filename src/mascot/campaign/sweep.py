@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .cases import Case, expand, fingerprint
+from .cases import Case, base_text, expand, fingerprint
 from .execute import Task
 from .schema import Campaign, CampaignError
 from .table import (
@@ -99,7 +99,14 @@ def plan_sweep(
         "cases": len(cases),
         "axes": list(cases[0].params) if cases else [],
     }
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise CampaignError(str(out), "", "--out: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / META).exists():
+        raise CampaignError(str(out), "", "--out: a folder that is neither empty nor a sweep's")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CampaignError(str(out), "", f"--out: cannot be made: {err.strerror}") from None
     held = read_journal(out / JOURNAL)
     if held and not resume:
         raise CampaignError(
@@ -156,7 +163,8 @@ def run_campaign(
     todo = [c for c in cases if c.id not in held]
     runs = str(out / "runs") if campaign.keep_runs else None
     limit = timeout if timeout is not None else campaign.case_timeout
-    tasks = [Task(campaign, c, runs, limit) for c in todo]
+    text = base_text(campaign) if campaign.base.scenario is not None else None
+    tasks = [Task(campaign, c, runs, limit, text) for c in todo]
     journal = Journal(out / JOURNAL)
     done = [len(held)]
 
