@@ -250,3 +250,32 @@ def test_report_draws_each_axis(tmp_path):
     assert [s["value"] for s in stats] == ["0.6", "2.4"]
     assert [s["cases"] for s in stats] == ["1", "1"] and stats[0]["rate"] == "1.0"
     assert (tmp_path / "o" / "report" / "comm_radius.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_command_line_prints_a_line_per_case_and_keeps_runs(tmp_path, capsys):
+    from mascot.cli import main
+
+    path = patrol_campaign(tmp_path, radii=(1.2,), gains=(1.0, 2.0), extra="keep_runs = true\n")
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    cap = capsys.readouterr()
+    lines = cap.err.splitlines()
+    assert lines[0].startswith("mascot: sweep: case 0000 ok ") and lines[0].endswith("[1/2]")
+    assert lines[-1] == "mascot: sweep: 2 cases (2 run now): 2 ran, 2 clean, 0 failed"
+    assert cap.out.split() == [str(out / CSV), str(out / PARQUET)]
+    assert sorted(p.name for p in (out / "runs").iterdir()) == ["0000", "0001"]
+    assert (out / "runs" / "0001" / "summary.json").exists()
+    summary = read_journal(out / JOURNAL)["0001"]["summary"]
+    assert summary == json.loads((out / "runs" / "0001" / "summary.json").read_text())
+
+
+def test_out_must_be_new_empty_or_a_sweeps(tmp_path, capsys):
+    from mascot.cli import main
+
+    path = patrol_campaign(tmp_path, radii=(1.2,), gains=(2.0,))
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "thesis.tex").write_text("")
+    assert main(["sweep", str(path), "--out", str(tmp_path / "full")]) == 2
+    assert "--out: a folder that is neither empty nor a sweep's" in capsys.readouterr().err
+    assert main(["sweep", str(path), "--out", str(path)]) == 2
+    assert "--out: exists and is not a folder" in capsys.readouterr().err
