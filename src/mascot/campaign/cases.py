@@ -9,6 +9,7 @@ generator. The same case gives the same scenario wherever it is built.
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import itertools
 import json
@@ -156,13 +157,21 @@ def base_data(
             raise CampaignError(
                 campaign.source, "base.scenario", f"{path}: TOML syntax error: {err}"
             ) from None
-    from ..generate import generate, to_toml
-
     args = gen.model_dump()
     args.update({k: v for k, v in params.items() if k in GENERATOR_AXES})
+    return copy.deepcopy(_draw(json.dumps(args, sort_keys=True)))
+
+
+@functools.lru_cache(maxsize=64)
+def _draw(key: str) -> dict[str, Any]:
+    """The generator's scenario for these arguments (JSON), kept per process: the draw is
+    deterministic, and the cases of a grid over scenario fields share it."""
+    from ..generate import generate, to_toml
+
+    args = json.loads(key)
     kw = {new: args[old] for old, new in _GENERATOR_KW.items()}
     n, m, seed = args["agents"], args["regions"], args["seed"]
-    if gen.check:
+    if args["check"]:
         from ..sim.screen import ScreeningError, generate_checked
 
         try:
