@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .cases import Case, base_text, expand, fingerprint
+from .cases import Case, base_text, check_axes, expand, fingerprint
 from .execute import Task
 from .schema import Campaign, CampaignError
 from .table import (
@@ -89,8 +89,11 @@ def plan_sweep(
     Raises
     ------
     CampaignError
-        ``out`` holds another campaign's rows, or rows without ``resume``.
+        A value of an axis that the scenario's validator refuses
+        (:func:`~mascot.campaign.cases.check_axes`); ``out`` holds another campaign's rows,
+        or rows without ``resume``.
     """
+    check_axes(campaign)
     cases = expand(campaign)
     meta = {
         "campaign": campaign.name,

@@ -115,8 +115,8 @@ def run(args: argparse.Namespace) -> int:
         print("mascot sweep: error: --out DIR is required to run a campaign", file=sys.stderr)
         return 2
     campaign = load_campaign(args.campaign)
-    check_axes(campaign)
     if args.dry_run:
+        check_axes(campaign)
         cases = expand(campaign)
         for c in cases:
             print(c.id, " ".join(f"{k}={v!r}" for k, v in c.params.items()))
