@@ -241,10 +241,15 @@ def test_report_draws_each_axis(tmp_path):
     files = draw_report(tmp_path / "o")
     names = sorted(f.name for f in files)
     assert names == sorted(
-        f"{a}.{x}"
-        for a in ("horizon", "comm_radius", "controller.formation_gain")
-        for x in ("csv", "png")
+        [
+            f"{a}.{x}"
+            for a in ("horizon", "comm_radius", "controller.formation_gain")
+            for x in ("csv", "png")
+        ]
+        + ["summary.md"]
     )
+    md = (tmp_path / "o" / "report" / "summary.md").read_text()
+    assert "| 0.6 | 1 | 1 | 1 | 1.00 [0.21, 1.00] |" in md
     with open(tmp_path / "o" / "report" / "comm_radius.csv", newline="") as f:
         stats = list(csv.DictReader(f))
     assert [s["value"] for s in stats] == ["0.6", "2.4"]

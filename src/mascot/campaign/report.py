@@ -4,7 +4,8 @@ For each axis the cases are grouped by its value (over every value of the other 
 the share of clean cases with its Wilson 95 % interval, and the median and quartiles of
 the time to finish a request (per case, the mean over its finished rounds), of the largest
 ``mu/rho`` and of the wall time. The numbers go to ``report/AXIS.csv``, the figures
-(:mod:`mascot.viz.campaign`) to ``report/AXIS.png``.
+(:mod:`mascot.viz.campaign`) to ``report/AXIS.png``, and every axis's table in Markdown
+to ``report/summary.md``.
 """
 
 from __future__ import annotations
@@ -20,7 +21,15 @@ from typing import Any
 from .schema import CampaignError
 from .table import JOURNAL, META, atomic_write_bytes, csv_text, read_journal
 
-__all__ = ["REPORT_DIR", "STAT_COLUMNS", "axis_stats", "wilson", "quartiles", "draw_report"]
+__all__ = [
+    "REPORT_DIR",
+    "STAT_COLUMNS",
+    "axis_stats",
+    "wilson",
+    "quartiles",
+    "markdown",
+    "draw_report",
+]
 
 REPORT_DIR = "report"
 
@@ -167,12 +176,45 @@ def draw_report(folder: str | Path) -> list[Path]:
         raise CampaignError(str(out), JOURNAL, "no finished case yet")
     (out / REPORT_DIR).mkdir(exist_ok=True)
     written = []
+    md = [f"# {meta.get('campaign', '')}: {len(rows)} cases", ""]
     for axis in axes:
         stats = axis_stats(rows, axis)
+        md += [f"## {axis}", "", markdown(stats, axis), ""]
         base = out / REPORT_DIR / _file_name(axis)
         csv_path = base.with_name(base.name + ".csv")
         atomic_write_bytes(csv_path, csv_text(stats, STAT_COLUMNS).encode())
         written.append(csv_path)
         title = f"{meta.get('campaign', '')}: {len(rows)} cases"
         written.append(axis_figure(stats, axis, base.with_name(base.name + ".png"), title=title))
+    summary = out / REPORT_DIR / "summary.md"
+    atomic_write_bytes(summary, "\n".join(md).encode())
+    written.append(summary)
     return written
+
+
+def _num(v: float | None, digits: int = 2) -> str:
+    return "-" if v is None or v != v else f"{v:.{digits}f}"
+
+
+def markdown(stats: Sequence[dict[str, Any]], axis: str) -> str:
+    """The statistics of one axis as a Markdown table (for a paper's or the docs' tables).
+
+    Parameters
+    ----------
+    stats
+        :func:`axis_stats` of the axis.
+    axis
+        Its name (the first column's header).
+    """
+    lines = [
+        f"| {axis} | cases | ran | clean | clean rate (95 % interval) "
+        "| time to finish (s), median [quartiles] | largest mu/rho, median [quartiles] |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for s in stats:
+        fin = f"{_num(s['finish_median_s'])} [{_num(s['finish_q1_s'])}, {_num(s['finish_q3_s'])}]"
+        mu = f"{_num(s['mu_rho_median'], 3)} [{_num(s['mu_rho_q1'], 3)}, {_num(s['mu_rho_q3'], 3)}]"
+        rate = f"{_num(s['rate'])} [{_num(s['rate_low'])}, {_num(s['rate_high'])}]"
+        cells = [s["value"], s["cases"], s["ran"], s["clean"], rate, fin, mu]
+        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return "\n".join(lines)
