@@ -284,3 +284,13 @@ def test_out_must_be_new_empty_or_a_sweeps(tmp_path, capsys):
     assert "--out: a folder that is neither empty nor a sweep's" in capsys.readouterr().err
     assert main(["sweep", str(path), "--out", str(path)]) == 2
     assert "--out: exists and is not a folder" in capsys.readouterr().err
+
+
+def test_the_library_snippet_of_the_docs_runs(tmp_path, monkeypatch, capsys):
+    text = (ROOT / "docs" / "campaigns.md").read_text()
+    blocks = [b.split("```", 1)[0] for b in text.split("```python\n")[1:]]
+    assert len(blocks) == 1
+    (tmp_path / "campaigns").symlink_to(ROOT / "campaigns")
+    monkeypatch.chdir(tmp_path)
+    exec(blocks[0].replace("workers=4", "workers=2"), {"__name__": "__main__"})
+    assert capsys.readouterr().out == "3 clean of 3\n"
