@@ -272,6 +272,16 @@ def test_the_command_line_prints_a_line_per_case_and_keeps_runs(tmp_path, capsys
     assert (out / "runs" / "0001" / "summary.json").exists()
     summary = read_journal(out / JOURNAL)["0001"]["summary"]
     assert summary == json.loads((out / "runs" / "0001" / "summary.json").read_text())
+    argv = ["sweep", str(path), "--out", str(out), "--resume", "--json", "--report", str(out)]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc == {
+        "cases": 2,
+        "ran_now": 0,
+        "clean": 2,
+        "failed": 0,
+        "files": [str(out / CSV), str(out / PARQUET)],
+    }
 
 
 def test_out_must_be_new_empty_or_a_sweeps(tmp_path, capsys):

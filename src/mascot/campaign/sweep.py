@@ -139,6 +139,7 @@ def run_campaign(
     resume: bool = False,
     timeout: float | None = None,
     on_record: Callable[[dict[str, Any], int, int], None] | None = None,
+    on_start: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
     """Run every case of ``campaign`` not yet in ``out``'s journal; write the table.
 
@@ -156,6 +157,9 @@ def run_campaign(
         Seconds a case may take (default: the campaign's ``case_timeout``).
     on_record
         Called with each finished case's record, the number done and the total.
+    on_start
+        Called once before the first case runs, with the number of cases already done
+        (in the journal) and the total.
 
     Returns
     -------
@@ -170,6 +174,8 @@ def run_campaign(
     tasks = [Task(campaign, c, runs, limit, text) for c in todo]
     journal = Journal(out / JOURNAL)
     done = [len(held)]
+    if on_start is not None:
+        on_start(len(held), len(cases))
 
     def record(rec: dict[str, Any]) -> None:
         journal.add(rec)

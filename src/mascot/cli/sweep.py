@@ -80,6 +80,11 @@ def configure(p: argparse.ArgumentParser) -> None:
         help="run on the Dask cluster of this scheduler, e.g. tcp://HOST:8786",
     )
     p.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object: cases, ran now, clean, failed, the table's files",
+    )
+    p.add_argument(
         "--dry-run",
         action="store_true",
         help="check the campaign and list its cases; run nothing",
@@ -134,10 +139,22 @@ def run(args: argparse.Namespace) -> int:
             resume=args.resume,
             timeout=args.case_timeout,
             on_record=progress.update,
+            on_start=progress.start,
         )
     failed = [r for r in result.rows if r["status"] != "ok"]
     clean = sum(bool(r["clean"]) for r in result.rows)
-    if not args.quiet:
+    if args.json:
+        import json
+
+        doc = {
+            "cases": len(result.rows),
+            "ran_now": result.ran,
+            "clean": clean,
+            "failed": len(failed),
+            "files": [str(f) for f in result.files],
+        }
+        print(json.dumps(doc))
+    elif not args.quiet:
         print(
             f"mascot: sweep: {len(result.rows)} cases ({result.ran} run now): "
             f"{len(result.rows) - len(failed)} ran, {clean} clean, {len(failed)} failed",
@@ -146,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
         for f in result.files:
             print(f)
     if args.report is not None:
-        status = _report(args.report, args.quiet)
+        status = _report(args.report, args.quiet or args.json)
         if status:
             return status
     return 1 if failed else 0
@@ -182,6 +199,17 @@ class _Progress:
             )
             self.bar.start()
         return self
+
+    def start(self, done: int, total: int) -> None:
+        """Show the bar before the first case ends.
+
+        Parameters
+        ----------
+        done, total
+            Cases in the journal already, and in all.
+        """
+        if self.bar is not None:
+            self.task = self.bar.add_task("sweep", total=total, completed=done)
 
     def update(self, record: dict[str, Any], done: int, total: int) -> None:
         """Show one finished case.
