@@ -75,10 +75,24 @@ def run_pool(tasks: Sequence[Task], workers: int, on_record: OnRecord) -> None:
     pending: deque[Task] = deque(tasks)
     starts: dict[str, int] = {}
     while pending:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=_context()) as pool:
+        pool = ProcessPoolExecutor(max_workers=workers, mp_context=_context())
+        try:
             broken = _drain(pool, workers, pending, starts, on_record)
+        except BaseException:  # Ctrl-C, or a fault here: do not wait for the cases in flight
+            _stop(pool)
+            raise
+        pool.shutdown(wait=True)
         if broken:
             log.warning("a worker died; %d case(s) left, pool started again", len(pending))
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """End the pool's workers now (the journal holds every case that finished)."""
+    # the executor has no public way to stop a running task: its processes are killed
+    procs = getattr(pool, "_processes", None) or {}
+    for proc in list(procs.values()):
+        proc.kill()
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _drain(
