@@ -118,8 +118,9 @@ def _run(task: Task) -> dict[str, Any]:
     data = case_data(campaign, case.params, base_data(campaign, case.params, text=task.base))
     scenario = parse_scenario(data, source=f"{campaign.source}: case {case.id}")
     result = simulate(scenario)
-    report = verify_run(result)
-    summary = to_record(result).summary
+    record = to_record(result)  # once: verify_run would convert the result again
+    report = verify_run(record)
+    summary = record.summary
     if task.runs_dir is not None:
         write_outputs(result, Path(task.runs_dir) / case.id, figures=False)
     row = {"case": case.id, **case.params, **row_of(summary, report.verdict(), scenario)}
