@@ -90,6 +90,15 @@ def test_a_case_that_raises_or_hangs_is_a_failed_row_and_the_sweep_goes_on(tmp_p
     assert bad[0]["status"] == "error" and bad[0]["clean"] is False
     assert "case 0003: controller.dt: must not exceed dwell_time = 0.008" in bad[0]["error"]
     assert bad[0]["requests"] is None and bad[0]["wall_s"] is not None
+    again = run_campaign(
+        load_campaign(path),
+        tmp_path / "o",
+        engine=Engine(workers=1),
+        resume=True,
+        retry_failed=True,
+    )
+    assert again.ran == 1 and again.rows == res.rows[:3] + [again.rows[3]]
+    assert again.rows[3]["status"] == "error"  # the same reason: the case is invalid
     case = expand(load_campaign(path))[0]
     hung = run_case(Task(load_campaign(path), case, None, 0.05))["row"]
     assert hung["status"] == "timeout" and "case timeout of 0.05 s" in hung["error"]

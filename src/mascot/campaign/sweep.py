@@ -137,6 +137,7 @@ def run_campaign(
     *,
     engine: Engine = Engine(),
     resume: bool = False,
+    retry_failed: bool = False,
     timeout: float | None = None,
     on_record: Callable[[dict[str, Any], int, int], None] | None = None,
     on_start: Callable[[int, int], None] | None = None,
@@ -153,6 +154,9 @@ def run_campaign(
         Where to run the cases.
     resume
         Skip the cases whose rows the journal holds.
+    retry_failed
+        With ``resume``, run again the cases whose rows say they failed (``error``,
+        ``timeout``, ``lost``); their new rows replace the old.
     timeout
         Seconds a case may take (default: the campaign's ``case_timeout``).
     on_record
@@ -167,6 +171,8 @@ def run_campaign(
     """
     out = Path(out)
     cases, held = plan_sweep(campaign, out, resume=resume)
+    if retry_failed:
+        held = {k: v for k, v in held.items() if v["row"]["status"] == "ok"}
     todo = [c for c in cases if c.id not in held]
     runs = str(out / "runs") if campaign.keep_runs else None
     limit = timeout if timeout is not None else campaign.case_timeout

@@ -61,6 +61,11 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--resume", action="store_true", help="skip the cases whose rows are written")
     p.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="with --resume, run again the cases that failed (error, timeout, lost)",
+    )
+    p.add_argument(
         "--case-timeout",
         type=_positive,
         default=None,
@@ -136,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
             campaign,
             args.out,
             engine=engine,
-            resume=args.resume,
+            resume=args.resume or args.retry_failed,
+            retry_failed=args.retry_failed,
             timeout=args.case_timeout,
             on_record=progress.update,
             on_start=progress.start,
