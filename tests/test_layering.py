@@ -3,7 +3,7 @@
 :data:`LAYERS` lists mascot's parts bottom-up: the core first (the foundation, geometry
 and automata, Spot, planning and control, the scenario, the agent, the run files, what
 reads them), then the shells in their order (``viz`` < ``sim`` < ``runtime``, ``bench`` <
-``cli``) and the facade on top (the flat API and the ``__main__`` entry points). Three
+``campaign`` < ``cli``) and the facade on top (the flat API and the ``__main__`` entry points). Three
 rules are checked, on imports read with :mod:`ast` (relative imports resolved):
 
 * every module of ``src/mascot`` has a layer;
@@ -47,6 +47,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("shell: figures", ("viz",)),
     ("shell: simulator", ("sim",)),
     ("shell: runtime and benchmarks", ("runtime", "bench")),
+    # experiment campaigns: run many cases through the simulator, draw their report
+    ("shell: campaigns", ("campaign",)),
     ("shell: command line", ("cli",)),
     # the flat library API over core and shells alike, and `python -m ...` entry points
     ("facade", ("api", "__main__", "*.__main__", "mascot")),
