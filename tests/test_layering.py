@@ -3,8 +3,8 @@
 :data:`LAYERS` lists mascot's parts bottom-up: the core first (the foundation, geometry
 and automata, Spot, planning and control, the scenario, the agent, the run files, what
 reads them), then the shells in their order (``viz`` < ``sim`` < ``runtime``, ``bench`` <
-``campaign`` < ``cli``) and the facade on top (the flat API and the ``__main__`` entry points). Three
-rules are checked, on imports read with :mod:`ast` (relative imports resolved):
+``campaign`` < ``cli``) and the facade on top (the flat API and the ``__main__`` entry
+points). Three rules are checked, on imports read with :mod:`ast` (relative imports resolved):
 
 * every module of ``src/mascot`` has a layer;
 * no arrow from a lower layer to a higher one. Every import counts here: at module level,
