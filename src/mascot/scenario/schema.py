@@ -478,9 +478,14 @@ def _agent_dict(a: AgentSpec) -> dict[str, Any]:
         "neighbors": list(a.neighbors),
         "task": a.task,
     }
-    if a.robot.model != "single_integrator":
+    # the robot table whenever it says more than the default (the paper's Eq. (1)), so
+    # that every field a scenario sets on its robot shows in summary.json
+    if a.robot != _DEFAULT_ROBOT:
         d["robot"] = a.robot.model_dump()
     return d
+
+
+_DEFAULT_ROBOT = RobotSpec()
 
 
 def agent_order_key(agent_id: str) -> tuple[int, int | str]:
