@@ -10,7 +10,6 @@ to ``report/summary.md``.
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import statistics
@@ -18,8 +17,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..safe_input import parse_json, read_text
 from .schema import CampaignError
-from .table import JOURNAL, META, atomic_write_bytes, csv_text, read_journal
+from .table import JOURNAL, META, META_BYTES, atomic_write_bytes, csv_text, read_journal
 
 __all__ = [
     "REPORT_DIR",
@@ -167,7 +167,7 @@ def draw_report(folder: str | Path) -> list[Path]:
 
     out = Path(folder)
     try:
-        meta = json.loads((out / META).read_text())
+        meta = parse_json(read_text(out / META, META_BYTES))
         axes = list(meta["axes"])
     except (OSError, ValueError, KeyError, TypeError):
         raise CampaignError(str(out), META, "no sweep here (missing or unreadable)") from None

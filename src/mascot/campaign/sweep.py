@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..safe_input import parse_json, read_text
 from .cases import Case, base_text, check_axes, expand, fingerprint
 from .execute import Task
 from .schema import Campaign, CampaignError
@@ -21,6 +22,7 @@ from .table import (
     CSV,
     JOURNAL,
     META,
+    META_BYTES,
     Journal,
     atomic_write_bytes,
     columns,
@@ -117,7 +119,7 @@ def plan_sweep(
         )
     if (out / META).exists():
         try:
-            old = json.loads((out / META).read_text())
+            old = parse_json(read_text(out / META, META_BYTES))
         except (OSError, ValueError):
             old = {}
         if held and old.get("fingerprint") != meta["fingerprint"]:

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ..run.write import atomic_write_bytes
+from ..safe_input import parse_json
 from .execute import MEASURES
 
 __all__ = [
@@ -41,6 +42,8 @@ JOURNAL = "rows.jsonl"
 CSV = "results.csv"
 PARQUET = "results.parquet"
 META = "campaign.json"
+META_BYTES = 1 << 20
+"""The largest ``campaign.json`` read back (``--resume``, ``--report``)."""
 
 VOLATILE = ("wall_s", "attempts")
 """Columns that depend on where and how a case ran (its wall time, how often it was
@@ -108,7 +111,7 @@ def read_journal(path: Path) -> dict[str, dict[str, Any]]:
             if not raw.endswith(b"\n"):
                 break  # the line being written when the sweep was killed
             try:
-                record = json.loads(raw)
+                record = parse_json(raw)
                 out[str(record["row"]["case"])] = record
             except (ValueError, KeyError, TypeError):
                 log.warning("%s: an unreadable line is ignored", path)

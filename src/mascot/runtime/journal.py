@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from ..agent import Observation
+from ..safe_input import parse_json
 from .payloads import observation_dict, observation_from_dict
 
 __all__ = ["Journal"]
@@ -156,7 +157,7 @@ def _load(line: str) -> dict[str, Any] | None:
     if not line.endswith("\n"):
         return None
     try:
-        obj = json.loads(line)
+        obj = parse_json(line)
     except (ValueError, RecursionError):
         return None
     return obj if isinstance(obj, dict) else None
