@@ -191,7 +191,7 @@ def _check_formation(
 
     Eq. (5) needs ``rho0 > rho_inf > 0`` and ``rate > 0``. The offset ``c_ij`` must be one a
     pair of positions can realise, where that is decidable from the file alone
-    (docs/deviations.md, item 23): ``|c_ij| < r`` (the pair stays in range), and for every
+    (docs/deviations.md, item 25): ``|c_ij| < r`` (the pair stays in range), and for every
     region the leader's formation task must enter on every trace, some leader position in
     it puts the follower's place ``p_from - c_ij`` inside ``pi_B``.
     """
