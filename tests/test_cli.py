@@ -564,3 +564,11 @@ def test_launch_json_and_out_checks(tiny, tmp_path):
     assert (out / "logs" / "world.log").is_file()
     # the world logs its start-up at INFO by default (launch passes no -v)
     assert "INFO mascot.cli.runtime: world of" in (out / "logs" / "world.log").read_text()
+
+
+def test_no_animation_draws_every_figure_but_the_animation(tiny, tmp_path, restore_logging):
+    out = tmp_path / "r"
+    assert main(["-q", "run", str(tiny), "--out", str(out), "--no-animation"]) in (0, 1)
+    figures = {p.name for p in (out / "figures").iterdir()}
+    assert {"snapshots.png", "engagement.png"} <= figures
+    assert not {"animation.gif", "animation.mp4"} & figures

@@ -10,6 +10,7 @@ tests (tests/conftest.py).
 from __future__ import annotations
 
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -206,3 +207,24 @@ def test_the_readme_tour_runs_as_written(tmp_path, chain):
             assert (tmp_path / out).exists(), out
             for name in EXPECTED[out]:
                 assert (tmp_path / out / name).is_file(), f"{out}/{name}"
+
+
+def test_the_readme_shows_what_mascot_plan_prints():
+    """The README's `mascot plan` block is the command's output, planning times aside."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = text.split("`mascot plan` prints, for the case study", 1)[1].split("```", 2)[1]
+    res = subprocess.run(
+        [sys.executable, "-m", "mascot", "plan", "scenarios/paper_case_study.toml"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+
+    def rows(s: str) -> list[str]:
+        # the last column is the planning time, which varies with the machine
+        return [re.sub(r" +\d+\.\d ms", " ms", line.rstrip()) for line in s.strip().splitlines()]
+
+    printed = rows(res.stdout)
+    assert rows(block) == printed[: len(rows(block))]
+    assert any("tau_1 = R2 R5 R6 (R3 R6)^w" in line for line in printed)

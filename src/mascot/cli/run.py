@@ -72,6 +72,7 @@ def run_scenario(
     status: Status | None = None,
     snapshots: Sequence[float] | None = None,
     horizon: float | None = None,
+    animation: bool = True,
 ) -> RunOutcome:
     """Simulate, write the output files (and figures), verify the run; say what was done.
 
@@ -95,6 +96,8 @@ def run_scenario(
     snapshots
         Times of Figure 3's panels (s); default: the paper's for the case study, spread
         over the run otherwise (docs/figures.md).
+    animation
+        With ``figures``, also draw the animation (the slowest figure).
     horizon
         Simulate this long (s, at most the scenario's horizon; ``None``: the scenario's):
         a shorter run, recorded and verified as one (summary.json ``horizon``).
@@ -133,7 +136,7 @@ def run_scenario(
             from ..viz import render_all
 
             with status.stage("drawing figures", spinner=False):  # the GIF has its own bar
-                render_all(record, stage, times=snapshots, progress=status.tty)
+                render_all(record, stage, times=snapshots, animation=animation, progress=status.tty)
         with status.stage("verifying"):
             report = verify_record(record)
         # summary.json is written once, whole: the run's summary with the verdict
@@ -151,6 +154,11 @@ def run_scenario(
 
 def _out_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-figures", action="store_true", help="skip figures and animation")
+    p.add_argument(
+        "--no-animation",
+        action="store_true",
+        help="draw the figures but not the animation (most of the figures' time)",
+    )
     p.add_argument("--snapshots", metavar="T1,T2,...", help="snapshot times (s), e.g. 5,10,30")
     p.add_argument(
         "--force",
@@ -258,6 +266,7 @@ def _run_from_args(
         scenario,
         args.out,
         figures=not args.no_figures,
+        animation=not args.no_animation,
         force=args.force,
         status=Status(quiet=bool(args.quiet)),
         snapshots=snapshots,
