@@ -63,9 +63,16 @@ def ring(stations: int, *, ring_radius: float = 2.0, horizon: float = 20.0) -> m
 def main(argv: Sequence[str] | None = None) -> Path:
     """Build the ring, print the plans, simulate, write ``OUT/ring.png``; return its path."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--stations", type=int, default=6)
-    p.add_argument("--horizon", type=float, default=8.0, help="simulated seconds")
-    p.add_argument("--out", type=Path, default=Path("out/examples/custom_layout"))
+    p.add_argument(
+        "--stations", type=int, default=6, help="stations on the ring, one agent each (6)"
+    )
+    p.add_argument("--horizon", type=float, default=8.0, help="simulated seconds (8)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/examples/custom_layout"),
+        help="run directory to write (out/examples/custom_layout)",
+    )
     args = p.parse_args(argv)
     sc = ring(args.stations, horizon=args.horizon)
     for aid, plan in mascot.plan_scenario(sc).items():

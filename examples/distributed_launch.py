@@ -39,9 +39,16 @@ def launch(scenario: Path, out: Path, horizon: float | None, timeout: float = 60
 def main(argv: Sequence[str] | None = None) -> bool:
     """Launch, compare with the simulator, verify; return whether the trajectories agree."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--scenario", type=Path, default=CASE_STUDY)
-    p.add_argument("--horizon", type=float, default=None, help="simulated seconds")
-    p.add_argument("--out", type=Path, default=Path("out/examples/distributed"))
+    p.add_argument(
+        "--scenario", type=Path, default=CASE_STUDY, help="scenario file (the case study)"
+    )
+    p.add_argument("--horizon", type=float, default=None, help="simulated seconds (the scenario's)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/examples/distributed"),
+        help="run directory to write (out/examples/distributed)",
+    )
     args = p.parse_args(argv)
 
     distributed = mascot.load_run(launch(args.scenario, args.out, args.horizon))

@@ -22,7 +22,12 @@ def main(argv: Sequence[str] | None = None) -> list[Path]:
     """Simulate the case study, print the verification, write its figures; return them."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--horizon", type=float, default=None, help="simulated seconds (20)")
-    p.add_argument("--out", type=Path, default=Path("out/examples/draw_from_memory"))
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/examples/draw_from_memory"),
+        help="directory for the figures (out/examples/draw_from_memory)",
+    )
     args = p.parse_args(argv)
 
     scenario = mascot.load_case_study()

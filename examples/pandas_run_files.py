@@ -62,7 +62,12 @@ def main(argv: Sequence[str] | None = None) -> dict[str, pd.DataFrame]:
     """Analyse ``--run`` (or a fresh case-study run in ``--out``) and print the tables."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--run", type=Path, default=None, help="an existing run directory")
-    p.add_argument("--out", type=Path, default=Path("out/examples/pandas_run"))
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/examples/pandas_run"),
+        help="where to simulate the case study when --run is not given (out/examples/pandas_run)",
+    )
     p.add_argument("--horizon", type=float, default=None, help="simulated seconds (20)")
     args = p.parse_args(argv)
     run_dir = args.run

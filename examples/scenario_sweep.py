@@ -59,8 +59,14 @@ def _t(v: float | None) -> str:
 def main(argv: Sequence[str] | None = None) -> list[dict[str, object]]:
     """Simulate the patrol for every radius; print and return one row per request."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--radii", type=float, nargs="+", default=[0.6, 1.2, 2.4])
-    p.add_argument("--horizon", type=float, default=12.0, help="simulated seconds")
+    p.add_argument(
+        "--radii",
+        type=float,
+        nargs="+",
+        default=[0.6, 1.2, 2.4],
+        help="communication radii r to try (m; 0.6 1.2 2.4)",
+    )
+    p.add_argument("--horizon", type=float, default=12.0, help="simulated seconds (12)")
     args = p.parse_args(argv)
     rows: list[dict[str, object]] = []
     print(f"{'r':>5}  {'request':8} {'sent':>6} {'confirmed':>9} {'finished':>8}  verdict")

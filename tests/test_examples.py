@@ -118,3 +118,24 @@ def test_case_study_notebook_runs_headless(tmp_path):
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
     assert "20.00 s" in text and "VIOLATED" not in text  # the cell also asserts report.ok
     assert not list(tmp_path.iterdir())  # drawn and verified from memory: nothing written
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in EXAMPLES.glob("*.py")))
+def test_every_example_option_is_described(script):
+    import re
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [sys.executable, str(EXAMPLES / script), "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={"COLUMNS": "200", "PATH": ""},
+    )
+    options = res.stdout.split("options:", 1)[1]
+    entries = re.findall(r"^  (-\S.*?)(?=^  -|\Z)", options, flags=re.M | re.S)
+    assert entries, res.stdout
+    for entry in entries:
+        signature, _, described = entry.strip().partition("  ")
+        assert described.strip(), f"{script}: {signature} has no help text"
