@@ -431,5 +431,5 @@ def test_readme_and_library_doc_snippets_run(tmp_path, monkeypatch, case_study, 
     for block in library:
         exec(block, ns)
     assert (tmp_path / "out" / "run" / "summary.json").exists()
-    assert (tmp_path / "snapshots.png").exists() and (tmp_path / "F43.png").exists()
+    assert (tmp_path / "out" / "snapshots.png").exists() and (tmp_path / "F43.png").exists()
     assert len(ns["family"]) == 3  # type: ignore[arg-type]
