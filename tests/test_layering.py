@@ -46,7 +46,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     # (it reuses the world) and the benchmarks (they simulate); the command line
     ("shell: figures", ("viz",)),
     ("shell: simulator", ("sim",)),
-    ("shell: runtime and benchmarks", ("runtime", "bench")),
+    ("shell: runtime and benchmarks", ("runtime", "field", "bench")),
     # experiment campaigns: run many cases through the simulator, draw their report
     ("shell: campaigns", ("campaign",)),
     ("shell: command line", ("cli",)),

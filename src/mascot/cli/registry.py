@@ -135,6 +135,28 @@ COMMANDS: tuple[Command, ...] = (
         configure="configure_launch",
         handler="cmd_launch",
     ),
+    # Field mode: robots without a world (docs/runtime.md, "Field mode").
+    Command(
+        "robot",
+        "run one robot in field mode: its agent, its port, peer-to-peer Zenoh (docs/runtime.md)",
+        "mascot.cli.field",
+        configure="configure_robot",
+        handler="cmd_robot",
+    ),
+    Command(
+        "field",
+        "run the whole team here in field mode (sim ports); merge the journals into run files",
+        "mascot.cli.field",
+        configure="configure_field",
+        handler="cmd_field",
+    ),
+    Command(
+        "record",
+        "write a field run's files from its robots' journals (--merge)",
+        "mascot.cli.field",
+        configure="configure_record",
+        handler="cmd_record",
+    ),
     Command(
         "completion",
         "print a shell completion script: mascot completion bash|zsh|tcsh",

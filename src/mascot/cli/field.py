@@ -1,0 +1,303 @@
+"""The field mode's commands (docs/runtime.md, "Field mode"): ``mascot robot`` (one robot,
+as it runs on the robot's computer), ``mascot field`` (the whole team here, with ``sim``
+ports) and ``mascot record --merge`` (a run's files from its robots' journals).
+
+The library does the work (:mod:`mascot.field`); this module parses, calls and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+from pathlib import Path
+
+from ..errors import MascotError
+from ..scenario import load_scenario
+from .runtime import (
+    _bus_args,
+    _bus_config,
+    _secret_arg,
+    _timestamped_logs,
+    secret_of,
+    stop_on_signals,
+    team_of,
+)
+
+__all__ = [
+    "configure_robot",
+    "cmd_robot",
+    "configure_field",
+    "cmd_field",
+    "configure_record",
+    "cmd_record",
+]
+
+log = logging.getLogger(__name__)
+
+
+def _team_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--team", default=None, help="team namespace mascot/<team>/ (default: the scenario's name)"
+    )
+
+
+def _positive(name: str, value: float | None) -> float | None:
+    if value is not None and not value > 0:
+        raise MascotError(f"{name} must be > 0, got {value}")
+    return value
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--pace",
+        type=float,
+        default=1.0,
+        metavar="X",
+        help="the robots' clocks run X times as fast as the wall clock (default 1: real time)",
+    )
+    p.add_argument(
+        "--max-age",
+        type=float,
+        default=None,
+        metavar="S",
+        help="a neighbour's pose is used while younger than S seconds (default 3 dt)",
+    )
+    p.add_argument(
+        "--horizon", type=float, default=None, help="seconds to run (default: the scenario's)"
+    )
+    p.add_argument(
+        "--start-timeout",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="seconds to wait for the start (default 60)",
+    )
+
+
+# ----------------------------------------------------------------------- robot
+
+
+def configure_robot(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``mascot robot``.
+
+    Parameters
+    ----------
+    p
+        The subcommand's parser, to which its arguments are added.
+    """
+    p.add_argument("scenario", type=Path, help="scenario TOML file (the same on every robot)")
+    p.add_argument("--id", required=True, help="the agent this robot runs")
+    p.add_argument(
+        "--port",
+        default="sim",
+        metavar="PORT",
+        help="the robot port: sim (the robot's model, integrated here; default) or "
+        "package.module:Class (a driver: Class(agent, clock) with read, command, stop)",
+    )
+    p.add_argument(
+        "--run", default=None, help="the run's id (default: one made from the start time)"
+    )
+    when = p.add_mutually_exclusive_group()
+    when.add_argument(
+        "--start-at",
+        type=float,
+        default=None,
+        metavar="EPOCH",
+        help="the wall time (s since 1970) at which the robots' clocks read 0 "
+        "(default: 2 s from now)",
+    )
+    when.add_argument(
+        "--start-file",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="wait, once ready, for FILE to name the start time (mascot field writes it)",
+    )
+    p.add_argument(
+        "--journal",
+        type=Path,
+        default=None,
+        help="the robot's journal (its samples, events and messages; a restart replays it)",
+    )
+    _common(p)
+    _secret_arg(p)
+    _bus_args(p, listen_default=None)
+
+
+def cmd_robot(args: argparse.Namespace) -> int:
+    """``mascot robot SCENARIO --id I``.
+
+    Parameters
+    ----------
+    args
+        The parsed command line.
+    """
+    from ..field.node import RobotNode, RobotOptions
+    from ..runtime.keys import KeyExprError, check_segment
+
+    sc = load_scenario(args.scenario)
+    bus = _bus_config(args, listen_default=None, connect_default=None)
+    team = team_of(args, sc)
+    start = args.start_at
+    if start is None and args.start_file is None:
+        start = time.time() + 2.0
+    run = args.run if args.run is not None else f"field{int(start or 0)}"
+    try:
+        check_segment("--run", run)
+    except KeyExprError as err:
+        raise MascotError(str(err)) from None
+    opts = RobotOptions(
+        team=team,
+        bus=bus,
+        run=run,
+        start=start,
+        start_file=args.start_file,
+        start_timeout=_positive("--start-timeout", args.start_timeout) or 60.0,
+        journal=args.journal,
+        secret=secret_of(args),
+        pace=_positive("--pace", args.pace) or 1.0,
+        max_age=_positive("--max-age", args.max_age),
+        horizon=_positive("--horizon", args.horizon),
+    )
+    node = RobotNode(sc, str(args.id), opts, port=args.port)
+    _timestamped_logs()
+    return node.run(stop_on_signals())
+
+
+# ----------------------------------------------------------------------- field
+
+
+def configure_field(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``mascot field``.
+
+    Parameters
+    ----------
+    p
+        The subcommand's parser, to which its arguments are added.
+    """
+    p.add_argument("scenario", type=Path, help="scenario TOML file")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    _team_arg(p)
+    _common(p)
+    p.add_argument("--no-figures", action="store_true", help="skip figures and animation")
+    p.add_argument(
+        "--secret-file",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="the team's secret (first line; mode 600) for every robot "
+        "(default: a fresh secret for each run)",
+    )
+
+
+def cmd_field(args: argparse.Namespace) -> int:
+    """``mascot field SCENARIO --out RUN``: 0 when the run verifies, 1 on violations, 3 when
+    a robot failed.
+
+    Parameters
+    ----------
+    args
+        The parsed command line.
+    """
+    from ..field.team import FieldOptions, FieldTeam
+    from ..run.directory import check_destination
+    from ..runtime.keys import KeyExprError
+    from ..runtime.team import Team
+
+    sc = load_scenario(args.scenario)
+    check_destination(args.out)
+    try:
+        Team(sc)
+    except KeyExprError as err:
+        raise MascotError(f"{args.scenario}: {err}") from None
+    opts = FieldOptions(
+        scenario_path=args.scenario.resolve(),
+        out=args.out.resolve(),
+        team=team_of(args, sc),
+        pace=_positive("--pace", args.pace) or 1.0,
+        max_age=_positive("--max-age", args.max_age),
+        horizon=_positive("--horizon", args.horizon),
+        start_timeout=_positive("--start-timeout", args.start_timeout) or 60.0,
+        figures=not args.no_figures,
+        secret=secret_of(args) if args.secret_file is not None else None,
+        verbose=max(0, getattr(args, "verbose", 0) - 1),
+    )
+    t0 = time.perf_counter()
+    rc = FieldTeam(sc, opts).run(stop_on_signals())
+    return _report(opts.out, rc, time.perf_counter() - t0, quiet=bool(getattr(args, "quiet", 0)))
+
+
+def _report(out: Path, rc: int, wall: float, *, quiet: bool) -> int:
+    from ..verify import verify_run
+    from .console import console as make_console
+    from .console import print_requests
+    from .launch import _summary
+
+    console = make_console(quiet)
+    summary = _summary(out)
+    if summary is None:
+        console.print(f"no run files written (status {rc}); logs in {out / 'logs'}")
+        return rc or 3
+    print_requests(summary, console, title="contingent requests (field run)")
+    rt = summary.get("runtime", {})
+    report = verify_run(out)
+    console.print(
+        f"field run of {len(rt.get('robots', {}))} robots in {wall:.1f} s wall; "
+        f"{rt.get('late_periods', 0)} late and {rt.get('missed_periods', 0)} missed periods; "
+        f"verify: {'OK' if report.ok else f'{len(report.violations)} violation(s)'}; "
+        f"files in {out}"
+    )
+    if rc:
+        return rc
+    return 0 if report.ok else 1
+
+
+# ---------------------------------------------------------------------- record
+
+
+def configure_record(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``mascot record``.
+
+    Parameters
+    ----------
+    p
+        The subcommand's parser, to which its arguments are added.
+    """
+    p.add_argument("scenario", type=Path, help="scenario TOML file the robots ran")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument(
+        "--merge",
+        nargs="+",
+        type=Path,
+        required=True,
+        metavar="JOURNAL",
+        help="the robots' journals to merge into the run's files",
+    )
+    p.add_argument(
+        "--horizon", type=float, default=None, help="the horizon (default: the scenario's)"
+    )
+    p.add_argument("--no-figures", action="store_true", help="skip figures and animation")
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    """``mascot record SCENARIO --merge JOURNAL... --out RUN``.
+
+    Parameters
+    ----------
+    args
+        The parsed command line.
+    """
+    from ..field.team import merge_files
+    from ..run.directory import check_destination
+    from ..sim.run import write_outputs
+
+    sc = load_scenario(args.scenario)
+    check_destination(args.out)
+    for p in args.merge:
+        if not p.is_file():
+            raise MascotError(f"--merge {p}: no such file")
+    record = merge_files(sc, list(args.merge), horizon=_positive("--horizon", args.horizon))
+    write_outputs(record, args.out, figures=not args.no_figures)
+    print(f"merged {len(args.merge)} journals into {args.out}")
+    return 0

@@ -1,0 +1,199 @@
+"""A field robot's own journal: everything it sensed, did and sent, on its own disk.
+
+One JSON object per line, line-flushed (it survives the death of the process, not of the
+machine). The first line is the head: ``{"run", "agent", "field": 1, "dt", "max_age",
+"start"}``. Then one line per period (:meth:`~mascot.field.loop.RobotLoop.period`'s
+entry): ``k``, the observation the agent stepped on (``obs``: its time, position,
+neighbours and the messages received), the pose sample with the robot's own time stamp
+(``pose``), ``mode``, ``goal``, the command ``u``, the period's ``events`` (the records of
+messages dropped as out of range among them), the messages ``sent``, the ``formation``
+held (follower) and the ``plan`` when it changed. A robot that ends its run writes a last
+line ``{"end": {...}}`` with its schedule's counts (late and missed periods, the largest
+lateness) and its rejected payloads. A restarted robot replays the ``obs``
+of its run (as :mod:`mascot.runtime.journal` does) and appends; a journal of another
+run is set aside as ``<journal>.<run>``, never truncated. :func:`read_journal` reads one
+back for the merge (:mod:`mascot.field.merge`), bounded and strict.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+from ..agent import Observation
+from ..errors import RunDirError
+from ..run.record import json_default
+from ..runtime.payloads import observation_from_dict
+from ..safe_input import InputError, parse_json, read_text
+
+__all__ = ["FieldJournal", "JournalData", "read_journal", "MAX_JOURNAL_BYTES"]
+
+log = logging.getLogger(__name__)
+
+MAX_JOURNAL_BYTES = 2 * 1024**3
+"""Largest journal read back (bytes)."""
+
+
+class FieldJournal:
+    """Append-only journal of robot ``agent`` in one run.
+
+    Parameters
+    ----------
+    path
+        The journal file (created with its parent directories).
+    agent
+        The robot's agent id.
+    """
+
+    def __init__(self, path: str | Path, agent: str) -> None:
+        self.path = Path(path)
+        self.agent = agent
+        self._fh: IO[str] | None = None
+
+    def replay(self, run: str) -> Iterator[tuple[int, Observation, dict[str, Any]]]:
+        """``(k, observation, entry)`` of every period journaled in run ``run``; nothing
+        if the file is missing or of another run or robot; a torn last line ends it.
+
+        Parameters
+        ----------
+        run
+            The run's id.
+        """
+        if not self.path.exists():
+            return
+        with open(self.path, encoding="utf-8", errors="replace") as fh:
+            head = _load(fh.readline())
+            if head is None or head.get("run") != run or head.get("agent") != self.agent:
+                return
+            for line in fh:
+                entry = _load(line)
+                if entry is not None and "end" in entry:
+                    continue
+                if entry is None:
+                    log.warning("journal %s: torn last line ignored", self.path)
+                    return
+                try:
+                    yield int(entry["k"]), observation_from_dict(entry["obs"]), entry
+                except Exception as err:  # a damaged file must not stop the robot
+                    log.warning("journal %s: replay ends at a bad line (%s)", self.path, err)
+                    return
+
+    def open(self, head: Mapping[str, Any], *, keep: bool) -> None:
+        """Start writing: append to the replayed journal (``keep``) or begin a new one
+        with ``head`` (its ``run`` and ``agent`` included).
+
+        Parameters
+        ----------
+        head
+            The head line.
+        keep
+            Append to the journal that was replayed.
+        """
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if keep:
+            data = self.path.read_bytes()
+            end = data.rfind(b"\n") + 1
+            if end != len(data):
+                with open(self.path, "r+b") as fh:
+                    fh.truncate(end)
+            self._fh = open(self.path, "a", encoding="utf-8")
+            return
+        if self.path.exists() and self.path.stat().st_size:
+            old = None
+            with open(self.path, encoding="utf-8", errors="replace") as fh:
+                h = _load(fh.readline(4096))
+                old = h.get("run") if h else None
+            suffix = old if isinstance(old, str) and old.isalnum() else "prev"
+            self.path.replace(self.path.with_name(f"{self.path.name}.{suffix}"))
+        self._fh = open(self.path, "w", encoding="utf-8")
+        self.append(dict(head))
+
+    def append(self, entry: Mapping[str, Any]) -> None:
+        """Write one line (flushed).
+
+        Parameters
+        ----------
+        entry
+            JSON data.
+        """
+        if self._fh is not None:
+            self._fh.write(
+                json.dumps(entry, separators=(",", ":"), allow_nan=False, default=json_default)
+                + "\n"
+            )
+            self._fh.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def _load(line: str) -> dict[str, Any] | None:
+    if not line.endswith("\n"):
+        return None
+    try:
+        obj = parse_json(line)
+    except (ValueError, RecursionError):
+        return None
+    return obj if isinstance(obj, dict) else None
+
+
+@dataclass(frozen=True)
+class JournalData:
+    """A journal read back: its head, its period entries, and the end line (``{}`` when
+    the robot did not end its run cleanly, e.g. it was killed)."""
+
+    head: dict[str, Any]
+    entries: list[dict[str, Any]]
+    end: dict[str, Any]
+
+
+def read_journal(path: str | Path) -> JournalData:
+    """The head, the period entries and the end of a journal (a torn last line left out).
+
+    Parameters
+    ----------
+    path
+        The journal file.
+
+    Raises
+    ------
+    RunDirError
+        Unreadable, not a field journal, or a damaged line before the last.
+    """
+    p = Path(path)
+    try:
+        text = read_text(p, MAX_JOURNAL_BYTES)
+    except InputError as err:
+        raise RunDirError(f"{p}: {err.reason}") from None
+    lines = text.split("\n")
+    torn = lines.pop()  # "" when the file ends with a newline
+    if torn:
+        log.warning("journal %s: torn last line ignored", p)
+    if not lines:
+        raise RunDirError(f"{p}: empty journal")
+    objs: list[dict[str, Any]] = []
+    for n, line in enumerate(lines, start=1):
+        obj = _load(line + "\n")
+        if obj is None:
+            raise RunDirError(f"{p}: line {n}: not a JSON object")
+        objs.append(obj)
+    head = objs[0]
+    if head.get("field") != 1 or not isinstance(head.get("agent"), str):
+        raise RunDirError(f"{p}: line 1: not the head of a field journal")
+    entries: list[dict[str, Any]] = []
+    end: dict[str, Any] = {}
+    for n, e in enumerate(objs[1:], start=2):
+        if isinstance(e.get("end"), dict):
+            end = e["end"]
+            continue
+        if not isinstance(e.get("k"), int) or not isinstance(e.get("pose"), dict):
+            raise RunDirError(f"{p}: line {n}: not a period entry (k, pose)")
+        entries.append(e)
+    return JournalData(head, entries, end)

@@ -1,0 +1,359 @@
+"""One robot as a process in field mode: its agent, its port, its journal and its radio,
+with no world.
+
+:class:`RobotNode` is the shell around :class:`~mascot.field.loop.RobotLoop`: it keeps the
+clocks and the sockets the loop does without. Every ``controller.dt`` of the robot's
+clock (:class:`~mascot.field.schedule.Schedule`, drift-free, late periods counted) it
+
+1. takes in what arrived on the team's Zenoh network: the pose broadcasts of the others
+   (``field/<id>/pose``) and the messages sent to it (``field/<self>/msg/<sender>``),
+   each unsealed with the team's secret (:mod:`mascot.runtime.auth`) and passed through
+   the two gates (schema: :mod:`mascot.field.wire` with :mod:`mascot.runtime.wire`'s
+   codec; team: :class:`~mascot.runtime.team.Team` for messages, the key's robot for a
+   pose); a payload that fails, or provokes any exception, is counted, logged and
+   dropped: nothing a peer sends stops the process;
+2. reads its pose from its port (:mod:`mascot.field.ports`), steps the agent, writes the
+   command to the port;
+3. journals the period (:mod:`mascot.field.journal`, before anything is sent), broadcasts
+   its pose and sends its messages, one key per receiver, sealed.
+
+The robot's clock counts seconds from the run's start (an agreed wall time, or the time
+a start file names): on one host every robot reads the same clock. ``pace`` X runs the
+robot's clock X times as fast as the wall clock (a trial at X = 1 is real time).
+
+One process per id: the robot declares the liveliness token ``field/<id>/alive/<instance>``
+and refuses to start while another process of its id holds one. A restarted process
+replays its journal of the same run (the agent is deterministic: the same observations
+rebuild its state), puts its port back at the last journaled pose when the port can
+(:meth:`~mascot.field.ports.SimPort.resume`) and goes on with the period that is due.
+It ends at the horizon, or on SIGINT / SIGTERM, stopping its robot first.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..agent import agent_from_scenario
+from ..errors import MascotError
+from ..runtime.auth import NO_SECRET, Sealed, instance_name, unseal
+from ..runtime.bus import Bus, BusConfig
+from ..runtime.keys import KeyExprError
+from ..runtime.payloads import message_payload, to_message
+from ..runtime.team import Team
+from ..runtime.wire import WireError, decode, encode, should_log
+from ..scenario import Scenario
+from .journal import FieldJournal
+from .loop import RobotLoop
+from .ports import PortFactory, RobotPort, port_factory
+from .schedule import Schedule
+from .wire import FieldKeys, FieldMessageWire, PoseWire
+
+__all__ = ["RobotOptions", "RobotNode", "wait_for_start"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RobotOptions:
+    """How ``mascot robot`` runs.
+
+    Attributes
+    ----------
+    team
+        The team namespace (``mascot/<team>/field/...``).
+    bus
+        The Zenoh session's configuration.
+    run
+        The run's id (the journal's head names it).
+    start
+        The wall time (``time.time()``) at which the robot's clock reads 0; None: the
+        time ``start_file`` names, once it is written (read after the robot is ready).
+    start_file
+        Where the start time is written (when ``start`` is None).
+    start_timeout
+        Wall seconds to wait for the start file.
+    journal
+        The journal file (None: no journal; a restart starts afresh).
+    secret
+        The team's secret; None: nothing is authenticated.
+    pace
+        The robot's clock runs ``pace`` times as fast as the wall clock.
+    max_age
+        The age bound of a neighbour's pose (s; None: 3 dt).
+    horizon
+        The last period's time (s; None: the scenario's horizon).
+    """
+
+    team: str
+    bus: BusConfig
+    run: str
+    start: float | None
+    start_file: Path | None = None
+    start_timeout: float = 60.0
+    journal: Path | None = None
+    secret: bytes | None = field(default=None, repr=False)
+    pace: float = 1.0
+    max_age: float | None = None
+    horizon: float | None = None
+
+
+def wait_for_start(path: Path, stop: threading.Event, timeout: float) -> float | None:
+    """The start time written to ``path`` (one number, wall seconds), waiting for the file.
+
+    Parameters
+    ----------
+    path
+        The start file (written atomically by whoever starts the team).
+    stop
+        Set to stop waiting.
+    timeout
+        Seconds to wait at most.
+
+    Raises
+    ------
+    MascotError
+        The file did not appear in time, or does not hold one number.
+    """
+    t0 = time.monotonic()
+    while not path.exists():
+        if stop.is_set():
+            return None
+        if time.monotonic() - t0 > timeout:
+            raise MascotError(f"--start-file {path}: not written within {timeout:g} s")
+        time.sleep(0.02)
+    text = path.read_text(encoding="utf-8", errors="replace")[:100].strip()
+    try:
+        return float(text)
+    except ValueError:
+        raise MascotError(f"--start-file {path}: not a number: {text[:40]!r}") from None
+
+
+class RobotNode:
+    """Runs robot ``agent_id`` of ``scenario`` in field mode.
+
+    Parameters
+    ----------
+    scenario
+        The scenario (the same file on every robot).
+    agent_id
+        The robot's agent id.
+    options
+        How to run.
+    port
+        The port's factory (default: the ``sim`` port), or a port's name
+        (:func:`~mascot.field.ports.port_factory`).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        agent_id: str,
+        options: RobotOptions,
+        port: PortFactory | str = "sim",
+    ) -> None:
+        specs = {a.id: a for a in scenario.agents}
+        if agent_id not in specs:
+            raise MascotError(
+                f"no agent {agent_id!r} in scenario {scenario.name} (agents: {', '.join(specs)})"
+            )
+        if not options.pace > 0:
+            raise MascotError(f"--pace must be > 0, got {options.pace}")
+        self.scenario = scenario
+        self.id = agent_id
+        self.options = options
+        self.keys = FieldKeys(options.team)
+        self.team = Team(scenario)
+        self.dt = scenario.controller.dt
+        self.horizon = scenario.horizon if options.horizon is None else options.horizon
+        self.rejected: Counter[str] = Counter()
+        self._q: queue.Queue[tuple[str, bytes]] = queue.Queue()
+        self._secret = options.secret
+        self.instance = instance_name(self._secret, agent_id)
+        # the robot's clock: wall seconds since the start, times the pace, read on the
+        # monotonic clock (an NTP step of the wall clock mid-run moves nothing)
+        self._mono0 = 0.0 if options.start is None else self._monotonic_of(options.start)
+        factory = port_factory(port) if isinstance(port, str) else port
+        self.port: RobotPort = factory(specs[agent_id], self.clock)
+        self.loop = RobotLoop(
+            scenario, agent_id, agent_from_scenario(scenario, agent_id), options.max_age
+        )
+        self.journal = FieldJournal(options.journal, agent_id) if options.journal else None
+
+    @staticmethod
+    def _monotonic_of(wall: float) -> float:
+        return time.monotonic() + (wall - time.time())
+
+    def clock(self) -> float:
+        """The robot's clock: seconds since the run's start (negative before it)."""
+        return self.options.pace * (time.monotonic() - self._mono0)
+
+    # ----------------------------------------------------------------- run
+    def run(self, stop: threading.Event) -> int:
+        """Run the robot to the horizon or until ``stop`` is set; return the exit status.
+
+        Parameters
+        ----------
+        stop
+            Set (e.g. by a signal handler) to stop early.
+
+        Raises
+        ------
+        MascotError
+            Another process of this robot's id is on the network.
+        """
+        if self._secret is None:
+            log.warning(NO_SECRET)
+        bus = Bus(self.options.bus)
+        out = Sealed(bus, self._secret)
+        try:
+            if bus.tokens(self.keys.alive(self.id), timeout=0.5):
+                raise MascotError(f"robot {self.id} of team {self.options.team} is already running")
+            bus.subscribe(self.keys.all_poses, lambda k, p: self._q.put((k, p)))
+            bus.subscribe(self.keys.inbox(self.id), lambda k, p: self._q.put((k, p)))
+            bus.declare_token(self.keys.alive(self.id, self.instance))
+            first = self._resume()
+            if self.options.start is None:
+                if self.options.start_file is None:
+                    raise MascotError("a robot needs a start time or a start file")
+                start = wait_for_start(self.options.start_file, stop, self.options.start_timeout)
+                if start is None:
+                    return 0
+                self._mono0 = self._monotonic_of(start)
+            sched = Schedule(
+                self.dt / self.options.pace, self._mono0, time.monotonic, time.sleep, name=self.id
+            )
+            sched.resume_at(first)
+            steps = int(round(self.horizon / self.dt))
+            log.info(
+                "robot %s of team %s up (process %s, %s), run %s from period %d",
+                self.id,
+                self.options.team,
+                self.instance,
+                "authenticated" if self._secret is not None else "NOT authenticated",
+                self.options.run,
+                first,
+            )
+            while not stop.is_set():
+                k = sched.wait()
+                if k > steps:
+                    break
+                self._period(k, out)
+            self._end(sched)
+            return 0
+        finally:
+            try:
+                self.port.stop()
+            finally:
+                if self.journal is not None:
+                    self.journal.close()
+                bus.close()
+
+    def _resume(self) -> int:
+        """Replay the journal of this run, if any; the first period to run."""
+        if self.journal is None:
+            return 0
+        n, last_k, last = 0, -1, None
+        for k, obs, entry in self.journal.replay(self.options.run):
+            self.loop.step(obs)
+            last_k, last, n = k, entry, n + 1
+        head = {
+            "run": self.options.run,
+            "agent": self.id,
+            "field": 1,
+            "dt": self.dt,
+            "max_age": self.loop.max_age,
+            "clock_sync_bound": 0.0,
+            "pace": self.options.pace,
+        }
+        self.journal.open(head, keep=n > 0)
+        if n and last is not None:
+            resume = getattr(self.port, "resume", None)
+            if callable(resume):
+                resume(last)
+            log.warning(
+                "robot %s rejoins run %s: replayed %d journaled periods (to k = %d)",
+                self.id,
+                self.options.run,
+                n,
+                last_k,
+            )
+        return last_k + 1
+
+    def _period(self, k: int, out: Sealed) -> None:
+        self._drain()
+        pose = self.port.read()
+        res = self.loop.period(k, k * self.dt, pose)
+        self.port.command(res.result.control)
+        if self.journal is not None:
+            self.journal.append(res.entry)
+        out.put(self.keys.pose(self.id), encode(res.pose))
+        for m in res.result.outbox:
+            payload = {"message": message_payload(m), "sender_body": list(pose.body)}
+            out.put(self.keys.message(m.receiver, self.id), encode(payload))
+
+    def _drain(self) -> None:
+        """Take in everything that arrived since the last period."""
+        while True:
+            try:
+                key, payload = self._q.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                self._accept(key, payload)
+            except (WireError, KeyExprError) as err:
+                self._reject(key, err)
+            except Exception as err:  # nothing a peer sends may take the process down
+                log.exception("robot %s: payload on %s failed", self.id, key)
+                self._reject(key, err)
+
+    def _accept(self, key: str, payload: bytes) -> None:
+        robot, channel, sender = self.keys.parse(key)
+        data = unseal(self._secret, key, payload)
+        if channel == "pose":
+            if robot == self.id:
+                return  # its own broadcast
+            w = decode(PoseWire, data)
+            if w.agent != robot:
+                raise WireError(f"pose of {w.agent!r} on the key of {robot!r}")
+            if robot not in self.team.neighbors:
+                raise WireError(f"pose of {robot!r}, not an agent of the team")
+            self.loop.hear_pose(w)
+            return
+        assert sender is not None
+        if robot != self.id:
+            raise WireError(f"message on {key!r} is not for robot {self.id}")
+        m = decode(FieldMessageWire, data)
+        self.team.check_message(m.message, sender=sender, receiver=self.id)
+        self.loop.hear_message(to_message(m.message), m.sender_body)
+
+    def _reject(self, key: str, err: Exception) -> None:
+        kind = "pose" if key.endswith("/pose") else "message"
+        self.rejected[kind] += 1
+        if should_log(self.rejected[kind]):
+            log.warning("robot %s rejected %s on %s: %s", self.id, kind, key, err)
+
+    def _end(self, sched: Schedule) -> None:
+        stats: dict[str, Any] = {
+            "late": sched.late,
+            "missed": sched.missed,
+            "max_lateness_s": round(sched.max_lateness * self.options.pace, 6),
+            "rejected_payloads": dict(self.rejected),
+            "dropped_out_of_range": self.loop.dropped_total,
+        }
+        if self.journal is not None:
+            self.journal.append({"end": stats})
+        log.info(
+            "robot %s: run %s ended; %d late and %d missed periods (max lateness %.1f ms)",
+            self.id,
+            self.options.run,
+            sched.late,
+            sched.missed,
+            1e3 * sched.max_lateness,
+        )
