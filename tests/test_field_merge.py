@@ -1,0 +1,202 @@
+"""A field team run in memory (no processes, no sockets: each robot's loop, its sim port
+on a shared fake clock, broadcasts and messages handed over between periods), its
+journals, and their merge: journals -> RunRecord -> files -> load_run equal. Also the
+sim port against the robot models of control/robots."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from mascot.agent import Velocity, agent_from_scenario
+from mascot.control.robots import SingleIntegrator, Unicycle
+from mascot.errors import RunDirError
+from mascot.field.journal import FieldJournal, read_journal
+from mascot.field.loop import RobotLoop
+from mascot.field.merge import FIELD_CLOCK, merge_journals
+from mascot.field.ports import RobotPort, SimPort, port_factory
+from mascot.run.read import load_run
+from mascot.run.write import write_run
+from mascot.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE = ROOT / "scenarios" / "paper_case_study.toml"
+UNICYCLE = ROOT / "scenarios" / "paper_case_study_unicycle.toml"
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def run_in_memory(sc, journal_dir: Path, horizon: float) -> list[Path]:
+    """Every robot of ``sc`` stepped period by period on one fake clock; what one robot
+    broadcasts or sends in period k reaches the others before period k + 1."""
+    clock = Clock()
+    dt = sc.controller.dt
+    ids = [a.id for a in sc.agents]
+    ports = {a.id: SimPort(a, clock, dt) for a in sc.agents}
+    loops = {i: RobotLoop(sc, i, agent_from_scenario(sc, i)) for i in ids}
+    paths = {i: journal_dir / f"{i}.jsonl" for i in ids}
+    journals = {i: FieldJournal(paths[i], i) for i in ids}
+    for i in ids:
+        head = {"run": "mem", "agent": i, "field": 1, "dt": dt, "max_age": 3 * dt}
+        journals[i].open(head, keep=False)
+    for k in range(int(round(horizon / dt)) + 1):
+        clock.now = k * dt
+        outs = {}
+        for i in ids:
+            pose = ports[i].read()
+            out = loops[i].period(k, k * dt, pose)
+            ports[i].command(out.result.control)
+            journals[i].append(out.entry)
+            outs[i] = (out, pose)
+        for i, (out, pose) in outs.items():
+            for j in ids:
+                if j != i:
+                    loops[j].hear_pose(out.pose)
+            for m in out.result.outbox:
+                loops[m.receiver].hear_message(m, pose.body)
+    for i in ids:
+        journals[i].append({"end": {"late": 0, "missed": 0}})
+        journals[i].close()
+    return [paths[i] for i in ids]
+
+
+@pytest.fixture(scope="module")
+def case():
+    return load_scenario(CASE)
+
+
+@pytest.fixture(scope="module")
+def field_run(case, tmp_path_factory):
+    d = tmp_path_factory.mktemp("field")
+    paths = run_in_memory(case, d, case.horizon)
+    return paths, merge_journals(case, [read_journal(p) for p in paths])
+
+
+def test_the_in_memory_team_does_every_request(field_run):
+    _, record = field_run
+    for r in record.requests:
+        assert r["sent_at"] is not None, r["name"]
+        assert r["confirmed_at"] is not None, r["name"]
+        assert r["finished_at"] is not None, r["name"]
+
+
+def test_merged_record_round_trips_through_the_files(field_run, tmp_path):
+    _, record = field_run
+    write_run(tmp_path, record)
+    again = load_run(tmp_path)
+    assert again.trajectory_rows() == record.trajectory_rows()
+    assert again.formation_rows() == record.formation_rows()
+    assert again.events == record.events
+    assert again.summary == record.summary
+
+
+def test_the_summary_states_the_field_clock(field_run, case):
+    _, record = field_run
+    rt = record.summary.runtime
+    assert rt is not None and rt["clock"] == FIELD_CLOCK
+    assert rt["max_age"] == pytest.approx(3 * case.controller.dt)
+    assert rt["clock_sync_bound"] == 0.0
+    assert set(rt["robots"]) == {"1", "2", "3", "4"}
+    assert rt["late_periods"] == 0
+
+
+def test_the_merge_is_the_union_of_the_journals(field_run):
+    paths, record = field_run
+    total_rows = 0
+    total_events = 0
+    for p in paths:
+        data = read_journal(p)
+        total_rows += len(data.entries)
+        total_events += sum(len(e["events"]) for e in data.entries)
+    assert sum(len(t) for t in record.trajectories.values()) == total_rows
+    assert len(record.events) == total_events
+    assert all(len(f) for f in record.formations.values())  # every formation has rows
+
+
+def test_a_torn_last_line_is_left_out(field_run, tmp_path, case):
+    paths, _ = field_run
+    torn = tmp_path / "1.jsonl"
+    text = paths[0].read_text()
+    torn.write_text(text + '{"k": 99999, "po')
+    assert len(read_journal(torn).entries) == len(read_journal(paths[0]).entries)
+
+
+def test_bad_journals_are_one_line_errors(field_run, tmp_path, case):
+    paths, _ = field_run
+    (tmp_path / "x.jsonl").write_text('{"run": "x"}\n')
+    with pytest.raises(RunDirError, match="not the head of a field journal"):
+        read_journal(tmp_path / "x.jsonl")
+    one = read_journal(paths[0])
+    with pytest.raises(RunDirError, match="two journals of robot"):
+        merge_journals(case, [one, one])
+
+
+def test_a_restart_replays_the_journal_to_the_same_state(field_run, case):
+    paths, _ = field_run
+    j = FieldJournal(paths[2], "3")
+    replayed = list(j.replay("mem"))
+    assert replayed and replayed[0][0] == 0
+    fresh = RobotLoop(case, "3", agent_from_scenario(case, "3"))
+    for _, obs, entry in replayed[:1200]:
+        res = fresh.step(obs)
+        assert res.mode == entry["mode"] and res.goal == entry["goal"]
+        assert [m.msg_id for m in res.outbox] == [m["msg_id"] for m in entry["sent"]]
+    assert list(j.replay("another run")) == []
+
+
+# ----------------------------------------------------------------- the sim port
+
+
+def test_the_sim_port_integrates_the_robot_model():
+    sc = load_scenario(UNICYCLE)
+    spec = sc.agents[0]
+    clock = Clock()
+    port = SimPort(spec, clock, 0.01)
+    model = spec.robot.robot_model()
+    assert isinstance(model, Unicycle)
+    state = spec.robot.initial_state(spec.start)
+    u = (0.3, -0.2)
+    port.command(Velocity(u))
+    for k in range(1, 51):
+        state = model.step(state, u, 0.01).state
+        clock.now = k * 0.01
+    p = port.read()
+    assert p.t == pytest.approx(0.5)
+    assert p.body == pytest.approx(state[:2], abs=1e-9)
+    assert p.theta == pytest.approx(state[2], abs=1e-9)
+    assert p.point == pytest.approx(model.control_point(state), abs=1e-9)
+    port.stop()
+    clock.now = 1.0
+    assert port.read().body == pytest.approx(state[:2], abs=1e-9)  # stopped: holds still
+
+
+def test_the_sim_port_of_a_single_integrator_holds_the_command(case):
+    spec = case.agents[0]
+    clock = Clock()
+    port = SimPort(spec, clock, 0.01)
+    assert isinstance(spec.robot.robot_model(), SingleIntegrator)
+    port.command(Velocity((0.5, 0.0)))
+    clock.now = 0.1
+    p = port.read()
+    assert p.body == pytest.approx((spec.start[0] + 0.05, spec.start[1]))
+    assert p.theta is None and p.point == p.body
+    assert isinstance(port, RobotPort)
+
+
+def test_a_port_is_named_on_the_command_line():
+    assert port_factory("sim") is not None
+    assert port_factory("mascot.field.ports:SimPort") is SimPort
+    from mascot.errors import MascotError
+
+    for bad in ("ros", "mascot.nope:X", "mascot.field.ports:Nope"):
+        with pytest.raises(MascotError, match="--port"):
+            port_factory(bad)
+    assert math.isfinite(0.0)
