@@ -81,6 +81,15 @@ def test_an_older_broadcast_does_not_replace_a_newer_one(scenario):
     assert rec.seen[0].neighbors == {"2": (0.5, 0.5)}
 
 
+def test_a_neighbour_is_predicted_to_the_period_time_with_its_command(scenario):
+    rec = Recorder("1")
+    loop = RobotLoop(scenario, "1", rec)
+    w = PoseWire(agent="2", k=0, t=0.0, point=(0.5, 0.5), body=(0.5, 0.5), u=(1.0, -0.5))
+    loop.hear_pose(w)
+    loop.period(2, 0.02, pose(0.02, 0.3, 0.5))
+    assert rec.seen[0].neighbors["2"] == pytest.approx((0.52, 0.49))
+
+
 def _request(t: float) -> Message:
     return Message("2:1", "2", "1", "request", "S12#1", t, "", ServiceRequest("F R6"))
 

@@ -8,8 +8,11 @@ agent's :class:`~mascot.agent.Observation` (Section III-A) from
 
 * its own pose, read from its port;
 * the newest broadcast of each neighbour of the scenario's graph that is younger than
-  ``max_age`` (default ``3 dt``) and whose body is within ``r`` of its own body; a
-  neighbour that stops broadcasting leaves the set once its last pose is ``max_age`` old;
+  ``max_age`` (default ``3 dt``), predicted to the period's time with the velocity
+  command it carries (the command is held over the period, so the prediction is exact for
+  a single integrator that is not saturated; for a unicycle the body is moved with its
+  control point), and whose body is then within ``r`` of its own body; a neighbour that
+  stops broadcasting leaves the set once its last pose is ``max_age`` old;
 * the messages that arrived, in arrival order: a message whose sender was beyond ``r`` of
   this robot's pose at the send time is dropped and recorded (``message_dropped``,
   ``out of range``) instead;
@@ -164,13 +167,16 @@ class RobotLoop:
             This robot's body position.
         """
         assert self.max_age is not None
-        out: dict[str, PoseWire] = {}
+        out: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {}
         for b in self.neighbors:
             w = self.heard.get(b)
             if w is None or t - w.t > self.max_age + 1e-9:
                 continue
-            if math.dist(w.body, body) <= self.radius:
-                out[b] = w
+            h = t - w.t
+            dx, dy = h * w.u[0], h * w.u[1]
+            nb = (w.body[0] + dx, w.body[1] + dy)
+            if math.dist(nb, body) <= self.radius:
+                out[b] = ((w.point[0] + dx, w.point[1] + dy), nb)
         return out
 
     def period(self, k: int, t: float, pose: Pose) -> PeriodOutput:
@@ -198,11 +204,11 @@ class RobotLoop:
         self.pending = []
         self.dropped_total += len(dropped)
         near = self.neighbours_in_range(t, pose.body)
-        points = {b: w.point for b, w in near.items() if w.point != w.body}
+        points = {b: pb[0] for b, pb in near.items() if pb[0] != pb[1]}
         obs = Observation(
             t,
             pose.point,
-            {b: w.body for b, w in near.items()},
+            {b: pb[1] for b, pb in near.items()},
             tuple(inbox),
             None if pose.body == pose.point else pose.body,
             points or None,

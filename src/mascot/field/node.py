@@ -289,6 +289,9 @@ class RobotNode:
     def _period(self, k: int, out: Sealed) -> None:
         self._drain()
         pose = self.port.read()
+        # the agent steps at its period's time k dt (its flows count periods: the
+        # follower's memory of the leader is of the period before); the pose keeps the
+        # time stamp the port gave it (the trajectory's row)
         res = self.loop.period(k, k * self.dt, pose)
         self.port.command(res.result.control)
         if self.journal is not None:
