@@ -155,9 +155,12 @@ class RobotLoop:
             best = self._own[0][1]
         return best
 
-    def neighbours_in_range(self, t: float, body: tuple[float, float]) -> dict[str, PoseWire]:
-        """The neighbours' broadcasts the agent may use at ``t``: younger than the age
-        bound and within ``r`` of ``body``.
+    def neighbours_in_range(
+        self, t: float, body: tuple[float, float]
+    ) -> dict[str, tuple[tuple[float, float], tuple[float, float]]]:
+        """The neighbours the agent senses at ``t``, as ``(point, body)`` predicted to
+        ``t`` from their newest broadcasts younger than the age bound, within ``r`` of
+        ``body``.
 
         Parameters
         ----------

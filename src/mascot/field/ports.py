@@ -67,7 +67,13 @@ class RobotPort(Protocol):
         ...
 
     def command(self, u: Velocity) -> None:
-        """Hold the control point's velocity ``u.u`` until the next command."""
+        """Hold the control point's velocity until the next command.
+
+        Parameters
+        ----------
+        u
+            The agent's control (``u.u``, m/s).
+        """
         ...
 
     def stop(self) -> None:

@@ -66,11 +66,23 @@ class Schedule:
         """The largest lateness of a period's start (s)."""
 
     def due(self, k: int) -> float:
-        """When period ``k`` is due (on the clock)."""
+        """When period ``k`` is due (on the clock).
+
+        Parameters
+        ----------
+        k
+            The period's number.
+        """
         return self.start + k * self.dt
 
     def resume_at(self, k: int) -> None:
-        """Continue with period ``k`` (after a restart replayed the periods before it)."""
+        """Continue with period ``k`` (after a restart replayed the periods before it).
+
+        Parameters
+        ----------
+        k
+            The period's number.
+        """
         self.next_k = k
 
     def wait(self) -> int:

@@ -12,7 +12,7 @@ waits for every robot to end at the horizon (or stops them all, SIGTERM then SIG
 when asked to stop or when one fails), then merges the journals
 (:func:`~mascot.field.merge.merge_journals`) and writes the run files
 (:func:`~mascot.sim.run.write_outputs`). Logs go to ``<out>/logs/<id>.log``, journals to
-``<out>/journal/<id>.jsonl``.
+``<out>/journal/robot-<id>.jsonl``; the start file is a temporary file of its own.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import uuid
@@ -101,18 +102,35 @@ class FieldTeam:
         self.run_id = uuid.uuid4().hex[:16]
         self.logs = options.out / "logs"
         self.journals = options.out / "journal"
-        self.start_file = self.journals / f".start-{self.run_id}"
+        self._tmp = Path(tempfile.mkdtemp(prefix="mascot-field-"))
+        self.start_file = self._tmp / "start"
         self._secret = options.secret.decode() if options.secret else new_secret()
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self._files: list[IO[bytes]] = []
         self.record: RunRecord | None = None
 
     def journal_of(self, aid: str) -> Path:
-        """Robot ``aid``'s journal file."""
-        return self.journals / f"{aid}.jsonl"
+        """Robot ``aid``'s journal file.
+
+        Parameters
+        ----------
+        aid
+            The robot's agent id.
+        """
+        return self.journals / f"robot-{aid}.jsonl"
 
     def robot_command(self, aid: str, listen: str, connect: list[str]) -> list[str]:
-        """The command line of robot ``aid``'s process."""
+        """The command line of robot ``aid``'s process.
+
+        Parameters
+        ----------
+        aid
+            The robot's agent id.
+        listen
+            The endpoint it listens on.
+        connect
+            The endpoints of the robots started before it.
+        """
         o = self.options
         cmd = [sys.executable, "-m", "mascot"] + ["-v"] * o.verbose
         cmd += ["robot", str(o.scenario_path), "--id", aid, "--team", o.team]
@@ -173,6 +191,7 @@ class FieldTeam:
             for fh in self._files:
                 fh.close()
             self.start_file.unlink(missing_ok=True)
+            self._tmp.rmdir()
         journals = [self.journal_of(a) for a in self.ids if self.journal_of(a).exists()]
         if not journals:
             return status or 3

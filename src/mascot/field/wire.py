@@ -75,7 +75,13 @@ class FieldKeys:
         self.prefix = f"{ROOT}/{self.team}/field"
 
     def pose(self, agent: str) -> str:
-        """Where robot ``agent`` broadcasts its pose."""
+        """Where robot ``agent`` broadcasts its pose.
+
+        Parameters
+        ----------
+        agent
+            The robot's agent id.
+        """
         return f"{self.prefix}/{agent}/pose"
 
     @property
@@ -84,20 +90,45 @@ class FieldKeys:
         return f"{self.prefix}/*/pose"
 
     def message(self, receiver: str, sender: str) -> str:
-        """Where ``sender`` sends its messages to ``receiver``."""
+        """Where ``sender`` sends its messages to ``receiver``.
+
+        Parameters
+        ----------
+        receiver, sender
+            The two robots' agent ids.
+        """
         return f"{self.prefix}/{receiver}/msg/{sender}"
 
     def inbox(self, receiver: str) -> str:
-        """Every message to ``receiver``."""
+        """Every message to ``receiver``.
+
+        Parameters
+        ----------
+        receiver
+            The robot's agent id.
+        """
         return f"{self.prefix}/{receiver}/msg/*"
 
     def alive(self, agent: str, instance: str = "*") -> str:
-        """The liveliness token of a process of robot ``agent``."""
+        """The liveliness token of a process of robot ``agent``.
+
+        Parameters
+        ----------
+        agent
+            The robot's agent id.
+        instance
+            The process's name (``*``: any).
+        """
         return f"{self.prefix}/{agent}/alive/{instance}"
 
     def parse(self, key: str) -> tuple[str, str, str | None]:
         """``(robot, channel, sender)`` of a received key: ``(id, "pose", None)`` or
         ``(receiver, "msg", sender)``.
+
+        Parameters
+        ----------
+        key
+            The key a sample arrived on.
 
         Raises
         ------

@@ -47,7 +47,7 @@ RUN_SUBDIR_ENTRIES: dict[str, tuple[str, ...]] = {
         "animation.mp4",
     ),
     "logs": ("*.log", "processes.json"),
-    "journal": ("agent-*.jsonl",),
+    "journal": ("agent-*.jsonl", "robot-*.jsonl"),
 }
 """What mascot writes inside a run directory's sub-directories (:mod:`mascot.viz.render`'s
 figures, the distributed runtime's logs and journals), as :mod:`fnmatch` patterns."""
