@@ -126,7 +126,11 @@ worker, one after the other, so that they never compete with each other for loop
 ports or for the CPU their time bounds assume; every other test is spread over the
 workers."""
 
-PROCESS_MODULES = ("test_runtime_processes.py", "test_runtime_hostile.py")
+PROCESS_MODULES = (
+    "test_runtime_processes.py",
+    "test_runtime_hostile.py",
+    "test_field_processes.py",
+)
 """Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""
 
 
