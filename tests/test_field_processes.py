@@ -143,3 +143,50 @@ def test_one_process_per_id_and_nothing_a_peer_sends_stops_a_robot(tmp_path):
                 p.wait()
     end = read_journal(journal).end
     assert end and sum(end["rejected_payloads"].values()) > 0
+
+
+def test_a_robot_killed_mid_run_resumes_from_its_journal(tmp_path):
+    ids = ["1", "2", "3", "4"]
+    endpoints = [free_endpoint() for _ in ids]
+    start = time.time() + 8.0
+    journals = {a: tmp_path / f"robot-{a}.jsonl" for a in ids}
+
+    def command(i: int) -> list[str]:
+        a = ids[i]
+        cmd = ["--id", a, "--listen", endpoints[i], "--start-at", repr(start), "--run", "rs"]
+        cmd += ["--pace", "0.5", "--horizon", "10", "--journal", str(journals[a])]
+        for e in endpoints[:i]:
+            cmd += ["--endpoint", e]
+        return cmd
+
+    procs = {a: _robot(tmp_path, a, *command(i)) for i, a in enumerate(ids)}
+    try:
+        while time.time() < start + 6.0:  # robot clocks at 3 s (pace 0.5)
+            assert all(p.poll() is None for p in procs.values())
+            time.sleep(0.1)
+        procs["3"].kill()  # SIGKILL: no end line, a torn last line perhaps
+        procs["3"].wait()
+        before = len(read_journal(journals["3"]).entries)
+        time.sleep(1.0)
+        procs["3"] = _robot(tmp_path, "3-again", *command(2))
+        for a, p in procs.items():
+            assert p.wait(timeout=120) == 0, (tmp_path / f"{a}.log").read_text()[-2000:]
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+    log = (tmp_path / "3-again.log").read_text()
+    assert "rejoins run rs: replayed" in log
+    data = read_journal(journals["3"])
+    ks = [e["k"] for e in data.entries]
+    assert ks == sorted(set(ks)) and len(ks) > before  # appended, never rewritten
+    assert data.end and data.end["missed"] > 0  # the periods it was down, counted
+    out = tmp_path / "run"
+    p = _mascot(
+        "record", str(CASE_STUDY), "--merge", *(str(journals[a]) for a in ids),
+        "--out", str(out), "--horizon", "10", "--no-figures",
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runtime"]["robots"]["3"]["ended"]
