@@ -200,3 +200,13 @@ def test_a_port_is_named_on_the_command_line():
         with pytest.raises(MascotError, match="--port"):
             port_factory(bad)
     assert math.isfinite(0.0)
+
+
+def test_a_damaged_period_is_a_one_line_error(field_run, tmp_path, case):
+    paths, _ = field_run
+    lines = paths[1].read_text().splitlines()
+    lines[5] = lines[5].replace('"mode"', '"mood"')
+    bad = tmp_path / "robot-2.jsonl"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(RunDirError, match=r"journal of robot 2: period 4: unreadable \(KeyError"):
+        merge_journals(case, [read_journal(bad)])

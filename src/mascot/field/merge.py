@@ -110,37 +110,45 @@ def merge_journals(
     max_mu_hat: dict[str, float] = {}
     leader_points = {a: _points(es) for a, es in periods.items() if es}
     n = 0
-    for aid, entries in periods.items():
-        for e in entries:
-            pose = e["pose"]
-            theta = pose.get("theta")
-            trajectory.append(
-                (
-                    order[aid],
+    aid, k = "", -1
+    try:
+        for aid, entries in periods.items():
+            for e in entries:
+                k = int(e["k"])
+                pose = e["pose"]
+                theta = pose.get("theta")
+                trajectory.append(
                     (
-                        float(pose["t"]),
-                        aid,
-                        float(pose["body"][0]),
-                        float(pose["body"][1]),
-                        str(e["mode"]),
-                        e.get("goal"),
-                        None if theta is None else float(theta),
-                    ),
+                        order[aid],
+                        (
+                            float(pose["t"]),
+                            aid,
+                            float(pose["body"][0]),
+                            float(pose["body"][1]),
+                            str(e["mode"]),
+                            e.get("goal"),
+                            None if theta is None else float(theta),
+                        ),
+                    )
                 )
-            )
-            for ev in e.get("events", ()):
-                events.append((float(ev["t"]), order[aid], n, ev))
-                n += 1
-            if "plan" in e:
-                p = e["plan"]
-                plans[aid] = PlanStatus(tuple(p["prefix"]), tuple(p["suffix"]), int(p["replans"]))
-            f = e.get("formation")
-            if f is not None:
-                row = _formation_row(aid, float(pose["t"]), pose["point"], f, leader_points)
-                if row is not None:
-                    formation.append(row)
-                    key = f"{row[1]}->{aid}"
-                    max_mu_hat[key] = max(max_mu_hat.get(key, 0.0), row[3] / row[4])
+                for ev in e.get("events", ()):
+                    events.append((float(ev["t"]), order[aid], n, ev))
+                    n += 1
+                if "plan" in e:
+                    p = e["plan"]
+                    plans[aid] = PlanStatus(
+                        tuple(p["prefix"]), tuple(p["suffix"]), int(p["replans"])
+                    )
+                f = e.get("formation")
+                if f is not None:
+                    row = _formation_row(aid, float(pose["t"]), pose["point"], f, leader_points)
+                    if row is not None:
+                        formation.append(row)
+                        key = f"{row[1]}->{aid}"
+                        max_mu_hat[key] = max(max_mu_hat.get(key, 0.0), row[3] / row[4])
+    except (KeyError, IndexError, TypeError, ValueError) as err:
+        why = f"{type(err).__name__}: {str(err)[:200]}"
+        raise RunDirError(f"journal of robot {aid}: period {k}: unreadable ({why})") from None
     trajectory.sort(key=lambda r: (r[1][0], r[0]))
     events.sort(key=lambda e: (e[0], e[1], e[2]))
     formation.sort(key=lambda r: r[0])
