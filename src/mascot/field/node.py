@@ -327,6 +327,10 @@ class RobotNode:
                 raise WireError(f"pose of {w.agent!r} on the key of {robot!r}")
             if robot not in self.team.neighbors:
                 raise WireError(f"pose of {robot!r}, not an agent of the team")
+            ahead = w.t - self.clock()
+            if self.loop.max_age is not None and ahead > self.loop.max_age:
+                # a sample from the future would stay "newest" and hide the real ones
+                raise WireError(f"pose of {robot!r} stamped {ahead:.3f} s ahead of this clock")
             self.loop.hear_pose(w)
             return
         assert sender is not None
