@@ -17,6 +17,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from ..agent.events import EVENT_FIELDS
 from ..errors import RunDirError
 from ..safe_input import InputError, parse_json, read_text
 from .record import (
@@ -192,7 +193,48 @@ def _load_trajectory(where: _RunFile, known: Sequence[str]) -> dict[str, AgentTr
     return out
 
 
-def _load_events(where: _RunFile, known: Sequence[str]) -> tuple[dict[str, Any], ...]:
+def _scenario_requests(summary: Summary) -> dict[str, str]:
+    """``name -> kind`` of the requests of summary.json's scenario (the kinds the events
+    must carry); entries without a string name are left to the scenario's own checks."""
+    reqs = summary.scenario.get("requests")
+    out: dict[str, str] = {}
+    for q in reqs if isinstance(reqs, list) else []:
+        if isinstance(q, dict) and isinstance(q.get("name"), str):
+            out[q["name"]] = str(q.get("kind"))
+    return out
+
+
+def _check_event_record(
+    ev: dict[str, Any], requests: dict[str, str], where: _RunFile, line: int
+) -> None:
+    """The event against the format and the run's scenario: its type is one the format
+    defines (:data:`mascot.agent.events.EVENT_FIELDS`), a ``request`` it names is one of
+    the scenario's, with the scenario's ``kind``, and a ``round`` is a round of it."""
+    if ev["type"] not in EVENT_FIELDS:
+        where.fail(
+            f"type: {ev['type']!r} is not an event type of the format (docs/outputs.md)"[:200], line
+        )
+    name = ev.get("request")
+    if name is None:
+        return
+    if name not in requests:
+        where.fail(f"request: {name!r} is not a request of summary.json's scenario"[:200], line)
+    kind = ev.get("kind")
+    if kind is not None and kind != requests[name]:
+        what = f"{requests[name]} in summary.json's scenario"
+        where.fail(f"kind: {kind!r}, but request {name!r} is a {what}"[:200], line)
+    key = ev.get("round")
+    if key is not None:
+        head, sep, n = key.rpartition("#")
+        if head != name or not sep or not n.isdecimal():
+            where.fail(
+                f"round: {key!r} is not a round of request {name!r} (<request>#<n>)"[:200], line
+            )
+
+
+def _load_events(
+    where: _RunFile, known: Sequence[str], requests: dict[str, str]
+) -> tuple[dict[str, Any], ...]:
     events = []
     t_prev = -math.inf
     for line, raw in enumerate(where.text(MAX_EVENTS_BYTES).split("\n"), start=1):
@@ -216,6 +258,7 @@ def _load_events(where: _RunFile, known: Sequence[str]) -> tuple[dict[str, Any],
                 where.fail(f"{key}: expected a string, got {ev[key]!r}"[:200], line)
         if known and ev["agent"] not in known:
             where.fail(f"agent {ev['agent']!r} is not an agent of summary.json's scenario", line)
+        _check_event_record(ev, requests, where, line)
         if t < t_prev:
             where.fail(f"t = {t} is before the previous event's t = {t_prev}", line)
         t_prev = ev["t"] = float(t)
@@ -277,7 +320,7 @@ def load_run(run_dir: str | os.PathLike[str]) -> RunRecord:
     summary = _load_summary(_RunFile(d / SUMMARY_FILE))
     known = [a["id"] for a in summary.scenario.get("agents", [])]
     trajectories = _load_trajectory(_RunFile(d / TRAJECTORY_FILE), known)
-    events = _load_events(_RunFile(d / EVENTS_FILE), known)
+    events = _load_events(_RunFile(d / EVENTS_FILE), known, _scenario_requests(summary))
     formations = _load_formation(_RunFile(d / FORMATION_FILE), known)
     log.debug(
         "read %s: %d agents, %d events, %d formations",

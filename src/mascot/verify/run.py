@@ -18,6 +18,7 @@ from .formations import check_formations
 from .kinematics import check_trajectory
 from .local import check_local_task
 from .protocol import ProtocolChecks, check_protocol
+from .records import check_records
 from .report import AgentResult, CheckResult, Report, Violation, status_of
 from .services import check_services
 from .specification import check_specification, load_original
@@ -109,7 +110,7 @@ def verify_record(
         checks.append(check_consistency(ctx, a))
         checks.append(check_reported_faults(ctx, a))
         agents.append(AgentResult(a, tuple(checks)))
-    runs = (*run_checks, check_claims(ctx))
+    runs = (*run_checks, check_claims(ctx), check_records(ctx))
     order = {a: k for k, a in enumerate(ctx.agents)}
 
     def key(v: Violation) -> tuple[float, int, str]:
