@@ -5,7 +5,8 @@ The supervision is the library's :class:`~mascot.runtime.launch.Launcher`; this 
 parses the arguments, hands the launcher the command line's entry point (what each forked
 child runs) and prints the report from the run files. It exits with the launcher's status:
 the world's, 2 when an agent failed on its input, 3 when the world process died without
-finishing (docs/runtime.md, "Exit statuses").
+finishing; a completed run whose verdict (:func:`mascot.verify.verify_run` on its files)
+lists violations exits 1, as ``mascot run`` does (docs/runtime.md, "Exit statuses").
 """
 
 from __future__ import annotations
@@ -120,11 +121,26 @@ def cmd_launch(args: argparse.Namespace) -> int:
     launcher = Launcher(sc, opts, child_main=main, child_preload=CHILD_PRELOAD)
     rc = launcher.run(stop_on_signals())
     wall = time.perf_counter() - t0
+    report = _verdict(opts.out) if rc == 0 else None
     if getattr(args, "json", False):
         print(json.dumps(_json_report(opts.out, rc, wall), indent=2))
     else:
-        _report(opts.out, rc, wall, quiet=bool(getattr(args, "quiet", 0)))
-    return rc
+        _report(opts.out, rc, wall, quiet=bool(getattr(args, "quiet", 0)), verdict=report)
+    # as `mascot run`: a completed run whose verdict lists violations exits 1
+    return 1 if rc == 0 and report is not None and not report.ok else rc
+
+
+def _verdict(out: Path) -> Any:
+    """The :class:`~mascot.verify.Report` of the run files in ``out`` (None: none written,
+    or unreadable, which the report says)."""
+    if not (out / SUMMARY_FILE).exists():
+        return None
+    from ..verify import verify_run
+
+    try:
+        return verify_run(out)
+    except RunDirError:
+        return None
 
 
 def _summary(out: Path) -> dict[str, Any] | None:
@@ -162,9 +178,9 @@ def _json_report(out: Path, rc: int, wall: float) -> dict[str, Any]:
     return obj
 
 
-def _report(out: Path, rc: int, wall: float, *, quiet: bool = False) -> None:
+def _report(out: Path, rc: int, wall: float, *, quiet: bool = False, verdict: Any = None) -> None:
     from .console import console as make_console
-    from .console import print_requests
+    from .console import print_requests, print_verdict
 
     console = make_console(quiet)
     summary = _summary(out)
@@ -182,3 +198,5 @@ def _report(out: Path, rc: int, wall: float, *, quiet: bool = False) -> None:
         f"{len(lost)} agent losses; rejected payloads {rt.get('rejected_payloads') or 0}; "
         f"files in {out}"
     )
+    if verdict is not None:
+        print_verdict(verdict, console)
