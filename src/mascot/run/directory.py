@@ -32,10 +32,20 @@ __all__ = [
 PathLike = str | os.PathLike[str]
 
 RUN_DIR_ENTRIES = frozenset(
-    {TRAJECTORY_FILE, EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE, "figures", "logs", "journal"}
+    {
+        TRAJECTORY_FILE,
+        EVENTS_FILE,
+        FORMATION_FILE,
+        SUMMARY_FILE,
+        "figures",
+        "logs",
+        "journal",
+        ".checkpoint",
+    }
 )
 """The names a run directory may hold: the four files, ``figures/``, and the distributed
-runtime's ``logs/`` and ``journal/`` (``NAME.tmp`` leftovers of an interrupted write too)."""
+runtime's ``logs/``, ``journal/`` and ``.checkpoint/`` (the world's checkpoint sets,
+:mod:`mascot.run.checkpoint`; ``NAME.tmp`` leftovers of an interrupted write too)."""
 
 
 RUN_SUBDIR_ENTRIES: dict[str, tuple[str, ...]] = {
@@ -48,6 +58,7 @@ RUN_SUBDIR_ENTRIES: dict[str, tuple[str, ...]] = {
     ),
     "logs": ("*.log", "processes.json"),
     "journal": ("agent-*.jsonl",),
+    ".checkpoint": ("set-*", "current"),
 }
 """What mascot writes inside a run directory's sub-directories (:mod:`mascot.viz.render`'s
 figures, the distributed runtime's logs and journals), as :mod:`fnmatch` patterns."""
@@ -83,7 +94,10 @@ def foreign_entries(path: PathLike) -> list[str]:
             patterns = RUN_SUBDIR_ENTRIES[name]
             for inner in entry.iterdir():
                 base = inner.name.removesuffix(".tmp")
-                if inner.is_dir() or not any(fnmatch.fnmatchcase(base, p) for p in patterns):
+                is_set = name == ".checkpoint" and base.startswith("set-")  # a set: a directory
+                if (inner.is_dir() and not inner.is_symlink() and not is_set) or not any(
+                    fnmatch.fnmatchcase(base, p) for p in patterns
+                ):
                     out.append(f"{entry.name}/{inner.name}")
         elif entry.is_dir() and not entry.is_symlink():
             out.append(entry.name)

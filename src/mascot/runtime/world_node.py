@@ -31,19 +31,19 @@ result unsealed (:mod:`mascot.runtime.auth`).
 Every ``checkpoint`` wall seconds the node writes the run files of the part that ran (so a
 world killed outright leaves them); at the end of the horizon, or when stopped (SIGINT /
 SIGTERM), it writes the final run files with :func:`mascot.sim.run.write_outputs` (every
-file atomically) and publishes the run's status, which ends the agent processes.
+file atomically; after a checkpoint, as one set replacing the checkpoint's,
+:mod:`mascot.run.checkpoint`) and publishes the run's status, which ends the agent processes.
 """
 
 from __future__ import annotations
 
 import logging
-import os
 import queue
-import shutil
 import threading
 import time
 import uuid
 from collections import Counter, defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -51,6 +51,7 @@ from typing import Any
 from ..agent import FormationStatus, PlanStatus, StepResult, Velocity
 from ..agent.events import make_event
 from ..errors import MascotError
+from ..run.record import RunRecord
 from ..scenario import Scenario
 from ..sim.run import write_outputs
 from ..sim.world import World
@@ -67,6 +68,10 @@ from .wire import ResultWire, WireError, decode, encode, should_log
 __all__ = ["CLOCKS", "WorldOptions", "WorldNode"]
 
 log = logging.getLogger(__name__)
+
+
+def _no_hook(point: str) -> None:
+    """The default :attr:`WorldNode.between_renames`: nothing."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -148,6 +153,8 @@ class WorldNode:
         self._running = False
         self._checkpoint_at = 0.0
         self._checkpoints = 0
+        #: called at each point between two renames of a checkpoint (a test's hook)
+        self.between_renames: Callable[[str], None] = _no_hook
         self.timing: defaultdict[str, float] = defaultdict(float)
         """Wall seconds spent ticking, waiting for answers and advancing, and periods."""
         self.horizon = options.horizon if options.horizon is not None else scenario.horizon
@@ -503,20 +510,20 @@ class WorldNode:
         """Write the run files of the part that ran so far (as a stopped run, no figures),
         so that a world killed outright (SIGKILL) still leaves them.
 
-        The files are written into ``OUT/.checkpoint.tmp/`` first, each atomically, and
-        then renamed into ``OUT`` one after the other, ``summary.json`` last: a kill can
-        only fall between two renames, never leave a half-written file. The next
-        checkpoint is due after ``checkpoint`` wall seconds, or ten times as long as this
-        one took, whichever is longer (the cost stays below a tenth of the run).
+        The four files are replaced as one set (:func:`mascot.run.checkpoint.write_set`:
+        written whole into a fresh directory, which one rename makes the set the run
+        directory shows), so a kill at any moment leaves one checkpoint's files, never a
+        mix of two. The next checkpoint is due after ``checkpoint`` wall seconds, or ten
+        times as long as this one took, whichever is longer (the cost stays below a tenth
+        of the run).
         """
-        from ..run.record import EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE, TRAJECTORY_FILE
+        from ..run.checkpoint import write_set
 
         c0 = time.monotonic()
-        stage = Path(self.options.out) / ".checkpoint.tmp"
         try:
-            if self._write(stage, stopped=True, checkpoint=True):
-                for name in (TRAJECTORY_FILE, EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE):
-                    os.replace(stage / name, Path(self.options.out) / name)
+            record = self._record(stopped=True, checkpoint=True)
+            if record is not None:
+                write_set(Path(self.options.out), record, between=self.between_renames)
                 self._checkpoints += 1
         except OSError as err:
             log.warning("checkpoint not written: %s", err)
@@ -525,23 +532,35 @@ class WorldNode:
         self._checkpoint_at = time.monotonic() + max(self.options.checkpoint, 10 * spent)
 
     def _finish(self, stopped: bool) -> None:
-        if self._write(Path(self.options.out), stopped=stopped, checkpoint=False):
-            shutil.rmtree(Path(self.options.out) / ".checkpoint.tmp", ignore_errors=True)
-            log.info(
-                "%s at t = %.2f s; files in %s",
-                "stopped" if stopped else "finished",
-                self.world.trajectory[-1][0],
-                self.options.out,
-            )
+        from ..run.checkpoint import finish_set, has_sets
 
-    def _write(self, out: Path, *, stopped: bool, checkpoint: bool) -> bool:
-        """Write the run files into ``out``, summary.json with its ``runtime`` part; False
-        if nothing ran yet."""
+        out = Path(self.options.out)
+        record = self._record(stopped=stopped, checkpoint=False)
+        if record is None:
+            log.warning("nothing ran; no files written")
+            return
+        figures = self.options.figures and not stopped
+        if has_sets(out):  # the final set replaces the checkpoint's as one set
+            finish_set(out, record, between=self.between_renames)
+            if figures:
+                from ..viz import render_all
+
+                render_all(replace(record, run_dir=out), out)
+        else:
+            write_outputs(record, out, figures=figures)
+        log.info(
+            "%s at t = %.2f s; files in %s",
+            "stopped" if stopped else "finished",
+            self.world.trajectory[-1][0],
+            self.options.out,
+        )
+
+    def _record(self, *, stopped: bool, checkpoint: bool) -> RunRecord | None:
+        """The run so far as a record, summary.json's ``runtime`` part included; None if
+        nothing ran yet."""
         w = self.world
         if not w.trajectory:
-            if not checkpoint:
-                log.warning("nothing ran; no files written")
-            return False
+            return None
         t_end = w.trajectory[-1][0]
         runtime = {
             "team": self.options.team,
@@ -562,6 +581,4 @@ class WorldNode:
             "authenticated": self.options.secret is not None,
             "timing": {k: round(v, 6) for k, v in self.timing.items()},
         }
-        record = w.result(t_end if stopped else self.horizon, runtime=runtime)
-        write_outputs(record, out, figures=self.options.figures and not stopped)
-        return True
+        return w.result(t_end if stopped else self.horizon, runtime=runtime)
