@@ -10,6 +10,7 @@ from .verify_helpers import (
     ev,
     no_fsync,  # noqa: F401 (autouse fixture)
     tiny_run,
+    tiny_speed_validated,  # noqa: F401 (autouse fixture)
 )
 
 

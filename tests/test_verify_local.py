@@ -19,6 +19,7 @@ from .verify_helpers import (
     kinds,
     no_fsync,  # noqa: F401 (autouse fixture)
     tiny_run,
+    tiny_speed_validated,  # noqa: F401 (autouse fixture)
 )
 
 

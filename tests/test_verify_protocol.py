@@ -16,6 +16,7 @@ from .verify_helpers import (
     reply,
     req,
     tiny_run,
+    tiny_speed_validated,  # noqa: F401 (autouse fixture)
 )
 
 

@@ -17,6 +17,7 @@ from .verify_helpers import (
     req,
     summary_round,
     tiny_run,
+    tiny_speed_validated,  # noqa: F401 (autouse fixture)
 )
 
 

@@ -51,7 +51,7 @@ from mascot.verify.context import RunContext
 from mascot.verify.local import forbidden_regions
 
 from .conftest import CASE_STUDY
-from .verify_helpers import no_fsync  # noqa: F401 (autouse fixture)
+from .verify_helpers import no_fsync, tiny_speed_validated  # noqa: F401 (autouse fixtures)
 
 
 @pytest.fixture(scope="session")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -28,6 +29,26 @@ def no_fsync(monkeypatch: pytest.MonkeyPatch) -> None:
     """The test runs are scratch copies: skip the writers' fsync (durability is tested in
     test_run.py), which dominates the time of a tampered copy on a busy disk."""
     monkeypatch.setattr(os, "fsync", lambda fd: None)
+
+
+@pytest.fixture(autouse=True)
+def tiny_speed_validated(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The small runs' scenario is validated with the speed cap it was validated with (see
+    :func:`tiny_scenario`): the ``records`` check re-applies the scenario rules to
+    summary.json's scenario, and its raised cap is outside them on purpose."""
+    from mascot import defaults
+    from mascot.verify import records
+
+    real = records.scenario_error
+
+    def validated(scenario: dict[str, Any]) -> str | None:
+        if scenario.get("name") != "tiny":
+            return real(scenario)
+        data = json.loads(json.dumps(scenario))
+        data["controller"]["speed"] = defaults.SPEED
+        return real(data)
+
+    monkeypatch.setattr(records, "scenario_error", validated)
 
 
 # ---------------------------------------------------------------------- a small world
@@ -140,14 +161,44 @@ def tiny_run(
             x, y = path(a, t) if path else HOME[a]
             rows.append((t, a, x, y, mode(a, t) if mode else "nav", ""))
     write_trajectory(out / TRAJECTORY_FILE, rows)
-    write_events(out / EVENTS_FILE, sorted(events, key=lambda e: e["t"]))
+    events = list(events)
+    planned = {e["agent"] for e in events if e["type"] == "plan_initial"}
+    goals = {a: sorted({r[5] for r in rows if r[1] == a and r[5]}) for a in HOME}
+    # every agent logs its initial plan (Section IV-D): here, the goals its path shows
+    events += [
+        ev(0.0, "plan_initial", a, plan={"prefix": goals[a], "suffix": []})
+        for a in HOME
+        if a not in planned
+    ]
+    events.sort(key=lambda e: e["t"])
+    write_events(out / EVENTS_FILE, events)
     write_formation(out / FORMATION_FILE, formation_rows)
+    scenario = tiny_scenario(tasks)
+    listed = {q["name"] for q in requests}
+    unsent = [  # summary.json lists every request never sent, with null times
+        {**{k: q[k] for k in ("name", "from", "to", "kind", "task")}, "round": None}
+        | dict.fromkeys(("sent_at", "confirmed_at", "finished_at"))
+        for q in scenario["requests"]
+        if q["name"] not in listed
+    ]
     write_summary(
         out / SUMMARY_FILE,
         {
-            "scenario": tiny_scenario(tasks),
-            "requests": list(requests),
-            "agents": [],
+            "scenario": scenario,
+            "requests": list(requests) + unsent,
+            "agents": [
+                {
+                    "id": a,
+                    "initial_plan": next(
+                        e["plan"] for e in events if e["agent"] == a and e["type"] == "plan_initial"
+                    ),
+                    "final_plan": None,
+                    "replans": sum(
+                        1 for e in events if e["agent"] == a and e["type"] == "plan_changed"
+                    ),
+                }
+                for a in HOME
+            ],
             "dt": DT,
             "horizon": T_END,
         },

@@ -7,9 +7,10 @@ with, where the per-agent checks do not already compare them (docs/verification.
   the scenario's ``comm_radius`` ``r`` (Section III-A).
 * **The derived tables**: summary.json's ``requests`` is what
   :func:`mascot.run.summary.request_timeline` derives from the events and the scenario, in
-  every field of every entry; its ``agents`` lists the scenario's agents in order, each
-  with the plan of its ``plan_initial`` event and as many ``replans`` as it logged
-  ``plan_changed`` events.
+  every field of every entry (its times, and rounds the events show sent or confirmed,
+  are compared by :mod:`~mascot.verify.consistency`), with no entry the events lack; its
+  ``agents`` lists the scenario's agents in order, each with the plan of its
+  ``plan_initial`` event and as many ``replans`` as it logged ``plan_changed`` events.
 * **The plan records** (Section IV-D): every agent logs one ``plan_initial`` at its first
   sample, before any ``plan_changed``; every plan names regions of the scenario; and every
   navigation goal trajectory.csv logs is a region of the plan in force at that sample (the
@@ -29,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ScenarioError
-from ..run.summary import request_timeline
+from ..run.summary import REQUEST_TIMES, request_timeline
 from .context import RunContext
 from .report import CheckResult, Violation, status_of
 
@@ -45,15 +46,27 @@ PLAN_RECORDS = "plan records inconsistent"
 _OUT_OF_RANGE = "out of range"
 
 
-def _scenario_valid(ctx: RunContext) -> list[Violation]:
+def scenario_error(scenario: Mapping[str, Any]) -> str | None:
+    """Why a resolved scenario is not a valid scenario file's, by the rules ``mascot plan``
+    applies (:func:`mascot.scenario.parse_scenario`); None when it is valid.
+
+    Parameters
+    ----------
+    scenario
+        summary.json's ``scenario``.
+    """
     from ..scenario import parse_scenario
 
-    data = {k: v for k, v in ctx.run.scenario.items() if k != "source"}
     try:
-        parse_scenario(data, source="summary.json: scenario")
+        parse_scenario(dict(scenario), source="summary.json: scenario")
     except ScenarioError as err:
-        return [Violation("", 0.0, INVALID_SCENARIO, None, str(err))]
-    return []
+        return str(err)
+    return None
+
+
+def _scenario_valid(ctx: RunContext) -> list[Violation]:
+    why = scenario_error(ctx.run.scenario)
+    return [] if why is None else [Violation("", 0.0, INVALID_SCENARIO, None, why)]
 
 
 def _drops(ctx: RunContext) -> list[Violation]:
@@ -125,6 +138,8 @@ def _requests_table(ctx: RunContext) -> list[Violation]:
             )
             continue
         for field, v in ref.items():
+            if field in REQUEST_TIMES:
+                continue  # compared with the events by the log-consistency check
             got = q.get(field)
             same = got == v or (
                 isinstance(got, int | float)
@@ -143,7 +158,8 @@ def _requests_table(ctx: RunContext) -> list[Violation]:
                     )
                 )
     for key, ref in want.items():
-        if key not in have:
+        if key not in have and ref["sent_at"] is None and ref["confirmed_at"] is None:
+            # a round sent or confirmed but not listed: the log-consistency check says so
             what = f"round {ref['round']}" if ref["round"] else f"request {ref['name']}"
             out.append(
                 Violation(
