@@ -348,7 +348,7 @@ CASES = {
         "line 4: t: expected a finite number, got '0'",
     ),
     "event out of order": (
-        lambda d: _edit_line(d / E, 1, '{"t": 9.0, "type": "x", "agent": "1"}'),
+        lambda d: _edit_line(d / E, 1, '{"t": 9.0, "type": "agent_lost", "agent": "1"}'),
         E,
         "line 2: t = 0.0 is before the previous event's t = 9.0",
     ),
