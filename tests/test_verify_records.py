@@ -192,7 +192,7 @@ def test_an_agents_entry_disagreeing(run: Path, field: str) -> None:
         a = data["agents"][0]
         a[field] = {
             "initial_plan": {"prefix": ["R1"], "suffix": ["R1"]},
-            "replans": a["replans"] + 1,
+            "replans": -1,
             "id": data["agents"][1]["id"],
         }[field]
 

@@ -10,7 +10,8 @@ with, where the per-agent checks do not already compare them (docs/verification.
   every field of every entry (its times, and rounds the events show sent or confirmed,
   are compared by :mod:`~mascot.verify.consistency`), with no entry the events lack; its
   ``agents`` lists the scenario's agents in order, each with the plan of its
-  ``plan_initial`` event and as many ``replans`` as it logged ``plan_changed`` events.
+  ``plan_initial`` event and at least as many ``replans`` as it logged ``plan_changed``
+  events (the agent records a changed plan once per period, however often it replanned).
 * **The plan records** (Section IV-D): every agent logs one ``plan_initial`` at its first
   sample, before any ``plan_changed``; every plan names regions of the scenario; and every
   navigation goal trajectory.csv logs is a region of the plan in force at that sample (the
@@ -215,18 +216,30 @@ def _agents_table(
         a = str(entry["id"])
         initial = next((p for _, typ, p in plans[a] if typ == "plan_initial"), None)
         changes = sum(1 for _, typ, _ in plans[a] if typ == "plan_changed")
-        for field, v in (("initial_plan", initial), ("replans", changes)):
-            if entry.get(field) != v:
-                out.append(
-                    Violation(
-                        a,
-                        0.0,
-                        TABLE_DISAGREES,
-                        None,
-                        f"summary.json agents[{a}].{field} = {entry.get(field)!r}; events.jsonl "
-                        f"gives {v!r}",
-                    )
+        replans = entry.get("replans")
+        if entry.get("initial_plan") != initial:
+            out.append(
+                Violation(
+                    a,
+                    0.0,
+                    TABLE_DISAGREES,
+                    None,
+                    f"summary.json agents[{a}].initial_plan = {entry.get('initial_plan')!r}; "
+                    f"its plan_initial event gives {initial!r}",
                 )
+            )
+        # each plan_changed records at least one replan (several in one period: one event)
+        if not isinstance(replans, int) or isinstance(replans, bool) or replans < changes:
+            out.append(
+                Violation(
+                    a,
+                    0.0,
+                    TABLE_DISAGREES,
+                    None,
+                    f"summary.json agents[{a}].replans = {replans!r}; events.jsonl logs "
+                    f"{changes} plan_changed event(s), each at least one replan",
+                )
+            )
     return out
 
 
