@@ -13,9 +13,10 @@ with, where the per-agent checks do not already compare them (docs/verification.
   ``plan_initial`` event and at least as many ``replans`` as it logged ``plan_changed``
   events (the agent records a changed plan once per period, however often it replanned).
 * **The plan records** (Section IV-D): every agent logs one ``plan_initial`` at its first
-  sample, before any ``plan_changed``; every plan names regions of the scenario; and every
-  navigation goal trajectory.csv logs is a region of the plan in force at that sample (the
-  agent steers to the next region of its plan).
+  sample, before any ``plan_changed`` (another only after its ``agent_rejoined``: a
+  process restarted without its journal plans afresh); every plan names regions of the
+  scenario; and every navigation goal trajectory.csv logs is a region of the plan in force
+  at that sample (the agent steers to the next region of its plan).
 
 Events of a type the format does not define, or naming a request the scenario lacks, are
 refused when the run is read (:func:`mascot.run.read.load_run`).
@@ -214,7 +215,8 @@ def _agents_table(
         ]
     for entry in table:
         a = str(entry["id"])
-        initial = next((p for _, typ, p in plans[a] if typ == "plan_initial"), None)
+        # the last plan_initial (after a restart, the process's new one), as the run wrote
+        initial = next((p for _, typ, p in reversed(plans[a]) if typ == "plan_initial"), None)
         changes = sum(1 for _, typ, _ in plans[a] if typ == "plan_changed")
         replans = entry.get("replans")
         if entry.get("initial_plan") != initial:
@@ -254,12 +256,22 @@ def _plan_records(
         recs = plans[a]
         initial = [r for r in recs if r[1] == "plan_initial"]
         t0 = float(tr.t[0])
-        if len(initial) != 1 or recs[0][1] != "plan_initial" or abs(recs[0][0] - t0) > eps:
+        # a process restarted without its journal plans afresh: a plan_initial may follow
+        # the agent's agent_rejoined, and only then
+        rejoined = [
+            float(e["t"])
+            for e in ctx.run.events
+            if e["agent"] == a and e["type"] == "agent_rejoined"
+        ]
+        again = [
+            t for t, typ, _ in initial[1:] if not any(recs[0][0] <= r <= t + eps for r in rejoined)
+        ]
+        if not initial or again or recs[0][1] != "plan_initial" or abs(recs[0][0] - t0) > eps:
             what = (
                 "no plan_initial event"
                 if not initial
-                else f"{len(initial)} plan_initial events"
-                if len(initial) > 1
+                else f"a second plan_initial at {again[0]:.3f} s, with no agent_rejoined before it"
+                if again
                 else f"its first plan record is {recs[0][1]} at {recs[0][0]:.3f} s"
             )
             out.append(
