@@ -31,7 +31,8 @@ def launch(scenario: Path, out: Path, horizon: float | None, timeout: float = 60
     cmd += ["--no-figures"] + ([] if horizon is None else ["--horizon", str(horizon)])
     print("$ mascot", " ".join(cmd[3:]))
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    if done.returncode != 0:
+    # 1: the run completed and its verdict lists violations, which main() prints
+    if done.returncode not in (0, 1):
         raise RuntimeError(f"mascot launch failed ({done.returncode}):\n{done.stderr}")
     return out
 
