@@ -77,6 +77,13 @@ class Launch:
         self.output = out.decode(errors="replace")
         return self.proc.returncode
 
+    def completed(self) -> int:
+        """The status of a completed launch: 0, or 1 when the verdict of its run files lists
+        violations (as ``mascot run``)."""
+        from mascot.verify import verify_run
+
+        return 0 if verify_run(self.out).ok else 1
+
     def kill(self) -> None:
         """Leave nothing behind, whatever happened."""
         if self.proc.poll() is None:

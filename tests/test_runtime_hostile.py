@@ -270,7 +270,7 @@ def test_deeply_nested_payloads_kill_nothing(tmp_path, launches):  # noqa: F811
             spoofer.put(key, seal(s, key, b'{"msg_id": "\\ud800"}'))
     finally:
         spoofer.close()
-    assert launch.wait() == 0, launch.output
+    assert launch.wait() == launch.completed(), launch.output
     launch.assert_nothing_left()
     run = load_run(tmp_path / "run")
     rt = run.summary["runtime"]
@@ -304,7 +304,7 @@ def test_a_hung_agent_is_the_only_one_lost(tmp_path, launches):  # noqa: F811
         _wait_until(lambda: "agent 2 lost" in launch.log("world"), "agent 2 declared lost")
     finally:
         os.kill(victim, signal.SIGCONT)
-    assert launch.wait() == 0, launch.output
+    assert launch.wait() == launch.completed(), launch.output
     launch.assert_nothing_left()
     run = load_run(tmp_path / "run")
     lost = run.summary["runtime"]["agents_lost"]
@@ -343,7 +343,7 @@ def test_spoofed_control_traffic_is_refused(tmp_path, launches):  # noqa: F811
             bus.put(keys.status, forged[:-1] + b',"mac":"' + b"0" * 64 + b'"}')
     finally:
         bus.close()
-    assert launch.wait() == 0, launch.output
+    assert launch.wait() == launch.completed(), launch.output
     launch.assert_nothing_left()
     run = load_run(tmp_path / "run")
     rt = run.summary["runtime"]

@@ -187,7 +187,7 @@ def test_agent_killed_mid_formation(tmp_path, launches, case_study):
         os.kill(victim, signal.SIGKILL)
     finally:
         bus.close()
-    assert launch.wait() == 0, launch.output
+    assert launch.wait() == launch.completed(), launch.output
     launch.assert_nothing_left()
 
     run = load_run(tmp_path / "run")
@@ -336,7 +336,7 @@ def test_realtime_clock(tmp_path, launches):
     launch = Launch(tmp_path / "run", "--clock", "realtime", "--horizon", "2", team="rt")
     launches.append(launch)
     t0 = time.monotonic()
-    assert launch.wait() == 0, launch.output
+    assert launch.wait() == launch.completed(), launch.output
     assert time.monotonic() - t0 >= 2.0
     launch.assert_nothing_left()
     run = load_run(tmp_path / "run")

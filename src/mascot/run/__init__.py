@@ -6,7 +6,8 @@
 * :mod:`~mascot.run.summary`: :class:`Summary`, summary.json as a type;
 * :mod:`~mascot.run.write`: atomic writes and the writers of the four files;
 * :mod:`~mascot.run.read`: :func:`load_run`, the hardened reader;
-* :mod:`~mascot.run.directory`: run directories (the destination check and staging).
+* :mod:`~mascot.run.directory`: run directories (the destination check and staging);
+* :mod:`~mascot.run.checkpoint`: a run's four files replaced as one set while it runs.
 
 Names are imported on first use (PEP 562), so importing the record type loads no writer.
 """
