@@ -45,7 +45,8 @@ def tiny_speed_validated(monkeypatch: pytest.MonkeyPatch) -> None:
         if scenario.get("name") != "tiny":
             return real(scenario)
         data = json.loads(json.dumps(scenario))
-        data["controller"]["speed"] = defaults.SPEED
+        if isinstance(data.get("controller"), dict):
+            data["controller"]["speed"] = defaults.SPEED
         return real(data)
 
     monkeypatch.setattr(records, "scenario_error", validated)
