@@ -26,6 +26,7 @@ from ..run.write import atomic_write_bytes
 
 __all__ = [
     "PALETTE",
+    "REGION_LABEL_GAP",
     "X_LABEL",
     "Y_LABEL",
     "new_figure",
@@ -62,6 +63,9 @@ PALETTE = (
     "#f4a460",
     "#1e90ff",
 )
+
+#: Points between a region's disk and its name (drawn above the disk).
+REGION_LABEL_GAP = 4.5
 
 #: Axis labels of the workspace plots: positions are metres in the workspace frame.
 X_LABEL = "x (m)"
@@ -185,13 +189,14 @@ def draw_workspace(ax: Axes, run: RunRecord, *, fontsize: float = 8) -> None:
         ax.annotate(
             name,
             (c[0], c[1] + r),
-            xytext=(0, 4.5),  # clear of an agent marker (7 points wide) at the centre
+            xytext=(0, REGION_LABEL_GAP),  # clear of a marker (7 points wide) at the centre
             textcoords="offset points",
             ha="center",
             va="bottom",
             fontsize=fontsize,
             color="0.3",
             gid=f"region_label:{name}",
+            in_layout=False,
             path_effects=[patheffects.withStroke(linewidth=2.0, foreground="white")],
         )
     pad = radius * 1.04

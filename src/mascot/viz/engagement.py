@@ -11,9 +11,12 @@ legend says. A request that was sent but never confirmed (denied, or unanswered 
 is marked by a cross at its sending time on the row of the agent it was sent to; requests
 that were never sent are listed under the chart.
 
+Every bar label has one font size, that of the narrowest lane, and the legend of bar
+styles lists only the styles drawn (no "unfinished" entry when every round finished).
+
 Bars carry ``gid`` tags ``engagement:<request>:<round>:<role>`` with role ``server``,
-``follower`` or ``leader``; the crosses ``unconfirmed:<request>:<round>``; the list of
-requests never sent ``never_sent``.
+``follower`` or ``leader``, their labels ``bar_label:<request>:<round>:<role>``; the crosses
+``unconfirmed:<request>:<round>``; the list of requests never sent ``never_sent``.
 """
 
 from __future__ import annotations
@@ -81,6 +84,15 @@ def _lanes(bars: list[tuple[float, float]]) -> list[int]:
     return lanes
 
 
+def _label_size(lanes: int) -> float:
+    """Font size (points) of the bar labels: one size that fits the narrowest lane.
+
+    A row is 0.75 row units tall and split into ``lanes`` lanes; 9 points fit a whole row,
+    8 a half, and narrower lanes take a point less each, down to 6.
+    """
+    return 9.0 if lanes <= 1 else max(6.0, 10.0 - lanes)
+
+
 def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: float = 150) -> Figure:
     """Which agent serves which request when (the left plot of the paper's Figure 4).
 
@@ -113,8 +125,12 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
     wide = len(agents) > 12  # the colour legend takes two columns
     fig = new_figure((9.5 if wide else 8.0, 0.65 * len(agents) + 2.0), layout="constrained")
     ax = fig.add_subplot()
+    lanes_of = {a: _lanes([(e.start, e.end) for e, _ in items]) for a, items in per_row.items()}
+    most = max((max(ls, default=0) + 1 for ls in lanes_of.values()), default=1)
+    label_size = _label_size(most)  # one size for every bar: the narrowest lane's
+    drawn: set[str] = set()  # the kinds of bar drawn, so the legend lists only those
     for a, items in per_row.items():
-        lanes = _lanes([(e.start, e.end) for e, _ in items])
+        lanes = lanes_of[a]
         n = max(lanes, default=0) + 1
         height = 0.75 / n
         for (e, role), lane in zip(items, lanes, strict=True):
@@ -134,6 +150,9 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
                 gid=f"engagement:{e.name}:{e.round}:{role}",
             )
             ax.add_patch(rect)
+            drawn.add("leader" if leader else "serving")
+            if not e.finished:
+                drawn.add("unfinished")
             label = engagement_label(e) + ("" if e.finished else " ...")
             ax.text(
                 (e.start + e.end) / 2,
@@ -141,8 +160,9 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
                 label,
                 ha="center",
                 va="center",
-                fontsize=9 if n == 1 else 7,
+                fontsize=label_size,
                 color="0.2" if leader else "k",
+                gid=f"bar_label:{e.name}:{e.round}:{role}",
             )
     # requests that never led to a bar: sent and not confirmed, or never sent at all
     denied = {(ev.get("request"), ev.get("agent")) for ev in run.events_of("request_denied")}
@@ -187,9 +207,19 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
         fontsize=10,
     )
     kinds: list[Artist] = [
-        Patch(fc="0.5", ec="k", alpha=0.85, label="serving / following"),
-        Patch(fc="0.5", ec="0.5", alpha=0.3, hatch="///", label="leader's formation task"),
-        Patch(fc="0.5", ec="k", alpha=0.55, ls="--", label="unfinished at end of run"),
+        patch
+        for kind, patch in (
+            ("serving", Patch(fc="0.5", ec="k", alpha=0.85, label="serving / following")),
+            (
+                "leader",
+                Patch(fc="0.5", ec="0.5", alpha=0.3, hatch="///", label="leader's formation task"),
+            ),
+            (
+                "unfinished",
+                Patch(fc="0.5", ec="k", alpha=0.55, ls="--", label="unfinished at end of run"),
+            ),
+        )
+        if kind in drawn
     ]
     if marks:
         kinds.append(
@@ -198,16 +228,17 @@ def engagement_chart(run: RunRecord, path: str | Path | None = None, *, dpi: flo
     note = "never sent: " + ", ".join(never_sent)
     if never_sent:  # a legend row of its own: the layout keeps it clear of everything
         kinds.append(Line2D([], [], ls="", label=note))
-    legend = fig.legend(
-        handles=kinds,
-        loc="outside lower center",
-        ncols=min(len(kinds), 4),
-        fontsize=8,
-        frameon=False,
-    )
-    for text in legend.get_texts():
-        if never_sent and text.get_text() == note:
-            text.set_gid("never_sent")
+    if kinds:
+        legend = fig.legend(
+            handles=kinds,
+            loc="outside lower center",
+            ncols=min(len(kinds), 4),
+            fontsize=8,
+            frameon=False,
+        )
+        for text in legend.get_texts():
+            if never_sent and text.get_text() == note:
+                text.set_gid("never_sent")
     requesters = [a for a in agents if any(e.requester == a for e in engaged)]
     if requesters:
         fig.legend(

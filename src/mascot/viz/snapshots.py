@@ -31,6 +31,7 @@ from ..epsilons import TIME_EPS
 from ..errors import ScenarioError
 from ..run.record import RunRecord
 from .common import (
+    REGION_LABEL_GAP,
     agent_colors,
     draw_workspace,
     format_time,
@@ -39,6 +40,7 @@ from .common import (
     workspace_of,
 )
 from .intervals import Engagement, engagements
+from .labels import Box, Candidate, around_disk, around_point, place
 
 __all__ = [
     "SNAPSHOT_TIMES",
@@ -64,7 +66,8 @@ MAX_SNAPSHOTS = 12
 """At most this many panels in one snapshot figure."""
 
 _TRAIL_ALPHA = 0.25  # opacity of the part of a trail older than the window
-_LABEL_OFFSET = 5.0  # points from the agent's centre to its label, along each axis
+_LABEL_GAP = 7.0  # points from an agent's centre to the nearest place of its label
+_MARKER_PT = 7.0  # marker size (points): the disk or square drawn for an agent
 _ACTIVE_PER_ROW, _ACTIVE_ROWS = 5, 2  # the list of active requests: at most 2 rows of 5
 
 
@@ -225,6 +228,16 @@ class Scene:
     time_format
         Format of the time in the title, e.g. ``"{:.1f}"`` (default: as
         :func:`~mascot.viz.common.format_time`, up to 3 decimals).
+    place_regions
+        Move each region's name (above, below, right or left of its disk) to keep it clear
+        of the agents at each :meth:`update`. The animation keeps them fixed above the disks,
+        since it draws them once.
+
+    Notes
+    -----
+    Labels never cover each other or a marker where there is room: at each :meth:`update`
+    the region names (when ``place_regions``) and then the agent ids, in scenario order,
+    take the first clear place of :mod:`mascot.viz.labels`.
     """
 
     def __init__(
@@ -236,18 +249,23 @@ class Scene:
         fontsize: float = 8,
         window: float | None = None,
         time_format: str | None = None,
+        place_regions: bool = False,
     ) -> None:
         self.ax = ax
+        self.place_regions = place_regions
         self.time_format = time_format
         self.run = run
         self.items = engagements(run) if items is None else items
         self.window = trail_window(run) if window is None else float(window)
         self.colors = colors = agent_colors(run.agents)
         draw_workspace(ax, run, fontsize=fontsize)
-        # where the region names sit (just above each disk): agent ids keep clear of them
-        self._region_labels = np.array(
-            [(c[0], c[1] + r) for _, c, r in workspace_of(run)[2]], dtype=float
-        ).reshape(-1, 2)
+        self._regions = [(c, r) for _, c, r in workspace_of(run)[2]]
+        region_labels = {t.get_gid(): t for t in ax.texts}
+        self.region_labels: list[Annotation] = [
+            t
+            for name, _, _ in workspace_of(run)[2]
+            if isinstance(t := region_labels.get(f"region_label:{name}"), Annotation)
+        ]
         self.history: dict[str, Line2D] = {}
         self.trails: dict[str, Line2D] = {}
         self.markers: dict[str, Line2D] = {}
@@ -273,7 +291,7 @@ class Scene:
             self.labels[a] = ax.annotate(
                 a,
                 (float(tr.x[0]), float(tr.y[0])),
-                xytext=(_LABEL_OFFSET, _LABEL_OFFSET),
+                xytext=(0.75 * _LABEL_GAP, 0.75 * _LABEL_GAP),
                 textcoords="offset points",
                 fontsize=fontsize + 1,
                 fontweight="bold",
@@ -282,6 +300,7 @@ class Scene:
                 gid=f"label:{a}",
                 path_effects=outline,
                 annotation_clip=False,
+                in_layout=False,
             )
         self.links: dict[Engagement, Line2D] = {}
         for e in self.items:
@@ -309,6 +328,13 @@ class Scene:
             bbox={"boxstyle": "round,pad=0.25", "fc": "white", "ec": "0.7", "alpha": 0.85},
         )
         self.title = ax.set_title("", fontsize=fontsize + 2)
+        # a label's size never changes: measure each once (points, so any dpi can use it)
+        renderer = ax.figure.canvas.get_renderer()  # type: ignore[attr-defined]
+        to_pt = 72.0 / ax.figure.dpi
+        self._sizes: dict[Text, tuple[float, float]] = {}
+        for text in (*self.labels.values(), *self.region_labels):
+            ext = text.get_window_extent(renderer)
+            self._sizes[text] = (ext.width * to_pt, ext.height * to_pt)
 
     def moving_artists(self) -> list[Artist]:
         """The artists :meth:`update` changes (trails, agents, labels, links, lists, title)."""
@@ -359,7 +385,6 @@ class Scene:
                     self.headings[a].set_data(
                         [x0, x0 + 0.15 * math.cos(th)], [y0, y0 + 0.15 * math.sin(th)]
                     )
-        self._place_labels(pos)
         active = self.active_at(t)
         for e, line in self.links.items():
             on = e in active and e.requester in pos and e.server in pos
@@ -375,35 +400,57 @@ class Scene:
         if len(names) > len(shown):
             rows[-1] += f" +{len(names) - len(shown)} more"
         self.active.set_text("active: " + ("\n".join(rows) if rows else "none"))
+        self._place_labels(pos)
         if self.time_format is None:
             self.title.set_text(format_time(t))
         else:
             self.title.set_text(f"t = {self.time_format.format(t)} s")
 
     def _place_labels(self, pos: dict[str, tuple[float, float]]) -> None:
-        """Put each id at the diagonal offset farthest from other markers and region names."""
+        """Region names (when they move), then agent ids: each at its first clear place."""
+        ax = self.ax
+        scale = ax.figure.dpi / 72.0
+        bounds: Box = tuple(ax.bbox.extents)  # type: ignore[assignment]
         agents = list(pos)
-        if not agents:
-            return
-        xy = np.array([pos[a] for a in agents])
-        px = self.ax.transData.transform(xy)  # pixels
-        fixed = self.ax.transData.transform(self._region_labels).reshape(-1, 2)
-        scale = self.ax.figure.dpi / 72.0
-        offsets = [(1, 1), (-1, 1), (1, -1), (-1, -1)]
+        px = ax.transData.transform(np.array([pos[a] for a in agents], dtype=float).reshape(-1, 2))
+        half = (_MARKER_PT / 2 + 1.0) * scale  # the marker, its edge and a pixel of air
+        obstacles: list[Box] = [(x - half, y - half, x + half, y + half) for x, y in px]
+        renderer = ax.figure.canvas.get_renderer()  # type: ignore[attr-defined]
+        pad = (0.25 * self.active.get_fontsize() + 1.5) * scale  # the box drawn around it
+        a0, b0, a1, b1 = self.active.get_window_extent(renderer).extents
+        obstacles.append((a0 - pad, b0 - pad, a1 + pad, b1 + pad))
+        to_data = ax.transData.inverted()
+        for (c, r), label in zip(self._regions, self.region_labels, strict=False):
+            size = self._size_px(label, scale)
+            centre = ax.transData.transform(c)
+            radius = float(ax.transData.transform((c[0] + r, c[1]))[0] - centre[0])
+            places = around_disk((float(centre[0]), float(centre[1])), radius, REGION_LABEL_GAP)
+            if not self.place_regions:
+                places = places[:1]  # fixed above the disk
+            k, box = place(size, places, obstacles, bounds, scale)
+            if self.place_regions:
+                anchor, cand = places[k]
+                self._put(label, tuple(to_data.transform(anchor)), cand)
+            obstacles.append(box)
+        spots = around_point(_LABEL_GAP)
         for n, a in enumerate(agents):
-            others = np.vstack((np.delete(px, n, axis=0), fixed))
-            best, best_d = offsets[0], -1.0
-            for sx, sy in offsets:
-                # the label's centre, roughly: offset plus half a character box
-                c = px[n] + scale * np.array([sx * (_LABEL_OFFSET + 4), sy * (_LABEL_OFFSET + 4)])
-                d = float(np.min(np.hypot(*(others - c).T))) if len(others) else math.inf
-                if d > best_d + 1.0:
-                    best, best_d = (sx, sy), d
             label = self.labels[a]
-            label.xy = pos[a]
-            label.set_position((best[0] * _LABEL_OFFSET, best[1] * _LABEL_OFFSET))
-            label.set_horizontalalignment("left" if best[0] > 0 else "right")
-            label.set_verticalalignment("bottom" if best[1] > 0 else "top")
+            size = self._size_px(label, scale)
+            anchor = (float(px[n][0]), float(px[n][1]))
+            k, box = place(size, [(anchor, c) for c in spots], obstacles, bounds, scale)
+            self._put(label, pos[a], spots[k])
+            obstacles.append(box)
+
+    def _size_px(self, text: Text, scale: float) -> tuple[float, float]:
+        w, h = self._sizes[text]
+        return w * scale, h * scale
+
+    @staticmethod
+    def _put(label: Annotation, xy: tuple[float, float], c: Candidate) -> None:
+        label.xy = xy
+        label.set_position((c.dx, c.dy))
+        label.set_horizontalalignment(c.ha)
+        label.set_verticalalignment(c.va)
 
 
 def _grid(n: int) -> tuple[int, int]:
@@ -447,10 +494,10 @@ def snapshot_panels(
     fig = new_figure((3.8 * cols + 0.9 * agent_cols, 3.8 * rows + 0.6), layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False).ravel()
     items = engagements(run)
-    scene = None
-    for ax, t in zip(axes, times, strict=False):
-        scene = Scene(ax, run, items)
-        scene.update(clamp_time(run, t))
+    scenes = [Scene(ax, run, items, place_regions=True) for ax, t in zip(axes, times, strict=False)]
+    scene = scenes[-1] if scenes else None
+    for sc, t in zip(scenes, times, strict=False):
+        sc.update(clamp_time(run, t))
     for ax in axes[len(times) :]:
         ax.set_visible(False)
     if scene is not None:
@@ -469,6 +516,11 @@ def snapshot_panels(
             fontsize=8,
             frameon=False,
         )
+    # Labels are placed in pixels: lay the figure out first (the labels take no part in
+    # the layout), then place them again where the panels finally are.
+    fig.draw_without_rendering()
+    for sc, t in zip(scenes, times, strict=False):
+        sc.update(clamp_time(run, t))
     if path is not None:
         save_figure(fig, path, dpi=dpi)
     return fig
