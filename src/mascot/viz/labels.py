@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 __all__ = ["Box", "Candidate", "overlap", "place", "text_box", "around_point", "around_disk"]
 
@@ -37,8 +38,8 @@ class Candidate:
 
     dx: float
     dy: float
-    ha: str
-    va: str
+    ha: Literal["left", "center", "right"]
+    va: Literal["bottom", "center", "top"]
 
 
 def overlap(a: Box, b: Box) -> float:

@@ -416,7 +416,7 @@ class Scene:
         half = (_MARKER_PT / 2 + 1.0) * scale  # the marker, its edge and a pixel of air
         obstacles: list[Box] = [(x - half, y - half, x + half, y + half) for x, y in px]
         renderer = ax.figure.canvas.get_renderer()  # type: ignore[attr-defined]
-        pad = (0.25 * self.active.get_fontsize() + 1.5) * scale  # the box drawn around it
+        pad = (0.25 * float(self.active.get_fontsize()) + 1.5) * scale  # the box drawn around it
         a0, b0, a1, b1 = self.active.get_window_extent(renderer).extents
         obstacles.append((a0 - pad, b0 - pad, a1 + pad, b1 + pad))
         to_data = ax.transData.inverted()
