@@ -9,6 +9,7 @@ from pathlib import Path
 import imageio_ffmpeg
 import numpy as np
 import pytest
+from matplotlib.transforms import Bbox
 from PIL import Image
 
 import mascot
@@ -16,6 +17,7 @@ from mascot.errors import RunDirError, ScenarioError
 from mascot.run import load_run
 from mascot.viz import (
     Engagement,
+    Scene,
     agent_colors,
     animate,
     animation,
@@ -179,6 +181,83 @@ def test_agent_labels_clear_of_every_marker(run):
                 assert not box.contains(*c), (ax.get_title(), label.get_text())
 
 
+def _label_boxes(ax, renderer):
+    """Text boxes of the agent ids and region names, and the agents' marker boxes (pixels)."""
+    texts = {
+        t.get_gid(): t.get_window_extent(renderer)
+        for t in ax.texts
+        if (t.get_gid() or "").startswith(("label:", "region_label:"))
+    }
+    half = 3.8 * ax.figure.dpi / 72  # a 7-point marker and its edge
+    markers = {}
+    for gid, m in _by_gid(ax, "agent:").items():
+        x, y = ax.transData.transform((m.get_xdata()[0], m.get_ydata()[0]))
+        markers[gid] = Bbox.from_extents(x - half, y - half, x + half, y + half)
+    return texts, markers
+
+
+def _assert_clear(ax, renderer, where):
+    texts, markers = _label_boxes(ax, renderer)
+    assert len(texts) == len(_by_gid(ax, "agent:")) + len(_by_gid(ax, "region:"))
+    names = sorted(texts)
+    for k, a in enumerate(names):
+        for b in names[k + 1 :]:
+            assert not texts[a].overlaps(texts[b]), (where, a, b)
+        for m, box in markers.items():
+            assert not texts[a].overlaps(box), (where, a, m)
+        assert ax.bbox.contains(*texts[a].min) and ax.bbox.contains(*texts[a].max), (where, a)
+    for link in _by_gid(ax, "formation:").values():  # no label on a formation's dashed line
+        if link.get_visible():
+            (x0, y0), (x1, y1) = ax.transData.transform(
+                np.column_stack((link.get_xdata(), link.get_ydata()))
+            )
+            for u in np.linspace(0, 1, 50):
+                p = (x0 + u * (x1 - x0), y0 + u * (y1 - y0))
+                assert not any(b.contains(*p) for b in texts.values()), (where, link.get_gid())
+
+
+def test_labels_never_cover_a_marker_or_each_other(run):
+    # the paper's times, laid out as the file is
+    fig = snapshot_panels(run)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes[:4]:
+        _assert_clear(ax, renderer, ax.get_title())
+    # and every half second of the run, on one panel whose region names move too
+    from mascot.viz.common import new_figure
+
+    fig = new_figure((4.5, 4.5))
+    scene = Scene(fig.add_subplot(), run, place_regions=True)
+    renderer = fig.canvas.get_renderer()
+    for t in np.arange(0.0, 20.01, 0.5):
+        scene.update(float(t))
+        fig.canvas.draw()
+        _assert_clear(scene.ax, renderer, f"t = {t}")
+
+
+def test_case_study_labels_clear_at_the_papers_times(case_study_run):
+    # at 10.5 s agent 1 stands just left of R2's name: the name moves below its disk
+    fig = snapshot_panels(load_run(case_study_run))
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes[:4]:
+        _assert_clear(ax, renderer, ax.get_title())
+
+
+def test_label_places_are_deterministic(run):
+    def places(fig):
+        return [
+            (t.get_gid(), t.xy, t.get_position(), t.get_ha(), t.get_va())
+            for ax in fig.axes
+            for t in ax.texts
+            if (t.get_gid() or "").startswith(("label:", "region_label:"))
+        ]
+
+    assert places(snapshot_panels(run, times=(10.5, 17.0))) == places(
+        snapshot_panels(run, times=(10.5, 17.0))
+    )
+
+
 def test_snapshots_list_the_active_requests(run):
     fig = snapshot_panels(run, times=(4.2, 12.0))
     active = [next(t for t in ax.texts if t.get_gid() == "active") for ax in fig.axes[:2]]
@@ -270,6 +349,49 @@ def test_engagement_chart_explains_colour_and_marks_requests_without_a_bar(run):
     assert note.get_text() == "never sent: $S_{42}$"
 
 
+def _legend_of_styles(fig):
+    (styles,) = [lg for lg in fig.legends if not lg.get_title().get_text()]
+    return [t.get_text() for t in styles.get_texts()]
+
+
+def test_engagement_legend_lists_only_the_styles_drawn(run):
+    fig = engagement_chart(run)
+    assert _legend_of_styles(fig) == [
+        "serving / following",
+        "leader's formation task",
+        "unfinished at end of run",  # S13 is unfinished
+        "sent, not confirmed",  # F31 was denied
+    ]
+    done = [
+        {**r, "finished_at": r["finished_at"] if r["finished_at"] is not None else 19.0}
+        for r in run.requests
+        if r["confirmed_at"] is not None
+    ]
+    finished = dataclasses.replace(run, summary=run.summary.replace(requests=done))
+    assert _legend_of_styles(engagement_chart(finished)) == [
+        "serving / following",
+        "leader's formation task",
+    ]
+
+
+def test_engagement_bar_labels_have_one_size(run):
+    extra = {
+        "name": "S42",
+        "from": "4",
+        "to": "2",
+        "kind": "service",
+        "task": "F R4",
+        "sent_at": 1.0,
+        "confirmed_at": 1.0,
+        "finished_at": 3.0,
+    }  # overlaps S12 on agent 2's row: two lanes there, one elsewhere
+    more = dataclasses.replace(run, summary=run.summary.replace(requests=[*run.requests, extra]))
+    ax = engagement_chart(more).axes[0]
+    labels = [t for t in ax.texts if (t.get_gid() or "").startswith("bar_label:")]
+    assert len(labels) == len(_by_gid(ax, "engagement:"))
+    assert len({t.get_fontsize() for t in labels}) == 1
+
+
 def test_overlapping_rounds_on_one_row_get_separate_lanes(run):
     extra = {
         "name": "S42",
@@ -321,10 +443,45 @@ def test_formation_error_plots_mu_and_rho_on_a_log_axis(run):
         tr.t[k],
         tr.mu[k],
     )
-    span = lines["interval:0"]
-    assert (span.get_x(), span.get_x() + span.get_width()) == pytest.approx((7.7, 9.4))
     assert "h_false" not in lines
     assert "F24" in ax.get_title() and "leader 2" in ax.get_title()
+
+
+def test_formation_plot_spans_its_own_interval_and_marks_the_release(run):
+    ax = formation_error(run, "F24").axes[0]
+    arts = _by_gid(ax, "")
+    # no shading over the whole axis: only the time after the release is grey
+    assert not any(g.startswith("interval:") for g in arts)
+    release = arts["release:0"]
+    assert release.get_xdata()[0] == pytest.approx(9.4)
+    x0, x1 = ax.get_xlim()
+    assert x0 == pytest.approx(7.7) and 9.4 < x1 < 9.4 + 0.1 * (9.4 - 7.7)
+    grey = arts["released:0"]
+    assert grey.get_x() == pytest.approx(9.4)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "released at 9.40 s: the leader met its task" in labels
+    assert not any(p.get_gid() == "released:0" and p.get_x() < 9.4 for p in ax.patches)
+
+
+def test_formation_plot_axis_stops_below_rho_inf_and_says_so(run):
+    tr = run.formations["F43"]
+    mu = tr.mu.copy()
+    mu[40] = 1e-12  # a zero crossing of the error
+    dipped = dataclasses.replace(run, formations={"F43": dataclasses.replace(tr, mu=mu)})
+    ax = formation_error(dipped, "F43").axes[0]
+    rho_inf = next(r["rho_inf"] for r in run.scenario["requests"] if r["name"] == "F43")
+    assert ax.get_ylim()[0] == pytest.approx(1e-4 * rho_inf)
+    (note,) = [t for t in ax.texts if t.get_gid() == "floor"]
+    assert "dips below it" in note.get_text() and "1e-08 m²" in note.get_text()
+    clean = formation_error(run, "F24").axes[0]  # mu far above the floor: no cut, no note
+    assert clean.get_ylim()[0] > 1e-4 * rho_inf
+    assert not [t for t in clean.texts if t.get_gid() == "floor"]
+
+
+def test_a_short_formation_says_it_was_released_early(run):
+    title = formation_error(run, "F24").axes[0].get_title()
+    assert "released before" in title and "held 1.70 s" in title
+    assert "released before" not in formation_error(run, "F43").axes[0].get_title()
 
 
 def test_formation_error_marks_samples_with_h_false(run):

@@ -419,6 +419,7 @@ class Scene:
         pad = (0.25 * float(self.active.get_fontsize()) + 1.5) * scale  # the box drawn around it
         a0, b0, a1, b1 = self.active.get_window_extent(renderer).extents
         obstacles.append((a0 - pad, b0 - pad, a1 + pad, b1 + pad))
+        obstacles += self._link_boxes(scale)
         to_data = ax.transData.inverted()
         for (c, r), label in zip(self._regions, self.region_labels, strict=False):
             size = self._size_px(label, scale)
@@ -440,6 +441,23 @@ class Scene:
             k, box = place(size, [(anchor, c) for c in spots], obstacles, bounds, scale)
             self._put(label, pos[a], spots[k])
             obstacles.append(box)
+
+    def _link_boxes(self, scale: float) -> list[Box]:
+        """Small boxes along every formation line drawn, so no label sits on a line."""
+        out: list[Box] = []
+        half = 1.0 * scale
+        for line in self.links.values():
+            if not line.get_visible():
+                continue
+            ends = self.ax.transData.transform(
+                np.column_stack((line.get_xdata(), line.get_ydata())).astype(float)
+            )
+            (x0, y0), (x1, y1) = ends[0], ends[-1]
+            n = max(2, int(math.hypot(x1 - x0, y1 - y0) / (2 * half)) + 1)
+            for u in np.linspace(0.0, 1.0, n):
+                x, y = x0 + u * (x1 - x0), y0 + u * (y1 - y0)
+                out.append((x - half, y - half, x + half, y + half))
+        return out
 
     def _size_px(self, text: Text, scale: float) -> tuple[float, float]:
         w, h = self._sizes[text]
