@@ -15,6 +15,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+import numpy as np
+
 __all__ = ["Box", "Candidate", "overlap", "place", "text_box", "around_point", "around_disk"]
 
 _CLEAR = 1e-6  # pixels²: a place covering less than this is clear (rounding of the areas)
@@ -143,12 +145,15 @@ def place(
     tuple
         The index of the chosen place and the label's box there.
     """
+    obs = np.asarray(obstacles, dtype=float).reshape(-1, 4)
     best, best_cost, best_box = 0, float("inf"), (0.0, 0.0, 0.0, 0.0)
     for k, (anchor, c) in enumerate(places):
         box = text_box(anchor, c, size, scale)
         inside = overlap(box, bounds)
         cost = max(size[0] * size[1] - inside, 0.0) * 4.0  # outside: worse than a cover
-        cost += sum(overlap(box, o) for o in obstacles)
+        w = np.minimum(obs[:, 2], box[2]) - np.maximum(obs[:, 0], box[0])
+        h = np.minimum(obs[:, 3], box[3]) - np.maximum(obs[:, 1], box[1])
+        cost += float(np.sum(np.where((w > 0) & (h > 0), w * h, 0.0)))
         if cost <= _CLEAR:
             return k, box
         if cost < best_cost:

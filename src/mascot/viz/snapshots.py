@@ -259,7 +259,8 @@ class Scene:
         self.window = trail_window(run) if window is None else float(window)
         self.colors = colors = agent_colors(run.agents)
         draw_workspace(ax, run, fontsize=fontsize)
-        self._regions = [(c, r) for _, c, r in workspace_of(run)[2]]
+        self._workspace = workspace_of(run)
+        self._regions = [(c, r) for _, c, r in self._workspace[2]]
         region_labels = {t.get_gid(): t for t in ax.texts}
         self.region_labels: list[Annotation] = [
             t
@@ -420,6 +421,7 @@ class Scene:
         a0, b0, a1, b1 = self.active.get_window_extent(renderer).extents
         obstacles.append((a0 - pad, b0 - pad, a1 + pad, b1 + pad))
         obstacles += self._link_boxes(scale)
+        obstacles += self._boundary_boxes(scale)
         to_data = ax.transData.inverted()
         for (c, r), label in zip(self._regions, self.region_labels, strict=False):
             size = self._size_px(label, scale)
@@ -458,6 +460,17 @@ class Scene:
                 x, y = x0 + u * (x1 - x0), y0 + u * (y1 - y0)
                 out.append((x - half, y - half, x + half, y + half))
         return out
+
+    def _boundary_boxes(self, scale: float) -> list[Box]:
+        """Small boxes along the workspace's circle, so no name is struck through by it."""
+        (cx, cy), radius, _ = self._workspace
+        centre = self.ax.transData.transform((cx, cy))
+        r_px = float(self.ax.transData.transform((cx + radius, cy))[0] - centre[0])
+        half = 1.0 * scale
+        n = max(8, int(2 * math.pi * r_px / (2 * half)))
+        u = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+        xs, ys = centre[0] + r_px * np.cos(u), centre[1] + r_px * np.sin(u)
+        return [(x - half, y - half, x + half, y + half) for x, y in zip(xs, ys, strict=True)]
 
     def _size_px(self, text: Text, scale: float) -> tuple[float, float]:
         w, h = self._sizes[text]
