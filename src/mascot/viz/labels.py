@@ -45,7 +45,13 @@ class Candidate:
 
 
 def overlap(a: Box, b: Box) -> float:
-    """Area (pixels²) that boxes ``a`` and ``b`` share; 0 when they only touch."""
+    """Area (pixels²) that boxes ``a`` and ``b`` share; 0 when they only touch.
+
+    Parameters
+    ----------
+    a, b
+        The boxes.
+    """
     w = min(a[2], b[2]) - max(a[0], b[0])
     h = min(a[3], b[3]) - max(a[1], b[1])
     return w * h if w > 0 and h > 0 else 0.0
@@ -76,9 +82,15 @@ def text_box(
 
 
 def around_point(gap: float) -> tuple[Candidate, ...]:
-    """Places beside a marker, ``gap`` points from its centre: the four diagonals first
-    (upper right, upper left, lower right, lower left), then right, left, above, below, and
-    the same again twice as far out, for a crowded spot."""
+    """Places beside a marker: the four diagonals first (upper right, upper left, lower
+    right, lower left), then right, left, above, below, and the same again 2.2 times as far
+    out, for a crowded spot.
+
+    Parameters
+    ----------
+    gap
+        Points from the marker's centre to the nearest edge of the text.
+    """
     out = []
     for g in (gap, 2.2 * gap):
         d = g * 0.75  # a diagonal corner as far out as the straight places
