@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import atexit
 import copy
 import functools
 import importlib.util
+import os
+import shutil
+import tempfile
 from pathlib import Path
 from types import ModuleType
 
@@ -13,6 +17,12 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 CASE_STUDY = ROOT / "scenarios" / "paper_case_study.toml"
 BENCH = ROOT / "benchmarks" / "data"  # copies of ../shared/bench (CI has no ../shared)
+
+# Spot's answers are cached in the user's cache directory (mascot.spot_adapter.cache): the
+# suite and the processes it starts use a cache of their own, never the user's.
+_CACHE_HOME = tempfile.mkdtemp(prefix="mascot-test-cache-")
+os.environ["XDG_CACHE_HOME"] = _CACHE_HOME
+atexit.register(shutil.rmtree, _CACHE_HOME, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")

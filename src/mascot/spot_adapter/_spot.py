@@ -15,6 +15,7 @@ from types import ModuleType
 from typing import Any, Literal
 
 from ..errors import FormulaError, SpotUnavailableError
+from . import cache
 
 __all__ = ["SPOT_INSTALL_HINT", "Verdict", "require_spot"]
 
@@ -94,14 +95,20 @@ def _needs_quotes(name: str) -> bool:
     """True when Spot does not read the bare ``name`` as the proposition ``name``.
 
     ``Ftrue`` reads as ``F true``, ``FR2`` as ``F R2``, ``GR3`` as ``G R3``: Spot splits an
-    identifier that starts with an operator letter when the rest is an atom.
+    identifier that starts with an operator letter when the rest is an atom. Spot's
+    answer is kept in :mod:`.cache`.
     """
+    hit = cache.get_fact("needs_quotes", name, bool)
+    if hit is not None:
+        return bool(hit)
     spot = require_spot()
     try:
         f = spot.formula(name)
+        quoted = not (f.is_literal() and f._is(spot.op_ap) and f.ap_name() == name)
     except SyntaxError:
-        return True
-    return not (f.is_literal() and f._is(spot.op_ap) and f.ap_name() == name)
+        quoted = True
+    cache.put_fact("needs_quotes", name, quoted)
+    return quoted
 
 
 def _atom(name: str) -> str:

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..errors import FormulaError
+from . import cache
 from ._spot import (
     _TOKEN,
     _ap_names,
@@ -65,9 +66,12 @@ def check_formula(text: str) -> None:
     text
         An LTL formula in Spot syntax.
     """
+    if cache.get_fact("ltl", text, bool):
+        return
     f = _parse(text)
     if not f.is_ltl_formula():
         raise FormulaError(f"'{text}' is not an LTL formula")
+    cache.put_fact("ltl", text, True)
 
 
 def formula_props(text: str) -> tuple[str, ...]:
@@ -78,7 +82,12 @@ def formula_props(text: str) -> tuple[str, ...]:
     text
         An LTL formula in Spot syntax.
     """
-    return tuple(_ap_names(_parse(text)))
+    hit = cache.get_fact("props", text, list)
+    if hit is not None:
+        return tuple(hit)
+    props = _ap_names(_parse(text))
+    cache.put_fact("props", text, props)
+    return tuple(props)
 
 
 def uses_next(text: str) -> bool:
@@ -89,6 +98,9 @@ def uses_next(text: str) -> bool:
     text
         An LTL formula in Spot syntax.
     """
+    hit = cache.get_fact("uses_next", text, bool)
+    if hit is not None:
+        return bool(hit)
     spot = require_spot()
     found = False
 
@@ -100,6 +112,7 @@ def uses_next(text: str) -> bool:
         return False
 
     _parse(text).traverse(visit)
+    cache.put_fact("uses_next", text, found)
     return found
 
 
@@ -114,8 +127,7 @@ def is_cosafe(text: str) -> bool:
     text
         An LTL formula in Spot syntax.
     """
-    spot = require_spot()
-    return bool(spot.mp_class(_parse(text)) in ("G", "B"))
+    return mp_class(text) in ("G", "B")
 
 
 def top_conjuncts(text: str) -> tuple[str, ...]:
@@ -149,8 +161,13 @@ def mp_class(text: str) -> str:
     text
         An LTL formula in Spot syntax.
     """
+    hit = cache.get_fact("mp_class", text, str)
+    if hit in ("B", "S", "G", "O", "R", "P", "T"):
+        return str(hit)
     spot = require_spot()
-    return str(spot.mp_class(_parse(text)))
+    letter = str(spot.mp_class(_parse(text)))
+    cache.put_fact("mp_class", text, letter)
+    return letter
 
 
 def recurrence_body(text: str) -> str | None:

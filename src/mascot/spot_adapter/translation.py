@@ -11,6 +11,7 @@ from typing import Any
 
 from ..automaton import Automaton
 from ..errors import FormulaError
+from . import cache
 from ._spot import (
     _ap_names,
     _aut_vars,
@@ -70,8 +71,12 @@ def translate(text: str, *, deterministic: bool = False, level: str = "low") -> 
     Returns
     -------
     Automaton
-        ``delta`` compiled into a successor table indexed by (state, one-hot label).
+        ``delta`` compiled into a successor table indexed by (state, one-hot label). A
+        translation made before is read from :mod:`.cache` without importing Spot.
     """
+    hit = cache.get_automaton(text, deterministic, level)
+    if hit is not None:
+        return hit
     spot = require_spot()
     f, rename = _fresh_copy(text)
     opts = ["buchi", "sbacc", level]
@@ -86,10 +91,12 @@ def translate(text: str, *, deterministic: bool = False, level: str = "low") -> 
     var = _aut_vars(aut, rename)
     props = tuple(var)
     accepting = frozenset(s for s in range(aut.num_states()) if aut.state_is_accepting(s))
-    return Automaton(
+    out = Automaton(
         formula=text,
         props=props,
         initial=(aut.get_init_state_number(),),
         accepting=accepting,
         succ=_successor_table(aut, props, var),
     )
+    cache.put_automaton(out, deterministic, level)
+    return out
