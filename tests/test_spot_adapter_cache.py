@@ -164,3 +164,11 @@ def test_a_repeated_plan_does_not_import_spot(cache_home):
         return [{k: v for k, v in a.items() if k != "plan_ms"} for a in agents]
 
     assert plans(runs[0]) == plans(runs[1])
+
+
+def test_bypass_asks_spot_and_keeps_nothing(cache_home, monkeypatch):
+    _fill()
+    with cache.bypass():
+        assert cache._STORE.get(cache._key("props", FORMULA)) is None
+        spot_adapter.translate("F R4")
+    assert cache._STORE.get(cache._key("translate", "F R4", False, "low")) is None

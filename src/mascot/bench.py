@@ -105,32 +105,33 @@ def bench_plan(
         accepting state, as P_MAS_TG).
     """
     from .planning import Product, StartState, TransitionSystem, optimal_run
-    from .spot_adapter import translate
+    from .spot_adapter import cache, translate
 
     rows = []
-    for inst in instances:
-        ws = _workspace(inst)
+    with cache.bypass():  # Spot translates in every run, as the baseline planner does
+        for inst in instances:
+            ws = _workspace(inst)
 
-        def run(inst: dict[str, Any] = inst, ws: Any = ws) -> tuple[Any, Any, Any]:
-            aut = translate(inst["formula"])
-            prod = Product(aut, TransitionSystem(ws))
+            def run(inst: dict[str, Any] = inst, ws: Any = ws) -> tuple[Any, Any, Any]:
+                aut = translate(inst["formula"])
+                prod = Product(aut, TransitionSystem(ws))
+                start = StartState.initial(ws, inst["start"], aut.initial)
+                return optimal_run(prod, start, objective=objective), aut, prod  # type: ignore[arg-type]
+
+            ms, (plan, aut, prod) = _median_ms(run, runs)
             start = StartState.initial(ws, inst["start"], aut.initial)
-            return optimal_run(prod, start, objective=objective), aut, prod  # type: ignore[arg-type]
-
-        ms, (plan, aut, prod) = _median_ms(run, runs)
-        start = StartState.initial(ws, inst["start"], aut.initial)
-        reached = int(np.isfinite(prod.forward(prod.arrivals_from(start)).dist).sum())
-        rows.append(
-            {
-                "name": inst["name"],
-                "M": len(inst["regions"]),
-                "cost": plan.cost,
-                "median_ms": ms,
-                "runs": runs,
-                "buchi_states": aut.num_states,
-                "product_states": reached,
-            }
-        )
+            reached = int(np.isfinite(prod.forward(prod.arrivals_from(start)).dist).sum())
+            rows.append(
+                {
+                    "name": inst["name"],
+                    "M": len(inst["regions"]),
+                    "cost": plan.cost,
+                    "median_ms": ms,
+                    "runs": runs,
+                    "buchi_states": aut.num_states,
+                    "product_states": reached,
+                }
+            )
     return rows
 
 
@@ -157,45 +158,47 @@ def bench_replan(
         The numbers of pending services to measure.
     """
     from .planning.adaptation import Planner
+    from .spot_adapter import cache
 
     rows = []
-    for name, ws, start, task, services in cases:
-        base = Planner("a", ws, task, start)
-        for n in pending:
-            p = Planner("a", ws, task, start)
-            for k in range(n):
-                p.add_task(f"s{k}", f"s{k}", "service", "b", services[k], 0.0, start)
-            formula = services[n]
+    with cache.bypass():  # new spellings each run: Spot translates, none is kept
+        for name, ws, start, task, services in cases:
+            base = Planner("a", ws, task, start)
+            for n in pending:
+                p = Planner("a", ws, task, start)
+                for k in range(n):
+                    p.add_task(f"s{k}", f"s{k}", "service", "b", services[k], 0.0, start)
+                formula = services[n]
 
-            fresh = iter(range(1, 1_000_000))
+                fresh = iter(range(1, 1_000_000))
 
-            def add(
-                p: Planner = p,
-                formula: str = formula,
-                n: int = n,
-                fresh: Any = fresh,
-                start: tuple[float, float] = start,
-            ) -> Planner:
-                # A new spelling of the same formula each run: its translation is timed too.
-                k = next(fresh)
-                f = "(" * k + formula + ")" * k
-                q = Planner.__new__(Planner)
-                q.__dict__.update(p.__dict__)
-                q.can_accept(f, start)
-                q.add_task(f"s{n}", f"s{n}", "service", "b", f, 0.0, start)
-                return q
+                def add(
+                    p: Planner = p,
+                    formula: str = formula,
+                    n: int = n,
+                    fresh: Any = fresh,
+                    start: tuple[float, float] = start,
+                ) -> Planner:
+                    # A new spelling of the same formula each run: its translation is timed too.
+                    k = next(fresh)
+                    f = "(" * k + formula + ")" * k
+                    q = Planner.__new__(Planner)
+                    q.__dict__.update(p.__dict__)
+                    q.can_accept(f, start)
+                    q.add_task(f"s{n}", f"s{n}", "service", "b", f, 0.0, start)
+                    return q
 
-            ms, q = _median_ms(add, runs)
-            rows.append(
-                {
-                    "case": name,
-                    "pending": n,
-                    "median_ms": ms,
-                    "runs": runs,
-                    "local_buchi_states": base.local.num_states,
-                    "plan": q.plan.notation(),
-                }
-            )
+                ms, q = _median_ms(add, runs)
+                rows.append(
+                    {
+                        "case": name,
+                        "pending": n,
+                        "median_ms": ms,
+                        "runs": runs,
+                        "local_buchi_states": base.local.num_states,
+                        "plan": q.plan.notation(),
+                    }
+                )
     return rows
 
 

@@ -31,8 +31,6 @@ from .fts import StartState, TransitionSystem
 
 __all__ = ["Product", "Search"]
 
-_BROADCAST_LIMIT = 2_000_000  # elements of a temporary before the min-plus loops instead
-
 
 @dataclass(frozen=True)
 class Search:
@@ -285,24 +283,29 @@ def _reduce(
 
 
 def _minplus(a: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``out[r, pi'] = min_pi a[r, pi] + w[pi, pi']`` over the last axis of ``a``.
+
+    Every candidate is the one addition ``a[r, pi] + w[pi, pi']`` and ``min`` is exact, so
+    the result does not depend on how the work is split. Small products are one broadcast;
+    larger ones a loop over the finite columns ``pi`` with two buffers of the result's size,
+    which stays in the cache where the ``rows x M x M`` temporary of a broadcast does not
+    (about 6x faster at M = 100).
+    """
     shape = a.shape
     m = shape[-1]
     rows = a.reshape(-1, m)
     if rows.size * m <= 20_000:  # small: one broadcast beats selecting the live rows
         return np.min(rows[:, :, None] + w[None, :, :], axis=1).reshape(shape)
+    finite = np.isfinite(rows)
+    live = np.flatnonzero(finite.any(axis=1))
     out = np.full(rows.shape, np.inf)
-    live = np.flatnonzero(np.isfinite(rows).any(axis=1))
     if live.size == 0:
         return out.reshape(shape)
-    sub = rows[live]
-    if sub.size * m <= _BROADCAST_LIMIT:
-        out[live] = np.min(sub[:, :, None] + w[None, :, :], axis=1)
-    else:
-        acc = np.full(sub.shape, np.inf)
-        for pi in range(m):
-            col = sub[:, pi]
-            ok = np.isfinite(col)
-            if ok.any():
-                np.minimum(acc, col[:, None] + w[pi][None, :], out=acc)
-        out[live] = acc
+    sub = rows[live] if live.size < rows.shape[0] else rows
+    acc = np.full(sub.shape, np.inf)
+    tmp = np.empty(sub.shape)
+    for pi in np.flatnonzero(finite[live].any(axis=0)).tolist():
+        np.add(sub[:, pi : pi + 1], w[pi], out=tmp)
+        np.minimum(acc, tmp, out=acc)
+    out[live] = acc
     return out.reshape(shape)

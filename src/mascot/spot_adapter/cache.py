@@ -26,12 +26,14 @@ import json
 import logging
 import os
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from ..automaton import Automaton
 
-__all__ = ["cache_path", "get_automaton", "put_automaton", "get_fact", "put_fact"]
+__all__ = ["bypass", "cache_path", "get_automaton", "put_automaton", "get_fact", "put_fact"]
 
 log = logging.getLogger(__name__)
 
@@ -87,10 +89,10 @@ class _Store:
         return self.path is not None and self.stamp is not None
 
     def get(self, key: str) -> Any:
-        return self.entries.get(key) if self.load() else None
+        return self.entries.get(key) if not _BYPASS and self.load() else None
 
     def put(self, key: str, value: Any) -> None:
-        if not self.load():
+        if _BYPASS or not self.load():
             return
         if not self.dirty:
             atexit.register(self.save)
@@ -155,6 +157,19 @@ def _write_atomic(path: Path, data: bytes) -> None:
 
 
 _STORE = _Store()
+_BYPASS = False
+
+
+@contextmanager
+def bypass() -> Iterator[None]:
+    """Within the block Spot answers every query and nothing is cached (the planning
+    benchmark times Spot's translation, as the baseline's planner pays for its own)."""
+    global _BYPASS
+    old, _BYPASS = _BYPASS, True
+    try:
+        yield
+    finally:
+        _BYPASS = old
 
 
 def _reset() -> None:
