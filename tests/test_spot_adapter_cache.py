@@ -118,7 +118,7 @@ def test_a_tampered_entry_falls_back_to_spot(cache_home):
     path = cache_home / "mascot" / "spot-cache.json"
     doc = json.loads(path.read_text())
     for key, entry in doc["entries"].items():
-        if key.startswith('["translate"'):
+        if key.startswith("translate|"):
             entry["succ"][0][0] = [999]  # out of range: the Automaton refuses it
         elif isinstance(entry, bool):
             doc["entries"][key] = "yes"
@@ -171,4 +171,4 @@ def test_bypass_asks_spot_and_keeps_nothing(cache_home, monkeypatch):
     with cache.bypass():
         assert cache._STORE.get(cache._key("props", FORMULA)) is None
         spot_adapter.translate("F R4")
-    assert cache._STORE.get(cache._key("translate", "F R4", False, "low")) is None
+    assert cache._STORE.get(cache._key("translate", 0, "low", "F R4")) is None

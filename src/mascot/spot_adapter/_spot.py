@@ -147,15 +147,17 @@ def _successor_table(aut: Any, props: Sequence[str], var: Mapping[str, int]) -> 
     """
     buddy = _buddy()
     minterms = [_minterm(var, None), *(_minterm(var, p) for p in props)]
-    succ: list[tuple[tuple[int, ...], ...]] = []
-    for s in range(aut.num_states()):
-        row: list[set[int]] = [set() for _ in minterms]
-        for e in aut.out(s):
-            for col, m in enumerate(minterms):
-                if (m & e.cond) != buddy.bddfalse:
-                    row[col].add(e.dst)
-        succ.append(tuple(tuple(sorted(t)) for t in row))
-    return tuple(succ)
+    rows: list[list[set[int]]] = [[set() for _ in minterms] for _ in range(aut.num_states())]
+    # A letter is a full minterm over the automaton's propositions, so it meets a guard
+    # iff it implies it: one BuDDy call per (edge, letter), no BDD built. aut.edges() is
+    # one pass over the edge store, several times cheaper than aut.out(s) per state.
+    implies = buddy.bdd_implies
+    for e in aut.edges():
+        cond, row, dst = e.cond, rows[e.src], e.dst
+        for col, m in enumerate(minterms):
+            if implies(m, cond):
+                row[col].add(dst)
+    return tuple(tuple(tuple(sorted(t)) for t in row) for row in rows)
 
 
 def _letter(label: str | None, props: Sequence[str]) -> str:

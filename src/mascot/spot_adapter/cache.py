@@ -182,8 +182,9 @@ def _is_int_list(v: Any) -> bool:
     return isinstance(v, list) and all(type(x) is int for x in v)
 
 
-def _key(*parts: Any) -> str:
-    return json.dumps(parts, separators=(",", ":"))
+def _key(kind: str, *parts: Any) -> str:
+    # The formula (free text) is the last part, so the key is unambiguous.
+    return "|".join((kind, *map(str, parts)))
 
 
 def get_automaton(formula: str, deterministic: bool, level: str) -> Automaton | None:
@@ -196,7 +197,9 @@ def get_automaton(formula: str, deterministic: bool, level: str) -> Automaton | 
     deterministic, level
         The translation's options.
     """
-    key = _key("translate", formula, deterministic, level)
+    if _BYPASS:
+        return None
+    key = _key("translate", int(deterministic), level, formula)
     e = _STORE.get(key)
     if e is None:
         return None
@@ -235,8 +238,10 @@ def put_automaton(aut: Automaton, deterministic: bool, level: str) -> None:
     deterministic, level
         Its options.
     """
+    if _BYPASS:
+        return
     _STORE.put(
-        _key("translate", aut.formula, deterministic, level),
+        _key("translate", int(deterministic), level, aut.formula),
         {
             "props": list(aut.props),
             "initial": list(aut.initial),
@@ -259,6 +264,8 @@ def get_fact(kind: str, text: str, check: type) -> Any:
     check
         The type the value must have.
     """
+    if _BYPASS:
+        return None
     key = _key(kind, text)
     v = _STORE.get(key)
     if v is None:
@@ -281,4 +288,5 @@ def put_fact(kind: str, text: str, value: Any) -> None:
     value
         Spot's answer (JSON data).
     """
-    _STORE.put(_key(kind, text), value)
+    if not _BYPASS:
+        _STORE.put(_key(kind, text), value)
