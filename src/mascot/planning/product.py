@@ -68,32 +68,32 @@ class Product:
         aut, m = self.automaton, self.fts.num_regions
         cols = aut.columns_for(self.fts.names)
         object.__setattr__(self, "columns", cols)
+        # Plain Python lists while building (a few dozen edges at small M, where numpy's
+        # per-call cost would dominate), one array each at the end.
+        by_col: list[list[int]] = [[] for _ in range(aut.num_columns)]
+        for pi, c in enumerate(cols.tolist()):
+            by_col[c].append(pi)
         # The read relation: (q, pi) -> (q', pi) for q' in delta(q, L(pi)), as flat indices.
-        src_parts, dst_parts = [], []
-        for c in range(aut.num_columns):
-            regions = np.flatnonzero(cols == c)
-            if regions.size == 0:
+        src: list[int] = []
+        dst: list[int] = []
+        for c, regions in enumerate(by_col):
+            if not regions:
                 continue
-            pairs = [(q, t) for q in range(aut.num_states) for t in aut.succ[q][c]]
-            if not pairs:
-                continue
-            qs, ts = np.array(pairs, dtype=np.intp).T
-            src_parts.append((qs[:, None] * m + regions[None, :]).ravel())
-            dst_parts.append((ts[:, None] * m + regions[None, :]).ravel())
-        src = np.concatenate(src_parts) if src_parts else np.zeros(0, np.intp)
-        dst = np.concatenate(dst_parts) if dst_parts else np.zeros(0, np.intp)
+            for q in range(aut.num_states):
+                for t in aut.succ[q][c]:
+                    src.extend(q * m + pi for pi in regions)
+                    dst.extend(t * m + pi for pi in regions)
         preds: list[list[tuple[int, int]]] = [[] for _ in range(aut.num_states)]
         for q in range(aut.num_states):
             for c in range(aut.num_columns):
                 for t in aut.succ[q][c]:
                     preds[t].append((q, c))
         object.__setattr__(self, "_preds", tuple(tuple(p) for p in preds))
-        object.__setattr__(
-            self, "_regions_of", tuple(np.flatnonzero(cols == c) for c in range(aut.num_columns))
-        )
+        object.__setattr__(self, "_regions_of", tuple(np.array(r, dtype=np.intp) for r in by_col))
         # forward read: reduce over sources grouped by destination; backward: the reverse
-        object.__setattr__(self, "_fwd", _grouping(dst, src))
-        object.__setattr__(self, "_bwd", _grouping(src, dst))
+        src_a, dst_a = np.array(src, dtype=np.intp), np.array(dst, dtype=np.intp)
+        object.__setattr__(self, "_fwd", _grouping(dst_a, src_a))
+        object.__setattr__(self, "_bwd", _grouping(src_a, dst_a))
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -266,8 +266,10 @@ def _grouping(key: np.ndarray, other: np.ndarray) -> tuple[np.ndarray, np.ndarra
     """Sort edges by ``key`` for ``minimum.reduceat``: (other sorted, group starts, keys)."""
     order = np.argsort(key, kind="stable")
     k = key[order]
-    uniq, starts = np.unique(k, return_index=True)
-    return other[order], starts, uniq
+    if k.size == 0:
+        return other[order], np.zeros(0, np.intp), k
+    starts = np.flatnonzero(np.concatenate(([True], k[1:] != k[:-1])))  # np.unique's index
+    return other[order], starts, k[starts]
 
 
 def _reduce(
