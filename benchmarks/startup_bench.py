@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import subprocess
@@ -28,7 +29,15 @@ COMMANDS: list[tuple[str, list[str]]] = [
     ("mascot --version", ["--version"]),
     ("mascot plan case study", ["plan", "scenarios/paper_case_study.toml"]),
     ("mascot plan case study --json", ["plan", "scenarios/paper_case_study.toml", "--json"]),
+    ("mascot plan, Spot cache off", ["plan", "scenarios/paper_case_study.toml"]),
+    ("python -c pass", []),
+    ("python -c 'import numpy'", []),
 ]
+"""The commands; the Spot cache (mascot.spot_adapter.cache) is warm after the warm-up run,
+except in the row that turns it off with ``MASCOT_NO_CACHE=1``. The two ``python`` rows are
+floors: the interpreter alone and numpy's import, which the planner needs."""
+
+_PYTHON = {"python -c pass": ["-c", "pass"], "python -c 'import numpy'": ["-c", "import numpy"]}
 
 
 def _cpu() -> float:
@@ -36,7 +45,9 @@ def _cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def time_command(argv: list[str], runs: int) -> tuple[list[float], list[float]]:
+def time_command(
+    argv: list[str], runs: int, env: dict[str, str] | None = None, exe: str = MASCOT
+) -> tuple[list[float], list[float]]:
     """Wall and CPU seconds of ``runs`` whole-process runs of ``mascot ARGV``.
 
     Parameters
@@ -45,14 +56,18 @@ def time_command(argv: list[str], runs: int) -> tuple[list[float], list[float]]:
         The arguments after ``mascot``.
     runs
         How many timed runs (after one warm-up).
+    env
+        The environment (``None``: this process's).
+    exe
+        The program (``mascot`` by default).
     """
-    cmd = [MASCOT, *argv]
-    subprocess.run(cmd, cwd=ROOT, capture_output=True, check=False)
+    cmd = [exe, *argv]
+    subprocess.run(cmd, cwd=ROOT, capture_output=True, check=False, env=env)
     wall, cpu = [], []
     for _ in range(runs):
         c0 = _cpu()
         t0 = time.perf_counter()
-        subprocess.run(cmd, cwd=ROOT, capture_output=True, check=False)
+        subprocess.run(cmd, cwd=ROOT, capture_output=True, check=False, env=env)
         wall.append(time.perf_counter() - t0)
         cpu.append(_cpu() - c0)
     return wall, cpu
@@ -66,7 +81,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     rows = []
     for label, cmd in COMMANDS:
-        wall, cpu = time_command(cmd, max(1, args.runs))
+        env = {**os.environ, "MASCOT_NO_CACHE": "1"} if "cache off" in label else None
+        if label in _PYTHON:
+            wall, cpu = time_command(_PYTHON[label], max(1, args.runs), exe=sys.executable)
+        else:
+            wall, cpu = time_command(cmd, max(1, args.runs), env)
         rows.append(
             {
                 "command": label,
