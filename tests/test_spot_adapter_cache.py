@@ -172,3 +172,14 @@ def test_bypass_asks_spot_and_keeps_nothing(cache_home, monkeypatch):
         assert cache._STORE.get(cache._key("props", FORMULA)) is None
         spot_adapter.translate("F R4")
     assert cache._STORE.get(cache._key("translate", 0, "low", "F R4")) is None
+
+
+def test_the_cache_keeps_at_most_max_entries(cache_home, monkeypatch):
+    monkeypatch.setattr(cache, "MAX_ENTRIES", 3)
+    for i in range(5):
+        cache.put_fact("props", f"F R{i}", [f"R{i}"])
+    assert list(cache._STORE.entries) == [cache._key("props", f"F R{i}") for i in (2, 3, 4)]
+    cache._STORE.save()
+    cache._reset()
+    assert cache.get_fact("props", "F R4", list) == ["R4"]
+    assert cache.get_fact("props", "F R0", list) is None

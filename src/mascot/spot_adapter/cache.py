@@ -98,6 +98,8 @@ class _Store:
             atexit.register(self.save)
         self.entries.pop(key, None)
         self.entries[key] = value
+        while len(self.entries) > MAX_ENTRIES:  # a long-lived process stays bounded too
+            del self.entries[next(iter(self.entries))]
         self.dirty = True
 
     def drop(self, key: str) -> None:
@@ -110,8 +112,8 @@ class _Store:
         if not self.dirty or self.path is None:
             return
         self.dirty = False
-        items = list(self.entries.items())[-MAX_ENTRIES:]
-        doc = {"format": FORMAT, "version": VERSION, "spot": self.stamp, "entries": dict(items)}
+        items = dict(list(self.entries.items())[-MAX_ENTRIES:])
+        doc = {"format": FORMAT, "version": VERSION, "spot": self.stamp, "entries": items}
         try:
             _write_atomic(self.path, json.dumps(doc, separators=(",", ":")).encode())
         except OSError as err:
