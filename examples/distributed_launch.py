@@ -4,7 +4,9 @@
 (docs/runtime.md), all on this machine, and the world writes the same run files as
 ``mascot run``. With the default lockstep clock the run is deterministic: this example
 checks that the trajectories equal those of the in-process simulator, then verifies the
-files. The same agents run on separate machines with ``mascot world`` / ``mascot agent``.
+files (a shortened run, ``--horizon``, is verified as a run of that horizon). It exits 0
+when the trajectories agree and the verdict has no violation, else 1. The same agents run
+on separate machines with ``mascot world`` / ``mascot agent``.
 
     python examples/distributed_launch.py                  # the case study, 20 s
     python examples/distributed_launch.py --horizon 3 --out out/dist3
@@ -37,11 +39,19 @@ def launch(scenario: Path, out: Path, horizon: float | None, timeout: float = 60
 
 
 def main(argv: Sequence[str] | None = None) -> bool:
-    """Launch, compare with the simulator, verify; return whether the trajectories agree."""
+    """Launch, compare with the simulator, verify; return whether the trajectories agree
+    and the run has no violation."""
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--scenario", type=Path, default=CASE_STUDY)
-    p.add_argument("--horizon", type=float, default=None, help="simulated seconds")
-    p.add_argument("--out", type=Path, default=Path("out/examples/distributed"))
+    p.add_argument("--scenario", type=Path, default=CASE_STUDY, help="the scenario to launch")
+    p.add_argument(
+        "--horizon",
+        type=float,
+        default=None,
+        help="simulated seconds, at most the scenario's (default: the scenario's horizon)",
+    )
+    p.add_argument(
+        "--out", type=Path, default=Path("out/examples/distributed"), help="the run directory"
+    )
     args = p.parse_args(argv)
 
     distributed = mascot.load_run(launch(args.scenario, args.out, args.horizon))
@@ -56,8 +66,9 @@ def main(argv: Sequence[str] | None = None) -> bool:
     logs = sorted(p.name for p in (args.out / "logs").glob("*.log"))
     print(f"processes' logs: {', '.join(logs)}")
     print(f"trajectories equal to the in-process simulator: {same}")
-    print(mascot.verify_run(distributed).format_text().splitlines()[0])
-    return same
+    report = mascot.verify_run(distributed)
+    print(report.format_text().splitlines()[0])
+    return same and report.ok
 
 
 if __name__ == "__main__":

@@ -92,9 +92,13 @@ def test_pandas_on_the_case_study_run(case_study_run):
 
 
 @pytest.mark.slow
-def test_distributed_launch_equals_the_simulator(tmp_path):
-    same = _example("distributed_launch").main(["--horizon", "2", "--out", str(tmp_path)])
+def test_distributed_launch_equals_the_simulator(tmp_path, capsys):
+    """A shortened launch (issue 25: ``--horizon 5``) equals the simulator and verifies as a
+    run of that horizon: no violation printed, and the example's status follows it."""
+    same = _example("distributed_launch").main(["--horizon", "5", "--out", str(tmp_path)])
     assert same
+    verdict = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "(up to 5.00 s): OK" in verdict and "violation" not in verdict
     assert (tmp_path / "logs" / "world.log").exists()
     assert (tmp_path / "summary.json").exists()
 

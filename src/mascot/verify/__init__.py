@@ -54,7 +54,12 @@ EXIT_UNREADABLE = 2
 
 
 def main_verify(
-    run_dir: Path, as_json: bool, *, scenario: Path | None = None, strict: bool = False
+    run_dir: Path,
+    as_json: bool,
+    *,
+    scenario: Path | None = None,
+    strict: bool = False,
+    tolerances: Tolerances | None = None,
 ) -> int:
     """Verify ``run_dir``, print the report (text, or one JSON object) and return the status.
 
@@ -69,6 +74,9 @@ def main_verify(
         summary.json's scenario are findings, and the run is judged against the original.
     strict
         Treat obligations pending at the horizon as failures (``--strict``).
+    tolerances
+        The slack of the comparisons (``--tolerance NAME=VALUE``); default
+        :class:`Tolerances`.
 
     Returns
     -------
@@ -81,7 +89,7 @@ def main_verify(
     RunDirError
         Unreadable input; the CLI turns it into one line and exit status 2.
     """
-    report = verify_run(run_dir, scenario=scenario)
+    report = verify_run(run_dir, scenario=scenario, tolerances=tolerances)
     if as_json:
         sys.stdout.write(json.dumps(report.to_dict(), allow_nan=False) + "\n")
     else:

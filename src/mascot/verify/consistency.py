@@ -46,6 +46,8 @@ def _regions(ctx: RunContext, agent: str) -> list[Violation]:
         if e["agent"] == agent and e["type"] in ("region_enter", "region_leave")
     ]
     for k, (a, b) in enumerate(zip(derived, logged, strict=False)):
+        if a[:2] == b[:2] and _rounding_shift(ctx, agent, str(a[1]), a[2], b[2]):
+            continue
         if a[0] != b[0] or a[1] != b[1] or abs(a[2] - b[2]) > eps:
             t = min(a[2], b[2])
             return [
@@ -75,8 +77,36 @@ def _regions(ctx: RunContext, agent: str) -> list[Violation]:
     return []
 
 
+def _rounding_shift(ctx: RunContext, agent: str, region: str, t0: float, t1: float) -> bool:
+    """Whether a crossing of ``region`` derived at ``t0`` but logged at ``t1`` (or the
+    other way round) is explained by the rounding of the logged positions: every sample
+    of ``agent`` whose label decides between the two (``delta_d`` before them, the dwell
+    rule) lies within the rounding of the region's boundary, so the robot's exact
+    position may have been on either side."""
+    eps = ctx.tol.time_eps
+    if abs(t0 - t1) <= eps:
+        return True
+    q = ctx.precision.position * np.sqrt(2.0)
+    if q <= 0.0:
+        return False
+    try:
+        k = ctx.regions.index(region)
+    except (KeyError, ValueError):
+        return False
+    tr = ctx.run.trajectories[agent]
+    c, r = ctx.regions.centers[k], ctx.regions.radii[k]
+    # the dwell rule reports a crossing delta_d after the sample whose label changed
+    lo, hi = min(t0, t1) - ctx.dwell, max(t0, t1) - ctx.dwell
+    rows = (tr.t >= lo - eps) & (tr.t < hi - eps)
+    if not rows.any():
+        return False
+    gap = np.abs(np.hypot(tr.x[rows] - c[0], tr.y[rows] - c[1]) - r)
+    return bool(np.all(gap <= q + ctx.tol.numeric))
+
+
 def _distances(ctx: RunContext, agent: str) -> list[Violation]:
     worst: tuple[float, dict[str, Any], float] | None = None
+    pre = ctx.precision
     for e in ctx.run.events:
         if e["agent"] != agent or "distance" not in e or e.get("peer") not in ctx.run.trajectories:
             continue
@@ -85,7 +115,8 @@ def _distances(ctx: RunContext, agent: str) -> list[Violation]:
             continue
         d = ctx.distance(agent, str(e["peer"]), e["t"])
         diff = abs(d - float(logged))
-        if diff > ctx.tol.numeric * max(1.0, d) and (worst is None or diff > worst[0]):
+        slack = ctx.tol.numeric * max(1.0, d) + pre.position_difference + pre.distance
+        if diff > slack and (worst is None or diff > worst[0]):
             worst = (diff, e, d)
     if worst is None:
         return []
@@ -96,8 +127,9 @@ def _distances(ctx: RunContext, agent: str) -> list[Violation]:
             e["t"],
             _DISAGREE,
             diff,
-            f"{e['type']} to {e['peer']} logs distance {e['distance']:.6g} m, the trajectories "
-            f"give {d:.6g} m (largest disagreement of this agent's events)",
+            f"{e['type']} to {e['peer']} logs distance {_num(e['distance'], d)} m, the "
+            f"trajectories give {_num(d, e['distance'])} m (largest disagreement of this "
+            "agent's events)",
         )
     ]
 
@@ -134,9 +166,12 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
         rho = performance(t, w.t_c, w.rho0, w.rho_inf, w.rate)
         d_mu = np.abs(ft.mu[rows] - mu_at)
         d_rho = np.abs(ft.rho[rows] - rho)
-        bad_mu = d_mu > num * np.maximum(1.0, np.abs(mu_at))
-        bad_rho = d_rho > num * np.maximum(1.0, rho)
-        bad_h = ft.h[rows] != (ft.mu[rows] < ft.rho[rows])
+        pre = ctx.precision
+        bad_mu = d_mu > num * np.maximum(1.0, np.abs(mu_at)) + pre.mu_slack(mu_at)
+        bad_rho = d_rho > num * np.maximum(1.0, rho) + pre.rho_slack(w.rate, w.rho0, w.rho_inf, rho)
+        bad_h = (ft.h[rows] != (ft.mu[rows] < ft.rho[rows])) & ~pre.h_undecided(
+            ft.mu[rows], ft.rho[rows]
+        )
         bad = bad_mu | bad_rho | bad_h
         if bad.any():
             k = int(np.argmax(bad))
@@ -148,12 +183,22 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
                     float(max(d_mu.max(), d_rho.max())),
                     f"formation.csv disagrees with the trajectories for {w.key} on "
                     f"{int(bad.sum())} row(s), first at {t[k]:.3f} s: logged mu = "
-                    f"{ft.mu[rows][k]:.6g}, rho = {ft.rho[rows][k]:.6g}, h = "
-                    f"{str(bool(ft.h[rows][k])).lower()}; recomputed mu = {mu_at[k]:.6g}, "
-                    f"rho = {rho[k]:.6g}",
+                    f"{_num(ft.mu[rows][k], mu_at[k])}, rho = {_num(ft.rho[rows][k], rho[k])}, "
+                    f"h = {str(bool(ft.h[rows][k])).lower()}; recomputed mu = "
+                    f"{_num(mu_at[k], ft.mu[rows][k])}, rho = {_num(rho[k], ft.rho[rows][k])}",
                 )
             )
     return out
+
+
+def _num(value: float, other: float) -> str:
+    """``value`` with enough significant digits to differ from ``other`` when the two
+    differ (at least 6, at most 17: a difference reported is a difference shown)."""
+    v, o = float(value), float(other)
+    for digits in range(6, 18):
+        if f"{v:.{digits}g}" != f"{o:.{digits}g}" or v == o:
+            return f"{v:.{digits}g}"
+    return repr(v)
 
 
 def _formation_rows(

@@ -37,6 +37,7 @@ from ..errors import RunDirError
 from ..run.record import RunRecord
 from ..scenario.limits import MAX_DT
 from .delays import plausible_delay, plausible_jitter, reply_gaps, transits
+from .precision import Precision
 from .rounds import round_key, same_round
 from .scenario_fields import check_scenario_fields
 from .trace import Regions, RegionTrace, positions_at, region_trace, sample_labels
@@ -46,6 +47,7 @@ __all__ = [
     "RunContext",
     "LOG_PERIOD_BOUND",
     "DEFAULT_SPEED",
+    "run_horizon",
 ]
 
 log = logging.getLogger(__name__)
@@ -141,6 +143,28 @@ class Tolerances:
         return float(self.latency or 0.0)
 
 
+def run_horizon(claimed: object, scenario_horizon: float, eps: float) -> float:
+    """The horizon a run is judged on: the ``claimed`` one (summary.json's ``horizon``)
+    when it is a finite positive number at most ``scenario_horizon`` (plus ``eps``), else
+    ``scenario_horizon``.
+
+    Parameters
+    ----------
+    claimed
+        summary.json's ``horizon`` (s), or ``None``.
+    scenario_horizon
+        The scenario's horizon (s).
+    eps
+        Two times closer than this are equal (s).
+    """
+    if isinstance(claimed, bool) or not isinstance(claimed, int | float):
+        return scenario_horizon
+    h = float(claimed)
+    if not math.isfinite(h) or h <= 0 or h > scenario_horizon + eps:
+        return scenario_horizon
+    return h
+
+
 @dataclass(frozen=True)
 class Plausibility:
     """What the context found implausible in the run's own claims (reported by the run
@@ -158,7 +182,14 @@ class RunContext:
     ``dwell`` (``delta_d`` of Section IV-B), ``regions``, ``tasks`` (``phi_i^1`` per agent),
     ``specs`` (request name -> the scenario's request), ``starts`` and ``neighbors``, the
     ``horizon`` and the speed cap ``speed``; ``claims`` lists run-level implausibilities;
-    ``delay`` is the run's plausible fixed message delay (s, 0 in process).
+    ``delay`` is the run's plausible fixed message delay (s, 0 in process); ``precision``
+    the rounding its files carry (:mod:`~mascot.verify.precision`).
+
+    ``horizon`` is the run's: summary.json's ``horizon`` when it is at most the scenario's
+    (``mascot run --horizon N`` and ``mascot launch --horizon N`` record a shortened run,
+    a legitimate run of horizon ``N``), else the scenario's (a longer claim is
+    implausible, :func:`~mascot.verify.run.check_claims`); ``scenario_horizon`` is the
+    scenario's.
     """
 
     run: RunRecord
@@ -177,6 +208,8 @@ class RunContext:
     scenario: Mapping[str, Any]
     claims: Plausibility
     delay: float = 0.0
+    scenario_horizon: float = math.nan
+    precision: Precision = Precision()
 
     @classmethod
     def of(
@@ -264,13 +297,14 @@ class RunContext:
                 )
             )
             jitter = 0.0
+        scenario_horizon = float(sc["horizon"])
         return cls(
             run=run,
             tol=tolerances.resolved(dt, delay, jitter),
             dt=dt,
             comm_radius=float(sc["comm_radius"]),
             dwell=dwell,
-            horizon=float(sc["horizon"]),
+            horizon=run_horizon(run.summary.horizon, scenario_horizon, tolerances.time_eps),
             speed=float(ctl.get("speed", DEFAULT_SPEED)),
             regions=regions,
             tasks=tasks,
@@ -281,6 +315,8 @@ class RunContext:
             scenario=sc,
             claims=Plausibility(tuple(findings)),
             delay=delay,
+            scenario_horizon=scenario_horizon,
+            precision=Precision.of(run),
         )
 
     # ------------------------------------------------------------------ look-ups

@@ -3,10 +3,13 @@
 Per agent, against the scenario (never against what the run says of itself):
 
 * **start**: the first sample is the scenario's start ``p_i(0)`` (Section III-A), within
-  ``numeric`` metres; a consistent swap of two agents' ids in every run file shows here.
-* **coverage**: the samples cover ``[0, horizon]`` of the scenario without a gap: the first
+  ``numeric`` metres plus the rounding of the logged position
+  (:mod:`~mascot.verify.precision`); a consistent swap of two agents' ids in every run
+  file shows here.
+* **coverage**: the samples cover ``[0, horizon]`` of the run without a gap: the first
   at ``t = 0``, the last within half a period of the horizon, consecutive samples at most one
-  period ``controller.dt`` apart.
+  period ``controller.dt`` apart. The run's horizon is summary.json's when it is at most
+  the scenario's (a shortened run, ``--horizon``), else the scenario's.
 * **speed**: between consecutive samples the speed ``||p(t_k+1) - p(t_k)|| / (t_k+1 - t_k)``
   is at most the navigation law's cap ``controller.speed`` times ``1 + speed`` (Section
   IV-A); on a step where the agent follows a formation (either end logged ``form``) the
@@ -34,7 +37,7 @@ def _start(ctx: RunContext, agent: str) -> list[Violation]:
     tr = ctx.run.trajectories[agent]
     sx, sy = ctx.starts[agent]
     d = float(np.hypot(tr.x[0] - sx, tr.y[0] - sy))
-    if d <= ctx.tol.numeric:
+    if d <= ctx.tol.numeric + ctx.precision.position * np.sqrt(2.0):
         return []
     return [
         Violation(
@@ -70,7 +73,12 @@ def _coverage(ctx: RunContext, agent: str) -> list[Violation]:
                 end,
                 "log does not cover the horizon",
                 abs(end - horizon),
-                f"the last sample is at {end:.3f} s, the scenario's horizon is {horizon:g} s",
+                f"the last sample is at {end:.3f} s, the run's horizon is {horizon:g} s"
+                + (
+                    ""
+                    if abs(horizon - ctx.scenario_horizon) <= eps
+                    else f" (the scenario's {ctx.scenario_horizon:g} s)"
+                ),
             )
         )
     gaps = np.diff(tr.t) > dt + eps

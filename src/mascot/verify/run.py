@@ -32,8 +32,9 @@ _CLAIM = "run's claim about itself implausible"
 def check_claims(ctx: RunContext) -> CheckResult:
     """The run check ``claims``: what summary.json says of the run as a whole against the
     scenario and the samples: its ``dt`` and ``runtime.delay`` (never used as tolerances,
-    :mod:`~mascot.verify.context`), its ``horizon``, and the log period the samples show
-    (a ``dt`` larger than the sample spacing is a finding).
+    :mod:`~mascot.verify.context`), its ``horizon`` (at most the scenario's: a shortened
+    run is judged as a run of that horizon, a longer claim is a finding), and the log
+    period the samples show (a ``dt`` larger than the sample spacing is a finding).
 
     Parameters
     ----------
@@ -49,8 +50,23 @@ def check_claims(ctx: RunContext) -> CheckResult:
     eps = ctx.tol.time_eps
     h = ctx.run.summary.horizon
     if h is not None and abs(float(h) - ctx.horizon) > eps:
+        # a shorter horizon is the run's own (a shortened run); a longer one, or none that
+        # is a positive number, is not borne out by the scenario
         findings.append(
-            ("horizon", f"summary.json horizon = {h!r} s, the scenario's is {ctx.horizon:g} s")
+            (
+                "horizon",
+                f"summary.json horizon = {h!r} s, longer than the scenario's "
+                f"{ctx.scenario_horizon:g} s (a run may be shorter, never longer)",
+            )
+        )
+    late = [float(e["t"]) for e in ctx.run.events if float(e["t"]) > ctx.horizon + ctx.dt + eps]
+    if late:
+        findings.append(
+            (
+                "horizon",
+                f"summary.json horizon = {ctx.horizon:g} s, but events.jsonl logs "
+                f"{len(late)} event(s) after it, the last at {max(late):.3f} s",
+            )
         )
     steps = [np.diff(tr.t) for tr in ctx.run.trajectories.values() if len(tr) > 1]
     spacing = float(np.median(np.concatenate(steps))) if steps else ctx.dt
@@ -119,6 +135,8 @@ def verify_record(
     violations = sorted((v for c in every for v in c.violations), key=key)
     pending = sorted((v for c in every for v in c.open), key=key)
     tol = {k: float(v) for k, v in asdict(ctx.tol).items() if v is not None}
+    # the rounding the files carry, which widens the log-consistency slack (precision.py)
+    tol.update({f"rounding_{k}": v for k, v in ctx.precision.as_dict().items()})
     log.info(
         "verified %s in %.3f s: %d violation(s), %d pending",
         run.run_dir,
