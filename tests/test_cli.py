@@ -296,7 +296,8 @@ def test_verdict_says_pending_where_verify_says_pending():
     con = Console(record=True, width=100)
     print_verdict(report, con)
     text = con.export_text()
-    assert "pending" in text and "agent 2 local task" in text
+    assert "1 check(s) undecided" in text and "agent 2 local task" in text
+    assert "no obligation pending" in text  # GF is undecided, not an open obligation
     assert "holds" not in text
 
 
@@ -520,20 +521,26 @@ def test_demo_json_and_text(tmp_path, capsys, restore_logging):
         "formation.csv",
         "summary.json",
     }
-    # the demo's pending list is verify's (an independent reading of the same files)
+    # the demo's pending and undecided lists are verify's (an independent reading of the
+    # same files): pending = obligations open at the horizon, as in summary.json
     report = verify_run(out)
-    pending = [
+    undecided = [
         f"agent {a.agent} {c.name}"
         for a in report.agents
         for c in a.checks
         if c.status == "pending"
     ]
-    assert obj["verdict"]["pending"] == pending
+    assert obj["verdict"]["undecided"] == undecided
+    assert obj["verdict"]["pending"] == [v.format_line() for v in report.pending]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["verdict"]["pending"] == len(obj["verdict"]["pending"])
     assert main(["demo", "--out", str(out), "--no-figures"]) == 0
     text = " ".join(capsys.readouterr().out.split())
     assert "docs/case-study.md" in text
-    assert ("pending" in text) == bool(pending)
-    assert ("every local task, service, formation and protocol rule holds" in text) != bool(pending)
+    assert ("undecided" in text) == bool(undecided)
+    assert ("every local task, service, formation and protocol rule holds" in text) != bool(
+        undecided or report.pending
+    )
 
 
 # --------------------------------------------------------------------------- launch

@@ -76,7 +76,9 @@ def print_requests(summary: dict[str, Any], out: Any, title: str = "contingent r
     out.print(table)
 
 
-def _pending(report: Any) -> list[str]:
+def _undecided(report: Any) -> list[str]:
+    """The checks no finite run decides (status ``pending``: a recurrence ``GF psi``, or an
+    obligation open at the horizon), ``agent I NAME``."""
     return [
         f"agent {a.agent} {c.name}"
         for a in report.agents
@@ -87,7 +89,9 @@ def _pending(report: Any) -> list[str]:
 
 def verdict_of(report: Any) -> dict[str, Any]:
     """The verdict of a :class:`~mascot.verify.report.Report` as JSON data: ``ok``, the
-    number of violations, each violation's line, and the checks still pending.
+    number of violations, each violation's line, ``pending`` (the line of each obligation
+    open at the horizon, as ``Report.pending`` and summary.json's ``pending`` count them)
+    and ``undecided`` (the checks the finite run does not decide).
 
     Parameters
     ----------
@@ -98,12 +102,14 @@ def verdict_of(report: Any) -> dict[str, Any]:
         "ok": report.ok,
         "violations": len(report.violations),
         "violation_lines": [v.format_line() for v in report.violations],
-        "pending": _pending(report),
+        "pending": [v.format_line() for v in report.pending],
+        "undecided": _undecided(report),
     }
 
 
 def print_verdict(report: Any, out: Any) -> None:
-    """One line for the verdict (violations listed; pending checks said pending).
+    """The verdict: violations listed, else the obligations pending at the horizon and the
+    checks a finite run does not decide.
 
     Parameters
     ----------
@@ -112,16 +118,25 @@ def print_verdict(report: Any, out: Any) -> None:
     out
         A rich console.
     """
-    pending = _pending(report)
+    undecided = _undecided(report)
     if report.ok:
-        if not pending:
+        if not undecided and not report.pending:
             out.print("verify: every local task, service, formation and protocol rule holds")
             return
+        n = len(report.pending)
         out.print(
-            f"verify: no violation; {len(pending)} check(s) pending at the end of the run "
-            "(a finite run cannot decide them; mascot verify shows which):",
+            f"verify: no violation; {n} obligation(s) pending at the horizon:"
+            if n
+            else "verify: no violation; no obligation pending at the horizon"
         )
-        out.print("  " + ", ".join(pending), markup=False)
+        for v in report.pending:
+            out.print("  " + v.format_line(), markup=False)
+        if undecided:
+            out.print(
+                f"{len(undecided)} check(s) undecided (a finite run cannot decide a "
+                "recurrence or an open obligation; mascot verify shows which):",
+            )
+            out.print("  " + ", ".join(undecided), markup=False)
         return
     out.print(f"verify: {len(report.violations)} violation(s):")
     for v in report.violations:

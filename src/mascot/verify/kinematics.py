@@ -122,13 +122,26 @@ def _formation_cap(ctx: RunContext, agent: str) -> float:
     return max(ctx.speed * ctx.tol.follower_speed, funnel * (1.0 + ctx.tol.speed))
 
 
-def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float]:
+def _formation_source(ctx: RunContext) -> str:
+    """Where the formation bound of :func:`_formation_cap` comes from, in a few words."""
+    fs = (ctx.scenario.get("controller") or {}).get("follower_speed")
+    if isinstance(fs, int | float) and fs > 0:
+        return f"controller.follower_speed = {fs:g} m/s"
+    return "law (13) has no cap; the funnel's step bound, controller.follower_speed unset"
+
+
+def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float, str]:
+    """Speed findings, the fastest step, and the words for the summary: the fastest step
+    of each mode with the bound in force there (the navigation cap, and in formation mode
+    the formation bound of :func:`_formation_cap`)."""
     tr = ctx.run.trajectories[agent]
+    nav_cap = ctx.speed * (1.0 + ctx.tol.speed)
     if len(tr) < 2:
-        return [], 0.0
+        return [], 0.0, f"no step (navigation bound {nav_cap:.4g} m/s)"
     v = np.hypot(np.diff(tr.x), np.diff(tr.y)) / np.diff(tr.t)
     form = (tr.mode[:-1] == "form") | (tr.mode[1:] == "form")
-    cap = np.where(form, _formation_cap(ctx, agent), ctx.speed * (1.0 + ctx.tol.speed))
+    form_cap = _formation_cap(ctx, agent)
+    cap = np.where(form, form_cap, nav_cap)
     out = []
     for s, e in runs_of(v > cap):
         k = s + int(np.argmax(v[s:e] / cap[s:e]))
@@ -140,10 +153,22 @@ def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float]:
                 float(v[k]),
                 f"{e - s} step(s) from {tr.t[s]:.3f} s; fastest {v[k]:.4g} m/s from "
                 f"{tr.t[k]:.3f} to {tr.t[k + 1]:.3f} s ({'formation' if form[k] else 'navigation'}"
-                f" cap {cap[k]:.4g} m/s: controller.speed = {ctx.speed:g} m/s)",
+                f" bound {cap[k]:.4g} m/s: controller.speed = {ctx.speed:g} m/s)",
             )
         )
-    return out, float(v.max())
+    words = [
+        f"fastest {float(v[~form].max()):.3f} m/s in navigation (bound {nav_cap:.4g} m/s: "
+        f"controller.speed = {ctx.speed:g} m/s)"
+        if (~form).any()
+        else f"no navigation step (bound {nav_cap:.4g} m/s)"
+    ]
+    if form.any():
+        words.append(
+            f"{float(v[form].max()):.3f} m/s in formation (bound {form_cap:.4g} m/s: "
+            + _formation_source(ctx)
+            + ")"
+        )
+    return out, float(v.max()), ", ".join(words)
 
 
 def check_trajectory(ctx: RunContext, agent: str) -> CheckResult:
@@ -167,14 +192,14 @@ def check_trajectory(ctx: RunContext, agent: str) -> CheckResult:
     law, Eq. (10)-(12)); Eq. (13) for formations.
     """
     v = _start(ctx, agent) + _coverage(ctx, agent)
-    fast, vmax = _speed(ctx, agent)
+    fast, vmax, speeds = _speed(ctx, agent)
     v += fast
     tr = ctx.run.trajectories[agent]
     return CheckResult(
         "trajectory",
         status_of(v, True),
         f"{len(tr)} samples on [{tr.t[0]:.2f}, {tr.t[-1]:.2f}] s (horizon {ctx.horizon:g} s); "
-        f"fastest {vmax:.3f} m/s (cap {ctx.speed:g} m/s)",
+        + speeds,
         violations=tuple(sorted(v, key=lambda x: x.t)),
         data={"samples": len(tr), "max_speed": vmax, "t_first": float(tr.t[0])},
     )

@@ -67,6 +67,15 @@ class Violation:
         return f"{who}  t = {self.t:.3f} s  {self.what}{by}  ({self.detail})"
 
 
+def _shown(c: CheckResult) -> str:
+    """A check's status in the text report: ``PASS``, ``FAIL``, ``PENDING`` (an obligation
+    open at the horizon) or ``UNDECIDED`` (status ``pending`` with nothing open: a
+    recurrence ``GF psi`` or persistence ``FG psi`` no finite run decides)."""
+    if c.status == "pending" and not c.open:
+        return "UNDECIDED"
+    return c.status.upper()
+
+
 def status_of(
     violations: tuple[Violation, ...] | list[Violation],
     decided: bool,
@@ -272,6 +281,9 @@ class Report:
         head = "OK" if self.ok else f"{len(self.violations)} violation(s)"
         if self.pending:
             head += f", {len(self.pending)} obligation(s) PENDING at the horizon"
+        undecided = sum(c.status == "pending" for a in self.agents for c in a.checks)
+        if undecided:
+            head += f"; {undecided} check(s) undecided"
         lines = [f"verification of {self.run_dir or 'run'} (up to {self.t_end:.2f} s): {head}"]
         checks = [c for a in self.agents for c in a.checks] + list(self.run_checks)
         width = max((len(c.name) for c in checks), default=10)
@@ -281,14 +293,14 @@ class Report:
                 "run: " + ("ok" if all(c.status != "fail" for c in self.run_checks) else "VIOLATED")
             )
             for c in self.run_checks:
-                lines.append(f"  {c.name:<{width}}  {c.status.upper():<7}  {c.summary}")
-                lines.extend(f"  {'':<{width}}           {d}" for d in c.details)
+                lines.append(f"  {c.name:<{width}}  {_shown(c):<9}  {c.summary}")
+                lines.extend(f"  {'':<{width}}             {d}" for d in c.details)
         for a in self.agents:
             lines.append("")
             lines.append(f"agent {a.agent}: {'ok' if a.ok else 'VIOLATED'}")
             for c in a.checks:
-                lines.append(f"  {c.name:<{width}}  {c.status.upper():<7}  {c.summary}")
-                lines.extend(f"  {'':<{width}}           {d}" for d in c.details)
+                lines.append(f"  {c.name:<{width}}  {_shown(c):<9}  {c.summary}")
+                lines.extend(f"  {'':<{width}}             {d}" for d in c.details)
         if self.violations:
             lines.append("")
             lines.append("violations:")
