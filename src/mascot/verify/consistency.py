@@ -38,7 +38,8 @@ _DISAGREE = "log inconsistency"
 
 
 def _regions(ctx: RunContext, agent: str) -> list[Violation]:
-    eps = ctx.tol.time_eps
+    # a field robot's event may be a sample gap plus the clock bound off the samples
+    eps = ctx.tol.time_eps + (ctx.field.time_slack if ctx.field else 0.0)
     derived = [(c.kind, c.region, c.t) for c in ctx.traces[agent].crossings]
     logged = [
         (e["type"][len("region_") :], str(e.get("region")), e["t"])
@@ -107,6 +108,7 @@ def _rounding_shift(ctx: RunContext, agent: str, region: str, t0: float, t1: flo
 def _distances(ctx: RunContext, agent: str) -> list[Violation]:
     worst: tuple[float, dict[str, Any], float] | None = None
     pre = ctx.precision
+    field = 2.0 * ctx.field.position_slack if ctx.field else 0.0
     for e in ctx.run.events:
         if e["agent"] != agent or "distance" not in e or e.get("peer") not in ctx.run.trajectories:
             continue
@@ -115,7 +117,7 @@ def _distances(ctx: RunContext, agent: str) -> list[Violation]:
             continue
         d = ctx.distance(agent, str(e["peer"]), e["t"])
         diff = abs(d - float(logged))
-        slack = ctx.tol.numeric * max(1.0, d) + pre.position_difference + pre.distance
+        slack = ctx.tol.numeric * max(1.0, d) + pre.position_difference + pre.distance + field
         if diff > slack and (worst is None or diff > worst[0]):
             worst = (diff, e, d)
     if worst is None:
@@ -167,7 +169,9 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
         d_mu = np.abs(ft.mu[rows] - mu_at)
         d_rho = np.abs(ft.rho[rows] - rho)
         pre = ctx.precision
-        bad_mu = d_mu > num * np.maximum(1.0, np.abs(mu_at)) + pre.mu_slack(mu_at)
+        bad_mu = d_mu > num * np.maximum(1.0, np.abs(mu_at)) + pre.mu_slack(mu_at) + _field_mu(
+            ctx, mu_at
+        )
         bad_rho = d_rho > num * np.maximum(1.0, rho) + pre.rho_slack(w.rate, w.rho0, w.rho_inf, rho)
         bad_h = (ft.h[rows] != (ft.mu[rows] < ft.rho[rows])) & ~pre.h_undecided(
             ft.mu[rows], ft.rho[rows]
@@ -189,6 +193,15 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
                 )
             )
     return out
+
+
+def _field_mu(ctx: RunContext, mu: np.ndarray) -> np.ndarray:
+    """The slack of a recomputed ``mu`` in a field run: ``2 sqrt(mu) d + d^2`` with ``d``
+    twice the position slack of :mod:`~mascot.verify.field` (0 in a lockstep run)."""
+    if ctx.field is None:
+        return np.zeros_like(mu)
+    d = 2.0 * ctx.field.position_slack
+    return 2.0 * np.sqrt(np.abs(mu)) * d + d * d
 
 
 def _num(value: float, other: float) -> str:
@@ -229,7 +242,8 @@ def _formation_rows(
                 )
             )
         expected = int(round((w.end - w.t_c) / ctx.dt)) + 1
-        if 0 < int(rows.sum()) < expected:
+        # a field follower logs a row per sample of its own, not per period of a grid
+        if ctx.field is None and 0 < int(rows.sum()) < expected:
             out.append(
                 Violation(
                     agent,
@@ -279,12 +293,18 @@ def _modes(ctx: RunContext, agent: str) -> list[Violation]:
     ``form``."""
     tr = ctx.run.trajectories[agent]
     eps = ctx.tol.time_eps
+    # in a field run a sample within the time slack of a switch may show either mode
+    late = ctx.field.time_slack if ctx.field else 0.0
     follows = np.zeros(len(tr), dtype=bool)
+    surely = np.zeros(len(tr), dtype=bool)
+    maybe = np.zeros(len(tr), dtype=bool)
     for t0, t1 in _following(ctx, agent):
         follows |= (tr.t >= t0 - eps) & (tr.t < t1 - eps)
+        surely |= (tr.t >= t0 + late - eps) & (tr.t < t1 - late - eps)
+        maybe |= (tr.t >= t0 - late - eps) & (tr.t < t1 + late - eps)
     form = tr.mode == "form"
     out = []
-    bad = form != follows
+    bad = (form & ~maybe) | (~form & surely)
     if bad.any():
         k = int(np.argmax(bad))
         out.append(

@@ -26,7 +26,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,7 @@ from ..errors import RunDirError
 from ..run.record import RunRecord
 from ..scenario.limits import MAX_DT
 from .delays import plausible_delay, plausible_jitter, reply_gaps, transits
+from .field import FieldClock, field_clock
 from .precision import Precision
 from .rounds import round_key, same_round
 from .scenario_fields import check_scenario_fields
@@ -183,7 +184,8 @@ class RunContext:
     ``specs`` (request name -> the scenario's request), ``starts`` and ``neighbors``, the
     ``horizon`` and the speed cap ``speed``; ``claims`` lists run-level implausibilities;
     ``delay`` is the run's plausible fixed message delay (s, 0 in process); ``precision``
-    the rounding its files carry (:mod:`~mascot.verify.precision`).
+    the rounding its files carry (:mod:`~mascot.verify.precision`); ``field`` the clock
+    assumption of a field run (:mod:`~mascot.verify.field`), ``None`` for a lockstep one.
 
     ``horizon`` is the run's: summary.json's ``horizon`` when it is at most the scenario's
     (``mascot run --horizon N`` and ``mascot launch --horizon N`` record a shortened run,
@@ -210,6 +212,7 @@ class RunContext:
     delay: float = 0.0
     scenario_horizon: float = math.nan
     precision: Precision = Precision()
+    field: FieldClock | None = None
 
     @classmethod
     def of(
@@ -298,9 +301,28 @@ class RunContext:
             )
             jitter = 0.0
         scenario_horizon = float(sc["horizon"])
+        fs = ctl.get("follower_speed")
+        field = field_clock(
+            run,
+            dt,
+            float(ctl.get("speed", DEFAULT_SPEED)) * (1.0 + tolerances.speed),
+            float(fs) * (1.0 + tolerances.speed)
+            if isinstance(fs, int | float) and fs > 0
+            else None,
+        )
+        resolved = tolerances.resolved(dt, delay, jitter)
+        if field is not None:
+            # a field run's times and positions are only as comparable as its clocks
+            # and samples allow (mascot.verify.field)
+            resolved = replace(
+                resolved,
+                distance=resolved.distance + 2.0 * field.position_slack,
+                latency=resolved.lat + field.clock_sync,
+                finish_slack=resolved.slack + field.time_slack,
+            )
         return cls(
             run=run,
-            tol=tolerances.resolved(dt, delay, jitter),
+            tol=resolved,
             dt=dt,
             comm_radius=float(sc["comm_radius"]),
             dwell=dwell,
@@ -317,6 +339,7 @@ class RunContext:
             delay=delay,
             scenario_horizon=scenario_horizon,
             precision=Precision.of(run),
+            field=field,
         )
 
     # ------------------------------------------------------------------ look-ups

@@ -238,6 +238,14 @@ def check_formations(ctx: RunContext, agent: str) -> list[CheckResult]:
     return [check_formation(ctx, q) for q in ctx.obligations("formation") if q.get("from") == agent]
 
 
+def _field_lower(ctx: RunContext, mu: np.ndarray) -> np.ndarray:
+    """The smallest ``mu`` a field run's recomputed ``mu`` allows: ``(sqrt(mu) - d)^2``
+    for ``sqrt(mu) > d``, else 0, with ``d`` twice the position slack."""
+    assert ctx.field is not None
+    d = 2.0 * ctx.field.position_slack
+    return np.maximum(np.sqrt(np.abs(mu)) - d, 0.0) ** 2
+
+
 def _funnel(ctx: RunContext, w: FormationWindow) -> tuple[list[Violation], dict[str, Any]]:
     times, mu = formation_error(ctx, w.leader, w.follower, w.offset, w.t_c, w.end)
     if times.size == 0:
@@ -246,7 +254,10 @@ def _funnel(ctx: RunContext, w: FormationWindow) -> tuple[list[Violation], dict[
     ratio = mu / rho
     k_max = int(np.argmax(ratio))
     out = []
-    for s, e in runs_of(ratio >= 1.0):
+    # a field run's mu is known within the slack of its clocks and samples: outside the
+    # funnel only where even the smallest mu it allows is (mascot.verify.field)
+    sure = ratio if ctx.field is None else _field_lower(ctx, mu) / rho
+    for s, e in runs_of(sure >= 1.0):
         k = s + int(np.argmax(ratio[s:e]))
         out.append(
             Violation(

@@ -55,6 +55,10 @@ def _coverage(ctx: RunContext, agent: str) -> list[Violation]:
     tr = ctx.run.trajectories[agent]
     eps, dt, horizon = ctx.tol.time_eps, ctx.dt, ctx.horizon
     out = []
+    if ctx.field is not None:
+        # a field robot samples on its own clock: within its age bound of 0 and of the
+        # horizon, consecutive samples at most the age bound apart (mascot.verify.field)
+        return _field_coverage(ctx, agent)
     if abs(float(tr.t[0])) > eps:
         out.append(
             Violation(
@@ -93,6 +97,43 @@ def _coverage(ctx: RunContext, agent: str) -> list[Violation]:
                 f"{int(gaps.sum())} step(s) longer than the period {dt:g} s, the first from "
                 f"{tr.t[s]:.3f} s; the longest {tr.t[worst + 1] - tr.t[worst]:.3f} s from "
                 f"{tr.t[worst]:.3f} s",
+            )
+        )
+    return out
+
+
+def _field_coverage(ctx: RunContext, agent: str) -> list[Violation]:
+    assert ctx.field is not None
+    tr = ctx.run.trajectories[agent]
+    eps, bound = ctx.tol.time_eps, ctx.field.age_bound + ctx.field.clock_sync
+    out = []
+    first, last = float(tr.t[0]), float(tr.t[-1])
+    if abs(first) > bound + eps or abs(last - ctx.horizon) > bound + eps:
+        t_bad = first if abs(first) > bound + eps else last
+        out.append(
+            Violation(
+                agent,
+                t_bad,
+                "log does not cover the horizon",
+                abs(first) if t_bad == first else abs(last - ctx.horizon),
+                f"samples on [{first:.3f}, {last:.3f}] s; a field robot's must start and end "
+                f"within its age bound plus the clock bound ({bound:g} s) of 0 and of the "
+                f"run's horizon {ctx.horizon:g} s",
+            )
+        )
+    steps = np.diff(tr.t)
+    gaps = steps > bound + eps
+    for s, e in runs_of(gaps)[:1]:
+        worst = s + int(np.argmax(steps[s:e]))
+        out.append(
+            Violation(
+                agent,
+                float(tr.t[s]),
+                "gap in the log",
+                float(steps[worst]),
+                f"{int(gaps.sum())} step(s) longer than the age bound plus the clock bound "
+                f"{bound:g} s, the first from {tr.t[s]:.3f} s; the longest "
+                f"{steps[worst]:.3f} s from {tr.t[worst]:.3f} s",
             )
         )
     return out

@@ -141,6 +141,9 @@ def _receipts_ok(ix: EventIndex, found: Findings) -> None:
     the next period plus the run's delay (a late result only makes a message later)."""
     ctx = ix.ctx
     eps, soonest = ctx.tol.time_eps, ctx.dt + ctx.delay
+    if ctx.field is not None:
+        # stamped by two clocks: a receipt may read up to the clock bound before its send
+        soonest = -ctx.field.clock_sync
     for e, t0 in transits(ctx.run):
         t, gap = float(e["t"]), float(e["t"]) - t0
         if gap < soonest - eps:

@@ -70,7 +70,15 @@ def check_claims(ctx: RunContext) -> CheckResult:
         )
     steps = [np.diff(tr.t) for tr in ctx.run.trajectories.values() if len(tr) > 1]
     spacing = float(np.median(np.concatenate(steps))) if steps else ctx.dt
-    if abs(spacing - ctx.dt) > eps:
+    # a field robot samples every period of its own clock, some periods late or thinned:
+    # its spacing is at least about a period and at most the age bound
+    field = ctx.field
+    off = (
+        abs(spacing - ctx.dt) > eps
+        if field is None
+        else not ctx.dt - field.clock_sync - eps <= spacing <= field.age_bound + eps
+    )
+    if off:
         findings.append(
             (
                 "controller.dt",
@@ -85,7 +93,21 @@ def check_claims(ctx: RunContext) -> CheckResult:
         if not v
         else f"{len(v)} implausible claim(s)",
         violations=v,
-        data={"sample_spacing": spacing, "log_period": ctx.dt, "latency": ctx.tol.lat},
+        data={
+            "sample_spacing": spacing,
+            "log_period": ctx.dt,
+            "latency": ctx.tol.lat,
+            **({} if field is None else {"field": field.as_dict()}),
+        },
+        details=()
+        if field is None
+        else (
+            f"field run: hosts' clocks within {field.clock_sync:g} s of each other, samples "
+            f"at most {field.age_bound:g} s apart; positions known within "
+            f"{field.position_slack:.4g} m at another robot's time, events within "
+            f"{field.time_slack:.4g} s of their samples (docs/verification.md, "
+            '"Field runs")',
+        ),
     )
 
 
@@ -137,6 +159,8 @@ def verify_record(
     tol = {k: float(v) for k, v in asdict(ctx.tol).items() if v is not None}
     # the rounding the files carry, which widens the log-consistency slack (precision.py)
     tol.update({f"rounding_{k}": v for k, v in ctx.precision.as_dict().items()})
+    if ctx.field is not None:
+        tol.update({f"field_{k}": v for k, v in ctx.field.as_dict().items()})
     log.info(
         "verified %s in %.3f s: %d violation(s), %d pending",
         run.run_dir,
