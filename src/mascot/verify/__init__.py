@@ -17,6 +17,8 @@ over :mod:`~mascot.verify.protocol_state`, with :mod:`~mascot.verify.messages`,
 :mod:`~mascot.verify.requests_sent`, :mod:`~mascot.verify.replies`),
 :mod:`~mascot.verify.kinematics` (the trajectory against the scenario),
 :mod:`~mascot.verify.consistency` (files against each other),
+:mod:`~mascot.verify.precision` (the rounding the files carry),
+:mod:`~mascot.verify.field` (a field run's clock assumption),
 :mod:`~mascot.verify.specification` (summary.json's scenario against the original file),
 :mod:`~mascot.verify.report` (the result values), :mod:`~mascot.verify.run` (the driver).
 """
