@@ -102,8 +102,8 @@ def test_the_summary_states_the_field_clock(field_run, case):
     _, record = field_run
     rt = record.summary.runtime
     assert rt is not None and rt["clock"] == FIELD_CLOCK
-    assert rt["max_age"] == pytest.approx(3 * case.controller.dt)
-    assert rt["clock_sync_bound"] == 0.0
+    assert rt["age_bound"] == pytest.approx(3 * case.controller.dt)
+    assert rt["clock_sync"] == 0.0
     assert set(rt["robots"]) == {"1", "2", "3", "4"}
     assert rt["late_periods"] == 0
 

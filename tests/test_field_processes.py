@@ -52,8 +52,8 @@ def test_the_case_study_runs_in_field_mode(field_run):
     assert p.returncode in (0, 1), p.stdout + p.stderr
     summary = json.loads((out / "summary.json").read_text())
     rt = summary["runtime"]
-    assert rt["clock"] == "field" and rt["clock_sync_bound"] == 0.0
-    assert rt["max_age"] == pytest.approx(0.03)
+    assert rt["clock"] == "field" and rt["clock_sync"] == 0.0
+    assert rt["age_bound"] == pytest.approx(0.03)
     assert all(r["ended"] for r in rt["robots"].values()), rt["robots"]
     assert all(not r["rejected_payloads"] for r in rt["robots"].values())
     assert len(summary["requests"]) == 6

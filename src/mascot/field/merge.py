@@ -158,8 +158,9 @@ def merge_journals(
     rt: dict[str, Any] = {
         "clock": FIELD_CLOCK,
         "run": next((str(j.head.get("run")) for j in by.values()), None),
-        "max_age": max((float(j.head.get("max_age", 0.0)) for j in by.values()), default=0.0),
-        "clock_sync_bound": max(
+        # the names verify reads (docs/verification.md, "Field runs")
+        "age_bound": max((float(j.head.get("max_age", 0.0)) for j in by.values()), default=0.0),
+        "clock_sync": max(
             (float(j.head.get("clock_sync_bound", 0.0)) for j in by.values()), default=0.0
         ),
         "t_end": max((r[0] for r in rows), default=0.0),

@@ -38,7 +38,8 @@ _DISAGREE = "log inconsistency"
 
 
 def _regions(ctx: RunContext, agent: str) -> list[Violation]:
-    eps = ctx.tol.time_eps
+    # a field robot's event may be a sample gap plus the clock bound off the samples
+    eps = ctx.tol.time_eps + (ctx.field.time_slack if ctx.field else 0.0)
     derived = [(c.kind, c.region, c.t) for c in ctx.traces[agent].crossings]
     logged = [
         (e["type"][len("region_") :], str(e.get("region")), e["t"])
@@ -46,6 +47,8 @@ def _regions(ctx: RunContext, agent: str) -> list[Violation]:
         if e["agent"] == agent and e["type"] in ("region_enter", "region_leave")
     ]
     for k, (a, b) in enumerate(zip(derived, logged, strict=False)):
+        if a[:2] == b[:2] and _rounding_shift(ctx, agent, str(a[1]), a[2], b[2]):
+            continue
         if a[0] != b[0] or a[1] != b[1] or abs(a[2] - b[2]) > eps:
             t = min(a[2], b[2])
             return [
@@ -75,8 +78,37 @@ def _regions(ctx: RunContext, agent: str) -> list[Violation]:
     return []
 
 
+def _rounding_shift(ctx: RunContext, agent: str, region: str, t0: float, t1: float) -> bool:
+    """Whether a crossing of ``region`` derived at ``t0`` but logged at ``t1`` (or the
+    other way round) is explained by the rounding of the logged positions: every sample
+    of ``agent`` whose label decides between the two (``delta_d`` before them, the dwell
+    rule) lies within the rounding of the region's boundary, so the robot's exact
+    position may have been on either side."""
+    eps = ctx.tol.time_eps
+    if abs(t0 - t1) <= eps:
+        return True
+    q = ctx.precision.position * np.sqrt(2.0)
+    if q <= 0.0:
+        return False
+    try:
+        k = ctx.regions.index(region)
+    except (KeyError, ValueError):
+        return False
+    tr = ctx.run.trajectories[agent]
+    c, r = ctx.regions.centers[k], ctx.regions.radii[k]
+    # the dwell rule reports a crossing delta_d after the sample whose label changed
+    lo, hi = min(t0, t1) - ctx.dwell, max(t0, t1) - ctx.dwell
+    rows = (tr.t >= lo - eps) & (tr.t < hi - eps)
+    if not rows.any():
+        return False
+    gap = np.abs(np.hypot(tr.x[rows] - c[0], tr.y[rows] - c[1]) - r)
+    return bool(np.all(gap <= q + ctx.tol.numeric))
+
+
 def _distances(ctx: RunContext, agent: str) -> list[Violation]:
     worst: tuple[float, dict[str, Any], float] | None = None
+    pre = ctx.precision
+    field = 2.0 * ctx.field.position_slack if ctx.field else 0.0
     for e in ctx.run.events:
         if e["agent"] != agent or "distance" not in e or e.get("peer") not in ctx.run.trajectories:
             continue
@@ -85,7 +117,8 @@ def _distances(ctx: RunContext, agent: str) -> list[Violation]:
             continue
         d = ctx.distance(agent, str(e["peer"]), e["t"])
         diff = abs(d - float(logged))
-        if diff > ctx.tol.numeric * max(1.0, d) and (worst is None or diff > worst[0]):
+        slack = ctx.tol.numeric * max(1.0, d) + pre.position_difference + pre.distance + field
+        if diff > slack and (worst is None or diff > worst[0]):
             worst = (diff, e, d)
     if worst is None:
         return []
@@ -96,8 +129,9 @@ def _distances(ctx: RunContext, agent: str) -> list[Violation]:
             e["t"],
             _DISAGREE,
             diff,
-            f"{e['type']} to {e['peer']} logs distance {e['distance']:.6g} m, the trajectories "
-            f"give {d:.6g} m (largest disagreement of this agent's events)",
+            f"{e['type']} to {e['peer']} logs distance {_num(e['distance'], d)} m, the "
+            f"trajectories give {_num(d, e['distance'])} m (largest disagreement of this "
+            "agent's events)",
         )
     ]
 
@@ -134,9 +168,14 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
         rho = performance(t, w.t_c, w.rho0, w.rho_inf, w.rate)
         d_mu = np.abs(ft.mu[rows] - mu_at)
         d_rho = np.abs(ft.rho[rows] - rho)
-        bad_mu = d_mu > num * np.maximum(1.0, np.abs(mu_at))
-        bad_rho = d_rho > num * np.maximum(1.0, rho)
-        bad_h = ft.h[rows] != (ft.mu[rows] < ft.rho[rows])
+        pre = ctx.precision
+        bad_mu = d_mu > num * np.maximum(1.0, np.abs(mu_at)) + pre.mu_slack(mu_at) + _field_mu(
+            ctx, mu_at
+        )
+        bad_rho = d_rho > num * np.maximum(1.0, rho) + pre.rho_slack(w.rate, w.rho0, w.rho_inf, rho)
+        bad_h = (ft.h[rows] != (ft.mu[rows] < ft.rho[rows])) & ~pre.h_undecided(
+            ft.mu[rows], ft.rho[rows]
+        )
         bad = bad_mu | bad_rho | bad_h
         if bad.any():
             k = int(np.argmax(bad))
@@ -148,12 +187,31 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
                     float(max(d_mu.max(), d_rho.max())),
                     f"formation.csv disagrees with the trajectories for {w.key} on "
                     f"{int(bad.sum())} row(s), first at {t[k]:.3f} s: logged mu = "
-                    f"{ft.mu[rows][k]:.6g}, rho = {ft.rho[rows][k]:.6g}, h = "
-                    f"{str(bool(ft.h[rows][k])).lower()}; recomputed mu = {mu_at[k]:.6g}, "
-                    f"rho = {rho[k]:.6g}",
+                    f"{_num(ft.mu[rows][k], mu_at[k])}, rho = {_num(ft.rho[rows][k], rho[k])}, "
+                    f"h = {str(bool(ft.h[rows][k])).lower()}; recomputed mu = "
+                    f"{_num(mu_at[k], ft.mu[rows][k])}, rho = {_num(rho[k], ft.rho[rows][k])}",
                 )
             )
     return out
+
+
+def _field_mu(ctx: RunContext, mu: np.ndarray) -> np.ndarray:
+    """The slack of a recomputed ``mu`` in a field run: ``2 sqrt(mu) d + d^2`` with ``d``
+    twice the position slack of :mod:`~mascot.verify.field` (0 in a lockstep run)."""
+    if ctx.field is None:
+        return np.zeros_like(mu)
+    d = 2.0 * ctx.field.position_slack
+    return 2.0 * np.sqrt(np.abs(mu)) * d + d * d
+
+
+def _num(value: float, other: float) -> str:
+    """``value`` with enough significant digits to differ from ``other`` when the two
+    differ (at least 6, at most 17: a difference reported is a difference shown)."""
+    v, o = float(value), float(other)
+    for digits in range(6, 18):
+        if f"{v:.{digits}g}" != f"{o:.{digits}g}" or v == o:
+            return f"{v:.{digits}g}"
+    return repr(v)
 
 
 def _formation_rows(
@@ -184,7 +242,8 @@ def _formation_rows(
                 )
             )
         expected = int(round((w.end - w.t_c) / ctx.dt)) + 1
-        if 0 < int(rows.sum()) < expected:
+        # a field follower logs a row per sample of its own, not per period of a grid
+        if ctx.field is None and 0 < int(rows.sum()) < expected:
             out.append(
                 Violation(
                     agent,
@@ -234,12 +293,18 @@ def _modes(ctx: RunContext, agent: str) -> list[Violation]:
     ``form``."""
     tr = ctx.run.trajectories[agent]
     eps = ctx.tol.time_eps
+    # in a field run a sample within the time slack of a switch may show either mode
+    late = ctx.field.time_slack if ctx.field else 0.0
     follows = np.zeros(len(tr), dtype=bool)
+    surely = np.zeros(len(tr), dtype=bool)
+    maybe = np.zeros(len(tr), dtype=bool)
     for t0, t1 in _following(ctx, agent):
         follows |= (tr.t >= t0 - eps) & (tr.t < t1 - eps)
+        surely |= (tr.t >= t0 + late - eps) & (tr.t < t1 - late - eps)
+        maybe |= (tr.t >= t0 - late - eps) & (tr.t < t1 + late - eps)
     form = tr.mode == "form"
     out = []
-    bad = form != follows
+    bad = (form & ~maybe) | (~form & surely)
     if bad.any():
         k = int(np.argmax(bad))
         out.append(

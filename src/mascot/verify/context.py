@@ -26,7 +26,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,8 @@ from ..errors import RunDirError
 from ..run.record import RunRecord
 from ..scenario.limits import MAX_DT
 from .delays import plausible_delay, plausible_jitter, reply_gaps, transits
+from .field import FieldClock, field_clock
+from .precision import Precision
 from .rounds import round_key, same_round
 from .scenario_fields import check_scenario_fields
 from .trace import Regions, RegionTrace, positions_at, region_trace, sample_labels
@@ -46,6 +48,7 @@ __all__ = [
     "RunContext",
     "LOG_PERIOD_BOUND",
     "DEFAULT_SPEED",
+    "run_horizon",
 ]
 
 log = logging.getLogger(__name__)
@@ -141,6 +144,28 @@ class Tolerances:
         return float(self.latency or 0.0)
 
 
+def run_horizon(claimed: object, scenario_horizon: float, eps: float) -> float:
+    """The horizon a run is judged on: the ``claimed`` one (summary.json's ``horizon``)
+    when it is a finite positive number at most ``scenario_horizon`` (plus ``eps``), else
+    ``scenario_horizon``.
+
+    Parameters
+    ----------
+    claimed
+        summary.json's ``horizon`` (s), or ``None``.
+    scenario_horizon
+        The scenario's horizon (s).
+    eps
+        Two times closer than this are equal (s).
+    """
+    if isinstance(claimed, bool) or not isinstance(claimed, int | float):
+        return scenario_horizon
+    h = float(claimed)
+    if not math.isfinite(h) or h <= 0 or h > scenario_horizon + eps:
+        return scenario_horizon
+    return h
+
+
 @dataclass(frozen=True)
 class Plausibility:
     """What the context found implausible in the run's own claims (reported by the run
@@ -158,7 +183,15 @@ class RunContext:
     ``dwell`` (``delta_d`` of Section IV-B), ``regions``, ``tasks`` (``phi_i^1`` per agent),
     ``specs`` (request name -> the scenario's request), ``starts`` and ``neighbors``, the
     ``horizon`` and the speed cap ``speed``; ``claims`` lists run-level implausibilities;
-    ``delay`` is the run's plausible fixed message delay (s, 0 in process).
+    ``delay`` is the run's plausible fixed message delay (s, 0 in process); ``precision``
+    the rounding its files carry (:mod:`~mascot.verify.precision`); ``field`` the clock
+    assumption of a field run (:mod:`~mascot.verify.field`), ``None`` for a lockstep one.
+
+    ``horizon`` is the run's: summary.json's ``horizon`` when it is at most the scenario's
+    (``mascot run --horizon N`` and ``mascot launch --horizon N`` record a shortened run,
+    a legitimate run of horizon ``N``), else the scenario's (a longer claim is
+    implausible, :func:`~mascot.verify.run.check_claims`); ``scenario_horizon`` is the
+    scenario's.
     """
 
     run: RunRecord
@@ -177,6 +210,9 @@ class RunContext:
     scenario: Mapping[str, Any]
     claims: Plausibility
     delay: float = 0.0
+    scenario_horizon: float = math.nan
+    precision: Precision = Precision()
+    field: FieldClock | None = None
 
     @classmethod
     def of(
@@ -264,13 +300,33 @@ class RunContext:
                 )
             )
             jitter = 0.0
+        scenario_horizon = float(sc["horizon"])
+        fs = ctl.get("follower_speed")
+        field = field_clock(
+            run,
+            dt,
+            float(ctl.get("speed", DEFAULT_SPEED)) * (1.0 + tolerances.speed),
+            float(fs) * (1.0 + tolerances.speed)
+            if isinstance(fs, int | float) and fs > 0
+            else None,
+        )
+        resolved = tolerances.resolved(dt, delay, jitter)
+        if field is not None:
+            # a field run's times and positions are only as comparable as its clocks
+            # and samples allow (mascot.verify.field)
+            resolved = replace(
+                resolved,
+                distance=resolved.distance + 2.0 * field.position_slack,
+                latency=resolved.lat + field.clock_sync,
+                finish_slack=resolved.slack + field.time_slack,
+            )
         return cls(
             run=run,
-            tol=tolerances.resolved(dt, delay, jitter),
+            tol=resolved,
             dt=dt,
             comm_radius=float(sc["comm_radius"]),
             dwell=dwell,
-            horizon=float(sc["horizon"]),
+            horizon=run_horizon(run.summary.horizon, scenario_horizon, tolerances.time_eps),
             speed=float(ctl.get("speed", DEFAULT_SPEED)),
             regions=regions,
             tasks=tasks,
@@ -281,6 +337,9 @@ class RunContext:
             scenario=sc,
             claims=Plausibility(tuple(findings)),
             delay=delay,
+            scenario_horizon=scenario_horizon,
+            precision=Precision.of(run),
+            field=field,
         )
 
     # ------------------------------------------------------------------ look-ups

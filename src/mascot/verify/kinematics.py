@@ -3,10 +3,13 @@
 Per agent, against the scenario (never against what the run says of itself):
 
 * **start**: the first sample is the scenario's start ``p_i(0)`` (Section III-A), within
-  ``numeric`` metres; a consistent swap of two agents' ids in every run file shows here.
-* **coverage**: the samples cover ``[0, horizon]`` of the scenario without a gap: the first
+  ``numeric`` metres plus the rounding of the logged position
+  (:mod:`~mascot.verify.precision`); a consistent swap of two agents' ids in every run
+  file shows here.
+* **coverage**: the samples cover ``[0, horizon]`` of the run without a gap: the first
   at ``t = 0``, the last within half a period of the horizon, consecutive samples at most one
-  period ``controller.dt`` apart.
+  period ``controller.dt`` apart. The run's horizon is summary.json's when it is at most
+  the scenario's (a shortened run, ``--horizon``), else the scenario's.
 * **speed**: between consecutive samples the speed ``||p(t_k+1) - p(t_k)|| / (t_k+1 - t_k)``
   is at most the navigation law's cap ``controller.speed`` times ``1 + speed`` (Section
   IV-A); on a step where the agent follows a formation (either end logged ``form``) the
@@ -34,7 +37,7 @@ def _start(ctx: RunContext, agent: str) -> list[Violation]:
     tr = ctx.run.trajectories[agent]
     sx, sy = ctx.starts[agent]
     d = float(np.hypot(tr.x[0] - sx, tr.y[0] - sy))
-    if d <= ctx.tol.numeric:
+    if d <= ctx.tol.numeric + ctx.precision.position * np.sqrt(2.0):
         return []
     return [
         Violation(
@@ -52,6 +55,10 @@ def _coverage(ctx: RunContext, agent: str) -> list[Violation]:
     tr = ctx.run.trajectories[agent]
     eps, dt, horizon = ctx.tol.time_eps, ctx.dt, ctx.horizon
     out = []
+    if ctx.field is not None:
+        # a field robot samples on its own clock: within its age bound of 0 and of the
+        # horizon, consecutive samples at most the age bound apart (mascot.verify.field)
+        return _field_coverage(ctx, agent)
     if abs(float(tr.t[0])) > eps:
         out.append(
             Violation(
@@ -70,7 +77,12 @@ def _coverage(ctx: RunContext, agent: str) -> list[Violation]:
                 end,
                 "log does not cover the horizon",
                 abs(end - horizon),
-                f"the last sample is at {end:.3f} s, the scenario's horizon is {horizon:g} s",
+                f"the last sample is at {end:.3f} s, the run's horizon is {horizon:g} s"
+                + (
+                    ""
+                    if abs(horizon - ctx.scenario_horizon) <= eps
+                    else f" (the scenario's {ctx.scenario_horizon:g} s)"
+                ),
             )
         )
     gaps = np.diff(tr.t) > dt + eps
@@ -85,6 +97,43 @@ def _coverage(ctx: RunContext, agent: str) -> list[Violation]:
                 f"{int(gaps.sum())} step(s) longer than the period {dt:g} s, the first from "
                 f"{tr.t[s]:.3f} s; the longest {tr.t[worst + 1] - tr.t[worst]:.3f} s from "
                 f"{tr.t[worst]:.3f} s",
+            )
+        )
+    return out
+
+
+def _field_coverage(ctx: RunContext, agent: str) -> list[Violation]:
+    assert ctx.field is not None
+    tr = ctx.run.trajectories[agent]
+    eps, bound = ctx.tol.time_eps, ctx.field.age_bound + ctx.field.clock_sync
+    out = []
+    first, last = float(tr.t[0]), float(tr.t[-1])
+    if abs(first) > bound + eps or abs(last - ctx.horizon) > bound + eps:
+        t_bad = first if abs(first) > bound + eps else last
+        out.append(
+            Violation(
+                agent,
+                t_bad,
+                "log does not cover the horizon",
+                abs(first) if t_bad == first else abs(last - ctx.horizon),
+                f"samples on [{first:.3f}, {last:.3f}] s; a field robot's must start and end "
+                f"within its age bound plus the clock bound ({bound:g} s) of 0 and of the "
+                f"run's horizon {ctx.horizon:g} s",
+            )
+        )
+    steps = np.diff(tr.t)
+    gaps = steps > bound + eps
+    for s, e in runs_of(gaps)[:1]:
+        worst = s + int(np.argmax(steps[s:e]))
+        out.append(
+            Violation(
+                agent,
+                float(tr.t[s]),
+                "gap in the log",
+                float(steps[worst]),
+                f"{int(gaps.sum())} step(s) longer than the age bound plus the clock bound "
+                f"{bound:g} s, the first from {tr.t[s]:.3f} s; the longest "
+                f"{steps[worst]:.3f} s from {tr.t[worst]:.3f} s",
             )
         )
     return out
@@ -114,13 +163,26 @@ def _formation_cap(ctx: RunContext, agent: str) -> float:
     return max(ctx.speed * ctx.tol.follower_speed, funnel * (1.0 + ctx.tol.speed))
 
 
-def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float]:
+def _formation_source(ctx: RunContext) -> str:
+    """Where the formation bound of :func:`_formation_cap` comes from, in a few words."""
+    fs = (ctx.scenario.get("controller") or {}).get("follower_speed")
+    if isinstance(fs, int | float) and fs > 0:
+        return f"controller.follower_speed = {fs:g} m/s"
+    return "law (13) has no cap; the funnel's step bound, controller.follower_speed unset"
+
+
+def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float, str]:
+    """Speed findings, the fastest step, and the words for the summary: the fastest step
+    of each mode with the bound in force there (the navigation cap, and in formation mode
+    the formation bound of :func:`_formation_cap`)."""
     tr = ctx.run.trajectories[agent]
+    nav_cap = ctx.speed * (1.0 + ctx.tol.speed)
     if len(tr) < 2:
-        return [], 0.0
+        return [], 0.0, f"no step (navigation bound {nav_cap:.4g} m/s)"
     v = np.hypot(np.diff(tr.x), np.diff(tr.y)) / np.diff(tr.t)
     form = (tr.mode[:-1] == "form") | (tr.mode[1:] == "form")
-    cap = np.where(form, _formation_cap(ctx, agent), ctx.speed * (1.0 + ctx.tol.speed))
+    form_cap = _formation_cap(ctx, agent)
+    cap = np.where(form, form_cap, nav_cap)
     out = []
     for s, e in runs_of(v > cap):
         k = s + int(np.argmax(v[s:e] / cap[s:e]))
@@ -132,10 +194,22 @@ def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float]:
                 float(v[k]),
                 f"{e - s} step(s) from {tr.t[s]:.3f} s; fastest {v[k]:.4g} m/s from "
                 f"{tr.t[k]:.3f} to {tr.t[k + 1]:.3f} s ({'formation' if form[k] else 'navigation'}"
-                f" cap {cap[k]:.4g} m/s: controller.speed = {ctx.speed:g} m/s)",
+                f" bound {cap[k]:.4g} m/s: controller.speed = {ctx.speed:g} m/s)",
             )
         )
-    return out, float(v.max())
+    words = [
+        f"fastest {float(v[~form].max()):.3f} m/s in navigation (bound {nav_cap:.4g} m/s: "
+        f"controller.speed = {ctx.speed:g} m/s)"
+        if (~form).any()
+        else f"no navigation step (bound {nav_cap:.4g} m/s)"
+    ]
+    if form.any():
+        words.append(
+            f"{float(v[form].max()):.3f} m/s in formation (bound {form_cap:.4g} m/s: "
+            + _formation_source(ctx)
+            + ")"
+        )
+    return out, float(v.max()), ", ".join(words)
 
 
 def check_trajectory(ctx: RunContext, agent: str) -> CheckResult:
@@ -159,14 +233,14 @@ def check_trajectory(ctx: RunContext, agent: str) -> CheckResult:
     law, Eq. (10)-(12)); Eq. (13) for formations.
     """
     v = _start(ctx, agent) + _coverage(ctx, agent)
-    fast, vmax = _speed(ctx, agent)
+    fast, vmax, speeds = _speed(ctx, agent)
     v += fast
     tr = ctx.run.trajectories[agent]
     return CheckResult(
         "trajectory",
         status_of(v, True),
         f"{len(tr)} samples on [{tr.t[0]:.2f}, {tr.t[-1]:.2f}] s (horizon {ctx.horizon:g} s); "
-        f"fastest {vmax:.3f} m/s (cap {ctx.speed:g} m/s)",
+        + speeds,
         violations=tuple(sorted(v, key=lambda x: x.t)),
         data={"samples": len(tr), "max_speed": vmax, "t_first": float(tr.t[0])},
     )
