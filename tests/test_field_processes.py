@@ -47,10 +47,14 @@ def field_run(tmp_path_factory):
 
 def test_the_case_study_runs_in_field_mode(field_run):
     out, p = field_run
-    # exit 1 means the verifier found violations: it judges field samples with the
-    # lockstep tolerances until it has a field mode (summary.runtime.clock == "field")
-    assert p.returncode in (0, 1), p.stdout + p.stderr
+    # verify judges the field run under its clock assumption (docs/verification.md,
+    # "Field runs"): no violation, so the exit status is 0
+    assert p.returncode == 0, p.stdout + p.stderr
     summary = json.loads((out / "summary.json").read_text())
+    from mascot.verify import verify_run
+
+    report = verify_run(out)
+    assert report.ok, report.format_text()
     rt = summary["runtime"]
     assert rt["clock"] == "field" and rt["clock_sync"] == 0.0
     assert rt["age_bound"] == pytest.approx(0.03)

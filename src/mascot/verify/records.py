@@ -81,7 +81,9 @@ def _drops(ctx: RunContext) -> list[Violation]:
         d = e.get("distance")
         if not isinstance(d, int | float) or isinstance(d, bool):
             continue
-        if e.get("reason") == _OUT_OF_RANGE and float(d) <= r + eps:
+        # a drop is a finding only where the distance it records is inside r beyond the
+        # slack (a field run's slack is its robots' position uncertainty, verify.field)
+        if e.get("reason") == _OUT_OF_RANGE and float(d) < r - eps:
             out.append(
                 Violation(
                     str(e["agent"]),
@@ -251,6 +253,8 @@ def _plan_records(
     out = []
     names = set(ctx.regions.names)
     eps = ctx.tol.time_eps
+    if ctx.field is not None:  # events at k dt on the robot's clock, samples at its poses'
+        eps += ctx.field.time_slack
     for a in ctx.agents:
         tr = ctx.run.trajectories[a]
         recs = plans[a]
@@ -298,13 +302,18 @@ def _plan_records(
                     Violation(a, t, PLAN_RECORDS, None, f"{typ} at {t:.3f} s: the plan {why}")
                 )
         starts = np.array([r[0] for r in recs])
+        # the plans in force within the time slack of a sample: any of them may have set
+        # its goal (a field run stamps samples and events on different instants)
+        k_lo = np.maximum(np.searchsorted(starts, tr.t - eps, side="right") - 1, 0)
         k = np.searchsorted(starts, tr.t + eps, side="right") - 1
         bad = []
         for i, (goal, mode) in enumerate(zip(tr.goal, tr.mode, strict=True)):
             if not goal or mode == "form":
                 continue
-            regions = _plan_regions(recs[int(k[i])][2]) or []
-            if goal not in regions:
+            if not any(
+                goal in (_plan_regions(recs[j][2]) or [])
+                for j in range(int(k_lo[i]), int(k[i]) + 1)
+            ):
                 bad.append(i)
         if bad:
             i = bad[0]
