@@ -56,12 +56,13 @@ from ..control.hybrid import (
 )
 from ..control.robots import inflate_regions
 from ..control.sampled import SampledBounds
+from ..control.slot import lead_path, slot_unholdable
 from ..errors import InfeasibleTaskError
 from ..planning.adaptation import Planner
 from ..scenario import ControllerSpec, PlannerSpec, RequestSpec, RobotSpec, Scenario
 from ..workspace import Workspace
 from .events import Event
-from .messages import Message, RoundKey
+from .messages import FormationRequest, Message, RoundKey
 from .monitor import EventMonitor
 from .period import (
     Action,
@@ -330,6 +331,7 @@ class Agent:
             ),
             formation_gain=config.controller.formation_gain,
             engagement=config.engagement,
+            body_margin=config.robot.body_margin(),
         )
         self.hybrid: HybridState = initial_state(ws.index(self.planner.next_goal()))
         """The Figure 2 automaton's state (changed only by :func:`transition`)."""
@@ -392,6 +394,10 @@ class Agent:
             feasible=lambda task: self.planner.can_accept(task, pos, self.monitor.current),
             forbidden=lambda: tuple(
                 self.cfg.workspace.regions[i].name for i in self.planner.forbidden_regions()
+            ),
+            lead_goals=lambda task: self.planner.lead_goals(task, pos, self.monitor.current),
+            slot_check=lambda sender, body: self._slot_check(
+                sender, body, obs.points or {}, obs.neighbors
             ),
         )
         if not self._started:
@@ -521,6 +527,43 @@ class Agent:
                 u, acts = self.navigation.command(point, g, self._lead(), self._u_prev)
                 self._do(ctx, acts)
                 return u, goal, None
+
+    def _slot_check(
+        self,
+        sender: str,
+        body: FormationRequest,
+        points: Mapping[str, tuple[float, float]],
+        neighbors: Mapping[str, tuple[float, float]],
+    ) -> str | None:
+        """Why this agent cannot hold its slot behind ``sender`` along the path ``body``
+        describes (docs/control.md section 9.11), or ``None``: the leader's Eq. (12) path to
+        its goals is replayed from where it is sensed, and the slot ``p_i - c_ij`` must stay
+        inside ``pi_B`` and outside this agent's forbidden regions, each by the margin."""
+        start = points.get(sender, neighbors.get(sender))
+        if start is None or not body.goals:
+            return None  # out of range (denied by Eq. (5)'s check) or nothing to replay
+        ctl = self.cfg.controller
+        forbidden = self.planner.forbidden_regions()
+        names = tuple(self.cfg.workspace.regions[i].name for i in forbidden)
+        try:
+            path = lead_path(
+                inflate_regions(self.cfg.workspace, body.leader_margin),
+                body.goals,
+                start,
+                self.cfg.k,
+                speed=ctl.speed,
+                slow_radius=ctl.slow_radius,
+                dt=ctl.dt,
+                leader_change=ctl.leader_change,
+                margin=ctl.safety_margin,
+                dwell=self.cfg.dwell,
+                follower_forbidden=names,
+                offset=body.offset,
+            )
+        except ValueError as err:
+            return f"the leader's path cannot be replayed: {err}"
+        kept = forbidden if ctl.follower_safety else ()
+        return slot_unholdable(path, body.offset, self.nav_workspace, kept, ctl.safety_margin)
 
     def _lead(self) -> Lead | None:
         """The formation this agent leads (the first key if several), as its request and

@@ -120,6 +120,11 @@ class FormationRequest:
     rho_inf: float
     rate: float
     gain: float
+    goals: tuple[str, ...] = ()
+    """The regions the leader's plan visits, in order, until the formation task is done
+    (what the follower replays for the confirm check, docs/control.md section 9.11)."""
+    leader_margin: float = 0.0
+    """The leader's body margin (its control point keeps to regions grown by it)."""
     kind: Literal["formation"] = "formation"
 
     def infeasible(
@@ -194,7 +199,12 @@ def reply_order(messages: Iterable[Message]) -> list[Message]:
     return [m for m in msgs if m.type != "request"] + reqs
 
 
-def request_body(spec: RequestSpec, default_gain: float) -> RequestBody:
+def request_body(
+    spec: RequestSpec,
+    default_gain: float,
+    goals: tuple[str, ...] = (),
+    leader_margin: float = 0.0,
+) -> RequestBody:
     """The body of a request of ``spec`` (the one place a formation request is built).
 
     Parameters
@@ -203,6 +213,9 @@ def request_body(spec: RequestSpec, default_gain: float) -> RequestBody:
         The predefined request of the scenario.
     default_gain
         The controller's formation gain, used when the request names none.
+    goals, leader_margin
+        For a formation: the regions the sender's plan visits until the formation task is
+        done, and the sender's body margin (the follower's confirm check replays the path).
     """
     if spec.kind != "formation":
         return ServiceRequest(spec.task)
@@ -215,6 +228,8 @@ def request_body(spec: RequestSpec, default_gain: float) -> RequestBody:
         rho_inf=spec.rho_inf,
         rate=spec.rate,
         gain=spec.gain if spec.gain is not None else default_gain,
+        goals=goals,
+        leader_margin=leader_margin,
     )
 
 
@@ -242,6 +257,8 @@ def body_dict(body: MessageBody) -> dict[str, Any]:
             "rho_inf": body.rho_inf,
             "rate": body.rate,
             "gain": body.gain,
+            "goals": list(body.goals),
+            "leader_margin": body.leader_margin,
         }
     if isinstance(body, Denial):
         return {"reason": body.reason}

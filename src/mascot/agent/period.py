@@ -16,7 +16,7 @@ from typing import Any, Literal
 
 from ..control.formation import FormationLaw
 from .events import Event, make_event
-from .messages import Message
+from .messages import FormationRequest, Message
 
 __all__ = [
     "Period",
@@ -99,6 +99,12 @@ class Period:
         The planner's feasibility check of a service task at this position (Section IV-C).
     forbidden
         The regions the agent's tasks forbid now (names), for a formation confirmation.
+    lead_goals
+        The regions the agent's plan would visit while it leads a formation of this task
+        (until the task is done), for its formation request.
+    slot_check
+        Why the agent cannot follow the sender of a formation request along the path the
+        request describes (the confirm check, docs/control.md section 9.11), or ``None``.
     outbox, events
         What the period has sent and logged so far.
     """
@@ -109,6 +115,8 @@ class Period:
     neighbors: Mapping[str, tuple[float, float]]
     feasible: Callable[[str], bool] = lambda task: True
     forbidden: Callable[[], tuple[str, ...]] = lambda: ()
+    lead_goals: Callable[[str], tuple[str, ...]] = lambda task: ()
+    slot_check: Callable[[str, FormationRequest], str | None] = lambda sender, body: None
     outbox: list[Message] = field(default_factory=list)
     events: list[Event] = field(default_factory=list)
 

@@ -130,6 +130,9 @@ class Protocol:
         it as the paper's case study behaves: an agent that serves, follows or leads
         takes no other contingent engagement (it denies every request) and sends no
         formation request while so engaged (docs/case-study.md).
+    body_margin
+        The agent's body margin (its control point's regions grow by it), sent in its
+        formation requests for the follower's confirm check.
     """
 
     agent: str
@@ -137,6 +140,7 @@ class Protocol:
     timing: Timing = field(default_factory=Timing)
     formation_gain: float = defaults.FORMATION_GAIN
     engagement: Engagement = defaults.ENGAGEMENT
+    body_margin: float = 0.0
     rounds: dict[str, RequestRound] = field(default_factory=dict)
     """Rounds this agent requested, by key."""
     replies: dict[str, Message] = field(default_factory=dict)
@@ -272,11 +276,17 @@ class Protocol:
         if not isinstance(body, ServiceRequest | FormationRequest):
             return []  # the wire lets no such request through
         reason = self.busy_reason(following)
+        if reason is None and isinstance(body, ServiceRequest):
+            reason = self._plan_promised()
         if reason is None and isinstance(body, ServiceRequest) and not ctx.feasible(body.task):
             reason = "infeasible with the local task and the services already confirmed"
         if reason is None and isinstance(body, FormationRequest):
             leader = ctx.neighbors.get(msg.sender)
-            reason = self._awaiting_own_formation(msg) or body.infeasible(ctx.position, leader)
+            reason = (
+                self._awaiting_own_formation(msg)
+                or body.infeasible(ctx.position, leader)
+                or ctx.slot_check(msg.sender, body)
+            )
         acts = self._reply(msg, body, ctx, reason)
         if reason is not None:
             return acts
@@ -312,6 +322,16 @@ class Protocol:
                 distance=ctx.distance(msg.sender),
             ),
         ]
+
+    def _plan_promised(self) -> str | None:
+        """While its own formation request awaits a reply, the agent's plan is the one the
+        request described (``FormationRequest.goals``, which the follower's confirm check
+        replays): a service confirmed now would change the path the follower checked, so
+        it is denied (and retried later)."""
+        for r in self.rounds.values():
+            if r.kind == "formation" and self.awaiting_reply(r.key):
+                return f"awaiting the reply to its own formation request {r.key}"
+        return None
 
     def _awaiting_own_formation(self, msg: Message) -> str | None:
         """Replies take one period, so two agents can ask each other for a formation before
@@ -553,14 +573,17 @@ class Protocol:
         self.rounds[cur.key] = cur
         return cur
 
-    def _request(self, trg: Trigger, cur: RequestRound, t: float) -> Message:
+    def _request(self, trg: Trigger, cur: RequestRound, ctx: Period) -> Message:
         assert cur.msg_id is not None
+        t = ctx.t
         trg.last_try = cur.last_try = t
-        body = request_body(trg.spec, self.formation_gain)
-        return self._msg(trg.spec.to, "request", cur.key, t, body=body, msg_id=cur.msg_id)
+        spec = trg.spec
+        goals = ctx.lead_goals(spec.task) if spec.kind == "formation" else ()
+        body = request_body(spec, self.formation_gain, goals, self.body_margin)
+        return self._msg(spec.to, "request", cur.key, t, body=body, msg_id=cur.msg_id)
 
     def _resend_request(self, trg: Trigger, cur: RequestRound, ctx: Period) -> Send:
-        return Send(self._request(trg, cur, ctx.t))
+        return Send(self._request(trg, cur, ctx))
 
     def _send_fresh(self, trg: Trigger, cur: RequestRound, ctx: Period) -> list[Action]:
         trg.apart_since_denial = False
@@ -569,7 +592,7 @@ class Protocol:
         cur.sent_at = cur.sent_at if cur.sent_at is not None else ctx.t
         spec = trg.spec
         return [
-            Send(self._request(trg, cur, ctx.t)),
+            Send(self._request(trg, cur, ctx)),
             ctx.event(
                 "request_sent",
                 peer=spec.to,

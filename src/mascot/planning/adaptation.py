@@ -384,6 +384,45 @@ class Planner:
         self._feasible = (key, ok)
         return ok
 
+    def lead_goals(
+        self, formula: str, position: Sequence[float], here: Here = AT_POSITION
+    ) -> tuple[str, ...]:
+        """The regions the plan would visit, in order, with ``formula`` added as a formation
+        task now, until that task is done: where a formation leader goes while it leads
+        (the follower replays the path before it confirms, docs/control.md section 9.11).
+
+        Empty when the task is met where the agent is or cannot be added.
+
+        Parameters
+        ----------
+        formula
+            The formation task, an sc-LTL formula.
+        position
+            The agent's position ``p_i(t)`` (m).
+        here
+            As for :meth:`can_accept`.
+        """
+        key = "lead-probe"
+        try:
+            progress, done, plan = self._with_task(
+                key, key, "formation", "?", formula, 0.0, position, here
+            )
+        except InfeasibleTaskError:
+            return ()
+        if done or plan is None:
+            return ()
+        goals: list[str] = []
+        label = self._here(position, here)
+        word = [*plan.prefix, *plan.suffix]
+        for region in word:
+            if region == label and not goals:
+                continue  # reached at once (a stutter step, as the cursor skips it)
+            goals.append(region)
+            progress, fin = progress.read(self.local, region, 0.0)
+            if any(f.key == key for f in fin):
+                return tuple(goals)
+        return tuple(goals)
+
     # ----------------------------------------------------------------- updates
     def on_region(self, region: str, t: float, position: Sequence[float]) -> list[Finished]:
         """The agent entered ``region`` (event (a) of Section IV-B, after the dwell time).

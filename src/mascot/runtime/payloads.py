@@ -70,7 +70,9 @@ def _typed_body(b: BaseModel) -> MessageBody:
             return ServiceRequest(b.task)
         assert b.offset is not None and b.rho0 is not None and b.rho_inf is not None
         assert b.rate is not None and b.gain is not None
-        return FormationRequest(b.task, b.offset, b.rho0, b.rho_inf, b.rate, b.gain)
+        return FormationRequest(
+            b.task, b.offset, b.rho0, b.rho_inf, b.rate, b.gain, tuple(b.goals), b.leader_margin
+        )
     if isinstance(b, DenyBody):
         return Denial(b.reason)
     if isinstance(b, ConfirmBody) and b.forbidden is not None:

@@ -100,6 +100,10 @@ class RequestBody(_Wire):
     rho_inf: Positive | None = None
     rate: Positive | None = None
     gain: Positive | None = None
+    goals: tuple[Annotated[str, Field(max_length=100)], ...] = Field(default=(), max_length=1024)
+    """A formation's: the regions the leader's plan visits until its task is done."""
+    leader_margin: Time = 0.0
+    """A formation's: the leader's body margin (its control point's regions grow by it)."""
 
     @model_validator(mode="after")
     def _formation_fields(self) -> RequestBody:
@@ -111,7 +115,7 @@ class RequestBody(_Wire):
             assert self.rho0 is not None and self.rho_inf is not None
             if not self.rho_inf < self.rho0:
                 raise ValueError("rho_inf must be < rho0 (Eq. (5))")
-        elif any(getattr(self, f) is not None for f in extra):
+        elif any(getattr(self, f) is not None for f in extra) or self.goals or self.leader_margin:
             raise ValueError("a service request has only kind and task")
         return self
 

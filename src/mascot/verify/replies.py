@@ -191,6 +191,18 @@ def _unjustified(
     key = round_key(e)
     if kind == "service" and "infeasible" in reason:
         return None  # the planner's feasibility check (not recomputable from the files)
+    if kind == "service" and reason.startswith("awaiting the reply to its own formation"):
+        # docs/control.md section 9.11: the plan a formation request describes is kept
+        # until its reply arrives
+        if waiting:
+            return None
+        return f"denied service {key} from {p} as awaiting its own reply, but none was pending"
+    if kind == "formation" and reason.startswith(
+        ("the follower's place p - offset would", "the leader's path cannot be replayed")
+    ):
+        # the confirm check of docs/control.md section 9.11 (a replay of the path the
+        # request describes; not recomputable from the files)
+        return None
     if kind == "formation" and reason.startswith("awaiting the reply to its own formation"):
         # docs/verification.md: with a reply latency, an agent whose own formation
         # request is unanswered denies formation requests, but yields to the very peer
