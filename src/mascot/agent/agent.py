@@ -56,13 +56,13 @@ from ..control.hybrid import (
 )
 from ..control.robots import inflate_regions
 from ..control.sampled import SampledBounds
-from ..control.slot import lead_path, slot_unholdable
+from ..control.slot import lead_path, replay_unholdable
 from ..errors import InfeasibleTaskError
 from ..planning.adaptation import Planner
 from ..scenario import ControllerSpec, PlannerSpec, RequestSpec, RobotSpec, Scenario
 from ..workspace import Workspace
 from .events import Event
-from .messages import FormationRequest, Message, RoundKey
+from .messages import FormationRequest, Message, RoundKey, formation_law
 from .monitor import EventMonitor
 from .period import (
     Action,
@@ -396,8 +396,8 @@ class Agent:
                 self.cfg.workspace.regions[i].name for i in self.planner.forbidden_regions()
             ),
             lead_goals=lambda task: self.planner.lead_goals(task, pos, self.monitor.current),
-            slot_check=lambda sender, body: self._slot_check(
-                sender, body, obs.points or {}, obs.neighbors
+            formation_check=lambda sender, body: self._formation_check(
+                sender, body, obs.t, point, obs.points or {}, obs.neighbors
             ),
         )
         if not self._started:
@@ -528,17 +528,19 @@ class Agent:
                 self._do(ctx, acts)
                 return u, goal, None
 
-    def _slot_check(
+    def _formation_check(
         self,
         sender: str,
         body: FormationRequest,
+        t0: float,
+        point: tuple[float, float],
         points: Mapping[str, tuple[float, float]],
         neighbors: Mapping[str, tuple[float, float]],
     ) -> str | None:
-        """Why this agent cannot hold its slot behind ``sender`` along the path ``body``
-        describes (docs/control.md section 9.11), or ``None``: the leader's Eq. (12) path to
-        its goals is replayed from where it is sensed, and the slot ``p_i - c_ij`` must stay
-        inside ``pi_B`` and outside this agent's forbidden regions, each by the margin."""
+        """Why this agent, at control point ``point``, cannot hold the funnel behind
+        ``sender`` along the path ``body`` describes (docs/control.md section 9.11), or
+        ``None``: the leader's Eq. (12) path to its goals is replayed from where it is
+        sensed, and this agent's own formation flow (with its safety filter) behind it."""
         start = points.get(sender, neighbors.get(sender))
         if start is None or not body.goals:
             return None  # out of range (denied by Eq. (5)'s check) or nothing to replay
@@ -562,8 +564,14 @@ class Agent:
             )
         except ValueError as err:
             return f"the leader's path cannot be replayed: {err}"
-        kept = forbidden if ctl.follower_safety else ()
-        return slot_unholdable(path, body.offset, self.nav_workspace, kept, ctl.safety_margin)
+        flow = FormationFlow(
+            self.nav_workspace,
+            self.formation.bounds,
+            safety_margin=ctl.safety_margin,
+            follower_safety=ctl.follower_safety,
+        )
+        law = formation_law(sender, self.id, body, t0)
+        return replay_unholdable(path, law, flow, point, forbidden)
 
     def _lead(self) -> Lead | None:
         """The formation this agent leads (the first key if several), as its request and

@@ -102,7 +102,7 @@ class Period:
     lead_goals
         The regions the agent's plan would visit while it leads a formation of this task
         (until the task is done), for its formation request.
-    slot_check
+    formation_check
         Why the agent cannot follow the sender of a formation request along the path the
         request describes (the confirm check, docs/control.md section 9.11), or ``None``.
     outbox, events
@@ -116,7 +116,7 @@ class Period:
     feasible: Callable[[str], bool] = lambda task: True
     forbidden: Callable[[], tuple[str, ...]] = lambda: ()
     lead_goals: Callable[[str], tuple[str, ...]] = lambda task: ()
-    slot_check: Callable[[str, FormationRequest], str | None] = lambda sender, body: None
+    formation_check: Callable[[str, FormationRequest], str | None] = lambda sender, body: None
     outbox: list[Message] = field(default_factory=list)
     events: list[Event] = field(default_factory=list)
 

@@ -277,7 +277,7 @@ class Protocol:
             return []  # the wire lets no such request through
         reason = self.busy_reason(following)
         if reason is None and isinstance(body, ServiceRequest):
-            reason = self._plan_promised()
+            reason = self._plan_promised(ctx)
         if reason is None and isinstance(body, ServiceRequest) and not ctx.feasible(body.task):
             reason = "infeasible with the local task and the services already confirmed"
         if reason is None and isinstance(body, FormationRequest):
@@ -285,7 +285,7 @@ class Protocol:
             reason = (
                 self._awaiting_own_formation(msg)
                 or body.infeasible(ctx.position, leader)
-                or ctx.slot_check(msg.sender, body)
+                or ctx.formation_check(msg.sender, body)
             )
         acts = self._reply(msg, body, ctx, reason)
         if reason is not None:
@@ -323,13 +323,20 @@ class Protocol:
             ),
         ]
 
-    def _plan_promised(self) -> str | None:
-        """While its own formation request awaits a reply, the agent's plan is the one the
-        request described (``FormationRequest.goals``, which the follower's confirm check
-        replays): a service confirmed now would change the path the follower checked, so
-        it is denied (and retried later)."""
+    def _plan_promised(self, ctx: Period) -> str | None:
+        """While its own formation request, sent within the last ``dwell`` to a peer in
+        range, awaits a reply, the agent's plan is the one the request described
+        (``FormationRequest.goals``, which the follower's confirm check replays): a service
+        confirmed now would change the path the follower checked, so it is denied (and
+        retried later)."""
         for r in self.rounds.values():
-            if r.kind == "formation" and self.awaiting_reply(r.key):
+            if (
+                r.kind == "formation"
+                and self.awaiting_reply(r.key)
+                and r.peer in ctx.neighbors
+                and r.last_try is not None
+                and ctx.t - r.last_try <= self.timing.dwell + TIME_EPS
+            ):
                 return f"awaiting the reply to its own formation request {r.key}"
         return None
 

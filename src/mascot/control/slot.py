@@ -13,15 +13,17 @@ the request carries it: the goals its plan visits until the formation task is do
 regions, which the follower knows), driven by the navigation law (11) with the rate limit
 (A2) (:class:`~mascot.control.flows.NavigationFlow`, the very flow the leader runs), every
 parameter of which is the scenario's controller. :func:`lead_path` replays that path from
-where the follower senses its leader; :func:`slot_unholdable` says why the slot along it
-leaves the follower's allowed set (``pi_B`` shrunk by the margin, outside every forbidden
-region grown by the margin), or ``None``.
+where the follower senses its leader, and :func:`replay_unholdable` runs the follower's
+own flow (law (13) sampled, its guard and its safety filter, which keeps it inside
+``pi_B`` and outside its forbidden regions, each by the margin) behind that path: it says
+why the funnel would be lost (the filter would push the error out of it), or ``None``.
+The follower confirms only on ``None``: it is the formation itself, replayed.
 
 Public API
 ----------
 lead_path(workspace, goals, start, k, *, speed, slow_radius, dt, leader_change, margin,
           dwell, follower_forbidden=(), offset=(0, 0), max_time=60.0) -> list[(t, goal, point)]
-slot_unholdable(path, offset, workspace, forbidden, margin) -> str | None
+replay_unholdable(path, law, flow, follower, forbidden) -> str | None
 """
 
 from __future__ import annotations
@@ -30,9 +32,10 @@ import math
 from collections.abc import Sequence
 
 from ..workspace import Workspace
-from .flows import Lead, NavigationFlow
+from .flows import FormationFlow, Lead, NavigationFlow, SafetyOverride
+from .formation import FormationLaw
 
-__all__ = ["lead_path", "slot_unholdable", "LEAD_MAX_TIME"]
+__all__ = ["lead_path", "replay_unholdable", "LEAD_MAX_TIME"]
 
 Point = tuple[float, float]
 
@@ -123,51 +126,53 @@ def lead_path(
     return out
 
 
-def slot_unholdable(
+def replay_unholdable(
     path: Sequence[tuple[float, str, Point]],
-    offset: Sequence[float],
-    workspace: Workspace,
+    law: FormationLaw,
+    flow: FormationFlow,
+    follower: Sequence[float],
     forbidden: Sequence[int],
-    margin: float,
 ) -> str | None:
-    """Why the follower's slot ``p_i - c_ij`` along ``path`` leaves its allowed set, or
-    ``None`` when it stays inside ``pi_B`` shrunk by ``margin`` and outside every
-    forbidden region grown by ``margin`` at every period.
+    """Why the formation ``law`` is not shown to hold its funnel behind a leader that moves
+    along ``path``, or ``None`` when it is.
+
+    The follower's own flow (``flow``: the sampled law (13) with its guard and its safety
+    filter, :class:`~mascot.control.flows.FormationFlow`) is run from ``follower`` period by
+    period against the leader's control point on ``path``, the follower's control point
+    moved by ``dt u`` (what its robot model does at the samples, docs/control.md section
+    10). The formation is shown to hold when the filter never changes law (13)'s motion:
+    then Theorem S2 of section 9.4 applies at every sample (``mu/rho <= 0.9025`` from a
+    start inside the target). Where the filter would act, safety wins over the funnel
+    and its bound is void: that is the reason returned (with ``mu/rho`` at the first
+    override, or where the funnel would be lost).
 
     Parameters
     ----------
     path
-        :func:`lead_path`'s output.
-    offset
-        ``c_ij``.
-    workspace
-        The follower's navigation workspace (regions grown by its body margin).
+        :func:`lead_path`'s output (times relative to ``law.t0``).
+    law
+        The formation the request asks for, its funnel starting at ``law.t0``.
+    flow
+        A fresh :class:`~mascot.control.flows.FormationFlow` with the follower's workspace,
+        bounds, margin and safety setting.
+    follower
+        The follower's control point at ``law.t0``.
     forbidden
         The follower's forbidden region indices.
-    margin
-        The follower's safety margin (m).
     """
-    ox, oy = float(offset[0]), float(offset[1])
-    cx, cy = workspace.center
-    rin = float(workspace.radius) - margin
-    disks = [
-        (workspace.regions[i].name, *workspace.regions[i].center, workspace.regions[i].radius)
-        for i in forbidden
-    ]
-    for t, goal, (px, py) in path:
-        sx, sy = px - ox, py - oy
-        out = math.hypot(sx - cx, sy - cy) - rin
-        if out > 0:
+    px, py = float(follower[0]), float(follower[1])
+    dt = flow.bounds.dt
+    for t, goal, leader in path:
+        mu, rho = law.mu(leader, (px, py)), law.rho(law.t0 + t)
+        where = f"at t0 + {t:.2f} s, on the leader's way to {goal}"
+        if mu >= rho:
+            return f"the follower could not hold the funnel (mu/rho = {mu / rho:.3g}) {where}"
+        vel, acts = flow.command(law.t0 + t, (px, py), law, "replay", "replay", leader, forbidden)
+        if any(isinstance(a, SafetyOverride) for a in acts):
             return (
-                f"the follower's place p - offset would leave the workspace (by {out:.3g} m, "
-                f"margin {margin:g} m) at t0 + {t:.2f} s, on the leader's way to {goal}"
+                "the follower could not hold the funnel with its safety filter unused: it "
+                "would have to leave its place p - offset (the workspace boundary or a "
+                f"region its task forbids) {where}"
             )
-        for name, ax, ay, r in disks:
-            into = r + margin - math.hypot(sx - ax, sy - ay)
-            if into > 0:
-                return (
-                    f"the follower's place p - offset would come within the margin {margin:g} m "
-                    f"of {name}, which its task forbids, at t0 + {t:.2f} s, on the leader's "
-                    f"way to {goal}"
-                )
+        px, py = px + dt * vel.u[0], py + dt * vel.u[1]
     return None

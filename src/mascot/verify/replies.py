@@ -198,7 +198,7 @@ def _unjustified(
             return None
         return f"denied service {key} from {p} as awaiting its own reply, but none was pending"
     if kind == "formation" and reason.startswith(
-        ("the follower's place p - offset would", "the leader's path cannot be replayed")
+        ("the follower could not hold the funnel", "the leader's path cannot be replayed")
     ):
         # the confirm check of docs/control.md section 9.11 (a replay of the path the
         # request describes; not recomputable from the files)
