@@ -22,7 +22,8 @@ The follower confirms only on ``None``: it is the formation itself, replayed.
 Public API
 ----------
 lead_path(workspace, goals, start, k, *, speed, slow_radius, dt, leader_change, margin,
-          dwell, follower_forbidden=(), offset=(0, 0), max_time=60.0) -> list[(t, goal, point)]
+          dwell, follower_forbidden=(), offset=(0, 0), max_time=60.0, u_prev=None)
+    -> list[(t, goal, point)]
 replay_unholdable(path, law, flow, follower, forbidden) -> str | None
 """
 
@@ -59,6 +60,7 @@ def lead_path(
     follower_forbidden: Sequence[str] = (),
     offset: Sequence[float] = (0.0, 0.0),
     max_time: float = LEAD_MAX_TIME,
+    u_prev: tuple[float, float] | None = None,
 ) -> list[tuple[float, str, Point]]:
     """The leader's control point, period by period, while it leads (Eq. (11)-(12), (A2)).
 
@@ -85,6 +87,9 @@ def lead_path(
         ``c_ij``.
     max_time
         The longest stretch replayed (s).
+    u_prev
+        The leader's velocity of the period before (its rate limit (A2) starts from it);
+        ``None``: unknown (the first period is not rate-limited).
 
     Returns
     -------
@@ -109,7 +114,6 @@ def lead_path(
     p: Point = (float(start[0]), float(start[1]))
     idx = [workspace.index(g) for g in goals]
     out: list[tuple[float, str, Point]] = [(0.0, goals[0], p)] if goals else []
-    u_prev: tuple[float, float] | None = None
     need = max(1, math.ceil(dwell / dt - 1e-9))
     steps = int(max_time / dt)
     n = 0
