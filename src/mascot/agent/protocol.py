@@ -277,7 +277,7 @@ class Protocol:
             return []  # the wire lets no such request through
         reason = self.busy_reason(following)
         if reason is None and isinstance(body, ServiceRequest):
-            reason = self._plan_promised(ctx)
+            reason = self._plan_promised(ctx, msg.sender)
         if reason is None and isinstance(body, ServiceRequest) and not ctx.feasible(body.task):
             reason = "infeasible with the local task and the services already confirmed"
         if reason is None and isinstance(body, FormationRequest):
@@ -285,6 +285,7 @@ class Protocol:
             reason = (
                 self._awaiting_own_formation(msg)
                 or body.infeasible(ctx.position, leader)
+                or self._service_in_flight(ctx, msg.sender)
                 or ctx.formation_check(msg.sender, body)
             )
         acts = self._reply(msg, body, ctx, reason)
@@ -323,22 +324,39 @@ class Protocol:
             ),
         ]
 
-    def _plan_promised(self, ctx: Period) -> str | None:
-        """While its own formation request, sent within the last ``dwell`` to a peer in
-        range, awaits a reply, the agent's plan is the one the request described
-        (``FormationRequest.goals``, which the follower's confirm check replays): a service
-        confirmed now would change the path the follower checked, so it is denied (and
-        retried later)."""
+    def _in_flight(self, ctx: Period, kind: str, peer: str, *, to_peer: bool) -> str | None:
+        """The key of this agent's own request of ``kind``, sent within the last ``dwell``
+        to a peer in range and not answered yet, to ``peer`` (``to_peer``) or to anyone
+        else; ``None`` if there is none."""
         for r in self.rounds.values():
             if (
-                r.kind == "formation"
+                r.kind == kind
+                and (r.peer == peer) == to_peer
                 and self.awaiting_reply(r.key)
                 and r.peer in ctx.neighbors
                 and r.last_try is not None
                 and ctx.t - r.last_try <= self.timing.dwell + TIME_EPS
             ):
-                return f"awaiting the reply to its own formation request {r.key}"
+                return r.key
         return None
+
+    def _plan_promised(self, ctx: Period, sender: str) -> str | None:
+        """While its own formation request is in flight, the agent's plan is the one the
+        request described (``FormationRequest.goals``, which the follower's confirm check
+        replays): a service of a third agent confirmed now would change the path the
+        follower checked, so it is denied (and retried later). A service from the very
+        peer asked is the follower's business: it denies the formation instead
+        (:meth:`_service_in_flight`), and the service is confirmed."""
+        key = self._in_flight(ctx, "formation", sender, to_peer=False)
+        return None if key is None else f"awaiting the reply to its own formation request {key}"
+
+    def _service_in_flight(self, ctx: Period, leader: str) -> str | None:
+        """A formation request from ``leader`` crossing this agent's own service request to
+        it: if both were confirmed the leader would lead on a plan with the service in it,
+        not the one its request described (docs/control.md section 9.11); the formation is
+        denied and retried later."""
+        key = self._in_flight(ctx, "service", leader, to_peer=True)
+        return None if key is None else f"awaiting the reply to its own service request {key}"
 
     def _awaiting_own_formation(self, msg: Message) -> str | None:
         """Replies take one period, so two agents can ask each other for a formation before

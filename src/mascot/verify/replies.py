@@ -198,10 +198,15 @@ def _unjustified(
             return None
         return f"denied service {key} from {p} as awaiting its own reply, but none was pending"
     if kind == "formation" and reason.startswith(
-        ("the follower could not hold the funnel", "the leader's path cannot be replayed")
+        (
+            "the follower could not hold the funnel",
+            "the leader's path cannot be replayed",
+            "awaiting the reply to its own service request",
+        )
     ):
         # the confirm check of docs/control.md section 9.11 (a replay of the path the
-        # request describes; not recomputable from the files)
+        # request describes, and a crossing service request of the follower's to the
+        # leader; accepted as stated)
         return None
     if kind == "formation" and reason.startswith("awaiting the reply to its own formation"):
         # docs/verification.md: with a reply latency, an agent whose own formation
