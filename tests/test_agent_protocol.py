@@ -280,3 +280,57 @@ def test_may_send_only_when_the_peer_no_longer_serves_the_previous_round(kind):
     key = "S12#1" if kind == "service" else "F12#1"
     p.receive(Message("2:1", "2", "1", "confirm", key, 0.01, "1:1"), period(0.01, "1"), NAV)
     assert not p.may_send(kind, "2")
+
+
+# ------------------------------------------- the confirm check (docs/control.md 9.11)
+
+
+def test_a_formation_request_carries_the_leaders_goals_and_margin():
+    p = Protocol("1", (SPECS["F12"],), Timing(dwell=0.1), body_margin=0.05)
+    ctx = period(0.0, "1")
+    ctx.lead_goals = lambda task: ("A", "B") if task == "F B" else ()
+    (req,) = messages(p.send_requests(ctx, NAV))
+    assert (req.body.goals, req.body.leader_margin) == (("A", "B"), 0.05)
+
+
+def test_the_formation_check_denies_with_its_reason():
+    p = Protocol("2")
+    ctx = period(0.25)
+    seen = []
+    ctx.formation_check = lambda sender, body: seen.append((sender, body)) or "cannot hold it"
+    acts = p.receive(formation_request(), ctx, NAV)
+    (deny,) = messages(acts)
+    assert deny.body == Denial("cannot hold it") and not p.served
+    assert seen == [("1", formation_request().body)]
+
+
+def test_a_formation_crossing_the_followers_own_service_request_is_denied():
+    """Agent 2 asked 1 for a service in the period 1 asked 2 for a formation: 2 denies the
+    formation (the leader's plan will have the service in it), and later confirms it."""
+    spec = parse_scenario(
+        two_agents(
+            requests=[{"name": "S21", "from": "2", "to": "1", "kind": "service", "task": "F A"}]
+        )
+    ).requests
+    p = Protocol("2", tuple(spec), Timing(dwell=0.1))
+    p.send_requests(period(0.0), NAV)
+    (deny,) = messages(p.receive(formation_request(t=0.0), period(0.01), NAV))
+    assert deny.body == Denial("awaiting the reply to its own service request S21#1")
+    later = p.receive(formation_request("1:9", t=0.5), period(0.51, near=True), NAV)
+    assert messages(later)[0].type == "confirm"
+
+
+def test_a_leader_with_a_formation_request_in_flight_denies_other_agents_services():
+    p = requester("F12")
+    p.send_requests(period(0.0, "1"), NAV)
+    ctx = Period("1", 0.01, (0.0, 0.0), {"2": (0.3, 0.0), "3": (0.0, 0.3)})
+    other = Message("3:1", "3", "1", "request", "S31#1", 0.0, body=ServiceRequest("F A"))
+    (deny,) = messages(p.receive(other, ctx, NAV))
+    assert deny.body == Denial("awaiting the reply to its own formation request F12#1")
+    # from the very peer asked, the service is confirmed (the follower denies instead)
+    own = Message("2:1", "2", "1", "request", "S21#1", 0.0, body=ServiceRequest("F A"))
+    assert messages(p.receive(own, ctx, NAV))[0].type == "confirm"
+    # once the request is older than the dwell, the plan is no longer promised
+    late = Period("1", 0.2, (0.0, 0.0), {"2": (0.3, 0.0), "3": (0.0, 0.3)})
+    again = Message("3:2", "3", "1", "request", "S31#1", 0.2, body=ServiceRequest("F A"))
+    assert messages(p.receive(again, late, NAV))[0].type == "confirm"

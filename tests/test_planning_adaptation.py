@@ -236,3 +236,19 @@ def test_formation_task_of_the_leader_is_a_layer():
     assert p.next_goal() == "R3"
     (done,) = p.on_region("R3", 1.0, (1.0, 0.0))
     assert (done.kind, done.peer) == ("formation", "f")
+
+
+def test_lead_goals_are_the_plan_with_the_formation_task_until_it_is_done():
+    """What a formation request carries (docs/control.md 9.11): the goals the plan would
+    visit with the task added, cut where the task is done; the planner is unchanged."""
+    ws = _line()
+    p = Planner("a", ws, "GF R0 & GF R1", (0.0, 1.0))
+    before = (p.plan, p.progress)
+    goals = p.lead_goals("F(R3 & F R4)", (0.0, 1.0))
+    assert goals and goals[-1] == "R4" and "R3" in goals
+    assert goals.index("R3") < len(goals) - 1
+    assert (p.plan, p.progress) == before
+    # met where the agent is: nothing to lead to
+    inside = ws.regions[ws.index("R2")].center
+    q = Planner("a", ws, "GF R0 & GF R1", inside)
+    assert q.lead_goals("F R2", inside) == ()
