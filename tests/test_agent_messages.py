@@ -30,7 +30,11 @@ def test_body_dicts_are_the_wire_format():
         "rho_inf": 0.01,
         "rate": 1.0,
         "gain": 2.0,
+        "goals": [],
+        "leader_margin": 0.0,
     }
+    led = FormationRequest("F B", (0.3, 0.0), 5.0, 0.01, 1.0, 2.0, ("A", "B"), 0.05)
+    assert body_dict(led)["goals"] == ["A", "B"] and body_dict(led)["leader_margin"] == 0.05
     assert body_dict(Denial("busy")) == {"reason": "busy"} and body_dict(NO_BODY) == {}
 
 

@@ -68,7 +68,7 @@ from .period import (
     StartFollowing,
     StopFollowing,
 )
-from .rounds import Pending, RequestRound, Trigger
+from .rounds import Pending, RequestRound, Trigger, in_flight_reason
 
 Engagement = Literal["literal", "exclusive"]
 """How the receiving rule of Section IV-C is read (:class:`Protocol`)."""
@@ -121,8 +121,9 @@ class Protocol:
         The predefined requests this agent sends.
     timing
         The protocol's times.
-    formation_gain
-        The controller's formation gain, for formation requests that name none.
+    formation_gain, body_margin
+        The controller's formation gain, for formation requests that name none, and the
+        agent's body margin, sent in its formation requests (docs/control.md 9.11).
     engagement
         How the receiving rule is read. ``literal`` (the default) follows the text of
         Section IV-C: an agent denies every request while it leads or follows, and "may
@@ -130,9 +131,6 @@ class Protocol:
         it as the paper's case study behaves: an agent that serves, follows or leads
         takes no other contingent engagement (it denies every request) and sends no
         formation request while so engaged (docs/case-study.md).
-    body_margin
-        The agent's body margin (its control point's regions grow by it), sent in its
-        formation requests for the follower's confirm check.
     """
 
     agent: str
@@ -276,18 +274,18 @@ class Protocol:
         if not isinstance(body, ServiceRequest | FormationRequest):
             return []  # the wire lets no such request through
         reason = self.busy_reason(following)
+        own, dwell = self.rounds.values(), self.timing.dwell
         if reason is None and isinstance(body, ServiceRequest):
-            reason = self._plan_promised(ctx, msg.sender)
+            reason = in_flight_reason(own, ctx, dwell, "formation", msg.sender, to_peer=False)
         if reason is None and isinstance(body, ServiceRequest) and not ctx.feasible(body.task):
             reason = "infeasible with the local task and the services already confirmed"
         if reason is None and isinstance(body, FormationRequest):
             leader = ctx.neighbors.get(msg.sender)
-            reason = (
-                self._awaiting_own_formation(msg)
-                or body.infeasible(ctx.position, leader)
-                or self._service_in_flight(ctx, msg.sender)
-                or ctx.formation_check(msg.sender, body)
+            reason = self._awaiting_own_formation(msg) or body.infeasible(ctx.position, leader)
+            reason = reason or in_flight_reason(
+                own, ctx, dwell, "service", msg.sender, to_peer=True
             )
+            reason = reason or ctx.formation_check(msg.sender, body)  # docs/control.md 9.11
         acts = self._reply(msg, body, ctx, reason)
         if reason is not None:
             return acts
@@ -323,40 +321,6 @@ class Protocol:
                 distance=ctx.distance(msg.sender),
             ),
         ]
-
-    def _in_flight(self, ctx: Period, kind: str, peer: str, *, to_peer: bool) -> str | None:
-        """The key of this agent's own request of ``kind``, sent within the last ``dwell``
-        to a peer in range and not answered yet, to ``peer`` (``to_peer``) or to anyone
-        else; ``None`` if there is none."""
-        for r in self.rounds.values():
-            if (
-                r.kind == kind
-                and (r.peer == peer) == to_peer
-                and self.awaiting_reply(r.key)
-                and r.peer in ctx.neighbors
-                and r.last_try is not None
-                and ctx.t - r.last_try <= self.timing.dwell + TIME_EPS
-            ):
-                return r.key
-        return None
-
-    def _plan_promised(self, ctx: Period, sender: str) -> str | None:
-        """While its own formation request is in flight, the agent's plan is the one the
-        request described (``FormationRequest.goals``, which the follower's confirm check
-        replays): a service of a third agent confirmed now would change the path the
-        follower checked, so it is denied (and retried later). A service from the very
-        peer asked is the follower's business: it denies the formation instead
-        (:meth:`_service_in_flight`), and the service is confirmed."""
-        key = self._in_flight(ctx, "formation", sender, to_peer=False)
-        return None if key is None else f"awaiting the reply to its own formation request {key}"
-
-    def _service_in_flight(self, ctx: Period, leader: str) -> str | None:
-        """A formation request from ``leader`` crossing this agent's own service request to
-        it: if both were confirmed the leader would lead on a plan with the service in it,
-        not the one its request described (docs/control.md section 9.11); the formation is
-        denied and retried later."""
-        key = self._in_flight(ctx, "service", leader, to_peer=True)
-        return None if key is None else f"awaiting the reply to its own service request {key}"
 
     def _awaiting_own_formation(self, msg: Message) -> str | None:
         """Replies take one period, so two agents can ask each other for a formation before
@@ -600,12 +564,10 @@ class Protocol:
 
     def _request(self, trg: Trigger, cur: RequestRound, ctx: Period) -> Message:
         assert cur.msg_id is not None
-        t = ctx.t
-        trg.last_try = cur.last_try = t
-        spec = trg.spec
-        goals = ctx.lead_goals(spec.task) if spec.kind == "formation" else ()
-        body = request_body(spec, self.formation_gain, goals, self.body_margin)
-        return self._msg(spec.to, "request", cur.key, t, body=body, msg_id=cur.msg_id)
+        trg.last_try = cur.last_try = ctx.t
+        goals = ctx.lead_goals(trg.spec.task) if trg.spec.kind == "formation" else ()
+        body = request_body(trg.spec, self.formation_gain, goals, self.body_margin)
+        return self._msg(trg.spec.to, "request", cur.key, ctx.t, body=body, msg_id=cur.msg_id)
 
     def _resend_request(self, trg: Trigger, cur: RequestRound, ctx: Period) -> Send:
         return Send(self._request(trg, cur, ctx))

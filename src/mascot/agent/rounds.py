@@ -9,12 +9,13 @@ sending state and the rules of when it is due. The protocol
 
 Public API
 ----------
-RequestRound, Trigger, Pending
+RequestRound, Trigger, Pending, in_flight_reason
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
@@ -26,7 +27,7 @@ from .period import Period
 if TYPE_CHECKING:
     from .protocol import Timing
 
-__all__ = ["RequestRound", "Trigger", "Pending"]
+__all__ = ["RequestRound", "Trigger", "Pending", "in_flight_reason"]
 
 
 @dataclass
@@ -48,6 +49,26 @@ class RequestRound:
     def outstanding(self) -> bool:
         """Confirmed and not finished: the peer still serves it."""
         return self.confirmed_at is not None and self.finished_at is None
+
+    def in_flight(self, ctx: Period, dwell: float) -> bool:
+        """Sent within the last ``dwell`` to a peer in range, and neither confirmed nor
+        denied: its reply may arrive in the next period (docs/control.md section 9.11).
+
+        Parameters
+        ----------
+        ctx
+            The period.
+        dwell
+            ``delta_d`` (s).
+        """
+        return (
+            self.msg_id is not None
+            and self.confirmed_at is None
+            and self.denied_at is None
+            and self.peer in ctx.neighbors
+            and self.last_try is not None
+            and ctx.t - self.last_try <= dwell + TIME_EPS
+        )
 
 
 @dataclass
@@ -120,3 +141,41 @@ class Pending:
 
     msg: Message
     last_sent: float
+
+
+def in_flight_reason(
+    rounds: Iterable[RequestRound],
+    ctx: Period,
+    dwell: float,
+    kind: Literal["service", "formation"],
+    peer: str,
+    *,
+    to_peer: bool,
+) -> str | None:
+    """The denial reason while an own request of ``kind`` is in flight to ``peer``
+    (``to_peer``) or to anyone else (:meth:`RequestRound.in_flight`), or ``None``.
+
+    A formation request's ``goals`` are the leader's path only if its plan does not change
+    before it leads (docs/control.md section 9.11): while its formation request is in
+    flight a leader denies a third agent's service, and a follower denies a formation
+    request crossing its own service request to that leader.
+
+    Parameters
+    ----------
+    rounds
+        The agent's own rounds.
+    ctx
+        The period.
+    dwell
+        ``delta_d`` (s).
+    kind
+        The kind of own request looked for.
+    peer
+        The sender of the request being answered.
+    to_peer
+        Look for a request to ``peer`` (True) or to anyone else (False).
+    """
+    for r in rounds:
+        if r.kind == kind and (r.peer == peer) == to_peer and r.in_flight(ctx, dwell):
+            return f"awaiting the reply to its own {kind} request {r.key}"
+    return None

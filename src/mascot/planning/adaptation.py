@@ -387,11 +387,9 @@ class Planner:
     def lead_goals(
         self, formula: str, position: Sequence[float], here: Here = AT_POSITION
     ) -> tuple[str, ...]:
-        """The regions the plan would visit, in order, with ``formula`` added as a formation
-        task now, until that task is done: where a formation leader goes while it leads
-        (the follower replays the path before it confirms, docs/control.md section 9.11).
-
-        Empty when the task is met where the agent is or cannot be added.
+        """The regions the plan would visit with ``formula`` added as a formation task now,
+        in order, until that task is done (empty if it is met here or cannot be added):
+        where a formation leader goes while it leads (docs/control.md section 9.11).
 
         Parameters
         ----------
