@@ -73,9 +73,18 @@ def test_exclusive_agent_never_takes_two_engagements(exclusive_run):
             busy.get(a, set()).discard(e["round"])
 
 
-def test_literal_case_study_confirms_s13_and_f31_at_one_meeting(case_study_run):
+def test_literal_case_study_confirms_s13_then_f31_which_crossed_it(case_study_run):
+    """R1's S13 and R3's F31 cross: R3 confirms S13, R1 denies F31 while its S13 is in
+    flight (docs/control.md 9.11) and confirms it at a later retry."""
     reqs = _requests(case_study_run)
-    assert reqs["S13"]["confirmed_at"] == reqs["F31"]["confirmed_at"]
+    s13 = reqs["S13"]["confirmed_at"]
+    assert s13 < reqs["F31"]["confirmed_at"]
+    crossed = [
+        e
+        for e in _events(case_study_run)
+        if e["type"] == "request_denied" and e["request"] == "F31" and e["t"] == s13
+    ]
+    assert [e["reason"] for e in crossed] == ["awaiting the reply to its own service request S13#1"]
 
 
 def test_every_confirmation_is_received_by_its_requester(case_study_run):
