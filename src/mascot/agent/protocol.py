@@ -68,7 +68,7 @@ from .period import (
     StartFollowing,
     StopFollowing,
 )
-from .rounds import Pending, RequestRound, Trigger
+from .rounds import Pending, RequestRound, Trigger, in_flight_reason
 
 Engagement = Literal["literal", "exclusive"]
 """How the receiving rule of Section IV-C is read (:class:`Protocol`)."""
@@ -121,8 +121,9 @@ class Protocol:
         The predefined requests this agent sends.
     timing
         The protocol's times.
-    formation_gain
-        The controller's formation gain, for formation requests that name none.
+    formation_gain, body_margin
+        The controller's formation gain, for formation requests that name none, and the
+        agent's body margin, sent in its formation requests (docs/control.md 9.11).
     engagement
         How the receiving rule is read. ``literal`` (the default) follows the text of
         Section IV-C: an agent denies every request while it leads or follows, and "may
@@ -137,6 +138,7 @@ class Protocol:
     timing: Timing = field(default_factory=Timing)
     formation_gain: float = defaults.FORMATION_GAIN
     engagement: Engagement = defaults.ENGAGEMENT
+    body_margin: float = 0.0
     rounds: dict[str, RequestRound] = field(default_factory=dict)
     """Rounds this agent requested, by key."""
     replies: dict[str, Message] = field(default_factory=dict)
@@ -272,11 +274,18 @@ class Protocol:
         if not isinstance(body, ServiceRequest | FormationRequest):
             return []  # the wire lets no such request through
         reason = self.busy_reason(following)
+        own, dwell = self.rounds.values(), self.timing.dwell
+        if reason is None and isinstance(body, ServiceRequest):
+            reason = in_flight_reason(own, ctx, dwell, "formation", msg.sender, to_peer=False)
         if reason is None and isinstance(body, ServiceRequest) and not ctx.feasible(body.task):
             reason = "infeasible with the local task and the services already confirmed"
         if reason is None and isinstance(body, FormationRequest):
             leader = ctx.neighbors.get(msg.sender)
             reason = self._awaiting_own_formation(msg) or body.infeasible(ctx.position, leader)
+            reason = reason or in_flight_reason(
+                own, ctx, dwell, "service", msg.sender, to_peer=True
+            )
+            reason = reason or ctx.formation_check(msg.sender, body)  # docs/control.md 9.11
         acts = self._reply(msg, body, ctx, reason)
         if reason is not None:
             return acts
@@ -553,14 +562,15 @@ class Protocol:
         self.rounds[cur.key] = cur
         return cur
 
-    def _request(self, trg: Trigger, cur: RequestRound, t: float) -> Message:
+    def _request(self, trg: Trigger, cur: RequestRound, ctx: Period) -> Message:
         assert cur.msg_id is not None
-        trg.last_try = cur.last_try = t
-        body = request_body(trg.spec, self.formation_gain)
-        return self._msg(trg.spec.to, "request", cur.key, t, body=body, msg_id=cur.msg_id)
+        trg.last_try = cur.last_try = ctx.t
+        goals = ctx.lead_goals(trg.spec.task) if trg.spec.kind == "formation" else ()
+        body = request_body(trg.spec, self.formation_gain, goals, self.body_margin)
+        return self._msg(trg.spec.to, "request", cur.key, ctx.t, body=body, msg_id=cur.msg_id)
 
     def _resend_request(self, trg: Trigger, cur: RequestRound, ctx: Period) -> Send:
-        return Send(self._request(trg, cur, ctx.t))
+        return Send(self._request(trg, cur, ctx))
 
     def _send_fresh(self, trg: Trigger, cur: RequestRound, ctx: Period) -> list[Action]:
         trg.apart_since_denial = False
@@ -569,7 +579,7 @@ class Protocol:
         cur.sent_at = cur.sent_at if cur.sent_at is not None else ctx.t
         spec = trg.spec
         return [
-            Send(self._request(trg, cur, ctx.t)),
+            Send(self._request(trg, cur, ctx)),
             ctx.event(
                 "request_sent",
                 peer=spec.to,
