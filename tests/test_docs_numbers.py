@@ -1,9 +1,12 @@
-"""docs/case-study.md quotes only numbers that a fresh run of the case study produces."""
+"""docs/case-study.md and docs/control.md quote only numbers that a fresh run of the case
+study produces."""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
@@ -16,19 +19,19 @@ def _numbers(run, exclusive):
     return numbers
 
 
-def test_case_study_doc_numbers_match_a_fresh_run(case_study_run, case_study_exclusive_run):
-    text = case_study_numbers.DOC.read_text()
+@pytest.mark.parametrize("doc", case_study_numbers.DOCS, ids=lambda p: p.name)
+def test_case_study_doc_numbers_match_a_fresh_run(case_study_run, case_study_exclusive_run, doc):
     numbers = _numbers(case_study_run, case_study_exclusive_run)
-    _, stale = case_study_numbers.substitute(text, numbers)
+    _, stale = case_study_numbers.substitute(doc.read_text(), numbers)
     assert not stale, (
-        "docs/case-study.md is stale; run `python tools/case_study_numbers.py RUN --write`: "
+        f"{doc.name} is stale; run `python tools/case_study_numbers.py RUN --write`: "
         + "; ".join(stale)
     )
 
 
 def test_every_marked_key_is_computed(case_study_run, case_study_exclusive_run):
     numbers = _numbers(case_study_run, case_study_exclusive_run)
-    text = case_study_numbers.DOC.read_text()
+    text = "".join(doc.read_text() for doc in case_study_numbers.DOCS)
     keys = case_study_numbers._INLINE.findall(text) + case_study_numbers._BLOCK.findall(text)
     assert keys, "the doc marks no numbers"
     assert {k for k, _ in keys} <= set(numbers)

@@ -1,4 +1,5 @@
-"""The numbers docs/case-study.md quotes, computed from a run of the case study.
+"""The numbers docs/case-study.md and docs/control.md quote, computed from a run of the case
+study.
 
     python tools/case_study_numbers.py RUN_DIR --exclusive EXCL_RUN_DIR --check
     python tools/case_study_numbers.py RUN_DIR --exclusive EXCL_RUN_DIR --write
@@ -27,6 +28,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "case-study.md"
+#: Every document that marks numbers taken from a run of the case study.
+DOCS = (DOC, ROOT / "docs" / "control.md")
 
 #: Section V-B of the paper: (confirmed, finished) per contingent task.
 PAPER_TIMELINE = {
@@ -188,7 +191,14 @@ def main(argv: list[str] | None = None) -> int:
     mode = ap.add_mutually_exclusive_group(required=True)
     mode.add_argument("--check", action="store_true", help="exit 1 if the doc is stale")
     mode.add_argument("--write", action="store_true", help="rewrite the marked numbers")
-    ap.add_argument("--doc", type=Path, default=DOC, help="the document (docs/case-study.md)")
+    ap.add_argument(
+        "--doc",
+        type=Path,
+        action="append",
+        default=None,
+        help="a document to check or rewrite (repeatable; default: docs/case-study.md and "
+        "docs/control.md)",
+    )
     ap.add_argument(
         "--exclusive",
         type=Path,
@@ -196,14 +206,17 @@ def main(argv: list[str] | None = None) -> int:
         help="a run of scenarios/paper_case_study_exclusive.toml (its section's numbers)",
     )
     args = ap.parse_args(argv)
-    text = args.doc.read_text()
     numbers = compute(args.run_dir)
     if args.exclusive is not None:
         numbers.update(compute_exclusive(args.exclusive))
-    new, stale = substitute(text, numbers)
+    stale: list[str] = []
+    for doc in args.doc or DOCS:
+        new, doc_stale = substitute(doc.read_text(), numbers)
+        if args.write:
+            doc.write_text(new)
+            print(f"{doc}: {len(doc_stale)} number(s) updated")
+        stale += [f"{doc.name}: {line}" for line in doc_stale]
     if args.write:
-        args.doc.write_text(new)
-        print(f"{args.doc}: {len(stale)} number(s) updated")
         return 0
     for line in stale:
         print(f"stale: {line}")
