@@ -313,3 +313,21 @@ def test_the_library_snippet_of_the_docs_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     exec(blocks[0].replace("workers=4", "workers=2"), {"__name__": "__main__"})
     assert capsys.readouterr().out == "3 clean of 3\n"
+
+
+def test_a_timeout_turned_into_another_error_on_the_way_is_still_a_timeout(tmp_path, monkeypatch):
+    import time
+
+    from mascot.campaign import execute
+
+    def wraps_everything(task):  # as an extension module's import wraps what it meets
+        try:
+            time.sleep(2.0)
+        except BaseException as err:
+            raise RuntimeError("initialisation raised an unreported exception") from err
+        raise AssertionError("the alarm did not go off")
+
+    monkeypatch.setattr(execute, "_run", wraps_everything)
+    c = load_campaign(patrol_campaign(tmp_path, radii=(1.2,), gains=(2.0,)))
+    row = run_case(Task(c, expand(c)[0], None, 0.05))["row"]
+    assert row["status"] == "timeout" and "case timeout of 0.05 s" in row["error"]

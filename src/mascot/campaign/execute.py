@@ -78,8 +78,13 @@ class Task:
     base: str | None = None
 
 
-class CaseTimeout(Exception):
-    """A case ran past its ``--case-timeout``."""
+class CaseTimeout(BaseException):
+    """A case ran past its ``--case-timeout``.
+
+    A ``BaseException``, as ``KeyboardInterrupt`` is: raised by the alarm wherever the case
+    happens to be, it must not be taken for that code's own failure by an ``except
+    Exception`` on the way (e.g. one that turns any error of Spot's into a formula error).
+    """
 
 
 def run_case(task: Task) -> dict[str, Any]:
@@ -97,16 +102,22 @@ def run_case(task: Task) -> dict[str, Any]:
         record = _run_in_child(task)  # no SIGALRM off the main thread (a Dask worker's task)
         record["row"]["wall_s"] = round(time.perf_counter() - t0, 3)
         return record
+    fired: list[bool] = []
     try:
-        with _deadline(task.timeout):
+        with _deadline(task.timeout, fired):
             record = _run(task)
     except CaseTimeout:
         record = failed_row(case, "timeout", f"ran past the case timeout of {task.timeout:g} s")
-    except MascotError as err:
-        record = failed_row(case, "error", str(err))
     except Exception as err:  # noqa: BLE001 - a crashing case is a finding, not the end
-        log.debug("case %s raised", case.id, exc_info=True)
-        record = failed_row(case, "error", f"{type(err).__name__}: {err}")
+        if fired:
+            # the alarm went off inside code that turned it into an error of its own (an
+            # extension module's import, say): the case still ran past its timeout
+            record = failed_row(case, "timeout", f"ran past the case timeout of {task.timeout:g} s")
+        elif isinstance(err, MascotError):
+            record = failed_row(case, "error", str(err))
+        else:
+            log.debug("case %s raised", case.id, exc_info=True)
+            record = failed_row(case, "error", f"{type(err).__name__}: {err}")
     record["row"]["wall_s"] = round(time.perf_counter() - t0, 3)
     return record
 
@@ -232,9 +243,10 @@ def _run_in_child(task: Task) -> dict[str, Any]:
 
 
 @contextlib.contextmanager
-def _deadline(seconds: float | None) -> Iterator[None]:
+def _deadline(seconds: float | None, fired: list[bool]) -> Iterator[None]:
     """Raise :class:`CaseTimeout` in the block after ``seconds`` (SIGALRM; only in a
-    process's main thread, as in a pool worker: elsewhere the caller enforces it)."""
+    process's main thread, as in a pool worker: elsewhere the caller enforces it), and
+    note in ``fired`` that it did."""
     usable = (
         seconds is not None
         and hasattr(signal, "setitimer")
@@ -245,6 +257,7 @@ def _deadline(seconds: float | None) -> Iterator[None]:
         return
 
     def _alarm(signum: int, frame: object) -> None:
+        fired.append(True)
         raise CaseTimeout
 
     old = signal.signal(signal.SIGALRM, _alarm)
