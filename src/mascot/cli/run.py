@@ -11,13 +11,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .argtypes import positive_seconds
 from .console import Status
 
 if TYPE_CHECKING:
@@ -173,21 +173,11 @@ def _out_args(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--horizon",
-        type=_horizon,
+        type=positive_seconds,
         default=None,
         help="simulated seconds, at most the scenario's horizon (default: the scenario's); "
         "the run is recorded and verified as a run of that horizon",
     )
-
-
-def _horizon(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of seconds")
-    return value
 
 
 def _run_horizon(scenario: Scenario, args: argparse.Namespace) -> float | None:

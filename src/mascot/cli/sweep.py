@@ -8,6 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .argtypes import positive_seconds
+
 __all__ = ["configure", "run"]
 
 DESCRIPTION = (
@@ -20,16 +22,6 @@ DESCRIPTION = (
     "--report DIR draws success rates and times against each axis. Exit status 1 when a "
     "case failed."
 )
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0.0 < value < 1e9:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of seconds")
-    return value
 
 
 def _workers(text: str) -> int:
@@ -67,7 +59,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--case-timeout",
-        type=_positive,
+        type=positive_seconds,
         default=None,
         metavar="S",
         help="seconds a case may take before it is recorded as failed (default: the campaign's)",

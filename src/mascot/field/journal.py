@@ -27,8 +27,9 @@ from typing import IO, Any
 from ..agent import Observation
 from ..errors import RunDirError
 from ..run.record import json_default
+from ..runtime.journal import journal_line
 from ..runtime.payloads import observation_from_dict
-from ..safe_input import InputError, parse_json, read_text
+from ..safe_input import InputError, read_text
 
 __all__ = ["FieldJournal", "JournalData", "read_journal", "MAX_JOURNAL_BYTES"]
 
@@ -66,11 +67,11 @@ class FieldJournal:
         if not self.path.exists():
             return
         with open(self.path, encoding="utf-8", errors="replace") as fh:
-            head = _load(fh.readline())
+            head = journal_line(fh.readline())
             if head is None or head.get("run") != run or head.get("agent") != self.agent:
                 return
             for line in fh:
-                entry = _load(line)
+                entry = journal_line(line)
                 if entry is not None and "end" in entry:
                     continue
                 if entry is None:
@@ -105,7 +106,7 @@ class FieldJournal:
         if self.path.exists() and self.path.stat().st_size:
             old = None
             with open(self.path, encoding="utf-8", errors="replace") as fh:
-                h = _load(fh.readline(4096))
+                h = journal_line(fh.readline(4096))
                 old = h.get("run") if h else None
             suffix = old if isinstance(old, str) and old.isalnum() else "prev"
             self.path.replace(self.path.with_name(f"{self.path.name}.{suffix}"))
@@ -132,16 +133,6 @@ class FieldJournal:
         if self._fh is not None:
             self._fh.close()
             self._fh = None
-
-
-def _load(line: str) -> dict[str, Any] | None:
-    if not line.endswith("\n"):
-        return None
-    try:
-        obj = parse_json(line)
-    except (ValueError, RecursionError):
-        return None
-    return obj if isinstance(obj, dict) else None
 
 
 @dataclass(frozen=True)
@@ -180,7 +171,7 @@ def read_journal(path: str | Path) -> JournalData:
         raise RunDirError(f"{p}: empty journal")
     objs: list[dict[str, Any]] = []
     for n, line in enumerate(lines, start=1):
-        obj = _load(line + "\n")
+        obj = journal_line(line + "\n")
         if obj is None:
             raise RunDirError(f"{p}: line {n}: not a JSON object")
         objs.append(obj)

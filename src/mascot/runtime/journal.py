@@ -62,12 +62,12 @@ class Journal:
         if not self.path.exists():
             return
         with open(self.path, encoding="utf-8", errors="replace") as fh:
-            head = _load(fh.readline())
+            head = journal_line(fh.readline())
             if head is None or head.get("run") != run or head.get("agent") != self.agent:
                 log.info("journal %s is of another run; starting fresh", self.path)
                 return
             for n, line in enumerate(fh, start=2):
-                entry = _load(line)
+                entry = journal_line(line)
                 if entry is None:
                     log.warning("journal %s: torn last line ignored", self.path)
                     return
@@ -109,7 +109,7 @@ class Journal:
             return
         try:
             with open(self.path, encoding="utf-8", errors="replace") as fh:
-                head = _load(fh.readline(4096))
+                head = journal_line(fh.readline(4096))
         except OSError:
             head = None
         old = head.get("run") if head else None
@@ -153,7 +153,15 @@ class Journal:
 _RUN = re.compile(r"^[A-Za-z0-9_\-]{1,64}$")
 
 
-def _load(line: str) -> dict[str, Any] | None:
+def journal_line(line: str) -> dict[str, Any] | None:
+    """The JSON object of one journal line, or ``None`` for a torn line (no newline: the
+    process died writing it), a line that is not strict JSON, or one that is no object.
+
+    Parameters
+    ----------
+    line
+        One line, with its newline.
+    """
     if not line.endswith("\n"):
         return None
     try:
