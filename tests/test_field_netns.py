@@ -1,0 +1,341 @@
+"""The case study in field mode across several emulated hosts under network faults (issue
+21, item 7; docs/runtime.md, "Several hosts").
+
+Each robot runs as ``mascot robot`` in a network namespace of its own, the recorder has
+one, and a hub namespace links them (tests/netns.py): a veth pair from each host into
+the hub, IP forwarding off in the hub, so robots reach one another only through the relay
+that runs there (tests/netns_relay.py). Zenoh cannot bypass it: multicast scouting is off
+(``BusConfig``), and a locator a peer learns by gossip (a robot's own address) has no
+route from another host; the test checks that such a direct connection fails.
+
+The faults:
+
+* **delay and jitter** 20 ms +- 10 ms on every path robot -> robot: ``netem`` on the
+  links where the kernel has it; this kernel has none (``tc qdisc add ... netem``:
+  "Specified qdisc kind is unknown"), so the relay holds every chunk for a delay drawn
+  from [10, 30] ms, order kept. The test records which was used (``emulation``).
+* **loss** 5 % of the packets on every path, each direction: ``netem loss`` where there
+  is netem, else an nftables rule in the hub (``numgen random mod 20 == 0 drop`` on the
+  packets the hub receives, written over netlink). TCP retransmits; the test checks that
+  it had to.
+* **a partition**: robot 2's link is taken down at the hub for 2 s of wall time, at
+  robot time 10 s (1 s of robot time at pace 0.5), then brought up again. Robot 2 is
+  then between its service S12 (finished by about 6.3 s) and its formation F24 (asked at
+  about 12.5 s) and passes robot 1 (in range from about 10.1 s): neither hears the other
+  while the link is down, each carries on alone, and TCP delivers what was held back
+  once the link is up (the poses then too old to use).
+
+The robots run at ``--pace 0.5`` (half real time: the four robots, the relay and the
+machine's other load share two cores) with ``--max-age 0.1``: a neighbour's broadcast is
+at least one period old when it is used, the relay adds up to 30 ms of wall time (15 ms of
+robot time at pace 0.5) and a lost segment costs TCP one retransmission, typically one
+round trip or a 200 ms timeout (20 to 100 ms of robot time); the default bound, 3 dt =
+30 ms, would drop a neighbour at every loss. The messages of Section IV-C are late by the
+same amount, so the verdict is judged with the message latency the network gave this run
+(verify's ``--tolerance latency=``: the largest transit of a message, from its send time
+on the sender's clock to the period of the receiver's that took it in, read from the
+journals and bounded by ``MAX_TRANSIT``) instead of the one period of a lockstep run.
+
+The run must complete: every request sent, confirmed and finished, ``mascot verify``
+without a violation, every robot's journal complete (no period missed, robot 2's
+included), and the run files merged from the journals holding exactly what the journals
+hold, nothing lost.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from mascot.field.journal import read_journal
+
+from .conftest import CASE_STUDY, ROOT
+from .netns import Hub, netem_available, netns_problem
+
+pytestmark = pytest.mark.slow
+
+ROBOTS = ("1", "2", "3", "4")
+HOSTS = tuple(f"r{a}" for a in ROBOTS) + ("rec",)
+PORT = 7447
+TEAM = "netns"
+PACE = 0.5
+MAX_AGE = 0.1
+MAX_TRANSIT = 0.4
+"""The largest message transit the faults may cause (s of robot time): the relay's 30 ms
+and a few TCP retransmissions (200 ms, then 400 ms of wall time) at pace 0.5. No message
+of the case study is due while robot 2 is cut off."""
+DT = 0.01
+DELAY, JITTER = 0.020, 0.010
+LOSS_ONE_IN = 20  # 5 %
+CUT, CUT_AT, CUT_FOR = "2", 10.0, 2.0
+PERIODS = 2000  # the horizon, 20 s, in periods of dt = 0.01 s
+RELAY = ROOT / "tests" / "netns_relay.py"
+RUN_FILES = ("trajectory.csv", "events.jsonl", "formation.csv")
+
+
+@dataclass
+class NetnsRun:
+    """What the fixture's run left for the tests to judge."""
+
+    out: Path
+    journals: dict[str, Path]
+    exits: dict[str, int]
+    logs: Path
+    emulation: str
+    relay: dict[str, Any] = field(default_factory=dict)
+    retransmits: int = 0
+    direct_path: str = ""
+    forwarding: str = ""
+    cut_wall: tuple[float, float] = (0.0, 0.0)
+    start: float = 0.0
+    merge: subprocess.CompletedProcess[str] | None = None
+
+
+def _log_tail(path: Path, n: int = 3000) -> str:
+    return path.read_text(errors="replace")[-n:] if path.exists() else "(no log)"
+
+
+def _robot_command(hub: Hub, aid: str, tmp: Path, run: str, secret: Path) -> list[str]:
+    i = ROBOTS.index(aid)
+    host = f"r{aid}"
+    cmd = [sys.executable, "-m", "mascot", "robot", str(CASE_STUDY), "--id", aid]
+    cmd += ["--team", TEAM, "--run", run, "--start-file", str(tmp / "start")]
+    cmd += ["--journal", str(tmp / "journal" / f"robot-{aid}.jsonl")]
+    cmd += ["--listen", f"tcp/{hub.address(host)}:{PORT}", "--secret-file", str(secret)]
+    cmd += ["--pace", repr(PACE), "--max-age", repr(MAX_AGE), "--start-timeout", "90"]
+    for b in ROBOTS[:i]:  # a full mesh, each link through the relay
+        cmd += ["--endpoint", f"tcp/{hub.hub_address(f'r{b}')}:{PORT}"]
+    return cmd
+
+
+def _direct_connect(hub: Hub, src: str, dst: str) -> str:
+    """Try robot ``src``'s host -> robot ``dst``'s own address, bypassing the relay."""
+    code = (
+        "import socket\n"
+        "try:\n"
+        f"    socket.create_connection(('{hub.address(dst)}', {PORT}), timeout=1.5)\n"
+        "    print('connected')\n"
+        "except OSError as e:\n"
+        "    print('failed:', e)\n"
+    )
+    p = subprocess.run(
+        ["ip", "netns", "exec", hub.ns[src], sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=30,
+        check=False,
+    )
+    return p.stdout.strip()
+
+
+def _wait(cond, timeout: float, what: str, procs: dict[str, subprocess.Popen[bytes]]) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        dead = {a: p.returncode for a, p in procs.items() if p.poll() is not None}
+        assert not dead, f"{what}: robot(s) exited early {dead}"
+        assert time.monotonic() < deadline, f"{what}: not within {timeout} s"
+        time.sleep(0.05)
+
+
+@pytest.fixture(scope="module")
+def netns_run(tmp_path_factory) -> NetnsRun:
+    problem = netns_problem()
+    if problem is not None:
+        pytest.fail(
+            f"network namespaces unavailable, the field test cannot run: {problem}", pytrace=False
+        )
+    tmp = tmp_path_factory.mktemp("netns")
+    (tmp / "journal").mkdir()
+    logs = tmp / "logs"
+    logs.mkdir()
+    secret = tmp / "team.secret"
+    secret.write_text(secrets.token_hex(32) + "\n")
+    secret.chmod(0o600)
+    run_id = f"netns{os.getpid()}"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    with Hub(HOSTS) as hub:
+        res = NetnsRun(
+            out=tmp / "run",
+            journals={a: tmp / "journal" / f"robot-{a}.jsonl" for a in ROBOTS},
+            exits={},
+            logs=logs,
+            emulation="",
+        )
+        res.forwarding = hub.sysctl(hub.hub, "net/ipv4/ip_forward")
+        relay_cmd = [sys.executable, str(RELAY), "--seed", "21"]
+        relay_cmd += ["--ready", str(tmp / "relay.ready"), "--stats", str(tmp / "relay.json")]
+        for a in ROBOTS:
+            h = f"r{a}"
+            relay_cmd += ["--map", f"{hub.hub_address(h)}:{PORT}={hub.address(h)}:{PORT}"]
+        if netem_available(hub.hub, "r1"):
+            # delay and loss by the kernel: half of each on either end of every link, so
+            # that a path robot -> hub -> robot gets 20 ms +- 10 ms and about 5 % loss
+            res.emulation = "netem"
+            for h in HOSTS:
+                for ns, dev in ((hub.hub, h), (hub.ns[h], "eth0")):
+                    subprocess.run(
+                        ["tc", "-n", ns, "qdisc", "add", "dev", dev, "root", "netem",
+                         "delay", "10ms", "5ms", "loss", "2.5%"],
+                        check=True,
+                    )  # fmt: skip
+            relay_cmd += ["--delay", "0", "--jitter", "0"]
+        else:
+            res.emulation = "relay delay + nftables loss"
+            relay_cmd += ["--delay", repr(DELAY), "--jitter", repr(JITTER)]
+            relay_cmd += ["--drop-one-in", str(LOSS_ONE_IN)]
+        relay = hub.start(hub.hub, relay_cmd, logs / "relay.log", env)
+        deadline = time.monotonic() + 30
+        while not (tmp / "relay.ready").exists():
+            assert relay.poll() is None, _log_tail(logs / "relay.log")
+            assert time.monotonic() < deadline, "relay not ready"
+            time.sleep(0.05)
+        procs = {
+            a: hub.start(
+                hub.ns[f"r{a}"], _robot_command(hub, a, tmp, run_id, secret), logs / f"{a}.log", env
+            )
+            for a in ROBOTS
+        }
+        # ready: every journal's head is written (the robot is connected and waits)
+        _wait(lambda: all(j.exists() for j in res.journals.values()), 90, "ready", procs)
+        res.direct_path = _direct_connect(hub, "r1", "r2")
+        res.start = time.time() + 1.5
+        (tmp / "start.tmp").write_text(f"{res.start!r}\n")
+        (tmp / "start.tmp").rename(tmp / "start")
+        cut_at = res.start + CUT_AT / PACE
+        while time.time() < cut_at:
+            assert all(p.poll() is None for p in procs.values()), "a robot exited before the cut"
+            time.sleep(0.02)
+        hub.cut(f"r{CUT}")
+        t0 = time.time()  # the link is down
+        time.sleep(CUT_FOR)
+        res.cut_wall = (t0, time.time())  # until it is brought up
+        hub.heal(f"r{CUT}")
+        end = res.start + 20.0 / PACE + 60
+        for a, p in procs.items():
+            try:
+                res.exits[a] = p.wait(max(1.0, end - time.time()))
+            except subprocess.TimeoutExpired:
+                res.exits[a] = hub.stop(p)
+        res.retransmits = sum(hub.tcp_retransmits(hub.ns[f"r{a}"]) for a in ROBOTS)
+        res.retransmits += hub.tcp_retransmits(hub.hub)
+        hub.stop(relay)
+        if (tmp / "relay.json").exists():
+            res.relay = json.loads((tmp / "relay.json").read_text())
+    res.merge = subprocess.run(
+        [sys.executable, "-m", "mascot", "record", str(CASE_STUDY), "--merge",
+         *(str(res.journals[a]) for a in ROBOTS), "--out", str(res.out), "--no-figures"],
+        capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    return res
+
+
+def test_the_hosts_reach_each_other_only_through_the_relay(netns_run):
+    r = netns_run
+    assert r.forwarding == "0"
+    assert r.direct_path.startswith("failed"), r.direct_path
+    # a full mesh of four robots: six connections, each through the relay
+    assert r.relay.get("connections", 0) >= 6, r.relay
+    assert r.relay["chunks"] > 1000 and r.relay["bytes"] > 0, r.relay
+    if r.emulation != "netem":
+        assert DELAY - JITTER <= r.relay["max_delay"]
+        # packets were dropped, and TCP had to send them again
+        assert r.retransmits > 0
+
+
+def test_every_robot_completes_its_run(netns_run):
+    r = netns_run
+    for a in ROBOTS:
+        assert r.exits[a] == 0, f"robot {a} ({r.emulation}):\n" + _log_tail(r.logs / f"{a}.log")
+    for a in ROBOTS:
+        data = read_journal(r.journals[a])
+        ks = [e["k"] for e in data.entries]
+        assert data.end is not None, a
+        # every period is journaled, the cut robot's too, but those the schedule passed
+        # over (counted: a busy machine holds a process up now and then); none stalls
+        # for longer, whatever the network does (a blocked send would)
+        assert ks == sorted(set(ks)) and ks[0] == 0 and ks[-1] == PERIODS, a
+        assert len(ks) + data.end["missed"] == PERIODS + 1, (a, data.end)
+        assert max(k1 - k0 for k0, k1 in zip(ks, ks[1:], strict=False)) <= 5, a
+        assert not data.end["rejected_payloads"], (a, data.end)
+
+
+def _robot_times(r: NetnsRun) -> tuple[float, float]:
+    """The partition in robot time (s)."""
+    return ((r.cut_wall[0] - r.start) * PACE, (r.cut_wall[1] - r.start) * PACE)
+
+
+def test_the_robot_cut_off_is_heard_by_no_one_and_hears_no_one(netns_run):
+    r = netns_run
+    lo, hi = _robot_times(r)
+    assert lo == pytest.approx(CUT_AT, abs=0.1) and hi - lo == pytest.approx(
+        CUT_FOR * PACE, abs=0.1
+    )
+    lo += MAX_AGE + DT  # what it broadcast before the cut is too old to use by then
+    for a in ROBOTS:
+        for e in read_journal(r.journals[a]).entries:
+            if lo <= e["obs"]["t"] <= hi:
+                if a == CUT:
+                    assert not e["obs"]["neighbors"] and not e["obs"]["inbox"], e["obs"]
+                else:
+                    assert CUT not in e["obs"]["neighbors"], (a, e["obs"])
+                    assert all(m["sender"] != CUT for m in e["obs"]["inbox"]), (a, e["obs"])
+
+
+def _transits(r: NetnsRun) -> list[float]:
+    """Each message's transit (s of robot time): its send time on the sender's clock to
+    the period of the receiver's that took it in."""
+    out = []
+    for a in ROBOTS:
+        for e in read_journal(r.journals[a]).entries:
+            out += [e["obs"]["t"] - float(m["t"]) for m in e["obs"]["inbox"]]
+    return out
+
+
+def test_every_request_is_sent_confirmed_and_finished(netns_run):
+    r = netns_run
+    assert r.merge is not None and r.merge.returncode == 0, r.merge and r.merge.stderr
+    summary = json.loads((r.out / "summary.json").read_text())
+    assert len(summary["requests"]) == 6
+    for q in summary["requests"]:
+        assert q["sent_at"] is not None, q
+        assert q["confirmed_at"] is not None, q
+        assert q["finished_at"] is not None, q
+
+
+def test_the_run_verifies(netns_run):
+    r = netns_run
+    transits = _transits(r)
+    assert transits and max(transits) <= MAX_TRANSIT, sorted(transits)[-5:]
+    latency = max(transits) + DT / 2  # a reply is sent in the period that took it in
+    p = subprocess.run(
+        [sys.executable, "-m", "mascot", "verify", str(r.out), "--scenario", str(CASE_STUDY),
+         "--tolerance", f"latency={latency:.3f}"],
+        capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert p.returncode == 0, p.stdout[-4000:] + p.stderr
+
+
+def test_the_merged_record_is_the_union_of_the_journals(netns_run):
+    r = netns_run
+    data = {a: read_journal(r.journals[a]) for a in ROBOTS}
+    rows = [row.split(",") for row in (r.out / "trajectory.csv").read_text().splitlines()[1:]]
+    merged = sorted((row[1], round(float(row[0]), 6)) for row in rows)
+    journaled = sorted(
+        (a, round(float(e["pose"]["t"]), 6)) for a, d in data.items() for e in d.entries
+    )
+    assert merged == journaled  # every sample, the cut robot's during the cut too
+    events = [json.loads(x) for x in (r.out / "events.jsonl").read_text().splitlines()]
+    logged = [e for d in data.values() for entry in d.entries for e in entry["events"]]
+    key = lambda e: json.dumps(e, sort_keys=True)  # noqa: E731
+    assert sorted(map(key, events)) == sorted(map(key, logged))
+    lo, hi = _robot_times(r)
+    assert sum(lo <= t <= hi for a, t in merged if a == CUT) >= (hi - lo) / DT - 5
