@@ -13,7 +13,7 @@ import pytest
 from mascot.agent import Velocity, agent_from_scenario
 from mascot.control.robots import SingleIntegrator, Unicycle
 from mascot.errors import RunDirError
-from mascot.field.journal import FieldJournal, read_journal
+from mascot.field.journal import FieldJournal, JournalData, read_journal
 from mascot.field.loop import RobotLoop
 from mascot.field.merge import FIELD_CLOCK, merge_journals
 from mascot.field.ports import RobotPort, SimPort, port_factory
@@ -135,8 +135,30 @@ def test_bad_journals_are_one_line_errors(field_run, tmp_path, case):
     with pytest.raises(RunDirError, match="not the head of a field journal"):
         read_journal(tmp_path / "x.jsonl")
     one = read_journal(paths[0])
-    with pytest.raises(RunDirError, match="two journals of robot"):
-        merge_journals(case, [one, one])
+    bent = dict(one.entries[5], mode="formation" if one.entries[5]["mode"] != "formation" else "x")
+    other = JournalData(one.head, [bent], {})
+    with pytest.raises(RunDirError, match="two journals of robot 1 disagree at period 5"):
+        merge_journals(case, [one, other])
+    foreign = JournalData(dict(one.head, run="another"), one.entries[:3], {})
+    with pytest.raises(RunDirError, match="cannot be one journal"):
+        merge_journals(case, [one, foreign])
+
+
+def test_copies_of_a_journal_with_gaps_merge_to_the_whole(field_run, case):
+    """What a recorder heard (with a gap where it was cut off) and what the robot kept
+    (with its own gap, e.g. a lost tail) are one journal: their union."""
+    paths, record = field_run
+    datas = [read_journal(p) for p in paths]
+    one = datas[0]
+    n = len(one.entries)
+    heard = JournalData(one.head, one.entries[: n // 3] + one.entries[n // 2 :], one.end)
+    kept = JournalData(one.head, one.entries[: 2 * n // 3], {})
+    again = merge_journals(case, [heard, kept, *datas[1:]])
+    assert again.trajectory_rows() == record.trajectory_rows()
+    assert again.events == record.events
+    assert again.summary == record.summary
+    alone = merge_journals(case, [heard, *datas[1:]])
+    assert len(alone.trajectories["1"]) < len(record.trajectories["1"])
 
 
 def test_a_restart_replays_the_journal_to_the_same_state(field_run, case):

@@ -81,6 +81,13 @@ def test_nothing_journaled_is_lost_and_the_merge_is_repeatable(field_run, tmp_pa
     assert len(rows) == sum(len(d.entries) for d in data)
     events = (out / "events.jsonl").read_text().splitlines()
     assert len(events) == sum(len(e["events"]) for d in data for e in d.entries)
+    # the recorder (a thread of mascot field, listening only) heard every line: its
+    # copies equal the journals (on one host nothing is cut off)
+    copies = sorted((out / "heard").glob("robot-*.jsonl"))
+    assert [c.name for c in copies] == [j.name for j in journals]
+    for c, d in zip(copies, data, strict=True):
+        heard = read_journal(c)
+        assert heard.head == d.head and heard.entries == d.entries and heard.end == d.end
     again = tmp_path / "again"
     p = _mascot(
         "record", str(CASE_STUDY), "--merge", *map(str, journals), "--out", str(again),
@@ -164,6 +171,16 @@ def test_a_robot_killed_mid_run_resumes_from_its_journal(tmp_path):
         return cmd
 
     procs = {a: _robot(tmp_path, a, *command(i)) for i, a in enumerate(ids)}
+    # a passive recorder on the network (connected to robot 1 only: Zenoh's gossip finds
+    # it the others); it hears robot 3 until the kill and again after the restart
+    recorded = tmp_path / "recorded"
+    rec_log = open(tmp_path / "recorder.log", "wb")
+    recorder = subprocess.Popen(
+        [sys.executable, "-m", "mascot", "record", str(CASE_STUDY), "--team", "ft",
+         "--out", str(recorded), "--endpoint", endpoints[0], "--no-figures", "--idle", "20"],
+        stdout=rec_log, stderr=subprocess.STDOUT,
+        env={**__import__("os").environ, SECRET_ENV: SECRET},
+    )  # fmt: skip
     try:
         while time.time() < start + 6.0:  # robot clocks at 3 s (pace 0.5)
             assert all(p.poll() is None for p in procs.values())
@@ -175,8 +192,9 @@ def test_a_robot_killed_mid_run_resumes_from_its_journal(tmp_path):
         procs["3"] = _robot(tmp_path, "3-again", *command(2))
         for a, p in procs.items():
             assert p.wait(timeout=120) == 0, (tmp_path / f"{a}.log").read_text()[-2000:]
+        assert recorder.wait(timeout=60) == 0, (tmp_path / "recorder.log").read_text()[-2000:]
     finally:
-        for p in procs.values():
+        for p in (*procs.values(), recorder):
             if p.poll() is None:
                 p.kill()
                 p.wait()
@@ -194,3 +212,18 @@ def test_a_robot_killed_mid_run_resumes_from_its_journal(tmp_path):
     assert p.returncode == 0, p.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runtime"]["robots"]["3"]["ended"]
+    # what the recorder heard is the robots' own record where it overlaps, and the
+    # union of its copies and the journals is the record of the journals alone
+    copies = [recorded / "heard" / f"robot-{a}.jsonl" for a in ids]
+    for a, c in zip(ids, copies, strict=True):
+        heard, kept = read_journal(c), read_journal(journals[a])
+        held = {e["k"]: e for e in kept.entries}
+        assert heard.entries and all(held[e["k"]] == e for e in heard.entries), a
+    both = tmp_path / "both"
+    p = _mascot(
+        "record", str(CASE_STUDY), "--merge", *(str(journals[a]) for a in ids),
+        *map(str, copies), "--out", str(both), "--horizon", "10", "--no-figures",
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    for name in RUN_FILES:
+        assert (both / name).read_bytes() == (out / name).read_bytes(), name

@@ -1,6 +1,7 @@
 """The field mode's commands (docs/runtime.md, "Field mode"): ``mascot robot`` (one robot,
 as it runs on the robot's computer), ``mascot field`` (the whole team here, with ``sim``
-ports) and ``mascot record --merge`` (a run's files from its robots' journals).
+ports) and ``mascot record`` (the passive recorder, or with ``--merge`` a run's files
+from its robots' journals and a recorder's copies).
 
 The library does the work (:mod:`mascot.field`); this module parses, calls and prints.
 """
@@ -13,7 +14,7 @@ import time
 from pathlib import Path
 
 from ..errors import MascotError
-from ..scenario import load_scenario
+from ..scenario import Scenario, load_scenario
 from .runtime import (
     _bus_args,
     _bus_config,
@@ -264,24 +265,46 @@ def configure_record(p: argparse.ArgumentParser) -> None:
     p
         The subcommand's parser, to which its arguments are added.
     """
-    p.add_argument("scenario", type=Path, help="scenario TOML file the robots ran")
+    p.add_argument("scenario", type=Path, help="scenario TOML file the robots run")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument(
         "--merge",
         nargs="+",
         type=Path,
-        required=True,
+        default=None,
         metavar="JOURNAL",
-        help="the robots' journals to merge into the run's files",
+        help="merge these journals (the robots' own, a recorder's copies in RUN/heard/) into "
+        "the run's files, with no network; without --merge: record the team live",
     )
     p.add_argument(
         "--horizon", type=float, default=None, help="the horizon (default: the scenario's)"
     )
     p.add_argument("--no-figures", action="store_true", help="skip figures and animation")
+    live = p.add_argument_group("recording live (without --merge; --team below)")
+    live.add_argument(
+        "--run", default=None, help="the run to record (default: the first one heard)"
+    )
+    live.add_argument(
+        "--idle",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="end when nothing has arrived for S seconds (default 10); it ends anyway "
+        "once every robot has ended",
+    )
+    live.add_argument(
+        "--wait",
+        type=float,
+        default=120.0,
+        metavar="S",
+        help="seconds to wait for the first line (default 120)",
+    )
+    _secret_arg(p)
+    _bus_args(p, listen_default=None)
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    """``mascot record SCENARIO --merge JOURNAL... --out RUN``.
+    """``mascot record SCENARIO --out RUN`` (live) or ``... --merge JOURNAL...``.
 
     Parameters
     ----------
@@ -294,10 +317,49 @@ def cmd_record(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     check_destination(args.out)
+    horizon = _positive("--horizon", args.horizon)
+    if args.merge is None:
+        return _record_live(args, sc, horizon)
     for p in args.merge:
         if not p.is_file():
             raise MascotError(f"--merge {p}: no such file")
-    record = merge_files(sc, list(args.merge), horizon=_positive("--horizon", args.horizon))
+    record = merge_files(sc, list(args.merge), horizon=horizon)
     write_outputs(record, args.out, figures=not args.no_figures)
     print(f"merged {len(args.merge)} journals into {args.out}")
+    return 0
+
+
+def _record_live(args: argparse.Namespace, sc: Scenario, horizon: float | None) -> int:
+    from ..field.merge import merge_journals
+    from ..field.recorder import Recorder, RecorderOptions
+    from ..sim.run import write_outputs
+
+    opts = RecorderOptions(
+        team=team_of(args, sc),
+        bus=_bus_config(args, listen_default=None, connect_default=None),
+        out=args.out,
+        secret=secret_of(args),
+        run=args.run,
+        idle=_positive("--idle", args.idle) or 10.0,
+        wait=_positive("--wait", args.wait) or 120.0,
+    )
+    rec = Recorder(sc, opts)
+    _timestamped_logs()
+    heard = rec.run(stop_on_signals())
+    if not heard:
+        raise MascotError(f"recorder: nothing heard from team {opts.team}")
+    record = merge_journals(
+        sc,
+        heard,
+        horizon=horizon,
+        runtime={"team": opts.team, "authenticated": opts.secret is not None},
+    )
+    write_outputs(record, args.out, figures=not args.no_figures)
+    gaps = rec.heard.gaps()
+    print(
+        f"recorded {rec.lines} lines of {len(heard)} robots of run {rec.heard.run} into "
+        f"{args.out} (periods not heard between first and last, missed ones included: "
+        f"{sum(gaps.values())}; rejected: {sum(rec.rejected.values())}); "
+        f"fill the gaps with mascot record --merge {args.out}/heard/*.jsonl JOURNAL..."
+    )
     return 0

@@ -152,7 +152,7 @@ COMMANDS: tuple[Command, ...] = (
     ),
     Command(
         "record",
-        "write a field run's files from its robots' journals (--merge)",
+        "record a field team from the network, or merge journals into run files (--merge)",
         "mascot.cli.field",
         configure="configure_record",
         handler="cmd_record",

@@ -11,5 +11,6 @@ Modules: :mod:`~mascot.field.ports` (the robot port interface and the ``sim`` po
 :mod:`~mascot.field.wire` (the field payloads and keys), :mod:`~mascot.field.journal`
 (a robot's journal), :mod:`~mascot.field.merge` (journals to a
 :class:`~mascot.run.record.RunRecord`), :mod:`~mascot.field.node` (the robot process),
+:mod:`~mascot.field.recorder` (the passive recorder: ``mascot record``),
 :mod:`~mascot.field.team` (a whole team on this machine: ``mascot field``).
 """

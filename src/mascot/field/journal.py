@@ -2,17 +2,19 @@
 
 One JSON object per line, line-flushed (it survives the death of the process, not of the
 machine). The first line is the head: ``{"run", "agent", "field": 1, "dt", "max_age",
-"start"}``. Then one line per period (:meth:`~mascot.field.loop.RobotLoop.period`'s
-entry): ``k``, the observation the agent stepped on (``obs``: its time, position,
-neighbours and the messages received), the pose sample with the robot's own time stamp
-(``pose``), ``mode``, ``goal``, the command ``u``, the period's ``events`` (the records of
-messages dropped as out of range among them), the messages ``sent``, the ``formation``
-held (follower) and the ``plan`` when it changed. A robot that ends its run writes a last
-line ``{"end": {...}}`` with its schedule's counts (late and missed periods, the largest
-lateness) and its rejected payloads. A restarted robot replays the ``obs``
-of its run (as :mod:`mascot.runtime.journal` does) and appends; a journal of another
-run is set aside as ``<journal>.<run>``, never truncated. :func:`read_journal` reads one
-back for the merge (:mod:`mascot.field.merge`), bounded and strict.
+"clock_sync_bound", "pace", "horizon"}``. Then one line per period
+(:meth:`~mascot.field.loop.RobotLoop.period`'s entry): ``k``, the observation the agent
+stepped on (``obs``: its time, position, neighbours and the messages received), the pose
+sample with the robot's own time stamp (``pose``), ``mode``, ``goal``, the command ``u``,
+the period's ``events`` (the records of messages dropped as out of range among them), the
+messages ``sent``, the ``ages`` of the neighbours' broadcasts it sensed (s, at the
+period's time), the ``formation`` held (follower) and the ``plan`` when it changed. A
+robot that ends its run writes a last line ``{"end": {...}}`` with its schedule's counts
+(late and missed periods, the largest lateness) and its rejected payloads. A restarted
+robot replays the ``obs`` of its run (as :mod:`mascot.runtime.journal` does) and appends;
+a journal of another run is set aside as ``<journal>.<run>``, never truncated.
+:func:`read_journal` reads one back for the merge (:mod:`mascot.field.merge`), bounded and
+strict.
 """
 
 from __future__ import annotations
@@ -31,7 +33,15 @@ from ..runtime.journal import journal_line
 from ..runtime.payloads import observation_from_dict
 from ..safe_input import InputError, read_text
 
-__all__ = ["FieldJournal", "JournalData", "read_journal", "MAX_JOURNAL_BYTES"]
+__all__ = [
+    "FieldJournal",
+    "JournalData",
+    "read_journal",
+    "union_journals",
+    "head_error",
+    "entry_error",
+    "MAX_JOURNAL_BYTES",
+]
 
 log = logging.getLogger(__name__)
 
@@ -176,15 +186,86 @@ def read_journal(path: str | Path) -> JournalData:
             raise RunDirError(f"{p}: line {n}: not a JSON object")
         objs.append(obj)
     head = objs[0]
-    if head.get("field") != 1 or not isinstance(head.get("agent"), str):
-        raise RunDirError(f"{p}: line 1: not the head of a field journal")
+    why = head_error(head)
+    if why is not None:
+        raise RunDirError(f"{p}: line 1: {why}")
     entries: list[dict[str, Any]] = []
     end: dict[str, Any] = {}
     for n, e in enumerate(objs[1:], start=2):
         if isinstance(e.get("end"), dict):
             end = e["end"]
             continue
-        if not isinstance(e.get("k"), int) or not isinstance(e.get("pose"), dict):
-            raise RunDirError(f"{p}: line {n}: not a period entry (k, pose)")
+        why = entry_error(e)
+        if why is not None:
+            raise RunDirError(f"{p}: line {n}: {why}")
         entries.append(e)
     return JournalData(head, entries, end)
+
+
+def head_error(head: Mapping[str, Any]) -> str | None:
+    """Why ``head`` is not the head line of a field journal (None: it is).
+
+    Parameters
+    ----------
+    head
+        A journal's first line, or the head a robot publishes with its lines.
+    """
+    if head.get("field") != 1 or not isinstance(head.get("agent"), str):
+        return "not the head of a field journal"
+    if not isinstance(head.get("run"), str):
+        return "the head names no run"
+    return None
+
+
+def entry_error(entry: Mapping[str, Any]) -> str | None:
+    """Why ``entry`` is neither a period entry nor an end line (None: it is one).
+
+    Parameters
+    ----------
+    entry
+        A journal line after the head.
+    """
+    if isinstance(entry.get("end"), dict):
+        return None
+    if not isinstance(entry.get("k"), int) or not isinstance(entry.get("pose"), dict):
+        return "not a period entry (k, pose)"
+    return None
+
+
+def union_journals(journals: list[JournalData]) -> JournalData:
+    """One robot's journal from several copies of it (its own journal, what a recorder
+    heard of it): every period any copy holds, once.
+
+    The copies come from one writer (a robot journals a period before it publishes it),
+    so two copies of a period are equal; a period that differs between copies means
+    they are not of one robot's run, an error.
+
+    Parameters
+    ----------
+    journals
+        Copies of one robot's journal of one run (at least one).
+
+    Raises
+    ------
+    RunDirError
+        Copies of different robots or runs, or two copies that disagree on a period.
+    """
+    first = journals[0]
+    if len(journals) == 1:
+        return first
+    who = (first.head.get("agent"), first.head.get("run"))
+    seen: dict[int, dict[str, Any]] = {}
+    end: dict[str, Any] = {}
+    for j in journals:
+        if (j.head.get("agent"), j.head.get("run")) != who:
+            raise RunDirError(
+                f"journals of robot {who[0]} in run {who[1]} and of robot "
+                f"{j.head.get('agent')} in run {j.head.get('run')} cannot be one journal"
+            )
+        for e in j.entries:
+            k = int(e["k"])
+            if k in seen and seen[k] != e:
+                raise RunDirError(f"two journals of robot {who[0]} disagree at period {k}")
+            seen[k] = e
+        end = end or j.end
+    return JournalData(first.head, [seen[k] for k in sorted(seen)], end)

@@ -227,8 +227,11 @@ class RobotLoop:
             theta=pose.theta,
             u=(float(u[0]), float(u[1])),
         )
+        # how old each sensed neighbour's newest broadcast was (for the record: the
+        # pose age the follower's guarantee allows for, docs/control.md)
+        ages = {b: t - self.heard[b].t for b in near}
         return PeriodOutput(
-            obs, res, bcast, tuple(dropped), self._entry(k, obs, res, pose, dropped)
+            obs, res, bcast, tuple(dropped), self._entry(k, obs, res, pose, dropped, ages)
         )
 
     def step(self, obs: Observation) -> StepResult:
@@ -255,6 +258,7 @@ class RobotLoop:
         res: StepResult,
         pose: Pose,
         dropped: list[Event],
+        ages: dict[str, float],
     ) -> dict[str, Any]:
         """The journal line of a period: what was observed (received messages included,
         so a restart can replay it), the pose sample, and what the agent did."""
@@ -272,6 +276,7 @@ class RobotLoop:
             "u": [float(res.control.u[0]), float(res.control.u[1])],
             "events": [e.to_dict() for e in (*dropped, *res.events)],
             "sent": [message_payload(m) for m in res.outbox],
+            "ages": ages,
         }
         if res.formation is not None:
             law = res.formation.law

@@ -12,7 +12,10 @@ Each robot's journal (:mod:`mascot.field.journal`) gives
   (linear interpolation between the leader's samples), ``rho`` of Eq. (5) at that time;
 * its last plan (summary.json's ``final_plan``, ``replans``).
 
-Events are merged in time order (ties: scenario order of the robots, then journal order).
+Events are merged in time order: by their period's time ``k dt``, then by the time
+stamp of the period's pose sample (when the robot actually ran the period: a late period
+of one robot runs after the same period of another, and may answer a message that
+period sent), then scenario order of the robots, then journal order.
 summary.json's ``runtime`` part says ``clock = "field"`` and states what a judge of the
 run needs: the age bound of neighbour poses, the clock-synchronisation bound assumed
 (0 s for robots on one host, sharing its clock), and each robot's late and missed periods.
@@ -32,7 +35,7 @@ from ..errors import RunDirError
 from ..run.record import FormationRow, RunRecord, TrajectoryRow
 from ..run.summary import Summary
 from ..scenario import Scenario
-from .journal import JournalData
+from .journal import JournalData, union_journals
 
 __all__ = ["merge_journals", "FIELD_CLOCK"]
 
@@ -44,14 +47,13 @@ FIELD_CLOCK = "field"
 
 def _by_robot(scenario: Scenario, journals: Sequence[JournalData]) -> dict[str, JournalData]:
     ids = [a.id for a in scenario.agents]
-    out: dict[str, JournalData] = {}
+    copies: dict[str, list[JournalData]] = {}
     for j in journals:
         aid = j.head["agent"]
         if aid not in ids:
             raise RunDirError(f"journal of {aid!r}: no such agent in scenario {scenario.name}")
-        if aid in out:
-            raise RunDirError(f"two journals of robot {aid}")
-        out[aid] = j
+        copies.setdefault(aid, []).append(j)
+    out = {aid: union_journals(cs) for aid, cs in copies.items()}
     runs = {str(j.head.get("run")) for j in out.values()}
     if len(runs) > 1:
         raise RunDirError(f"journals of different runs: {', '.join(sorted(runs))}")
@@ -87,24 +89,27 @@ def merge_journals(
     scenario
         The scenario the robots ran.
     journals
-        One journal per robot (a robot without one has no samples).
+        The robots' journals (a robot without one has no samples); several copies of
+        one robot's journal (its own, a recorder's) are one journal, their union
+        (:func:`~mascot.field.journal.union_journals`).
     horizon
-        The horizon recorded (default: the scenario's).
+        The horizon recorded (default: the robots' own, their journals' heads say it;
+        else the scenario's).
     runtime
         More of summary.json's ``runtime`` part (e.g. the team, the pace).
 
     Raises
     ------
     RunDirError
-        A journal of an agent the scenario does not have, two of one robot, or journals
-        of different runs.
+        A journal of an agent the scenario does not have, copies of one robot's journal
+        that disagree, or journals of different runs.
     """
     ids = [a.id for a in scenario.agents]
     order = {a: i for i, a in enumerate(ids)}
     by = _by_robot(scenario, journals)
     periods = {a: _periods(j) for a, j in by.items()}
     trajectory: list[tuple[int, TrajectoryRow]] = []
-    events: list[tuple[float, int, int, dict[str, Any]]] = []
+    events: list[tuple[float, float, int, int, dict[str, Any]]] = []
     formation: list[FormationRow] = []
     plans: dict[str, PlanStatus | None] = {a: None for a in ids}
     max_mu_hat: dict[str, float] = {}
@@ -132,7 +137,7 @@ def merge_journals(
                     )
                 )
                 for ev in e.get("events", ()):
-                    events.append((float(ev["t"]), order[aid], n, ev))
+                    events.append((float(ev["t"]), float(pose["t"]), order[aid], n, ev))
                     n += 1
                 if "plan" in e:
                     p = e["plan"]
@@ -150,11 +155,12 @@ def merge_journals(
         why = f"{type(err).__name__}: {str(err)[:200]}"
         raise RunDirError(f"journal of robot {aid}: period {k}: unreadable ({why})") from None
     trajectory.sort(key=lambda r: (r[1][0], r[0]))
-    events.sort(key=lambda e: (e[0], e[1], e[2]))
+    events.sort(key=lambda e: (e[0], e[1], e[2], e[3]))
     formation.sort(key=lambda r: r[0])
-    evs = [e[3] for e in events]
+    evs = [e[4] for e in events]
     rows = [r[1] for r in trajectory]
-    end = horizon if horizon is not None else scenario.horizon
+    heads = {float(j.head["horizon"]) for j in by.values() if "horizon" in j.head}
+    end = horizon if horizon is not None else (max(heads) if heads else scenario.horizon)
     rt: dict[str, Any] = {
         "clock": FIELD_CLOCK,
         "run": next((str(j.head.get("run")) for j in by.values()), None),

@@ -15,7 +15,8 @@ clock (:class:`~mascot.field.schedule.Schedule`, drift-free, late periods counte
 2. reads its pose from its port (:mod:`mascot.field.ports`), steps the agent, writes the
    command to the port;
 3. journals the period (:mod:`mascot.field.journal`, before anything is sent), broadcasts
-   its pose and sends its messages, one key per receiver, sealed.
+   its pose, sends its messages, one key per receiver, and publishes the journal line for
+   recorders (``field/<id>/log``), all sealed.
 
 The robot's clock counts seconds from the run's start (an agreed wall time, or the time
 a start file names): on one host every robot reads the same clock. ``pace`` X runs the
@@ -185,6 +186,7 @@ class RobotNode:
             scenario, agent_id, agent_from_scenario(scenario, agent_id), options.max_age
         )
         self.journal = FieldJournal(options.journal, agent_id) if options.journal else None
+        self.head: dict[str, Any] = {}
 
     @staticmethod
     def _monotonic_of(wall: float) -> float:
@@ -219,6 +221,7 @@ class RobotNode:
             bus.subscribe(self.keys.inbox(self.id), lambda k, p: self._q.put((k, p)))
             bus.declare_token(self.keys.alive(self.id, self.instance))
             first = self._resume()
+            self._publish(out, None)
             if self.options.start is None:
                 if self.options.start_file is None:
                     raise MascotError("a robot needs a start time or a start file")
@@ -245,7 +248,7 @@ class RobotNode:
                 if k > steps:
                     break
                 self._period(k, out)
-            self._end(sched)
+            self._end(sched, out)
             return 0
         finally:
             try:
@@ -257,13 +260,7 @@ class RobotNode:
 
     def _resume(self) -> int:
         """Replay the journal of this run, if any; the first period to run."""
-        if self.journal is None:
-            return 0
-        n, last_k, last = 0, -1, None
-        for k, obs, entry in self.journal.replay(self.options.run):
-            self.loop.step(obs)
-            last_k, last, n = k, entry, n + 1
-        head = {
+        self.head = {
             "run": self.options.run,
             "agent": self.id,
             "field": 1,
@@ -271,8 +268,15 @@ class RobotNode:
             "max_age": self.loop.max_age,
             "clock_sync_bound": 0.0,
             "pace": self.options.pace,
+            "horizon": self.horizon,
         }
-        self.journal.open(head, keep=n > 0)
+        if self.journal is None:
+            return 0
+        n, last_k, last = 0, -1, None
+        for k, obs, entry in self.journal.replay(self.options.run):
+            self.loop.step(obs)
+            last_k, last, n = k, entry, n + 1
+        self.journal.open(self.head, keep=n > 0)
         if n and last is not None:
             resume = getattr(self.port, "resume", None)
             if callable(resume):
@@ -297,6 +301,7 @@ class RobotNode:
         if self.journal is not None:
             self.journal.append(res.entry)
         out.put(self.keys.pose(self.id), encode(res.pose))
+        self._publish(out, res.entry)
         for m in res.result.outbox:
             payload = {"message": message_payload(m), "sender_body": list(pose.body)}
             out.put(self.keys.message(m.receiver, self.id), encode(payload))
@@ -346,7 +351,11 @@ class RobotNode:
         if should_log(self.rejected[kind]):
             log.warning("robot %s rejected %s on %s: %s", self.id, kind, key, err)
 
-    def _end(self, sched: Schedule) -> None:
+    def _publish(self, out: Sealed, line: dict[str, Any] | None) -> None:
+        """Publish a journal line (after it is journaled) with the head, for recorders."""
+        out.put(self.keys.log(self.id), encode({"head": self.head, "line": line}))
+
+    def _end(self, sched: Schedule, out: Sealed) -> None:
         stats: dict[str, Any] = {
             "late": sched.late,
             "missed": sched.missed,
@@ -356,6 +365,7 @@ class RobotNode:
         }
         if self.journal is not None:
             self.journal.append({"end": stats})
+        self._publish(out, {"end": stats})
         log.info(
             "robot %s: run %s ended; %d late and %d missed periods (max lateness %.1f ms)",
             self.id,

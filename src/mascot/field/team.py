@@ -1,16 +1,18 @@
 """A whole field team on this machine (``mascot field``): one robot process per agent
-with ``sim`` ports, a fresh secret for the run, and the run files merged from the robots'
-journals at the end.
+with ``sim`` ports, the passive recorder, a fresh secret for the run, and the run files
+merged from the robots' journals and the recorder's copies at the end.
 
 :class:`FieldTeam` starts ``python -m mascot robot`` once per agent (each in its own
 process group, and told to die with this process, as the lockstep launcher's children
 are), each listening on a free local endpoint and connecting to the robots started before
-it (a full mesh: every robot talks to every other directly, nothing relays). The robots
+it (a full mesh: every robot talks to every other directly, nothing relays), and to the
+recorder (:class:`~mascot.field.recorder.Recorder`, a thread of this process that only
+listens; its copies go to ``<out>/heard/``). The robots
 come up, declare themselves ready (their journal's head is written), and the team writes
 the start file: the wall time at which every robot's clock reads 0, one second ahead. It
 waits for every robot to end at the horizon (or stops them all, SIGTERM then SIGKILL,
-when asked to stop or when one fails), then merges the journals
-(:func:`~mascot.field.merge.merge_journals`) and writes the run files
+when asked to stop or when one fails), then merges the journals with the recorder's
+copies (:func:`~mascot.field.merge.merge_journals`: their union) and writes the run files
 (:func:`~mascot.sim.run.write_outputs`). Logs go to ``<out>/logs/<id>.log``, journals to
 ``<out>/journal/robot-<id>.jsonl``; the start file is a temporary file of its own.
 """
@@ -34,10 +36,12 @@ from ..errors import MascotError
 from ..run.record import RunRecord
 from ..run.write import atomic_write_text
 from ..runtime.auth import SECRET_ENV, new_secret
+from ..runtime.bus import BusConfig
 from ..runtime.launch import die_with_parent, free_endpoint
 from ..scenario import Scenario
 from .journal import read_journal
 from .merge import merge_journals
+from .recorder import Recorder, RecorderOptions
 
 __all__ = ["FieldOptions", "FieldTeam", "merge_files"]
 
@@ -108,6 +112,7 @@ class FieldTeam:
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self._files: list[IO[bytes]] = []
         self.record: RunRecord | None = None
+        self.recorder: Recorder | None = None
 
     def journal_of(self, aid: str) -> Path:
         """Robot ``aid``'s journal file.
@@ -172,7 +177,28 @@ class FieldTeam:
         """
         self.logs.mkdir(parents=True, exist_ok=True)
         self.journals.mkdir(parents=True, exist_ok=True)
-        endpoints: list[str] = []
+        # the recorder listens here; every robot connects to it as to its peers
+        rec_listen = free_endpoint()
+        recorder = Recorder(
+            self.scenario,
+            RecorderOptions(
+                team=self.options.team,
+                bus=BusConfig(listen=(rec_listen,)),
+                out=self.options.out,
+                secret=self._secret.encode("utf-8"),
+                run=self.run_id,
+                idle=max(10.0, 20 * self.scenario.controller.dt / self.options.pace),
+                wait=self.options.start_timeout + 10.0,
+            ),
+        )
+        rec_stop = threading.Event()
+        rec_ready = threading.Event()
+        rec_thread = threading.Thread(
+            target=self._record, args=(recorder, rec_stop, rec_ready), daemon=True
+        )
+        rec_thread.start()
+        rec_ready.wait(10.0)
+        endpoints: list[str] = [rec_listen]
         status = 0
         try:
             for aid in self.ids:
@@ -192,9 +218,16 @@ class FieldTeam:
                 fh.close()
             self.start_file.unlink(missing_ok=True)
             self._tmp.rmdir()
+            # the robots have ended: the recorder has their end lines, or has heard all
+            # it will
+            rec_thread.join(5.0)
+            rec_stop.set()
+            rec_thread.join(5.0)
+        self.recorder = recorder
         journals = [self.journal_of(a) for a in self.ids if self.journal_of(a).exists()]
         if not journals:
             return status or 3
+        journals += [recorder.copy_of(a) for a in self.ids if recorder.copy_of(a).exists()]
         self.record = merge_files(
             self.scenario,
             journals,
@@ -206,6 +239,14 @@ class FieldTeam:
 
             write_outputs(self.record, self.options.out, figures=self.options.figures)
         return status
+
+    @staticmethod
+    def _record(recorder: Recorder, stop: threading.Event, ready: threading.Event) -> None:
+        try:
+            recorder.run(stop, ready)
+        except Exception:  # the robots' journals still make the run; say why it is alone
+            log.exception("the recorder failed; the run is merged from the journals alone")
+            ready.set()
 
     def _wait_ready(self, stop: threading.Event) -> bool:
         """Wait until every robot wrote its journal's head (False: one failed or timeout)."""

@@ -10,8 +10,14 @@ key (under ``mascot/<team>/``)        publisher    payload
 ===================================== ============ ==========================================
 ``field/<id>/pose``                   robot ``id`` :class:`PoseWire`, every period
 ``field/<r>/msg/<s>``                 robot ``s``  :class:`FieldMessageWire` to ``r`` (no relay)
+``field/<id>/log``                    robot ``id`` :class:`LogWire`: each journal line, as
+                                                   journaled (for recorders)
 ``field/<id>/alive/<instance>``       robot ``id`` liveliness token of one process
 ===================================== ============ ==========================================
+
+A robot publishes every line of its journal (:mod:`mascot.field.journal`) after it has
+written it, with the journal's head, so that a recorder anywhere on the network (``mascot
+record``) keeps a copy of it that starts wherever the recorder joined.
 
 A message carries the sender's body position when it was sent, so that its receiver can
 apply the radio range ``r`` of Section III-A (the emulated range): it drops, and records,
@@ -20,7 +26,7 @@ a message whose sender was beyond ``r`` of its own pose at the send time.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import Field
 
@@ -34,7 +40,7 @@ from ..runtime.wire import (
     _Wire,  # the runtime's base: extra="forbid", frozen
 )
 
-__all__ = ["PoseWire", "FieldMessageWire", "FieldKeys"]
+__all__ = ["PoseWire", "FieldMessageWire", "LogWire", "FieldKeys"]
 
 
 class PoseWire(_Wire):
@@ -59,6 +65,14 @@ class FieldMessageWire(_Wire):
 
     message: MessageWire
     sender_body: Point
+
+
+class LogWire(_Wire):
+    """One line of a robot's journal as it publishes it: the journal's ``head`` and the
+    ``line`` (a period entry or the end line; None with the head alone)."""
+
+    head: dict[str, Any]
+    line: dict[str, Any] | None = None
 
 
 class FieldKeys:
@@ -88,6 +102,21 @@ class FieldKeys:
     def all_poses(self) -> str:
         """Every robot's pose key."""
         return f"{self.prefix}/*/pose"
+
+    def log(self, agent: str) -> str:
+        """Where robot ``agent`` publishes its journal's lines.
+
+        Parameters
+        ----------
+        agent
+            The robot's agent id.
+        """
+        return f"{self.prefix}/{agent}/log"
+
+    @property
+    def all_logs(self) -> str:
+        """Every robot's journal lines."""
+        return f"{self.prefix}/*/log"
 
     def message(self, receiver: str, sender: str) -> str:
         """Where ``sender`` sends its messages to ``receiver``.
@@ -122,8 +151,8 @@ class FieldKeys:
         return f"{self.prefix}/{agent}/alive/{instance}"
 
     def parse(self, key: str) -> tuple[str, str, str | None]:
-        """``(robot, channel, sender)`` of a received key: ``(id, "pose", None)`` or
-        ``(receiver, "msg", sender)``.
+        """``(robot, channel, sender)`` of a received key: ``(id, "pose", None)``,
+        ``(id, "log", None)`` or ``(receiver, "msg", sender)``.
 
         Parameters
         ----------
@@ -139,8 +168,8 @@ class FieldKeys:
         if not key.startswith(head):
             raise KeyExprError(f"key {key!r} is not under {head}")
         parts = key[len(head) :].split("/")
-        if len(parts) == 2 and parts[1] == "pose":
-            return check_segment("agent id", parts[0]), "pose", None
+        if len(parts) == 2 and parts[1] in ("pose", "log"):
+            return check_segment("agent id", parts[0]), parts[1], None
         if len(parts) == 3 and parts[1] == "msg":
             return (
                 check_segment("agent id", parts[0]),

@@ -40,12 +40,14 @@ RUN_DIR_ENTRIES = frozenset(
         "figures",
         "logs",
         "journal",
+        "heard",
         ".checkpoint",
     }
 )
 """The names a run directory may hold: the four files, ``figures/``, and the distributed
-runtime's ``logs/``, ``journal/`` and ``.checkpoint/`` (the world's checkpoint sets,
-:mod:`mascot.run.checkpoint`; ``NAME.tmp`` leftovers of an interrupted write too)."""
+runtime's ``logs/``, ``journal/``, a recorder's ``heard/`` and ``.checkpoint/`` (the
+world's checkpoint sets, :mod:`mascot.run.checkpoint`; ``NAME.tmp`` leftovers of an
+interrupted write too)."""
 
 
 RUN_SUBDIR_ENTRIES: dict[str, tuple[str, ...]] = {
@@ -58,6 +60,7 @@ RUN_SUBDIR_ENTRIES: dict[str, tuple[str, ...]] = {
     ),
     "logs": ("*.log", "processes.json"),
     "journal": ("agent-*.jsonl", "robot-*.jsonl"),
+    "heard": ("robot-*.jsonl",),
     ".checkpoint": ("set-*", "current"),
 }
 """What mascot writes inside a run directory's sub-directories (:mod:`mascot.viz.render`'s

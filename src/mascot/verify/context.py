@@ -317,7 +317,9 @@ class RunContext:
             resolved = replace(
                 resolved,
                 distance=resolved.distance + 2.0 * field.position_slack,
-                latency=resolved.lat + field.clock_sync,
+                # a message travels with the pose broadcast of its period: a receiver
+                # that senses its sender took it within the age bound of its stamp
+                latency=max(resolved.lat, field.age_bound) + field.clock_sync,
                 finish_slack=resolved.slack + field.time_slack,
             )
         return cls(

@@ -19,10 +19,13 @@ a position at a time of another robot's clock is known within
 ``s_i = v_i (clock_sync + g_i / 2)`` (:attr:`FieldClock.position_slack`, the largest over
 the agents): a distance between two robots within ``2 s``; ``mu`` (Eq. (3)) within
 ``2 sqrt(mu) 2s + (2s)^2``; a message's receipt may be stamped up to ``clock_sync`` before
-its send; an event of a robot may be a sample gap plus ``clock_sync`` off the sample that
-caused it. :func:`field_clock` reads the assumption; a field run that does not state its
-clock bound, or states one too loose to judge by, is unreadable (exit 2): it is never
-judged with the lockstep tolerances, which do not hold for it.
+its send; a reply or delivery may follow its message by the larger of one period and the
+age bound, plus ``clock_sync`` (a message travels with its period's pose broadcast, and
+a robot senses a neighbour only through broadcasts younger than the age bound); an event
+of a robot may be a sample gap plus ``clock_sync`` off the sample that caused it.
+:func:`field_clock` reads the assumption; a field run that does not state its clock
+bound, or states one too loose to judge by, is unreadable (exit 2): it is never judged
+with the lockstep tolerances, which do not hold for it.
 """
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ from .context import RunContext, Tolerances
 from .formations import check_formations
 from .kinematics import check_trajectory
 from .local import check_local_task
+from .precision import TIME_QUANTUM
 from .protocol import ProtocolChecks, check_protocol
 from .records import check_records
 from .report import AgentResult, CheckResult, Report, Violation, status_of
@@ -72,12 +73,15 @@ def check_claims(ctx: RunContext) -> CheckResult:
     steps = [np.diff(tr.t) for tr in ctx.run.trajectories.values() if len(tr) > 1]
     spacing = float(np.median(np.concatenate(steps))) if steps else ctx.dt
     # a field robot samples every period of its own clock, some periods late or thinned:
-    # its spacing is at least about a period and at most the age bound
+    # its spacing is at least about a period and at most the age bound; its stamps are
+    # the reading's own times, each written rounded (TIME_QUANTUM), so a difference of
+    # two is off by up to two quanta
     field = ctx.field
+    q = 2.0 * TIME_QUANTUM
     off = (
         abs(spacing - ctx.dt) > eps
         if field is None
-        else not ctx.dt - field.clock_sync - eps <= spacing <= field.age_bound + eps
+        else not ctx.dt - field.clock_sync - q - eps <= spacing <= field.age_bound + q + eps
     )
     if off:
         findings.append(
