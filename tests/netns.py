@@ -7,19 +7,24 @@ default route points at the hub, and IP forwarding is OFF in the hub, so no pack
 crosses from one host to another through the kernel: hosts reach each other only through
 a process listening in the hub (the relay of tests/netns_relay.py). 198.18.0.0/15 is the
 range set aside for network tests (RFC 2544); it exists only inside these namespaces,
-which the hub creates with names unique to it and removes on :meth:`Hub.close` (a
-context manager: also when the test fails), killing the processes it started in them.
+which the hub creates with names unique to it (``mascot-<pid>-<tag>-<host>``) and removes
+on :meth:`Hub.close` (a context manager: also when the test fails), killing the
+processes it started in them; those die with the test's process in any case, and a new
+hub removes the namespaces of a test process that is gone (killed before it could).
 """
 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import uuid
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO, Any
+
+from mascot.runtime.launch import die_with_parent
 
 __all__ = ["Hub", "NetnsUnavailable", "netns_problem", "netem_available"]
 
@@ -74,7 +79,8 @@ class Hub:
     """
 
     def __init__(self, hosts: Sequence[str]) -> None:
-        tag = f"{os.getpid() % 100000}{uuid.uuid4().hex[:4]}"
+        remove_stale()
+        tag = f"{os.getpid()}-{uuid.uuid4().hex[:4]}"
         self.hub = f"mascot-{tag}-hub"
         self.ns = {h: f"mascot-{tag}-{h}" for h in hosts}
         self.index = {h: i + 1 for i, h in enumerate(hosts)}
@@ -155,6 +161,14 @@ class Hub:
         head, values = lines[0], lines[1]
         return int(values[head.index("RetransSegs")])
 
+    def listening(self, ns: str, port: int) -> bool:
+        """Whether a TCP socket listens on ``port`` in namespace ``ns``."""
+        for line in self.read(ns, "/proc/net/tcp").splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            if state == "0A" and int(local.split(":")[1], 16) == port:  # 0A: LISTEN
+                return True
+        return False
+
     # ------------------------------------------------------------ links
     def cut(self, host: str) -> None:
         """Take ``host``'s link down at the hub (the host is cut off)."""
@@ -178,6 +192,7 @@ class Hub:
             stdout=fh,
             stderr=subprocess.STDOUT,
             start_new_session=True,
+            preexec_fn=die_with_parent,  # ip netns exec execs: the command dies with us
             env=env,
         )
         self.procs.append(p)
@@ -214,6 +229,19 @@ class Hub:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_NAME = re.compile(r"^mascot-(\d+)-[0-9a-f]{4}-\w+$")
+
+
+def remove_stale() -> None:
+    """Remove the namespaces of hubs whose test process is gone."""
+    p = _ip("netns", "list", check=False)
+    for line in p.stdout.splitlines():
+        name = line.split()[0] if line.split() else ""
+        m = _NAME.match(name)
+        if m and not os.path.exists(f"/proc/{m.group(1)}"):
+            _ip("netns", "del", name, check=False)
 
 
 def _signal(p: subprocess.Popen[Any], sig: int) -> None:

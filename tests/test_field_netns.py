@@ -21,8 +21,8 @@ The faults:
 * **a partition**: robot 2's link is taken down at the hub for 2 s of wall time, at
   robot time 10 s (1 s of robot time at pace 0.5), then brought up again. Robot 2 is
   then between its service S12 (finished by about 6.3 s) and its formation F24 (asked at
-  about 12.5 s) and passes robot 1 (in range from about 10.1 s): neither hears the other
-  while the link is down, each carries on alone, and TCP delivers what was held back
+  about 12.5 s), near robot 1 in most runs: no robot hears robot 2 while the link is
+  down, nor robot 2 them, each carries on alone, and TCP delivers what was held back
   once the link is up (the poses then too old to use).
 
 The robots run at ``--pace 0.5`` (half real time: the four robots, the relay and the
@@ -34,12 +34,18 @@ round trip or a 200 ms timeout (20 to 100 ms of robot time); the default bound, 
 same amount, so the verdict is judged with the message latency the network gave this run
 (verify's ``--tolerance latency=``: the largest transit of a message, from its send time
 on the sender's clock to the period of the receiver's that took it in, read from the
-journals and bounded by ``MAX_TRANSIT``) instead of the one period of a lockstep run.
+journals and bounded by ``MAX_TRANSIT``) where it exceeds the age bound verify takes
+for a field run.
+
+The passive recorder (``mascot record --listen``) runs in its own namespace; every robot
+connects to it through the relay, as to its peers. After the run ``mascot record
+--merge`` merges the robots' journals with the recorder's copies.
 
 The run must complete: every request sent, confirmed and finished, ``mascot verify``
-without a violation, every robot's journal complete (no period missed, robot 2's
-included), and the run files merged from the journals holding exactly what the journals
-hold, nothing lost.
+without a violation, every robot's journal complete (robot 2's included; a period the
+schedule passed over on the busy machine is counted, and none is stalled by the
+network), what the recorder heard equal to the robots' own record, and the run files
+merged holding exactly what the journals hold, nothing lost.
 """
 
 from __future__ import annotations
@@ -98,6 +104,8 @@ class NetnsRun:
     cut_wall: tuple[float, float] = (0.0, 0.0)
     start: float = 0.0
     merge: subprocess.CompletedProcess[str] | None = None
+    recorder_exit: int | None = None
+    copies: dict[str, Path] = field(default_factory=dict)
 
 
 def _log_tail(path: Path, n: int = 3000) -> str:
@@ -112,8 +120,23 @@ def _robot_command(hub: Hub, aid: str, tmp: Path, run: str, secret: Path) -> lis
     cmd += ["--journal", str(tmp / "journal" / f"robot-{aid}.jsonl")]
     cmd += ["--listen", f"tcp/{hub.address(host)}:{PORT}", "--secret-file", str(secret)]
     cmd += ["--pace", repr(PACE), "--max-age", repr(MAX_AGE), "--start-timeout", "90"]
-    for b in ROBOTS[:i]:  # a full mesh, each link through the relay
-        cmd += ["--endpoint", f"tcp/{hub.hub_address(f'r{b}')}:{PORT}"]
+    for b in ("rec", *(f"r{b}" for b in ROBOTS[:i])):  # a full mesh through the relay
+        cmd += ["--endpoint", f"tcp/{hub.hub_address(b)}:{PORT}"]
+    return cmd
+
+
+def _recorder_command(hub: Hub, tmp: Path, run: str, secret: Path) -> list[str]:
+    cmd = [
+        sys.executable,
+        "-m",
+        "mascot",
+        "record",
+        str(CASE_STUDY),
+        "--out",
+        str(tmp / "recorded"),
+    ]
+    cmd += ["--team", TEAM, "--run", run, "--secret-file", str(secret), "--no-figures"]
+    cmd += ["--listen", f"tcp/{hub.address('rec')}:{PORT}", "--idle", "30", "--wait", "120"]
     return cmd
 
 
@@ -173,8 +196,7 @@ def netns_run(tmp_path_factory) -> NetnsRun:
         res.forwarding = hub.sysctl(hub.hub, "net/ipv4/ip_forward")
         relay_cmd = [sys.executable, str(RELAY), "--seed", "21"]
         relay_cmd += ["--ready", str(tmp / "relay.ready"), "--stats", str(tmp / "relay.json")]
-        for a in ROBOTS:
-            h = f"r{a}"
+        for h in HOSTS:
             relay_cmd += ["--map", f"{hub.hub_address(h)}:{PORT}={hub.address(h)}:{PORT}"]
         if netem_available(hub.hub, "r1"):
             # delay and loss by the kernel: half of each on either end of every link, so
@@ -198,6 +220,12 @@ def netns_run(tmp_path_factory) -> NetnsRun:
             assert relay.poll() is None, _log_tail(logs / "relay.log")
             assert time.monotonic() < deadline, "relay not ready"
             time.sleep(0.05)
+        # the recorder listens in its own namespace; every robot connects to it (through
+        # the relay, as to its peers)
+        recorder = hub.start(
+            hub.ns["rec"], _recorder_command(hub, tmp, run_id, secret), logs / "recorder.log", env
+        )
+        _wait(lambda: hub.listening(hub.ns["rec"], PORT), 60, "recorder", {"rec": recorder})
         procs = {
             a: hub.start(
                 hub.ns[f"r{a}"], _robot_command(hub, a, tmp, run_id, secret), logs / f"{a}.log", env
@@ -225,14 +253,21 @@ def netns_run(tmp_path_factory) -> NetnsRun:
                 res.exits[a] = p.wait(max(1.0, end - time.time()))
             except subprocess.TimeoutExpired:
                 res.exits[a] = hub.stop(p)
+        try:
+            res.recorder_exit = recorder.wait(60)
+        except subprocess.TimeoutExpired:
+            res.recorder_exit = hub.stop(recorder)
         res.retransmits = sum(hub.tcp_retransmits(hub.ns[f"r{a}"]) for a in ROBOTS)
         res.retransmits += hub.tcp_retransmits(hub.hub)
         hub.stop(relay)
         if (tmp / "relay.json").exists():
             res.relay = json.loads((tmp / "relay.json").read_text())
+    res.copies = {a: tmp / "recorded" / "heard" / f"robot-{a}.jsonl" for a in ROBOTS}
+    copies = [str(c) for c in res.copies.values() if c.exists()]
     res.merge = subprocess.run(
         [sys.executable, "-m", "mascot", "record", str(CASE_STUDY), "--merge",
-         *(str(res.journals[a]) for a in ROBOTS), "--out", str(res.out), "--no-figures"],
+         *(str(res.journals[a]) for a in ROBOTS), *copies, "--out", str(res.out),
+         "--no-figures"],
         capture_output=True, text=True, timeout=300, check=False,
     )  # fmt: skip
     return res
@@ -315,7 +350,9 @@ def test_the_run_verifies(netns_run):
     r = netns_run
     transits = _transits(r)
     assert transits and max(transits) <= MAX_TRANSIT, sorted(transits)[-5:]
-    latency = max(transits) + DT / 2  # a reply is sent in the period that took it in
+    # a reply is sent in the period that took its request in; never less than what verify
+    # takes for a field run (the age bound)
+    latency = max(max(transits) + DT / 2, MAX_AGE)
     p = subprocess.run(
         [sys.executable, "-m", "mascot", "verify", str(r.out), "--scenario", str(CASE_STUDY),
          "--tolerance", f"latency={latency:.3f}"],
@@ -339,3 +376,15 @@ def test_the_merged_record_is_the_union_of_the_journals(netns_run):
     assert sorted(map(key, events)) == sorted(map(key, logged))
     lo, hi = _robot_times(r)
     assert sum(lo <= t <= hi for a, t in merged if a == CUT) >= (hi - lo) / DT - 5
+
+
+def test_the_recorder_heard_the_robots_and_the_journals_fill_its_gaps(netns_run):
+    r = netns_run
+    assert r.recorder_exit == 0, _log_tail(r.logs / "recorder.log")
+    for a in ROBOTS:
+        kept = {e["k"]: e for e in read_journal(r.journals[a]).entries}
+        heard = read_journal(r.copies[a])
+        # what the recorder heard is the robot's own record, period by period
+        assert heard.entries and all(kept[e["k"]] == e for e in heard.entries), a
+    # the merged record (journals and copies, above) is the journals' union: the robot
+    # cut off lost nothing, whether the recorder heard its periods late or not at all
