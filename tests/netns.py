@@ -169,6 +169,15 @@ class Hub:
                 return True
         return False
 
+    def peers(self, ns: str) -> set[str]:
+        """The remote IPv4 addresses of the established TCP connections in namespace ``ns``."""
+        out = set()
+        for line in self.read(ns, "/proc/net/tcp").splitlines()[1:]:
+            remote, state = line.split()[2], line.split()[3]
+            if state == "01":  # ESTABLISHED; the address is 4 bytes, little-endian hex
+                out.add(".".join(str(b) for b in reversed(bytes.fromhex(remote.split(":")[0]))))
+        return out
+
     # ------------------------------------------------------------ links
     def cut(self, host: str) -> None:
         """Take ``host``'s link down at the hub (the host is cut off)."""

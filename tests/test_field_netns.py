@@ -106,6 +106,8 @@ class NetnsRun:
     merge: subprocess.CompletedProcess[str] | None = None
     recorder_exit: int | None = None
     copies: dict[str, Path] = field(default_factory=dict)
+    peers: dict[str, set[str]] = field(default_factory=dict)
+    hub_addresses: set[str] = field(default_factory=set)
 
 
 def _log_tail(path: Path, n: int = 3000) -> str:
@@ -247,6 +249,9 @@ def netns_run(tmp_path_factory) -> NetnsRun:
         time.sleep(CUT_FOR)
         res.cut_wall = (t0, time.time())  # until it is brought up
         hub.heal(f"r{CUT}")
+        # mid-run: every connection a robot holds is one to the relay in the hub
+        res.peers = {a: hub.peers(hub.ns[f"r{a}"]) for a in ROBOTS}
+        res.hub_addresses = {hub.hub_address(h) for h in HOSTS}
         end = res.start + 20.0 / PACE + 60
         for a, p in procs.items():
             try:
@@ -273,10 +278,14 @@ def netns_run(tmp_path_factory) -> NetnsRun:
     return res
 
 
-def test_the_hosts_reach_each_other_only_through_the_relay(netns_run):
+def test_the_hosts_reach_each_other_only_through_the_relay(netns_run, record_property):
     r = netns_run
+    record_property("network_emulation", r.emulation)
+    print(f"network emulation: {r.emulation}")  # shown with -rP
     assert r.forwarding == "0"
     assert r.direct_path.startswith("failed"), r.direct_path
+    for a in ROBOTS:
+        assert r.peers[a] and r.peers[a] <= r.hub_addresses, (a, r.peers[a])
     # a full mesh of four robots: six connections, each through the relay
     assert r.relay.get("connections", 0) >= 6, r.relay
     assert r.relay["chunks"] > 1000 and r.relay["bytes"] > 0, r.relay
