@@ -56,12 +56,15 @@ def netns_problem() -> str | None:
 
 def netem_available(ns: str, dev: str) -> bool:
     """Whether the kernel offers ``netem`` (tried on ``dev`` in namespace ``ns`` and removed)."""
-    p = subprocess.run(
-        ["tc", "-n", ns, "qdisc", "add", "dev", dev, "root", "netem", "delay", "1ms"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    try:
+        p = subprocess.run(
+            ["tc", "-n", ns, "qdisc", "add", "dev", dev, "root", "netem", "delay", "1ms"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+    except FileNotFoundError:  # no tc program: no netem to use
+        return False
     if p.returncode != 0:
         return False
     subprocess.run(["tc", "-n", ns, "qdisc", "del", "dev", dev, "root"], check=False)
