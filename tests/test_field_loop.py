@@ -111,6 +111,19 @@ def test_a_message_from_beyond_r_at_the_send_time_is_dropped_and_recorded(scenar
     assert [m.msg_id for m in rec.seen[-1].inbox] == ["2:1"]
 
 
+def test_a_message_of_the_receivers_own_period_waits_for_the_next(scenario):
+    """A late receiver may hear what a sender sent in the same period before it runs that
+    period; it takes it in the period after, as a receiver on time would."""
+    rec = Recorder("1")
+    loop = RobotLoop(scenario, "1", rec)
+    loop.period(0, 0.0, pose(0.0, 0.3, 0.5))
+    loop.hear_message(_request(0.01), (0.9, 0.5))  # sent in period 1, heard before it
+    loop.period(1, 0.01, pose(0.01, 0.3, 0.5))
+    assert rec.seen[-1].inbox == ()
+    loop.period(2, 0.02, pose(0.02, 0.3, 0.5))
+    assert [m.msg_id for m in rec.seen[-1].inbox] == ["2:1"]
+
+
 def test_the_range_is_judged_at_the_send_time_not_at_arrival(scenario):
     rec = Recorder("1")
     loop = RobotLoop(scenario, "1", rec)

@@ -197,14 +197,21 @@ class RobotLoop:
         self._own.append((pose.t, pose.body))
         inbox: list[Message] = []
         dropped: list[Event] = []
-        for p in self.pending:
+        # a message sent in this period (or a later one) waits for the next: a sender's
+        # period k may run before this robot's period k (this one late) and what it sent
+        # arrive first; taking it now would answer within the period it was sent in,
+        # which no robot on time could, and make the protocol's order depend on which
+        # process the operating system ran first (Section III-B: a reply follows its
+        # message; the simulator delivers in the next period, and so does this)
+        held = [p for p in self.pending if p.msg.t > t - 0.5 * self.dt]
+        for p in (p for p in self.pending if p.msg.t <= t - 0.5 * self.dt):
             own = self._own_body_at(p.msg.t) or pose.body
             d = math.dist(own, p.sender_body)
             if d > self.radius:
                 dropped.append(message_dropped(p.msg.t, p.msg, d, "out of range"))
             else:
                 inbox.append(p.msg)
-        self.pending = []
+        self.pending = held
         self.dropped_total += len(dropped)
         near = self.neighbours_in_range(t, pose.body)
         points = {b: pb[0] for b, pb in near.items() if pb[0] != pb[1]}
