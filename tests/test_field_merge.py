@@ -232,3 +232,23 @@ def test_a_damaged_period_is_a_one_line_error(field_run, tmp_path, case):
     bad.write_text("\n".join(lines) + "\n")
     with pytest.raises(RunDirError, match=r"journal of robot 2: period 4: unreadable \(KeyError"):
         merge_journals(case, [read_journal(bad)])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper_case_study_unicycle", "paper_case_study_exclusive"])
+def test_the_other_case_studies_run_as_field_teams_and_verify(name, tmp_path):
+    """The unicycle and exclusive case studies as field teams (loops, sim ports and
+    journals; a fake clock): every request finishes, the merged run verifies clean under
+    its field clock, and every funnel holds (max mu / rho < 1)."""
+    from mascot.verify import verify_run
+
+    sc = load_scenario(ROOT / "scenarios" / f"{name}.toml")
+    paths = run_in_memory(sc, tmp_path / "j", sc.horizon)
+    record = merge_journals(sc, [read_journal(p) for p in paths])
+    write_run(tmp_path / "run", record)
+    report = verify_run(tmp_path / "run")
+    assert report.ok, report.format_text()
+    for r in record.requests:
+        assert r["finished_at"] is not None, r["name"]
+    worst = record.summary.max_normalised_error
+    assert worst and max(worst.values()) < 1.0, worst
