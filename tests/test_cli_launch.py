@@ -81,6 +81,7 @@ def test_launch_json_and_status(
     assert main(["launch", str(CASE_STUDY), "--out", str(tmp_path / "out"), "--json"]) == 1
     report = json.loads(capsys.readouterr().out)
     assert report["status"] == 0 and report["verdict"]["ok"] is False
+    assert report["exit_status"] == 1  # what the command exits with
 
 
 def test_launch_without_files_keeps_the_world_status(

@@ -122,12 +122,15 @@ def cmd_launch(args: argparse.Namespace) -> int:
     rc = launcher.run(stop_on_signals())
     wall = time.perf_counter() - t0
     report = _verdict(opts.out) if rc == 0 else None
+    # as `mascot run`: a completed run whose verdict lists violations exits 1
+    status = 1 if rc == 0 and report is not None and not report.ok else rc
     if getattr(args, "json", False):
-        print(json.dumps(_json_report(opts.out, rc, wall), indent=2))
+        obj = _json_report(opts.out, rc, wall)
+        obj["exit_status"] = status
+        print(json.dumps(obj, indent=2))
     else:
         _report(opts.out, rc, wall, quiet=bool(getattr(args, "quiet", 0)), verdict=report)
-    # as `mascot run`: a completed run whose verdict lists violations exits 1
-    return 1 if rc == 0 and report is not None and not report.ok else rc
+    return status
 
 
 def _verdict(out: Path) -> Any:
