@@ -34,9 +34,13 @@ class Clock:
         return self.now
 
 
-def run_in_memory(sc, journal_dir: Path, horizon: float) -> list[Path]:
+def run_in_memory(
+    sc, journal_dir: Path, horizon: float, silent: tuple[str, str, int] | None = None
+) -> list[Path]:
     """Every robot of ``sc`` stepped period by period on one fake clock; what one robot
-    broadcasts or sends in period k reaches the others before period k + 1."""
+    broadcasts or sends in period k reaches the others before period k + 1. ``silent``
+    ``(speaker, listener, k0)``: from period k0 on nothing of the speaker reaches the
+    listener (a link that went down one way)."""
     clock = Clock()
     dt = sc.controller.dt
     ids = [a.id for a in sc.agents]
@@ -57,11 +61,13 @@ def run_in_memory(sc, journal_dir: Path, horizon: float) -> list[Path]:
             journals[i].append(out.entry)
             outs[i] = (out, pose)
         for i, (out, pose) in outs.items():
+            cut = silent is not None and silent[0] == i and k >= silent[2]
             for j in ids:
-                if j != i:
+                if j != i and not (cut and silent is not None and j == silent[1]):
                     loops[j].hear_pose(out.pose)
             for m in out.result.outbox:
-                loops[m.receiver].hear_message(m, pose.body)
+                if not (cut and silent is not None and m.receiver == silent[1]):
+                    loops[m.receiver].hear_message(m, pose.body)
     for i in ids:
         journals[i].append({"end": {"late": 0, "missed": 0}})
         journals[i].close()
@@ -252,3 +258,30 @@ def test_the_other_case_studies_run_as_field_teams_and_verify(name, tmp_path):
         assert r["finished_at"] is not None, r["name"]
     worst = record.summary.max_normalised_error
     assert worst and max(worst.values()) < 1.0, worst
+
+
+def test_a_follower_whose_leader_falls_silent_gives_it_up_by_its_timeout(case, tmp_path):
+    """Robot 3 follows 4 in F43 (confirmed at about 0.76 s). From 2 s on nothing of 4
+    reaches 3: 3 keeps 4 while its last broadcast is younger than the age bound, then 4
+    leaves its neighbour set, and after the formation timeout (1 s) 3 gives the formation
+    up as Section IV-C's fault rule says: formation_abandoned, "leader silent". Nothing
+    else tells 3 of 4: the loop has no other way in."""
+    dt = case.controller.dt
+    paths = run_in_memory(case, tmp_path, 4.0, silent=("4", "3", 200))
+    data = read_journal(paths[2])
+    assert data.head["agent"] == "3"
+    near = {e["k"]: set(e["obs"]["neighbors"]) for e in data.entries}
+    last_with_4 = max(k for k, n in near.items() if "4" in n)
+    assert 200 <= last_with_4 <= 200 + round(3 * dt / dt)  # the age bound: 3 periods
+    assert all("4" not in near[k] for k in near if k > last_with_4)
+    gave_up = [
+        ev
+        for e in data.entries
+        for ev in e["events"]
+        if ev["type"] == "formation_abandoned" and ev.get("peer") == "4"
+    ]
+    assert len(gave_up) == 1 and gave_up[0]["reason"] == "leader silent"
+    t_seen = last_with_4 * dt
+    assert t_seen + 1.0 < gave_up[0]["t"] <= t_seen + 1.0 + 2 * dt
+    k_up = round(gave_up[0]["t"] / dt)
+    assert all(e.get("formation") is None for e in data.entries if e["k"] > k_up)
