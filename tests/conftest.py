@@ -140,6 +140,7 @@ PROCESS_MODULES = (
     "test_runtime_processes.py",
     "test_runtime_hostile.py",
     "test_field_processes.py",
+    "test_field_recorder.py",
 )
 """Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""
 
@@ -148,8 +149,10 @@ def starts_processes(item: pytest.Item) -> bool:
     """Whether ``item`` belongs to :data:`PROCESS_GROUP`: every test of
     :data:`PROCESS_MODULES`, and elsewhere every test whose name (with its parameters) says
     ``launch`` (test_golden's lockstep launch, test_examples' distributed launch,
-    test_cli's launch, the README tour's launch)."""
-    return item.path.name in PROCESS_MODULES or "launch" in item.name
+    test_cli's launch, the README tour's launch), and the README tour's ``mascot field``."""
+    return (
+        item.path.name in PROCESS_MODULES or "launch" in item.name or item.name.endswith("[field]")
+    )
 
 
 SHARED_FIXTURE_MODULES = ("test_verify_tamper.py", "test_packaging.py")

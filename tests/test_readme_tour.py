@@ -55,6 +55,7 @@ animation (``render_all`` writes every other figure as usual)."""
 EXPECTED = {
     "run": ("summary.json", "figures/snapshots.png"),
     "dist": ("summary.json",),
+    "field": ("summary.json", "heard/robot-1.jsonl", "journal/robot-1.jsonl"),
     "s.toml": (),
 }
 """What the tour must leave behind: each ``--out`` and the files inside it."""
