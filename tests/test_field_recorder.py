@@ -58,9 +58,8 @@ def test_a_copy_begins_with_the_head_and_keeps_each_period_once(case):
     for a in "1234":
         h.take(a, line(a, {"end": {"late": 0}}))
     assert h.done
-    journals = {j.head["agent"]: j for j in h.journals()}
-    assert [e["k"] for e in journals["1"].entries] == [0, 3]
-    assert journals["3"].entries == [] and journals["3"].end == {"late": 0}
+    assert sorted(h.periods["1"]) == [0, 3] and h.periods["3"] == {}
+    assert h.ends["3"] == {"late": 0}
 
 
 @pytest.mark.parametrize(
@@ -88,7 +87,7 @@ def test_a_period_that_contradicts_the_copy_or_a_changed_head_is_refused(case):
         h.take("1", line("1", entry(0, x=1.0)))
     with pytest.raises(WireError, match="head of '1' changed within run 'r1'"):
         h.take("1", LogWire(head={**head("1"), "max_age": 0.05}, line=entry(1)))
-    assert [e["k"] for e in h.journals()[0].entries] == [0]
+    assert sorted(h.periods["1"]) == [0]
 
 
 def test_the_first_run_heard_is_the_one_recorded(case):

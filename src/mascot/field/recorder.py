@@ -6,7 +6,8 @@ Every robot publishes each line of its journal after writing it, with the journa
 the run: it only listens. :class:`Heard` (pure: no sockets, no files, no clock) judges
 each line as :func:`~mascot.field.journal.read_journal` judges a journal's (the head of a
 field journal of an agent of the scenario, one run, period entries or the end line) and
-keeps each period once; :class:`Recorder` is its shell: a Zenoh session, the team's
+keeps each period once (it holds a digest of each period's line, not the line: a long run
+must not fill the recorder's memory); :class:`Recorder` is its shell: a Zenoh session, the team's
 secret (every payload unsealed and passed through the schema gate, as the robots' own),
 and the copies it writes, line-flushed, to ``<out>/heard/robot-<id>.jsonl`` in the
 journal format (the head, then the lines in the order they arrived).
@@ -22,6 +23,8 @@ nothing has arrived for ``idle`` seconds after the first line, or on SIGINT / SI
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import queue
 import threading
@@ -37,7 +40,7 @@ from ..runtime.bus import Bus, BusConfig
 from ..runtime.keys import KeyExprError
 from ..runtime.wire import WireError, decode, should_log
 from ..scenario import Scenario
-from .journal import FieldJournal, JournalData, entry_error, head_error
+from .journal import FieldJournal, JournalData, entry_error, head_error, read_journal
 from .wire import FieldKeys, LogWire
 
 __all__ = ["Heard", "RecorderOptions", "Recorder", "HEARD_DIR"]
@@ -63,7 +66,7 @@ class Heard:
         self.ids = [a.id for a in scenario.agents]
         self.run = run
         self.heads: dict[str, dict[str, Any]] = {}
-        self.periods: dict[str, dict[int, dict[str, Any]]] = {}
+        self.periods: dict[str, dict[int, bytes]] = {}
         self.ends: dict[str, dict[str, Any]] = {}
 
     def take(self, robot: str, w: LogWire) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
@@ -118,30 +121,19 @@ class Heard:
             self.ends[robot] = line["end"]
             return new_head, line
         k = line["k"]
+        digest = _digest(line)
         held = self.periods[robot].get(k)
         if held is not None:
-            if held != line:
+            if held != digest:
                 raise WireError(f"period {k} of {robot!r} differs from the copy held")
             return new_head, None
-        self.periods[robot][k] = line
+        self.periods[robot][k] = digest
         return new_head, line
 
     @property
     def done(self) -> bool:
         """Every robot of the scenario has published its end line."""
         return all(a in self.ends for a in self.ids)
-
-    def journals(self) -> list[JournalData]:
-        """The copies heard, as journals (periods in order)."""
-        return [
-            JournalData(
-                self.heads[a],
-                [self.periods[a][k] for k in sorted(self.periods[a])],
-                self.ends.get(a, {}),
-            )
-            for a in self.ids
-            if a in self.heads
-        ]
 
     def gaps(self) -> dict[str, int]:
         """Per robot heard, the periods missing between its first and last heard."""
@@ -150,6 +142,12 @@ class Heard:
             if ps:
                 out[a] = (max(ps) - min(ps) + 1) - len(ps)
         return out
+
+
+def _digest(line: dict[str, Any]) -> bytes:
+    """A digest of a journal line's content (keys in order: equal lines, equal digests)."""
+    text = json.dumps(line, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.blake2b(text.encode(), digest_size=16).digest()
 
 
 @dataclass(frozen=True)
@@ -267,7 +265,7 @@ class Recorder:
             self.heard.gaps(),
             dict(self.rejected),
         )
-        return self.heard.journals()
+        return [read_journal(self.copy_of(a)) for a in self.heard.ids if a in self.heard.heads]
 
     def _take(self, key: str, payload: bytes) -> None:
         try:
