@@ -217,7 +217,9 @@ class RobotNode:
         try:
             if bus.tokens(self.keys.alive(self.id), timeout=0.5):
                 raise MascotError(f"robot {self.id} of team {self.options.team} is already running")
-            bus.subscribe(self.keys.all_poses, lambda k, p: self._q.put((k, p)))
+            # the broadcasts of its graph's neighbours only: no other pose is ever used
+            for b in sorted(self.team.neighbors[self.id]):
+                bus.subscribe(self.keys.pose(b), lambda k, p: self._q.put((k, p)))
             bus.subscribe(self.keys.inbox(self.id), lambda k, p: self._q.put((k, p)))
             bus.declare_token(self.keys.alive(self.id, self.instance))
             first = self._resume()
