@@ -34,8 +34,8 @@ round trip or a 200 ms timeout (20 to 100 ms of robot time); the default bound, 
 same amount, so the verdict is judged with the message latency the network gave this run
 (verify's ``--tolerance latency=``: the largest transit of a message, from its send time
 on the sender's clock to the period of the receiver's that took it in, read from the
-journals and bounded by ``MAX_TRANSIT``) where it exceeds the age bound verify takes
-for a field run.
+journals and bounded by ``MAX_TRANSIT``; the partition's messages aside) where it exceeds
+the age bound verify takes for a field run.
 
 The passive recorder (``mascot record --listen``) runs in its own namespace; every robot
 connects to it through the relay, as to its peers. After the run ``mascot record
@@ -76,9 +76,10 @@ TEAM = "netns"
 PACE = 0.5
 MAX_AGE = 0.1
 MAX_TRANSIT = 0.4
-"""The largest message transit the faults may cause (s of robot time): the relay's 30 ms
-and a few TCP retransmissions (200 ms, then 400 ms of wall time) at pace 0.5. No message
-of the case study is due while robot 2 is cut off."""
+"""The largest message transit delay, jitter and loss may cause (s of robot time): the
+relay's 30 ms and a few TCP retransmissions (200 ms, then 400 ms of wall time) at pace
+0.5. A message to or from robot 2 that the partition held back is taken in once it heals
+instead."""
 DT = 0.01
 DELAY, JITTER = 0.020, 0.010
 LOSS_ONE_IN = 20  # 5 %
@@ -334,14 +335,30 @@ def test_the_robot_cut_off_is_heard_by_no_one_and_hears_no_one(netns_run):
                     assert all(m["sender"] != CUT for m in e["obs"]["inbox"]), (a, e["obs"])
 
 
-def _transits(r: NetnsRun) -> list[float]:
-    """Each message's transit (s of robot time): its send time on the sender's clock to
-    the period of the receiver's that took it in."""
-    out = []
-    for a in ROBOTS:
-        for e in read_journal(r.journals[a]).entries:
-            out += [e["obs"]["t"] - float(m["t"]) for m in e["obs"]["inbox"]]
-    return out
+@dataclass(frozen=True)
+class Transit:
+    """One message's way (times in s of robot time)."""
+
+    sender: str
+    receiver: str
+    sent: float  # its send time, on the sender's clock
+    taken: float  # the period of the receiver's that took it in
+
+
+def _transits(r: NetnsRun) -> list[Transit]:
+    """Every message the robots took in, from their journals."""
+    return [
+        Transit(str(m["sender"]), a, float(m["t"]), float(e["obs"]["t"]))
+        for a in ROBOTS
+        for e in read_journal(r.journals[a]).entries
+        for m in e["obs"]["inbox"]
+    ]
+
+
+def _held_by_the_partition(r: NetnsRun, m: Transit) -> bool:
+    """Whether ``m`` was to or from the robot cut off, sent while (or just before) it was."""
+    lo, hi = _robot_times(r)
+    return CUT in (m.sender, m.receiver) and lo - MAX_TRANSIT <= m.sent <= hi
 
 
 def test_every_request_is_sent_confirmed_and_finished(netns_run):
@@ -358,10 +375,21 @@ def test_every_request_is_sent_confirmed_and_finished(netns_run):
 def test_the_run_verifies(netns_run):
     r = netns_run
     transits = _transits(r)
-    assert transits and max(transits) <= MAX_TRANSIT, sorted(transits)[-5:]
-    # a reply is sent in the period that took its request in; never less than what verify
-    # takes for a field run (the age bound)
-    latency = max(max(transits) + DT / 2, MAX_AGE)
+    held = [m for m in transits if _held_by_the_partition(r, m)]
+    free = [m.taken - m.sent for m in transits if m not in held]
+    assert free and max(free) <= MAX_TRANSIT, sorted(free)[-5:]
+    # what the partition held back is taken in once it heals (TCP sends it again when
+    # its retransmission timer, backed off over the 2 s, next fires: within 2 s of wall
+    # time)
+    _, hi = _robot_times(r)
+    assert all(m.taken <= hi + CUT_FOR * PACE for m in held), held
+    # the latency of the verdict: a reply is sent in the period that took its request in;
+    # never less than what verify takes for a field run (the age bound). verify judges a
+    # reply from its request's send time, so a request held back by the partition would
+    # be judged late: the case study sends none to or from robot 2 between S12's
+    # confirmation (about 1.8 s) and F24 (about 12.5 s); what the partition may hold is
+    # S12's done and its ack
+    latency = max(max(free) + DT / 2, MAX_AGE)
     p = subprocess.run(
         [sys.executable, "-m", "mascot", "verify", str(r.out), "--scenario", str(CASE_STUDY),
          "--tolerance", f"latency={latency:.3f}"],
