@@ -16,7 +16,8 @@ clock (:class:`~mascot.field.schedule.Schedule`, drift-free, late periods counte
    command to the port;
 3. journals the period (:mod:`mascot.field.journal`, before anything is sent), broadcasts
    its pose, sends its messages, one key per receiver, and publishes the journal line for
-   recorders (``field/<id>/log``), all sealed.
+   recorders (``field/<id>/log``), all sealed, through a :class:`~mascot.field.sender.Sender`
+   (a thread of its own: nothing the network does holds up a period).
 
 The robot's clock counts seconds from the run's start (an agreed wall time, or the time
 a start file names): on one host every robot reads the same clock. ``pace`` X runs the
@@ -54,6 +55,7 @@ from .journal import FieldJournal
 from .loop import RobotLoop
 from .ports import PortFactory, RobotPort, port_factory
 from .schedule import Schedule
+from .sender import Sender
 from .wire import FieldKeys, FieldMessageWire, PoseWire
 
 __all__ = ["RobotOptions", "RobotNode", "wait_for_start"]
@@ -213,7 +215,8 @@ class RobotNode:
         if self._secret is None:
             log.warning(NO_SECRET)
         bus = Bus(self.options.bus)
-        out = Sealed(bus, self._secret)
+        # every publication from a thread of its own: the network never holds up a period
+        out = Sender(Sealed(bus, self._secret), self.id)
         try:
             if bus.tokens(self.keys.alive(self.id), timeout=0.5):
                 raise MascotError(f"robot {self.id} of team {self.options.team} is already running")
@@ -258,6 +261,7 @@ class RobotNode:
             finally:
                 if self.journal is not None:
                     self.journal.close()
+                out.close(timeout=5.0)
                 bus.close()
 
     def _resume(self) -> int:
@@ -292,7 +296,7 @@ class RobotNode:
             )
         return last_k + 1
 
-    def _period(self, k: int, out: Sealed) -> None:
+    def _period(self, k: int, out: Sender) -> None:
         self._drain()
         pose = self.port.read()
         # the agent steps at its period's time k dt (its flows count periods: the
@@ -302,8 +306,8 @@ class RobotNode:
         self.port.command(res.result.control)
         if self.journal is not None:
             self.journal.append(res.entry)
-        out.put(self.keys.pose(self.id), encode(res.pose))
-        self._publish(out, res.entry)
+        out.put(self.keys.pose(self.id), encode(res.pose), droppable=True)
+        self._publish(out, res.entry, droppable=True)
         for m in res.result.outbox:
             payload = {"message": message_payload(m), "sender_body": list(pose.body)}
             out.put(self.keys.message(m.receiver, self.id), encode(payload))
@@ -353,11 +357,14 @@ class RobotNode:
         if should_log(self.rejected[kind]):
             log.warning("robot %s rejected %s on %s: %s", self.id, kind, key, err)
 
-    def _publish(self, out: Sealed, line: dict[str, Any] | None) -> None:
-        """Publish a journal line (after it is journaled) with the head, for recorders."""
-        out.put(self.keys.log(self.id), encode({"head": self.head, "line": line}))
+    def _publish(self, out: Sender, line: dict[str, Any] | None, droppable: bool = False) -> None:
+        """Publish a journal line (after it is journaled) with the head, for recorders (a
+        period's line is droppable: the journal keeps it)."""
+        out.put(
+            self.keys.log(self.id), encode({"head": self.head, "line": line}), droppable=droppable
+        )
 
-    def _end(self, sched: Schedule, out: Sealed) -> None:
+    def _end(self, sched: Schedule, out: Sender) -> None:
         stats: dict[str, Any] = {
             "late": sched.late,
             "missed": sched.missed,
