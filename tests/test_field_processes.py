@@ -5,6 +5,7 @@ process of its id and that no payload of a peer stops."""
 
 from __future__ import annotations
 
+import csv
 import json
 import subprocess
 import sys
@@ -57,7 +58,14 @@ def test_the_case_study_runs_in_field_mode(field_run):
     assert report.ok, report.format_text()
     rt = summary["runtime"]
     assert rt["clock"] == "field" and rt["clock_sync"] == 0.0
-    assert rt["age_bound"] == pytest.approx(0.03)
+    # the default age bound, 3 dt, is more than the case study's funnels take with a leader
+    # that may change its command by 0.5 m/s a period: the run uses the largest age they
+    # take (docs/control.md 9.12, Theorem S4)
+    from mascot.scenario import load_scenario
+    from mascot.scenario.field_checks import field_age_bound
+
+    assert rt["age_bound"] == pytest.approx(field_age_bound(load_scenario(CASE_STUDY), None, 0.03))
+    assert rt["age_bound"] == pytest.approx(0.0118, abs=1e-4)
     assert all(r["ended"] for r in rt["robots"].values()), rt["robots"]
     assert all(not r["rejected_payloads"] for r in rt["robots"].values())
     assert len(summary["requests"]) == 6
@@ -70,6 +78,18 @@ def test_the_case_study_runs_in_field_mode(field_run):
     # confirmed too late to finish within the 20 s horizon. Every other request finishes.
     finished = [r["name"] for r in summary["requests"] if r["finished_at"] is not None]
     assert set(finished) >= {"F43", "S31", "S12", "F31", "F24"}, summary["requests"]
+
+
+def test_every_funnel_holds_in_field_mode(field_run):
+    """max mu/rho < 1 for every formation of the case study, from formation.csv (Eq. (4):
+    the true positions; Theorem S4 covers the aged poses the followers sensed)."""
+    out, _ = field_run
+    worst: dict[str, float] = {}
+    for row in csv.DictReader((out / "formation.csv").open()):
+        ratio = float(row["mu"]) / float(row["rho"])
+        worst[row["request"]] = max(worst.get(row["request"], 0.0), ratio)
+    assert set(worst) == {"F43", "F31", "F24"}, worst
+    assert all(v < 1.0 for v in worst.values()), worst
 
 
 def test_nothing_journaled_is_lost_and_the_merge_is_repeatable(field_run, tmp_path):

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from ..errors import MascotError
-from ..scenario import load_scenario
+from ..scenario import Scenario, load_scenario
 from .runtime import (
     _bus_args,
     _bus_config,
@@ -48,6 +48,16 @@ def _positive(name: str, value: float | None) -> float | None:
     return value
 
 
+def _age_bound(sc: Scenario, max_age: float | None) -> float:
+    """The age bound of neighbour poses the run uses, checked against every formation
+    (docs/control.md 9.12): ``--max-age``, or 3 dt, or less if a formation needs it."""
+    from ..field.loop import DEFAULT_AGE_PERIODS
+    from ..scenario.field_checks import field_age_bound
+
+    age = _positive("--max-age", max_age)
+    return field_age_bound(sc, age, DEFAULT_AGE_PERIODS * sc.controller.dt)
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--pace",
@@ -61,7 +71,9 @@ def _common(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="S",
-        help="a neighbour's pose is used while younger than S seconds (default 3 dt)",
+        help="a neighbour's pose is used while younger than S seconds (default 3 dt, or "
+        "less where a formation's funnel needs it; a larger S than a formation allows is "
+        "an error)",
     )
     p.add_argument(
         "--horizon", type=float, default=None, help="seconds to run (default: the scenario's)"
@@ -157,7 +169,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
         journal=args.journal,
         secret=secret_of(args),
         pace=_positive("--pace", args.pace) or 1.0,
-        max_age=_positive("--max-age", args.max_age),
+        max_age=_age_bound(sc, args.max_age),
         horizon=_positive("--horizon", args.horizon),
     )
     node = RobotNode(sc, str(args.id), opts, port=args.port)
@@ -206,6 +218,7 @@ def cmd_field(args: argparse.Namespace) -> int:
     from ..runtime.team import Team
 
     sc = load_scenario(args.scenario)
+    max_age = _age_bound(sc, args.max_age)
     check_destination(args.out)
     try:
         Team(sc)
@@ -216,7 +229,7 @@ def cmd_field(args: argparse.Namespace) -> int:
         out=args.out.resolve(),
         team=team_of(args, sc),
         pace=_positive("--pace", args.pace) or 1.0,
-        max_age=_positive("--max-age", args.max_age),
+        max_age=max_age,
         horizon=_positive("--horizon", args.horizon),
         start_timeout=_positive("--start-timeout", args.start_timeout) or 60.0,
         figures=not args.no_figures,
