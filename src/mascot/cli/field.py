@@ -50,7 +50,8 @@ def _positive(name: str, value: float | None) -> float | None:
 
 def _age_bound(sc: Scenario, max_age: float | None) -> float:
     """The age bound of neighbour poses the run uses, checked against every formation
-    (docs/control.md 9.12): ``--max-age``, or 3 dt, or less if a formation needs it."""
+    (docs/control.md 9.12): ``--max-age`` (refused if a formation cannot take it), or 3 dt
+    (a formation that takes less is named in a warning)."""
     from ..field.loop import DEFAULT_AGE_PERIODS
     from ..scenario.field_checks import field_age_bound
 
@@ -71,9 +72,8 @@ def _common(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="S",
-        help="a neighbour's pose is used while younger than S seconds (default 3 dt, or "
-        "less where a formation's funnel needs it; a larger S than a formation allows is "
-        "an error)",
+        help="a neighbour's pose is used while younger than S seconds (default 3 dt); an S "
+        "with which a formation's funnel is not guaranteed is refused",
     )
     p.add_argument(
         "--horizon", type=float, default=None, help="seconds to run (default: the scenario's)"

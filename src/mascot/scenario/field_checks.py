@@ -6,8 +6,9 @@ broadcasts up to an age bound ``a`` old (``--max-age``; docs/runtime.md, "Field 
 :func:`mascot.control.pose_age.formation_holdable_aged`) for every formation request of
 the scenario at the age bound the run will use: a bound given on the command line that
 some formation cannot take is one :class:`~mascot.errors.ScenarioError` line naming the
-request and the numbers; without one the bound is the default (``3 dt``), or the largest
-age every formation can take if that is smaller.
+request and the numbers. Without one the bound is the default (``3 dt``), and a formation
+whose funnel is guaranteed only with younger poses is named in a warning with the largest
+age it takes (docs/control.md 9.12 says why the default is not refused).
 
 The in-process simulator and the lockstep launch sense exact positions and do not call it.
 """
@@ -142,15 +143,16 @@ def field_age_bound(sc: Scenario, max_age: float | None, default: float) -> floa
     Returns
     -------
     float
-        ``max_age`` when given; else ``default``, or the largest age every formation
-        request can take if that is smaller.
+        ``max_age`` when given, else ``default`` (a formation that takes less is logged as
+        a warning naming it and the largest age it takes).
 
     Raises
     ------
     ScenarioError
-        ``max_age`` is given and some formation cannot be held with poses that old:
-        ``<file>: requests[i] (request NAME): cannot be held at dt = ... with neighbour
-        poses up to A s old (--max-age): <reason>; the largest age bound it allows is B s``.
+        ``max_age`` is given and some formation cannot be held with poses that old (or
+        a formation cannot be held even with exact poses):
+        ``<file>: requests[i] (request NAME): cannot be held at dt = ... with --max-age A:
+        <reason>; the largest age bound it allows is B s``.
     """
     forms = [(i, r) for i, r in enumerate(sc.requests) if r.kind == "formation"]
     if max_age is not None:
@@ -166,8 +168,8 @@ def field_age_bound(sc: Scenario, max_age: float | None, default: float) -> floa
                 raise ScenarioError(
                     sc.source,
                     f"requests[{i}] (request {r.name})",
-                    f"cannot be held at dt = {sc.controller.dt} with neighbour poses up to "
-                    f"{max_age:g} s old (--max-age): {why}; {allows}",
+                    f"cannot be held at dt = {sc.controller.dt} with --max-age {max_age:g}: "
+                    f"{why}; {allows}",
                 )
         return float(max_age)
     age = float(default)
@@ -182,12 +184,14 @@ def field_age_bound(sc: Scenario, max_age: float | None, default: float) -> floa
                 f"requests[{i}] (request {r.name})",
                 f"cannot be held at dt = {sc.controller.dt} even with exact poses: {why}",
             )
-        log.info(
-            "request %s: neighbour poses are used up to %.4g s old (not %.4g s): the largest "
-            "age at which its funnel holds (docs/control.md 9.12)",
+        log.warning(
+            "%s: requests[%d] (request %s): its funnel is guaranteed with neighbour poses up "
+            "to %.4g s old (docs/control.md 9.12); this run uses the default %.4g s "
+            "(--max-age to choose)",
+            sc.source,
+            i,
             r.name,
             best,
             age,
         )
-        age = best
     return age
