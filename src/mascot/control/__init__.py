@@ -10,6 +10,8 @@ One module per concept; the public names are re-exported here:
 * :mod:`~mascot.control.safety`: beyond the paper, the follower keeps its own ``G !R``;
 * :mod:`~mascot.control.sampled`: the follower's law as a robot runs it (sampled data,
   zero-order hold, own sensing) and the condition under which it holds the funnel;
+* :mod:`~mascot.control.pose_age`: that condition when the leader is sensed through a
+  broadcast up to an age bound old (field mode);
 * :mod:`~mascot.control.leader`: the formation leader's field at ``t_0^f``, Eq. (12);
 * :mod:`~mascot.control.robots`: robot models (single integrator, unicycle through a
   look-ahead point);
@@ -57,6 +59,9 @@ if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
     from .navigation import avoid_set as avoid_set
     from .navigation import nav_command as nav_command
     from .navigation import nav_velocity as nav_velocity
+    from .pose_age import formation_holdable_aged as formation_holdable_aged
+    from .pose_age import largest_pose_age as largest_pose_age
+    from .pose_age import prediction_error_bound as prediction_error_bound
     from .robots import RobotStep as RobotStep
     from .robots import SingleIntegrator as SingleIntegrator
     from .robots import Unicycle as Unicycle
@@ -130,6 +135,9 @@ _LAZY: dict[str, str] = {
     "formation_holdable": "sampled",
     "limit_velocity_change": "sampled",
     "sensed_leader": "sampled",
+    "formation_holdable_aged": "pose_age",
+    "largest_pose_age": "pose_age",
+    "prediction_error_bound": "pose_age",
 }
 
 # the public names are the table's; type checkers read the TYPE_CHECKING imports (their

@@ -20,6 +20,9 @@ The package's modules, each one job:
 ``checks``
     The cross-field rules of Sections III-A to III-C, which call Spot and the controller;
     the package stands above :mod:`mascot.control`, which never imports it.
+``field_checks``
+    A field run's age bound of neighbour poses against every formation request
+    (:func:`~mascot.scenario.field_checks.field_age_bound`, docs/control.md 9.12).
 
 Every default is in :mod:`mascot.defaults`, re-exported here as ``defaults``. Every
 problem is reported as one :class:`~mascot.errors.ScenarioError` line naming the file,
