@@ -218,7 +218,7 @@ def cmd_field(args: argparse.Namespace) -> int:
     from ..runtime.team import Team
 
     sc = load_scenario(args.scenario)
-    max_age = _age_bound(sc, args.max_age)
+    _age_bound(sc, args.max_age)  # refused here, before anything starts; robots check again
     check_destination(args.out)
     try:
         Team(sc)
@@ -229,7 +229,7 @@ def cmd_field(args: argparse.Namespace) -> int:
         out=args.out.resolve(),
         team=team_of(args, sc),
         pace=_positive("--pace", args.pace) or 1.0,
-        max_age=max_age,
+        max_age=_positive("--max-age", args.max_age),
         horizon=_positive("--horizon", args.horizon),
         start_timeout=_positive("--start-timeout", args.start_timeout) or 60.0,
         figures=not args.no_figures,

@@ -23,11 +23,11 @@ without it); what it leaves is the change of the command within the age.
 
 The condition (Theorem S4 of docs/control.md)
 ---------------------------------------------
-With the sensed error ``ê_k`` and ``S = S(a)``, one period of the law gives
-``ê_{k+1} = a_k ê_k + pi_k`` with ``|pi_k| <= W_k dt``: ``W_0 dt = v_L dt + 2 S`` (no
+With the sensed error ``e_hat_k`` and ``S = S(a)``, one period of the law gives
+``e_hat_{k+1} = a_k e_hat_k + pi_k`` with ``|pi_k| <= W_k dt``: ``W_0 dt = v_L dt + 2 S`` (no
 prediction in the first period), ``W dt = w dt + 4 S`` after it (the follower differences
 its aged sightings), where ``w`` is what the law's guard assumes (``delta_L``, or ``v_L``
-with (A1) only). The envelope ``Z_k >= |ê_k| / s_k`` follows::
+with (A1) only). The envelope ``Z_k >= |e_hat_k| / s_k`` follows::
 
     Z_{k+1} s_{k+1} = min( Z_0 s_0 + sum_{m<=k} W_m dt,
                            min((zeta(Z_k) s_{k+1} - w_k dt)^+, C_k(Z_k)) + W_k dt )
