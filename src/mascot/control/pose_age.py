@@ -234,6 +234,7 @@ def formation_holdable_aged(
         s = s1
     # the stationary tail: rho = rho_inf from here on, the map no longer changes
     s = math.sqrt(rho_inf)
+    top = (1.0 - spread / s) * (1.0 - 1e-9)  # the largest Z that (S4) allows
     for _ in range(_TAIL_STEPS):
         nxt, need, have = stage.step(1, z, s, s, rho_inf, gain)
         if need > have:
@@ -244,15 +245,20 @@ def formation_holdable_aged(
         new = nxt / s
         if new * s + spread >= s:
             return _lost(None, dt, new, s, spread, where)
-        if abs(new - z) <= 1e-12:
+        if abs(new - z) <= 1e-12 and _invariant(stage, min(new + 1e-9, top), s, rho_inf, gain):
             return None
         z = new
     # not settled: the level just below the bound must be invariant under the map
-    top = (1.0 - spread / s) * (1.0 - 1e-9)
-    nxt, need, have = stage.step(1, top, s, s, rho_inf, gain)
-    if need <= have and nxt / s <= top:
+    if _invariant(stage, top, s, rho_inf, gain):
         return None
     return _lost(None, dt, top, s, spread, where)
+
+
+def _invariant(stage: _Stage, level: float, s: float, rho_inf: float, gain: float) -> bool:
+    """The stationary map keeps every ``Z <= level`` at or below ``level`` with the budget
+    sufficing (the map and the correction it needs are nondecreasing in ``Z``)."""
+    nxt, need, have = stage.step(1, level, s, s, rho_inf, gain)
+    return need <= have and nxt / s <= level
 
 
 def _lost(k: int | None, dt: float, z: float, s: float, spread: float, where: str) -> str:
