@@ -49,6 +49,17 @@ def _positive(name: str, value: float | None) -> float | None:
     return value
 
 
+def _age_bound(sc: Scenario, max_age: float | None) -> float:
+    """The age bound of neighbour poses the run uses, checked against every formation
+    (docs/control.md 9.12): ``--max-age`` (refused if a formation cannot take it), or 3 dt
+    (a formation that takes less is named in a warning)."""
+    from ..field.loop import DEFAULT_AGE_PERIODS
+    from ..scenario.field_checks import field_age_bound
+
+    age = _positive("--max-age", max_age)
+    return field_age_bound(sc, age, DEFAULT_AGE_PERIODS * sc.controller.dt)
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--pace",
@@ -62,7 +73,8 @@ def _common(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="S",
-        help="a neighbour's pose is used while younger than S seconds (default 3 dt)",
+        help="a neighbour's pose is used while younger than S seconds (default 3 dt); an S "
+        "with which a formation's funnel is not guaranteed is refused",
     )
     p.add_argument(
         "--horizon", type=float, default=None, help="seconds to run (default: the scenario's)"
@@ -158,7 +170,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
         journal=args.journal,
         secret=secret_of(args),
         pace=_positive("--pace", args.pace) or 1.0,
-        max_age=_positive("--max-age", args.max_age),
+        max_age=_age_bound(sc, args.max_age),
         horizon=_positive("--horizon", args.horizon),
     )
     node = RobotNode(sc, str(args.id), opts, port=args.port)
@@ -207,6 +219,7 @@ def cmd_field(args: argparse.Namespace) -> int:
     from ..runtime.team import Team
 
     sc = load_scenario(args.scenario)
+    _age_bound(sc, args.max_age)  # refused here, before anything starts; robots check again
     check_destination(args.out)
     try:
         Team(sc)
