@@ -26,22 +26,32 @@ The faults:
   once the link is up (the poses then too old to use).
 
 The robots run at ``--pace 0.5`` (half real time: the four robots, the relay and the
-machine's other load share two cores) with ``--max-age 0.1``: a neighbour's broadcast is
-at least one period old when it is used, the relay adds up to 30 ms of wall time (15 ms of
-robot time at pace 0.5) and a lost segment costs TCP one retransmission, typically one
-round trip or a 200 ms timeout (20 to 100 ms of robot time); the default bound, 3 dt =
-30 ms, would drop a neighbour at every loss. The messages of Section IV-C are late by the
-same amount, so the verdict is judged with the message latency the network gave this run
-(verify's ``--tolerance latency=``: the largest transit of a message, from its send time
-on the sender's clock to the period of the receiver's that took it in, read from the
-journals and bounded by ``MAX_TRANSIT``; the partition's messages aside) where it exceeds
-the age bound verify takes for a field run.
+machine's other load share two cores) with the default age bound, 3 dt = 30 ms: a
+neighbour's broadcast is at least one period old when it is used, the relay adds up to
+30 ms of wall time (15 ms of robot time at pace 0.5), and a lost segment costs TCP one
+retransmission, a round trip or a 200 ms timeout (20 to 100 ms of robot time), so after
+a loss a neighbour drops out of the observation for a few periods (a follower
+dead-reckons its leader, then holds still: ``leader_unsensed``; a request judged then is
+denied as out of range and retried). A larger ``--max-age`` is refused at load for the
+case study: Theorem S4 (docs/control.md 9.12) guarantees its 1 cm funnels only with poses
+up to 11.8 ms old, and 3 dt is the default it keeps with a warning. So the funnels are
+judged by ``mascot verify`` with its field slack (the raw ``mu/rho`` of F43 may pass 1
+for a few periods after a loss), and a request whose retries the network delayed past
+``LATE_CONFIRMATION`` may still be pending at the 20 s horizon (verify: pending, not
+violated; S13, when robot 3 lost the race with F31 at 8.5 s, as on one host). The
+messages of Section IV-C are late by the same amount, so the verdict is judged with the
+message latency the network gave this run (verify's ``--tolerance latency=``: the
+largest transit of a message, from its send time on the sender's clock to the period of
+the receiver's that took it in, read from the journals and bounded by ``MAX_TRANSIT``;
+the partition's messages aside) where it exceeds the age bound verify takes for a field
+run.
 
 The passive recorder (``mascot record --listen``) runs in its own namespace; every robot
 connects to it through the relay, as to its peers. After the run ``mascot record
 --merge`` merges the robots' journals with the recorder's copies.
 
-The run must complete: every request sent, confirmed and finished, ``mascot verify``
+The run must complete: every request sent, confirmed and finished (but one confirmed
+late, above), ``mascot verify``
 without a violation, every robot's journal complete (robot 2's included; a period the
 schedule passed over on the busy machine is counted, and none is stalled by the
 network), what the recorder heard equal to the robots' own record, and the run files
@@ -74,7 +84,10 @@ HOSTS = tuple(f"r{a}" for a in ROBOTS) + ("rec",)
 PORT = 7447
 TEAM = "netns"
 PACE = 0.5
-MAX_AGE = 0.1
+MAX_AGE = 0.03  # the default age bound, 3 dt (robot time)
+LATE_CONFIRMATION = 14.0
+"""A request confirmed from this time on (s) may still be pending at the 20 s horizon
+(a service takes robot 3 about 5 s)."""
 MAX_TRANSIT = 0.4
 """The largest message transit delay, jitter and loss may cause (s of robot time): the
 relay's 30 ms and a few TCP retransmissions (200 ms, then 400 ms of wall time) at pace
@@ -122,7 +135,7 @@ def _robot_command(hub: Hub, aid: str, tmp: Path, run: str, secret: Path) -> lis
     cmd += ["--team", TEAM, "--run", run, "--start-file", str(tmp / "start")]
     cmd += ["--journal", str(tmp / "journal" / f"robot-{aid}.jsonl")]
     cmd += ["--listen", f"tcp/{hub.address(host)}:{PORT}", "--secret-file", str(secret)]
-    cmd += ["--pace", repr(PACE), "--max-age", repr(MAX_AGE), "--start-timeout", "90"]
+    cmd += ["--pace", repr(PACE), "--start-timeout", "90"]  # the default age bound, 3 dt
     for b in ("rec", *(f"r{b}" for b in ROBOTS[:i])):  # a full mesh through the relay
         cmd += ["--endpoint", f"tcp/{hub.hub_address(b)}:{PORT}"]
     return cmd
@@ -369,7 +382,10 @@ def test_every_request_is_sent_confirmed_and_finished(netns_run):
     for q in summary["requests"]:
         assert q["sent_at"] is not None, q
         assert q["confirmed_at"] is not None, q
-        assert q["finished_at"] is not None, q
+    late = [q for q in summary["requests"] if q["finished_at"] is None]
+    assert len(late) <= 1, late
+    for q in late:  # its retries delayed by the network: confirmed too late to finish
+        assert q["confirmed_at"] >= LATE_CONFIRMATION, q
 
 
 def test_the_run_verifies(netns_run):
