@@ -285,3 +285,28 @@ def test_a_follower_whose_leader_falls_silent_gives_it_up_by_its_timeout(case, t
     assert t_seen + 1.0 < gave_up[0]["t"] <= t_seen + 1.0 + 2 * dt
     k_up = round(gave_up[0]["t"] / dt)
     assert all(e.get("formation") is None for e in data.entries if e["k"] > k_up)
+
+
+def test_the_sim_port_of_a_robot_held_still_takes_no_steps(case):
+    """A robot standing still for an hour stays where it is at once (no 360000 steps)."""
+    clock = Clock()
+    port = SimPort(case.agents[0], clock, 0.01)
+    model, steps = port.model, []
+
+    class Counting:
+        def __getattr__(self, name):
+            return getattr(model, name)
+
+        def step(self, *args):
+            steps.append(args)
+            return model.step(*args)
+
+    port.model = Counting()
+    clock.now = 3600.0
+    pose = port.read()
+    assert steps == []
+    assert pose.t == 3600.0 and pose.body == tuple(case.agents[0].start)
+    port.command(Velocity((0.1, 0.0)))
+    clock.now = 3600.05
+    assert port.read().body[0] == pytest.approx(case.agents[0].start[0] + 0.005)
+    assert len(steps) == 5

@@ -240,3 +240,13 @@ def test_a_robot_killed_mid_run_resumes_from_its_journal(tmp_path):
     assert p.returncode == 0, p.stderr
     for name in RUN_FILES:
         assert (both / name).read_bytes() == (out / name).read_bytes(), name
+
+
+def test_a_robot_whose_run_is_over_says_so(tmp_path):
+    p = _mascot(
+        "robot", str(CASE_STUDY), "--id", "1", "--team", "over", "--start-at", "0",
+        "--horizon", "0.01", "--listen", free_endpoint(), timeout=60,
+    )  # fmt: skip
+    assert p.returncode == 2, p.stderr
+    assert "horizon of 0.01 s is over (check --start-at)" in p.stderr
+    assert "Traceback" not in p.stderr

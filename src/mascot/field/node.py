@@ -231,6 +231,12 @@ class RobotNode:
                 if start is None:
                     return 0
                 self._mono0 = self._monotonic_of(start)
+            late = self.clock() - self.horizon
+            if late > self.dt:
+                raise MascotError(
+                    f"the run's start is {late + self.horizon:.3f} s of the robot's clock ago: "
+                    f"its horizon of {self.horizon:g} s is over (check --start-at)"
+                )
             sched = Schedule(
                 self.dt / self.options.pace, self._mono0, time.monotonic, time.sleep, name=self.id
             )

@@ -111,6 +111,11 @@ class SimPort:
         self.t = 0.0
 
     def _advance(self, now: float) -> None:
+        if self.u == (0.0, 0.0):
+            # a robot held still stays where it is (every model's step is the identity
+            # at zero input): no steps to take, however long it stood
+            self.t = max(self.t, now)
+            return
         while now - self.t > 1e-12:
             h = min(self.max_step, now - self.t)
             self.state = self.model.step(self.state, self.u, h).state
