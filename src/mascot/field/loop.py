@@ -8,8 +8,8 @@ agent's :class:`~mascot.agent.Observation` (Section III-A) from
 
 * its own pose, read from its port;
 * the newest broadcast of each neighbour of the scenario's graph that is younger than
-  ``max_age`` (default ``3 dt``), predicted to the period's time with the velocity
-  command it carries (the command is held over the period, so the prediction is exact for
+  ``max_age`` (default ``3 dt``) at the time of its own pose sample, predicted to that
+  time with the velocity command it carries (the command is held over the period, so the prediction is exact for
   a single integrator that is not saturated; for a unicycle the body is moved with its
   control point), and whose body is then within ``r`` of its own body; a neighbour that
   stops broadcasting leaves the set once its last pose is ``max_age`` old;
@@ -213,7 +213,10 @@ class RobotLoop:
                 inbox.append(p.msg)
         self.pending = held
         self.dropped_total += len(dropped)
-        near = self.neighbours_in_range(t, pose.body)
+        # the neighbours at the instant of this robot's own pose sample, so that the
+        # relative positions the agent steps on are of one instant (a late period's
+        # sample is later than k dt; docs/control.md 9.12 takes the age at the sample)
+        near = self.neighbours_in_range(pose.t, pose.body)
         points = {b: pb[0] for b, pb in near.items() if pb[0] != pb[1]}
         obs = Observation(
             t,
@@ -236,7 +239,7 @@ class RobotLoop:
         )
         # how old each sensed neighbour's newest broadcast was (for the record: the
         # pose age the follower's guarantee allows for, docs/control.md)
-        ages = {b: t - self.heard[b].t for b in near}
+        ages = {b: pose.t - self.heard[b].t for b in near}
         return PeriodOutput(
             obs, res, bcast, tuple(dropped), self._entry(k, obs, res, pose, dropped, ages)
         )
