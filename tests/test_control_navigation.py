@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from mascot.control.navigation import NavigationField, avoid_set, nav_command, nav_velocity
 from mascot.scenario import load_scenario
-from mascot.workspace import Workspace
+from mascot.workspace import Region, Workspace
 
 CASE = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case_study.toml"
 WS = load_scenario(CASE).workspace_geometry()
@@ -108,6 +108,21 @@ def test_outside_the_free_space_is_an_error_not_nan():
         nav_velocity(f, (5.0, 5.0), SPEED, SLOW, dt=DT)
     assert not f.is_free(WS.centers[0]) and f.clearance(WS.centers[0]) < 0
     assert f.phi(WS.centers[5]) == 0.0 and np.all(f.direction(WS.centers[5]) == 0)
+
+
+def test_a_point_on_an_avoided_disk_boundary_is_outside_the_free_space():
+    """On an avoided disk's circle (``beta_j = 0`` exactly) the one-pass evaluation of the
+    field cannot divide by ``beta_j``: the clearance is still returned, and it is not
+    positive."""
+    ws = Workspace((0.0, 0.0), 4.0, (Region("A", (1.0, 0.0), 0.5), Region("B", (-2.0, 0.0), 0.5)))
+    f = NavigationField(ws, 1, (0,), 4.0)
+    assert f._small is not None
+    for p in ((1.5, 0.0), (1.0, -0.5), (0.5, 0.0)):
+        dx, dy = p[0] - 1.0, p[1]
+        assert dx * dx + dy * dy - 0.25 == 0.0  # exactly on the circle
+        assert f.clearance(p) <= 0 and not f.is_free(p)
+        with pytest.raises(ValueError, match="inside region A, which this field avoids"):
+            f.direction(p)
 
 
 # ----------------------------------------------------------------------------- gradients

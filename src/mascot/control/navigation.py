@@ -223,25 +223,38 @@ class NavigationField:
         small = self._small
         if small is not None:
             # few avoided disks (every control period): plain floats beat numpy's
-            # per-call overhead; same operations in the same order as the array branch
+            # per-call overhead; same operations in the same order as the array branch.
+            # One pass: the terms of grad(log beta) are summed before the clearance is
+            # known and kept only when it is positive (outside F they are not meaningful).
             cl = math.inf
             sx = sy = 0.0
-            bjs = []
-            for cx, cy, ra, ra2 in small:
-                dx, dy = px - cx, py - cy
-                dd = dx * dx + dy * dy
-                cl = min(cl, math.sqrt(dd) - ra)
-                bjs.append((dd - ra2, dx, dy))
-            clear = min(clear, cl)
-            if clear > 0:
-                for bj, dx, dy in bjs:
+            bjs = [] if need_log else None
+            try:
+                for cx, cy, ra, ra2 in small:
+                    dx, dy = px - cx, py - cy
+                    dd = dx * dx + dy * dy
+                    c = math.sqrt(dd) - ra
+                    if c < cl:  # min(cl, c), without the call
+                        cl = c
+                    bj = dd - ra2
                     c = 2.0 / bj
                     sx += c * dx
                     sy += c * dy
+                    if bjs is not None:
+                        bjs.append(bj)
+            except ZeroDivisionError:
+                # p on an avoided disk's boundary (bj = 0, so clearance <= 0): only the
+                # clearance is meaningful there
+                cl = math.inf
+                for cx, cy, ra, _ in small:
+                    dx, dy = px - cx, py - cy
+                    cl = min(cl, math.sqrt(dx * dx + dy * dy) - ra)
+            clear = min(clear, cl)
+            if clear > 0:
                 lx += sx
                 ly += sy
-                if need_log:
-                    log_beta += sum(math.log(b[0]) for b in bjs)
+                if bjs is not None:
+                    log_beta += sum(math.log(b) for b in bjs)
         elif self._ra.size:
             d = np.array((px, py)) - self._ca
             dd = np.einsum("ij,ij->i", d, d)
