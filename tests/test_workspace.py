@@ -64,3 +64,42 @@ def test_vectorised_and_scalar_region_lookup_agree(m):
     d = ws.distance_matrix()
     assert d.shape == (m, m) and np.allclose(d, d.T) and np.all(np.diag(d) == 0)
     assert np.allclose(ws.distances_from((0.0, 0.0)), np.hypot(ws.centers[:, 0], ws.centers[:, 1]))
+
+
+def _scan(ws: Workspace, p: tuple[float, float]) -> int | None:
+    """The definition: the first region (in order) whose closed disk holds ``p``."""
+    for i, r in enumerate(ws.regions):
+        dx, dy = p[0] - r.center[0], p[1] - r.center[1]
+        if dx * dx + dy * dy <= r.radius * r.radius:
+            return i
+    return None
+
+
+@given(
+    m=st.integers(1, 120),
+    seed=st.integers(0, 2**16),
+    pts=st.lists(st.tuples(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2)), max_size=30),
+)
+def test_grid_region_lookup_is_the_scan_of_every_region(m, seed, pts):
+    """region_at looks only in its grid cell; it returns what a scan of every region does,
+    on region boundaries, at centres and anywhere in (and beyond) pi_B."""
+    rng = np.random.default_rng(seed)
+    regions: list[Region] = []
+    while len(regions) < m:
+        c, r = rng.uniform(-4.0, 4.0, 2) + (0.1, -0.2), float(rng.uniform(0.05, 0.6))
+        if math.hypot(c[0] - 0.1, c[1] + 0.2) + r < 4.9 and all(
+            math.dist(c, q.center) > r + q.radius for q in regions
+        ):
+            regions.append(Region(f"r{len(regions)}", (float(c[0]), float(c[1])), r))
+        elif rng.uniform() < 0.01:
+            break
+    ws = Workspace((0.1, -0.2), 5.0, tuple(regions))
+    probes = [(4.0 * x + 0.1, 4.0 * y - 0.2) for x, y in pts]
+    for r in regions:
+        probes += [
+            r.center,
+            (r.center[0] + r.radius, r.center[1]),
+            (r.center[0], r.center[1] - r.radius),
+        ]
+    for p in probes:
+        assert ws.region_at(p) == _scan(ws, p)

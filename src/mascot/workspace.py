@@ -19,9 +19,8 @@ import numpy as np
 
 from .errors import WorkspaceError
 
-_FLOAT_REGIONS = 64
-"""Up to this many regions :meth:`Workspace.region_at` (every control period) loops over
-plain floats, which beats numpy's per-call overhead; above it, arrays."""
+_GRID_MAX = 64
+"""At most this many cells per side of :meth:`Workspace.region_at`'s grid."""
 
 __all__ = ["Region", "Workspace", "validate_geometry"]
 
@@ -75,6 +74,9 @@ class Workspace:
     radii: np.ndarray = field(init=False, repr=False, compare=False)
     _disks: tuple[tuple[float, float, float], ...] = field(init=False, repr=False, compare=False)
     _by_name: dict[str, int] = field(init=False, repr=False, compare=False)
+    _grid: tuple[
+        float, float, float, int, tuple[tuple[tuple[int, float, float, float], ...], ...]
+    ] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         validate_geometry(self.center, self.radius, self.regions)
@@ -87,6 +89,30 @@ class Workspace:
         disks = tuple((r.center[0], r.center[1], r.radius * r.radius) for r in self.regions)
         object.__setattr__(self, "_disks", disks)
         object.__setattr__(self, "_by_name", {r.name: i for i, r in enumerate(self.regions)})
+        object.__setattr__(self, "_grid", self._region_grid())
+
+    def _region_grid(
+        self,
+    ) -> tuple[float, float, float, int, tuple[tuple[tuple[int, float, float, float], ...], ...]]:
+        """A uniform grid over ``pi_B``'s bounding square: per cell, the regions whose
+        bounding square (padded by a millionth of a cell, more than any rounding of the
+        cell arithmetic) meets it, in region order. A point in a region lies in a cell that
+        lists it, so :meth:`region_at` tests only the cell's few regions, with the same
+        comparison as a scan of all of them, and returns the same index."""
+        n = max(1, min(_GRID_MAX, 2 * math.ceil(math.sqrt(len(self.regions)))))
+        x0 = float(self.center[0]) - float(self.radius)
+        y0 = float(self.center[1]) - float(self.radius)
+        inv = n / (2.0 * float(self.radius))
+        pad = 1e-6 / inv
+        cells: list[list[tuple[int, float, float, float]]] = [[] for _ in range(n * n)]
+        for i, ((cx, cy, r2), reg) in enumerate(zip(self._disks, self.regions, strict=True)):
+            r = float(reg.radius) + pad
+            lo_x, hi_x = (int(max(0.0, min(n - 1.0, (v - x0) * inv))) for v in (cx - r, cx + r))
+            lo_y, hi_y = (int(max(0.0, min(n - 1.0, (v - y0) * inv))) for v in (cy - r, cy + r))
+            for iy in range(lo_y, hi_y + 1):
+                for ix in range(lo_x, hi_x + 1):
+                    cells[iy * n + ix].append((i, cx, cy, r2))
+        return x0, y0, inv, n, tuple(tuple(c) for c in cells)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -112,15 +138,14 @@ class Workspace:
             A point ``(x, y)`` (m).
         """
         x, y = float(p[0]), float(p[1])
-        if len(self.regions) <= _FLOAT_REGIONS:
-            for i, (cx, cy, r2) in enumerate(self._disks):
+        x0, y0, inv, n, cells = self._grid
+        fx, fy = (x - x0) * inv, (y - y0) * inv
+        if 0.0 <= fx < n and 0.0 <= fy < n:  # every region lies inside this square
+            for i, cx, cy, r2 in cells[int(fy) * n + int(fx)]:
                 dx, dy = x - cx, y - cy
                 if dx * dx + dy * dy <= r2:
                     return i
-            return None
-        d2 = (self.centers[:, 0] - x) ** 2 + (self.centers[:, 1] - y) ** 2
-        inside = np.flatnonzero(d2 <= self.radii**2)
-        return int(inside[0]) if inside.size else None
+        return None
 
     def inside(self, p: Sequence[float]) -> bool:
         """True when ``p`` lies strictly inside the bounding disk.
