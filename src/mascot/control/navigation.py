@@ -228,7 +228,7 @@ class NavigationField:
             # known and kept only when it is positive (outside F they are not meaningful).
             cl = math.inf
             sx = sy = 0.0
-            bjs = [] if need_log else None
+            bjs: list[float] | None = [] if need_log else None
             try:
                 for cx, cy, ra, ra2 in small:
                     dx, dy = px - cx, py - cy
