@@ -43,10 +43,6 @@ from ..run.record import FormationRow, RunRecord, TrajectoryRow
 from ..run.summary import Summary
 from ..scenario import Scenario
 
-_FLOAT_TEAM = 8
-"""Up to this many agents the pairwise distances of a period are computed with plain
-floats; above it with arrays (the same operations, the same bits)."""
-
 __all__ = ["World", "RunResult", "simulate", "Transport", "LoopbackTransport"]
 
 log = logging.getLogger(__name__)
@@ -141,8 +137,9 @@ class World:
         self.formation: list[FormationRow] = []
         self.max_mu_hat: dict[str, float] = {}
         self._index = {a: i for i, a in enumerate(self.ids)}
-        self._dist: list[list[float]] = []
-        self._dist_k = -1
+        self._near = {a: tuple((b, self._index[b]) for b in self.neighbors[a]) for a in self.ids}
+        self._bodies_now: list[tuple[float, float]] = []
+        self._bodies_k = -1
 
     @property
     def t(self) -> float:
@@ -158,12 +155,14 @@ class World:
         a
             The agent id.
         """
-        row = self._distances()[self._index[a]]
+        pts = self._bodies()
+        xi, yi = pts[self._index[a]]
+        r = self.radius
         out = {}
-        for b in self.neighbors[a]:
-            if row[self._index[b]] <= self.radius:
-                pb = self.positions[b]
-                out[b] = (float(pb[0]), float(pb[1]))
+        for b, j in self._near[a]:
+            xj, yj = pts[j]
+            if math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) <= r:
+                out[b] = (xj, yj)
         return out
 
     def distance(self, a: str, b: str) -> float:
@@ -174,25 +173,21 @@ class World:
         a, b
             The two agent ids (the distance is between their bodies, in m).
         """
-        return self._distances()[self._index[a]][self._index[b]]
+        pts = self._bodies()
+        xi, yi = pts[self._index[a]]
+        xj, yj = pts[self._index[b]]
+        return math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj))
 
-    def _distances(self) -> list[list[float]]:
-        # all pairwise distances, once per period (positions change only in advance())
-        if self._dist_k != self.k:
-            if len(self.ids) <= _FLOAT_TEAM:
-                # plain floats: a handful of agents, read a few distances at a time
-                pts = [(float(p[0]), float(p[1])) for p in (self.positions[a] for a in self.ids)]
-                self._dist = [
-                    [math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) for xj, yj in pts]
-                    for xi, yi in pts
-                ]
-            else:  # the same operations on arrays (same bits), cheaper for many agents
-                p = np.array([self.positions[a] for a in self.ids])
-                d = p[:, None, :] - p[None, :, :]
-                sq = d[:, :, 0] * d[:, :, 0] + d[:, :, 1] * d[:, :, 1]
-                self._dist = np.sqrt(sq).tolist()
-            self._dist_k = self.k
-        return self._dist
+    def _bodies(self) -> list[tuple[float, float]]:
+        # the bodies as plain floats, once per period (positions change only in advance());
+        # a period reads the distances of neighbour pairs and of messages' ends only, so
+        # the cost grows with N times the neighbours, not with N^2
+        if self._bodies_k != self.k:
+            self._bodies_now = [
+                (float(p[0]), float(p[1])) for p in (self.positions[a] for a in self.ids)
+            ]
+            self._bodies_k = self.k
+        return self._bodies_now
 
     def observe(self, agent_id: str) -> Observation:
         """What ``agent_id`` senses now: its position, neighbours within ``r``, its inbox.
