@@ -501,7 +501,7 @@ class Protocol:
                     ),
                     StopFollowing("leader silent"),
                 ]
-        for key in sorted(self.leading):
+        for key in sorted(self.leading) if self.leading else ():
             rnd = self.rounds[key]
             seen = max(last_seen.get(rnd.peer, -math.inf), rnd.confirmed_at or t)
             if t - seen > limit:

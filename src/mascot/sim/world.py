@@ -197,9 +197,8 @@ class World:
         agent_id
             The agent id.
         """
-        p = self.positions[agent_id]
         q = self.points[agent_id]
-        body = (float(p[0]), float(p[1]))
+        body = self._bodies()[self._index[agent_id]]
         near = self.in_range(agent_id)
         points = {b: self.points[b] for b, pb in near.items() if self.points[b] != pb}
         return Observation(
@@ -229,17 +228,15 @@ class World:
             Each agent's :class:`~mascot.agent.StepResult` of this period, by agent id.
         """
         t = self.t
-        for aid in self.ids:
-            self.events.extend(e.to_dict() for e in results[aid].events)
-            plan = results[aid].plan
-            if plan is not None:
-                self.plans[aid] = plan
-        for aid in self.ids:
+        for aid, (x, y) in zip(self.ids, self._bodies(), strict=True):
             res = results[aid]
-            p = self.positions[aid]
+            if res.events:
+                self.events.extend(e.to_dict() for e in res.events)
+            if res.plan is not None:
+                self.plans[aid] = res.plan
             st = self.states[aid]
             theta = float(st[2]) if len(st) > 2 else None
-            self.trajectory.append((t, aid, float(p[0]), float(p[1]), res.mode, res.goal, theta))
+            self.trajectory.append((t, aid, x, y, res.mode, res.goal, theta))
         for aid in self.ids:
             status = results[aid].formation
             if status is not None:
