@@ -169,6 +169,7 @@ def test_plain_float_and_array_evaluations_of_the_field_agree(p, goal, start):
     object.__setattr__(arrays, "_small", None)
     a, b = f._w(p), arrays._w(p)
     assert a[4] == pytest.approx(b[4], abs=1e-12)
+    assert f.clearance(p) == a[4]  # the clearance alone: the same operations, the same value
     if a[4] > 0:
         assert a[:4] == pytest.approx(b[:4], rel=1e-12, abs=1e-12)
         ux, uy, clear = nav_command(f, p, SPEED, SLOW, dt=DT)

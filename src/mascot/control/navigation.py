@@ -270,6 +270,25 @@ class NavigationField:
         kinv = gamma / self.k
         return 2.0 * gx - kinv * lx, 2.0 * gy - kinv * ly, gamma, log_beta, clear
 
+    def _clearance(self, p: Sequence[float]) -> float:
+        """The clearance of :meth:`_w` alone, with the same operations (the same value),
+        without the terms of ``w``: :meth:`is_free` is asked every period a leader checks
+        its Eq. (12) field."""
+        small = self._small
+        if small is None:
+            return self._w(p, need_log=False)[4]
+        px, py = float(p[0]), float(p[1])
+        _, _, cbx, cby, rb = self._geo
+        bx, by = px - cbx, py - cby
+        clear = rb - math.sqrt(bx * bx + by * by)
+        cl = math.inf
+        for cx, cy, ra, _ in small:
+            dx, dy = px - cx, py - cy
+            c = math.sqrt(dx * dx + dy * dy) - ra
+            if c < cl:
+                cl = c
+        return min(clear, cl)
+
     def _require_free(self, p: Sequence[float], clear: float) -> None:
         if not clear > 0:
             ws = self.workspace
@@ -297,7 +316,7 @@ class NavigationField:
         p
             The position ``(x, y)`` (m).
         """
-        return self._w(p, need_log=False)[4]
+        return self._clearance(p)
 
     def is_free(self, p: Sequence[float]) -> bool:
         """True when ``p`` lies in the free space ``pi_B minus Pi_avoid`` (``beta > 0``).
@@ -307,7 +326,7 @@ class NavigationField:
         p
             The position ``(x, y)`` (m).
         """
-        return self._w(p, need_log=False)[4] > 0
+        return self._clearance(p) > 0
 
     def log_beta(self, p: Sequence[float]) -> float:
         """``log beta(p)`` on the free space (``-inf`` outside it), Eq. (10).
