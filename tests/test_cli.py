@@ -123,8 +123,8 @@ def test_help_and_plan_import_only_what_they_use():
         assert stdlib not in helped, stdlib
     planned = _modules_after(f"main(['plan', {str(CASE_STUDY)!r}])")
     assert "mascot.planning" in planned  # the judge sees the command did run
-    for heavy in ("mascot.runtime", "mascot.sim", "mascot.viz", "mascot.verify"):
-        assert heavy not in planned, heavy
+    for heavy in ("mascot.runtime", "mascot.sim", "mascot.viz", "mascot.verify", "rich"):
+        assert heavy not in planned, heavy  # off a terminal the table is written without rich
     # the validator's holdability check loads its own controller, not the rule for k or
     # the navigation functions (mascot.control's names are imported on first use)
     for heavy in ("mascot.control.k_rule", "mascot.control.hybrid"):

@@ -107,19 +107,17 @@ def print_plans(scenario: Scenario, plans: list[dict[str, Any]], out: Any) -> No
     plans
         :func:`initial_plans`'s result.
     out
-        A rich console.
+        A rich console or a :class:`~mascot.cli.plain.PlainConsole`.
     """
-    from rich.table import Table
+    from .plain import PlainConsole, PlainTable
 
     objective = scenario.planner.objective
-    table = Table(title=f"initial plans: {scenario.name} (objective: {objective})")
-    table.add_column("agent")
-    table.add_column("plan")
-    table.add_column("cost", justify="right")
-    table.add_column("planning", justify="right")
-    for p in plans:
-        table.add_row(p["id"], p["notation"], f"{p['cost']:.3f}", f"{p['plan_ms']:.1f} ms")
-    out.print(table)
+    table = PlainTable(
+        f"initial plans: {scenario.name} (objective: {objective})",
+        [("agent", "left"), ("plan", "left"), ("cost", "right"), ("planning", "right")],
+        [(p["id"], p["notation"], f"{p['cost']:.3f}", f"{p['plan_ms']:.1f} ms") for p in plans],
+    )
+    out.print(table if isinstance(out, PlainConsole) else table.rich())
     if any(p["start_region"] is None for p in plans):
         out.print("p0 = the start position, outside every region (a state of no region)")
     if objective in OBJECTIVES:
@@ -142,7 +140,15 @@ def run(args: argparse.Namespace) -> int:
         agents = [{k: v for k, v in p.items() if k != "notation"} for p in plans]
         print(json.dumps({"scenario": sc.resolved(), "agents": agents}, indent=2))
         return 0
-    from .console import console
+    from .plain import PlainConsole, plain_width
 
-    print_plans(sc, plans, console(bool(args.quiet)))
+    # off a terminal the table and lines are written as rich writes them, without rich
+    width = plain_width()
+    if width is not None:
+        out: Any = PlainConsole(width, quiet=bool(args.quiet))
+    else:
+        from .console import console
+
+        out = console(bool(args.quiet))
+    print_plans(sc, plans, out)
     return 0
