@@ -89,7 +89,7 @@ def main() -> int:
         json.dumps({"machine": bench.machine(), "cases": replan}, indent=2)
     )
 
-    counts = (4, 8) if args.quick else (4, 8, 16, 32)
+    counts = (4, 8) if args.quick else (4, 8, 16, 32, 64)
     sims = bench.bench_sim(
         bench.sim_scenarios(counts, horizon=20.0 if args.quick else 60.0), runs=1
     )
@@ -138,7 +138,7 @@ def main() -> int:
         t.add_row(r["case"], str(r["pending"]), f"{r['median_ms']:.2f}")
     con.print(t)
     t = Table(title="simulation")
-    for c in ("scenario", "N", "M", "horizon s", "wall s", "x real time"):
+    for c in ("scenario", "N", "M", "horizon s", "wall s", "x real time", "CPU s"):
         t.add_column(c)
     for r in sims:
         t.add_row(
@@ -148,11 +148,12 @@ def main() -> int:
             f"{r['horizon_s']:.0f}",
             f"{r['wall_s']:.2f}",
             f"{r['real_time_factor']:.1f}",
+            f"{r['cpu_s']:.2f}",
         )
     con.print(t)
     con.print(f"exponents: planning {exps}")
 
-    for script in ("control_bench.py", "verify_bench.py", "runtime_bench.py"):
+    for script in ("control_bench.py", "verify_bench.py", "runtime_bench.py", "wire_bench.py"):
         extra = ["--no-choose-k"] if script == "control_bench.py" and args.quick else []
         subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *extra], check=False)
     return 0

@@ -208,7 +208,8 @@ def bench_sim(
     runs: int = 3,
     on_scenario: Callable[[int, Any], None] | None = None,
 ) -> list[dict[str, Any]]:
-    """Wall time and real-time factor of whole runs (no files, no figures).
+    """Wall time, real-time factor and CPU time (of this process: a loaded machine inflates
+    it less than the wall time) of whole runs (no files, no figures).
 
     Parameters
     ----------
@@ -227,10 +228,15 @@ def bench_sim(
         if on_scenario is not None:
             on_scenario(k, sc)
 
-        def once(sc: Any = sc) -> Any:
-            return simulate(sc)
+        cpu: list[float] = []
 
-        ms, _ = _median_ms(once, runs)
+        def timed(sc: Any = sc, cpu: list[float] = cpu) -> Any:
+            c0 = time.process_time()
+            out = simulate(sc)
+            cpu.append(time.process_time() - c0)
+            return out
+
+        ms, _ = _median_ms(timed, runs)
         rows.append(
             {
                 "scenario": sc.name,
@@ -239,6 +245,7 @@ def bench_sim(
                 "horizon_s": sc.horizon,
                 "wall_s": ms / 1000.0,
                 "real_time_factor": sc.horizon / (ms / 1000.0),
+                "cpu_s": statistics.median(cpu[1:]),  # the warm-up's left out
                 "runs": runs,
             }
         )
