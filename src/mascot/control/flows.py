@@ -203,16 +203,19 @@ class NavigationFlow:
         if self._leg is None or self._leg[0] != goal:
             here = ws.region_at(point)
             self._leg = (goal, None if here == goal else here)
-        fld = self._leader_field(lead, goal, point) if lead is not None else None
-        if fld is None or not fld.is_free(point):
-            start_region = self._leg[1]
-            fkey = (goal, start_region)
-            fld = self._fields.get(fkey)
-            if fld is None:
-                fld = NavigationField(ws, goal, avoid_set(ws, goal, start_region), self.k)
-                self._fields[fkey] = fld
+        lead_fld = self._leader_field(lead, goal, point) if lead is not None else None
+        got = None
+        if lead_fld is not None:
+            try:  # Phi^f where the leader is in its free space (one evaluation of the field)
+                got = nav_command(lead_fld, point, self.speed, self.slow_radius, dt=self.dt)
+            except ValueError:
+                got = None  # outside it: the leg's field
         try:
-            ux, uy, clear = nav_command(fld, point, self.speed, self.slow_radius, dt=self.dt)
+            if got is None:
+                got = nav_command(
+                    self._leg_field(goal), point, self.speed, self.slow_radius, dt=self.dt
+                )
+            ux, uy, clear = got
         except ValueError:
             # Outside the field's free space (e.g. released inside a region that is not
             # the leg's start): rebuild the leg from the region the agent is in.
@@ -229,6 +232,17 @@ class NavigationFlow:
             if n > cap:
                 ux, uy = ux * cap / n, uy * cap / n
         return Velocity((ux, uy)), ()
+
+    def _leg_field(self, goal: int) -> NavigationField:
+        """The Eq. (10) field of the leg to ``goal`` from its start region, built once."""
+        assert self._leg is not None
+        fkey = (goal, self._leg[1])
+        fld = self._fields.get(fkey)
+        if fld is None:
+            ws = self.workspace
+            fld = NavigationField(ws, goal, avoid_set(ws, goal, self._leg[1]), self.k)
+            self._fields[fkey] = fld
+        return fld
 
     def _leader_field(self, lead: Lead, goal: int, point: Point) -> NavigationField | None:
         """``Phi^f`` of Eq. (12) for the round led towards ``goal``, built once at its start

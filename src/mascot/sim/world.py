@@ -120,8 +120,6 @@ class World:
         for a in scenario.agents:
             self.models[a.id] = a.robot.robot_model()
             self.states[a.id] = a.robot.initial_state(a.start)
-        self.positions = {a: np.array(st[:2], dtype=float) for a, st in self.states.items()}
-        """Body positions (regions and ranges refer to them)."""
         self.points = {a: self.models[a].control_point(st) for a, st in self.states.items()}
         """Control points (what the controllers steer)."""
         self.neighbors = {a.id: tuple(a.neighbors) for a in scenario.agents}
@@ -140,6 +138,11 @@ class World:
         self._near = {a: tuple((b, self._index[b]) for b in self.neighbors[a]) for a in self.ids}
         self._bodies_now: list[tuple[float, float]] = []
         self._bodies_k = -1
+
+    @property
+    def positions(self) -> dict[str, np.ndarray]:
+        """Body positions (regions and ranges refer to them), from the robot states."""
+        return {a: np.array(st[:2], dtype=float) for a, st in self.states.items()}
 
     @property
     def t(self) -> float:
@@ -179,12 +182,13 @@ class World:
         return math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj))
 
     def _bodies(self) -> list[tuple[float, float]]:
-        # the bodies as plain floats, once per period (positions change only in advance());
+        # the bodies as plain floats, once per period (states change only in advance());
         # a period reads the distances of neighbour pairs and of messages' ends only, so
         # the cost grows with N times the neighbours, not with N^2
         if self._bodies_k != self.k:
+            states = self.states
             self._bodies_now = [
-                (float(p[0]), float(p[1])) for p in (self.positions[a] for a in self.ids)
+                (float(st[0]), float(st[1])) for st in (states[a] for a in self.ids)
             ]
             self._bodies_k = self.k
         return self._bodies_now
@@ -255,7 +259,6 @@ class World:
         for aid in self.ids:
             step = self.models[aid].step(self.states[aid], results[aid].control.u, dt)
             self.states[aid] = step.state
-            self.positions[aid] = np.array(step.state[:2], dtype=float)
             self.points[aid] = step.point
 
     def record_formation(self, t: float, follower: str, law: Any, request: str) -> None:
