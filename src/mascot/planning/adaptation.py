@@ -302,6 +302,7 @@ class Planner:
     _probe: tuple | None = field(default=None, init=False, repr=False)
     _forbidden: tuple | None = field(default=None, init=False, repr=False)
     _feasible: tuple | None = field(default=None, init=False, repr=False)
+    _layers: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         from ..spot_adapter import translate
@@ -575,9 +576,21 @@ class Planner:
     def _stays_forever(self) -> bool:
         return self.cursor.in_suffix and len(self.plan.suffix) == 1
 
-    def _search(self, progress: Progress, position: Sequence[float], label: str | None) -> Plan:
+    def _layered(self, progress: Progress) -> tuple[Automaton, np.ndarray, Product]:
+        """The layered intersection of Definition 5 and its product for ``progress``, kept
+        for the next call: a formation request resent while nothing changed probes the
+        same layers (the automaton reads only the tasks' names, formulas and states)."""
+        key = (progress.local, tuple((t.name, t.formula, t.state) for t in progress.tasks))
+        if self._layers is not None and self._layers[0] == key:
+            return self._layers[1]
         aut, exit_state = intersection(self.local, progress)
+        exit_state.flags.writeable = False  # shared by the searches that reuse it
         product = self.product if aut is self.local else Product(aut, self.product.fts)
+        self._layers = (key, (aut, exit_state, product))
+        return aut, exit_state, product
+
+    def _search(self, progress: Progress, position: Sequence[float], label: str | None) -> Plan:
+        aut, exit_state, product = self._layered(progress)
         start = StartState(
             position=(float(position[0]), float(position[1])),
             label=label,
