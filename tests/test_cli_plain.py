@@ -91,3 +91,19 @@ def test_quiet_prints_nothing_and_the_rest_goes_to_rich(capsys):
     assert capsys.readouterr().out == ""
     PlainConsole(80).print("[bold]markup[/bold] is rich's")
     assert capsys.readouterr().out == "markup is rich's\n"
+
+
+def test_a_closed_pipe_ends_the_command_as_rich_does(tmp_path):
+    """A reader that went away: exit status 1 and nothing on standard error, as rich's
+    console does (its on_broken_pipe)."""
+    import subprocess
+    import sys
+
+    prog = (
+        "import os, sys\n"
+        "r, w = os.pipe(); os.close(r); os.dup2(w, 1)\n"
+        "from mascot.cli.plain import PlainConsole\n"
+        "PlainConsole(80).print('hello')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True)
+    assert (out.returncode, out.stderr) == (1, "")

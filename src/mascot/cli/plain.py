@@ -221,5 +221,11 @@ class PlainConsole:
         if text is None:
             self._console().print(obj, **kwargs)
             return
-        sys.stdout.write(text)
-        sys.stdout.flush()
+        try:
+            sys.stdout.write(text)
+            sys.stdout.flush()
+        except BrokenPipeError:  # as rich's Console.on_broken_pipe: quiet, exit status 1
+            self.quiet = True
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            raise SystemExit(1) from None
