@@ -223,25 +223,38 @@ class NavigationField:
         small = self._small
         if small is not None:
             # few avoided disks (every control period): plain floats beat numpy's
-            # per-call overhead; same operations in the same order as the array branch
+            # per-call overhead; same operations in the same order as the array branch.
+            # One pass: the terms of grad(log beta) are summed before the clearance is
+            # known and kept only when it is positive (outside F they are not meaningful).
             cl = math.inf
             sx = sy = 0.0
-            bjs = []
-            for cx, cy, ra, ra2 in small:
-                dx, dy = px - cx, py - cy
-                dd = dx * dx + dy * dy
-                cl = min(cl, math.sqrt(dd) - ra)
-                bjs.append((dd - ra2, dx, dy))
-            clear = min(clear, cl)
-            if clear > 0:
-                for bj, dx, dy in bjs:
+            bjs: list[float] | None = [] if need_log else None
+            try:
+                for cx, cy, ra, ra2 in small:
+                    dx, dy = px - cx, py - cy
+                    dd = dx * dx + dy * dy
+                    c = math.sqrt(dd) - ra
+                    if c < cl:  # min(cl, c), without the call
+                        cl = c
+                    bj = dd - ra2
                     c = 2.0 / bj
                     sx += c * dx
                     sy += c * dy
+                    if bjs is not None:
+                        bjs.append(bj)
+            except ZeroDivisionError:
+                # p on an avoided disk's boundary (bj = 0, so clearance <= 0): only the
+                # clearance is meaningful there
+                cl = math.inf
+                for cx, cy, ra, _ in small:
+                    dx, dy = px - cx, py - cy
+                    cl = min(cl, math.sqrt(dx * dx + dy * dy) - ra)
+            clear = min(clear, cl)
+            if clear > 0:
                 lx += sx
                 ly += sy
-                if need_log:
-                    log_beta += sum(math.log(b[0]) for b in bjs)
+                if bjs is not None:
+                    log_beta += sum(math.log(b) for b in bjs)
         elif self._ra.size:
             d = np.array((px, py)) - self._ca
             dd = np.einsum("ij,ij->i", d, d)
@@ -256,6 +269,25 @@ class NavigationField:
                     log_beta += float(np.sum(np.log(bj)))
         kinv = gamma / self.k
         return 2.0 * gx - kinv * lx, 2.0 * gy - kinv * ly, gamma, log_beta, clear
+
+    def _clearance(self, p: Sequence[float]) -> float:
+        """The clearance of :meth:`_w` alone, with the same operations (the same value),
+        without the terms of ``w``: :meth:`is_free` is asked every period a leader checks
+        its Eq. (12) field."""
+        small = self._small
+        if small is None:
+            return self._w(p, need_log=False)[4]
+        px, py = float(p[0]), float(p[1])
+        _, _, cbx, cby, rb = self._geo
+        bx, by = px - cbx, py - cby
+        clear = rb - math.sqrt(bx * bx + by * by)
+        cl = math.inf
+        for cx, cy, ra, _ in small:
+            dx, dy = px - cx, py - cy
+            c = math.sqrt(dx * dx + dy * dy) - ra
+            if c < cl:
+                cl = c
+        return min(clear, cl)
 
     def _require_free(self, p: Sequence[float], clear: float) -> None:
         if not clear > 0:
@@ -284,7 +316,7 @@ class NavigationField:
         p
             The position ``(x, y)`` (m).
         """
-        return self._w(p, need_log=False)[4]
+        return self._clearance(p)
 
     def is_free(self, p: Sequence[float]) -> bool:
         """True when ``p`` lies in the free space ``pi_B minus Pi_avoid`` (``beta > 0``).
@@ -294,7 +326,7 @@ class NavigationField:
         p
             The position ``(x, y)`` (m).
         """
-        return self._w(p, need_log=False)[4] > 0
+        return self._clearance(p) > 0
 
     def log_beta(self, p: Sequence[float]) -> float:
         """``log beta(p)`` on the free space (``-inf`` outside it), Eq. (10).

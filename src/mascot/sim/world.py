@@ -43,10 +43,6 @@ from ..run.record import FormationRow, RunRecord, TrajectoryRow
 from ..run.summary import Summary
 from ..scenario import Scenario
 
-_FLOAT_TEAM = 8
-"""Up to this many agents the pairwise distances of a period are computed with plain
-floats; above it with arrays (the same operations, the same bits)."""
-
 __all__ = ["World", "RunResult", "simulate", "Transport", "LoopbackTransport"]
 
 log = logging.getLogger(__name__)
@@ -124,8 +120,6 @@ class World:
         for a in scenario.agents:
             self.models[a.id] = a.robot.robot_model()
             self.states[a.id] = a.robot.initial_state(a.start)
-        self.positions = {a: np.array(st[:2], dtype=float) for a, st in self.states.items()}
-        """Body positions (regions and ranges refer to them)."""
         self.points = {a: self.models[a].control_point(st) for a, st in self.states.items()}
         """Control points (what the controllers steer)."""
         self.neighbors = {a.id: tuple(a.neighbors) for a in scenario.agents}
@@ -141,8 +135,14 @@ class World:
         self.formation: list[FormationRow] = []
         self.max_mu_hat: dict[str, float] = {}
         self._index = {a: i for i, a in enumerate(self.ids)}
-        self._dist: list[list[float]] = []
-        self._dist_k = -1
+        self._near = {a: tuple((b, self._index[b]) for b in self.neighbors[a]) for a in self.ids}
+        self._bodies_now: list[tuple[float, float]] = []
+        self._bodies_k = -1
+
+    @property
+    def positions(self) -> dict[str, np.ndarray]:
+        """Body positions (regions and ranges refer to them), from the robot states."""
+        return {a: np.array(st[:2], dtype=float) for a, st in self.states.items()}
 
     @property
     def t(self) -> float:
@@ -158,12 +158,14 @@ class World:
         a
             The agent id.
         """
-        row = self._distances()[self._index[a]]
+        pts = self._bodies()
+        xi, yi = pts[self._index[a]]
+        r = self.radius
         out = {}
-        for b in self.neighbors[a]:
-            if row[self._index[b]] <= self.radius:
-                pb = self.positions[b]
-                out[b] = (float(pb[0]), float(pb[1]))
+        for b, j in self._near[a]:
+            xj, yj = pts[j]
+            if math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) <= r:
+                out[b] = (xj, yj)
         return out
 
     def distance(self, a: str, b: str) -> float:
@@ -174,25 +176,22 @@ class World:
         a, b
             The two agent ids (the distance is between their bodies, in m).
         """
-        return self._distances()[self._index[a]][self._index[b]]
+        pts = self._bodies()
+        xi, yi = pts[self._index[a]]
+        xj, yj = pts[self._index[b]]
+        return math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj))
 
-    def _distances(self) -> list[list[float]]:
-        # all pairwise distances, once per period (positions change only in advance())
-        if self._dist_k != self.k:
-            if len(self.ids) <= _FLOAT_TEAM:
-                # plain floats: a handful of agents, read a few distances at a time
-                pts = [(float(p[0]), float(p[1])) for p in (self.positions[a] for a in self.ids)]
-                self._dist = [
-                    [math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) for xj, yj in pts]
-                    for xi, yi in pts
-                ]
-            else:  # the same operations on arrays (same bits), cheaper for many agents
-                p = np.array([self.positions[a] for a in self.ids])
-                d = p[:, None, :] - p[None, :, :]
-                sq = d[:, :, 0] * d[:, :, 0] + d[:, :, 1] * d[:, :, 1]
-                self._dist = np.sqrt(sq).tolist()
-            self._dist_k = self.k
-        return self._dist
+    def _bodies(self) -> list[tuple[float, float]]:
+        # the bodies as plain floats, once per period (states change only in advance());
+        # a period reads the distances of neighbour pairs and of messages' ends only, so
+        # the cost grows with N times the neighbours, not with N^2
+        if self._bodies_k != self.k:
+            states = self.states
+            self._bodies_now = [
+                (float(st[0]), float(st[1])) for st in (states[a] for a in self.ids)
+            ]
+            self._bodies_k = self.k
+        return self._bodies_now
 
     def observe(self, agent_id: str) -> Observation:
         """What ``agent_id`` senses now: its position, neighbours within ``r``, its inbox.
@@ -202,9 +201,8 @@ class World:
         agent_id
             The agent id.
         """
-        p = self.positions[agent_id]
         q = self.points[agent_id]
-        body = (float(p[0]), float(p[1]))
+        body = self._bodies()[self._index[agent_id]]
         near = self.in_range(agent_id)
         points = {b: self.points[b] for b, pb in near.items() if self.points[b] != pb}
         return Observation(
@@ -234,17 +232,15 @@ class World:
             Each agent's :class:`~mascot.agent.StepResult` of this period, by agent id.
         """
         t = self.t
-        for aid in self.ids:
-            self.events.extend(e.to_dict() for e in results[aid].events)
-            plan = results[aid].plan
-            if plan is not None:
-                self.plans[aid] = plan
-        for aid in self.ids:
+        for aid, (x, y) in zip(self.ids, self._bodies(), strict=True):
             res = results[aid]
-            p = self.positions[aid]
+            if res.events:
+                self.events.extend(e.to_dict() for e in res.events)
+            if res.plan is not None:
+                self.plans[aid] = res.plan
             st = self.states[aid]
             theta = float(st[2]) if len(st) > 2 else None
-            self.trajectory.append((t, aid, float(p[0]), float(p[1]), res.mode, res.goal, theta))
+            self.trajectory.append((t, aid, x, y, res.mode, res.goal, theta))
         for aid in self.ids:
             status = results[aid].formation
             if status is not None:
@@ -263,7 +259,6 @@ class World:
         for aid in self.ids:
             step = self.models[aid].step(self.states[aid], results[aid].control.u, dt)
             self.states[aid] = step.state
-            self.positions[aid] = np.array(step.state[:2], dtype=float)
             self.points[aid] = step.point
 
     def record_formation(self, t: float, follower: str, law: Any, request: str) -> None:
