@@ -10,9 +10,10 @@ agent's :class:`~mascot.agent.Observation` (Section III-A) from
 * the newest broadcast of each neighbour of the scenario's graph that is younger than
   ``max_age`` (default ``3 dt``) at the time of its own pose sample, predicted to that
   time with the velocity command it carries (the command is held over the period, so
-  the prediction is exact for a single integrator that is not saturated; for a unicycle the body is moved with its
-  control point), and whose body is then within ``r`` of its own body; a neighbour that
-  stops broadcasting leaves the set once its last pose is ``max_age`` old;
+  the prediction is exact for a single integrator that is not saturated; for a unicycle
+  the body is moved with its control point), and whose body is then within ``r`` of its
+  own body; a neighbour that stops broadcasting leaves the set once its last pose is
+  ``max_age`` old;
 * the messages that arrived, in arrival order: a message whose sender was beyond ``r`` of
   this robot's pose at the send time is dropped and recorded (``message_dropped``,
   ``out of range``) instead;
