@@ -164,8 +164,16 @@ def _sim(agent: AgentSpec, clock: Clock) -> RobotPort:
     return SimPort(agent, clock)
 
 
-PORTS: dict[str, PortFactory] = {"sim": _sim}
-"""The ports named by a word on the command line."""
+def _ros2(agent: AgentSpec, clock: Clock) -> RobotPort:
+    # the ROS 2 adapter (and rosbags) load only when a ros2 port is built
+    from .ros2.port import Ros2Port
+
+    return Ros2Port(agent, clock)
+
+
+PORTS: dict[str, PortFactory] = {"sim": _sim, "ros2": _ros2}
+"""The ports named by a word on the command line (``ros2`` with its default options:
+:func:`mascot.field.ros2.ros2_port` takes others)."""
 
 
 def port_factory(name: str) -> PortFactory:

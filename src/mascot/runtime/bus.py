@@ -107,7 +107,7 @@ class Bus:
         self._closed = False
 
     # ------------------------------------------------------------ publish
-    def put(self, key: str, payload: bytes) -> None:
+    def put(self, key: str, payload: bytes, attachment: bytes | None = None) -> None:
         """Publish ``payload`` on ``key`` (reliable, blocking congestion control, express).
 
         Parameters
@@ -116,6 +116,8 @@ class Bus:
             The key expression.
         payload
             The bytes to publish.
+        attachment
+            Bytes the sample carries beside its payload (Zenoh's attachment), if any.
         """
         pub = self._publishers.get(key)
         if pub is None:
@@ -129,7 +131,10 @@ class Bus:
                         express=True,
                     )
                     self._publishers[key] = pub
-        pub.put(payload)
+        if attachment is None:
+            pub.put(payload)
+        else:
+            pub.put(payload, attachment=attachment)
 
     # ------------------------------------------------------------ subscribe
     def subscribe(
@@ -162,6 +167,10 @@ class Bus:
                 handle.undeclare()
 
         return unsubscribe
+
+    def zid(self) -> str:
+        """The session's Zenoh id (its hex string)."""
+        return str(self._session.zid())
 
     def declare_token(self, key: str) -> None:
         """A liveliness token on ``key``: present while this session lives.

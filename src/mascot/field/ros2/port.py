@@ -1,0 +1,361 @@
+"""The ``ros2`` robot port: odometry in, ``cmd_vel`` out, over rmw_zenoh's wire.
+
+:class:`Ros2Port` is a :class:`~mascot.field.ports.RobotPort` whose robot is a ROS 2 robot
+running ``RMW_IMPLEMENTATION=rmw_zenoh_cpp``. On its own Zenoh session
+(:class:`~mascot.field.ros2.participant.Participant`; by default connected to the
+rmw_zenoh router at ``tcp/localhost:7447``, apart from the team's session) it is the node
+``<namespace>/mascot``: it subscribes to the robot's ``odom`` (``nav_msgs/msg/Odometry``)
+or, with ``pose_topic``, to a motion-capture ``geometry_msgs/msg/PoseStamped``, and
+publishes ``geometry_msgs/msg/Twist`` on ``cmd_vel``.
+
+* **Pose.** A sample's position and heading are taken into the workspace through the
+  stated :class:`~mascot.field.ros2.frame.Frame` (default for odometry: the agent's start
+  and initial heading, i.e. the robot was put there with its odometry reset). Its time
+  stamp (ROS time, wall seconds) is put on the robot's clock by its age:
+  ``t = clock() - pace (time.time() - stamp)`` (the hosts' clocks agree, as field mode
+  assumes). A unicycle's control point is ``offset`` ahead of the base.
+* **Command.** A unicycle gets ``linear.x = v``, ``angular.z = omega``: the inputs that
+  move the control point by ``u dt`` over a period
+  (:func:`~mascot.control.robots.displacement_inputs`, with the heading carried forward
+  over the pose's age by the last turn rate), scaled into the robot model's ``max_v`` and
+  ``max_omega``; a holonomic base gets ``linear.x, linear.y``: ``u`` in its base frame,
+  scaled into the model's ``max_speed``.
+* **Safety.** No odometry yet, or none younger than the age bound: the robot is sent a
+  zero Twist every period and the process says so once (and once when it is back). A
+  payload that does not decode is counted and dropped. :meth:`Ros2Port.stop` (the end of
+  the run, SIGINT/SIGTERM, an error: the robot process calls it in all cases) sends a zero
+  Twist before the session closes.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+from ...agent import Velocity
+from ...control.robots import displacement_inputs, saturate_inputs
+from ...errors import MascotError
+from ...runtime.bus import BusConfig
+from ...runtime.wire import should_log
+from ...scenario.schema import AgentSpec
+from ..ports import PortFactory, Pose, RobotPort
+from .frame import Frame
+from .messages import ODOMETRY, POSE_STAMPED, TWIST, MessageError, PoseMsg
+from .names import DISTROS
+from .participant import Participant, Ros2Net
+
+__all__ = ["ROUTER", "Ros2Options", "Ros2Port", "ros2_port", "domain_from_env"]
+
+log = logging.getLogger(__name__)
+
+ROUTER = "tcp/localhost:7447"
+"""Where rmw_zenoh's router (``ros2 run rmw_zenoh_cpp rmw_zenohd``) listens by default."""
+DEFAULT_ODOM_AGE = 0.25
+"""The default age bound of the robot's own pose (s of the robot's clock)."""
+
+
+def domain_from_env() -> int:
+    """``ROS_DOMAIN_ID`` from the environment (0 when unset).
+
+    Raises
+    ------
+    MascotError
+        Set to something that is not a number in 0..232.
+    """
+    text = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    if not text:
+        return 0
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 232:
+        raise MascotError(f"ROS_DOMAIN_ID {text!r}: expected a number in 0..232")
+    return value
+
+
+@dataclass(frozen=True)
+class Ros2Options:
+    """How the ``ros2`` port reaches its robot.
+
+    Attributes
+    ----------
+    domain
+        ``ROS_DOMAIN_ID`` (None: the environment's, else 0).
+    distro
+        ``humble``, ``jazzy`` (default) or ``kilted``.
+    namespace
+        The robot's namespace (None: ``/robot<id>``).
+    odom_topic, cmd_vel_topic
+        The topics (relative names are in the namespace).
+    pose_topic
+        A ``PoseStamped`` topic read instead of odometry (motion capture), or None.
+    frame
+        The robot's frame in the workspace (None: the agent's start pose for odometry, the
+        identity for ``pose_topic``).
+    endpoints
+        Where the port's Zenoh session connects (rmw_zenoh's router by default).
+    listen
+        Endpoints it listens on (none by default).
+    max_age
+        The age bound of the robot's pose (s of the robot's clock).
+    pace
+        The robot's clock runs ``pace`` times as fast as the wall clock.
+    dt
+        The control period (s): a command is held for it.
+    node
+        The node's name.
+    """
+
+    domain: int | None = None
+    distro: str = "jazzy"
+    namespace: str | None = None
+    odom_topic: str = "odom"
+    cmd_vel_topic: str = "cmd_vel"
+    pose_topic: str | None = None
+    frame: Frame | None = None
+    endpoints: tuple[str, ...] = (ROUTER,)
+    listen: tuple[str, ...] = field(default=())
+    max_age: float = DEFAULT_ODOM_AGE
+    pace: float = 1.0
+    dt: float = 0.01
+    node: str = "mascot"
+
+    def __post_init__(self) -> None:
+        if self.distro not in DISTROS:
+            raise MascotError(f"--ros-distro {self.distro!r}: one of {', '.join(DISTROS)}")
+        if self.domain is not None and not 0 <= self.domain <= 232:
+            raise MascotError(f"--ros-domain {self.domain}: expected 0..232")
+        for name in ("max_age", "pace", "dt"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise MascotError(f"ros2 port: {name} must be > 0, got {v}")
+
+    def net(self, agent_id: str) -> Ros2Net:
+        """The participant's network settings for robot ``agent_id``.
+
+        Parameters
+        ----------
+        agent_id
+            The robot's agent id.
+        """
+        return Ros2Net(
+            domain=domain_from_env() if self.domain is None else self.domain,
+            distro=self.distro,
+            namespace=self.namespace or f"/robot{agent_id}",
+            node=self.node,
+            bus=BusConfig(connect=self.endpoints, listen=self.listen),
+        )
+
+
+@dataclass(frozen=True)
+class _Sample:
+    t: float  # the robot's clock
+    x: float
+    y: float
+    yaw: float  # workspace
+
+
+class Ros2Port:
+    """A ROS 2 robot as a :class:`~mascot.field.ports.RobotPort`.
+
+    Parameters
+    ----------
+    agent
+        The scenario agent (its start, its robot model).
+    clock
+        The robot's clock (s since the run's start).
+    options
+        Topics, frame, domain, distribution, endpoints, age bound.
+
+    Raises
+    ------
+    MascotError
+        ``rosbags`` missing (``pip install mascot[ros2]``), a bad name, or a session that
+        cannot be opened.
+    """
+
+    def __init__(
+        self, agent: AgentSpec, clock: Callable[[], float], options: Ros2Options | None = None
+    ) -> None:
+        o = options or Ros2Options()
+        self.options = o
+        self.agent = agent
+        self.clock = clock
+        self.model = agent.robot.robot_model()
+        self.unicycle = agent.robot.model == "unicycle"
+        self.offset = float(agent.robot.offset) if self.unicycle else 0.0
+        theta0 = float(agent.robot.theta) if self.unicycle else 0.0
+        x0, y0 = float(agent.start[0]), float(agent.start[1])
+        if o.frame is not None:
+            self.frame = o.frame
+        else:
+            self.frame = Frame() if o.pose_topic else Frame(x0, y0, theta0)
+        self.rejected: Counter[str] = Counter()
+        self._lock = threading.Lock()
+        self._latest: _Sample | None = None
+        self._last = _Sample(-math.inf, x0, y0, theta0)
+        self._last_t = -math.inf
+        self._omega = 0.0
+        self._holding: bool | None = None  # None: not yet said
+        self._stopped = False
+        self.participant = Participant(o.net(agent.id))
+        self.codec = self.participant.codec
+        try:
+            self.cmd = self.participant.publisher(o.cmd_vel_topic, TWIST)
+            if o.pose_topic:
+                self.source = self.participant.fqn(o.pose_topic)
+                self.participant.subscribe(o.pose_topic, POSE_STAMPED, self._on_pose_stamped)
+            else:
+                self.source = self.participant.fqn(o.odom_topic)
+                self.participant.subscribe(o.odom_topic, ODOMETRY, self._on_odometry)
+        except Exception:
+            self.participant.close()
+            raise
+        log.info(
+            "robot %s: ROS 2 node %s/%s (domain %d, %s) reads %s, commands %s",
+            agent.id,
+            self.participant.net.namespace,
+            o.node,
+            self.participant.net.domain,
+            o.distro,
+            self.source,
+            self.participant.fqn(o.cmd_vel_topic),
+        )
+
+    # ------------------------------------------------------------ incoming
+    def _on_odometry(self, payload: bytes) -> None:
+        self._take(payload, self.codec.read_odometry)
+
+    def _on_pose_stamped(self, payload: bytes) -> None:
+        self._take(payload, self.codec.read_pose_stamped)
+
+    def _take(self, payload: bytes, read: Callable[[bytes], PoseMsg]) -> None:
+        try:
+            msg = read(payload)
+            now = self.clock()
+            age = self.options.pace * (time.time() - msg.stamp_ns * 1e-9)
+            if age < -self.options.max_age:
+                raise MessageError(f"stamped {-age:.3f} s ahead of this host's clock")
+            x, y, yaw = self.frame.to_workspace(msg.x, msg.y, msg.yaw)
+            s = _Sample(now - max(age, 0.0), x, y, yaw)
+        except MessageError as err:
+            self.rejected["pose"] += 1
+            if should_log(self.rejected["pose"]):
+                log.warning("robot %s rejected a sample on %s: %s", self.agent.id, self.source, err)
+            return
+        with self._lock:
+            if self._latest is None or s.t >= self._latest.t:
+                self._latest = s
+
+    # ------------------------------------------------------------ the port
+    def _hold(self, holding: bool, why: str) -> None:
+        if holding == self._holding:
+            return
+        if holding:
+            log.warning(
+                "robot %s: %s on %s: holding still (zero Twist on %s)",
+                self.agent.id,
+                why,
+                self.source,
+                self.participant.fqn(self.options.cmd_vel_topic),
+            )
+        elif self._holding is not None:
+            log.warning("robot %s: pose on %s again: moving", self.agent.id, self.source)
+        self._holding = holding
+
+    def read(self) -> Pose:
+        """The newest pose in the workspace, on the robot's clock (the last known one, at
+        now, while the robot holds still)."""
+        now = self.clock()
+        with self._lock:
+            s = self._latest
+        if s is None:
+            self._hold(True, "no pose yet")
+            s = replace(self._last, t=now)
+        elif now - s.t > self.options.max_age:
+            self._hold(True, f"no pose younger than {self.options.max_age:g} s")
+            s = replace(s, t=now)
+        else:
+            self._hold(False, "")
+        t = max(s.t, self._last_t)
+        self._last, self._last_t = s, t
+        body = (s.x, s.y)
+        if self.unicycle:
+            point = (s.x + self.offset * math.cos(s.yaw), s.y + self.offset * math.sin(s.yaw))
+            return Pose(t, point, body, s.yaw)
+        return Pose(t, body, body, None)
+
+    def command(self, u: Velocity) -> None:
+        """Send the Twist that moves the control point at ``u`` (zero while holding still).
+
+        Parameters
+        ----------
+        u
+            The agent's control.
+        """
+        if self._stopped:
+            return
+        ux, uy = float(u.u[0]), float(u.u[1])
+        if self._holding or not (math.isfinite(ux) and math.isfinite(uy)):
+            self._send(0.0, 0.0, 0.0)
+            return
+        dt = self.options.dt
+        s = self._last
+        if self.unicycle:
+            age = max(0.0, self.clock() - s.t) if math.isfinite(s.t) else 0.0
+            theta = s.yaw + self._omega * min(age, self.options.max_age)
+            v, om = displacement_inputs(theta, (ux * dt, uy * dt), dt, self.offset)
+            v, om, _ = saturate_inputs(v, om, self.model.max_v, self.model.max_omega)  # type: ignore[union-attr]
+            self._omega = om
+            self._send(v, 0.0, om)
+            return
+        n = math.hypot(ux, uy)
+        cap = float(getattr(self.model, "max_speed", math.inf))
+        if n > cap:
+            ux, uy = ux * cap / n, uy * cap / n
+        bx, by = self.frame.rotate(ux, uy, -s.yaw)
+        self._send(bx, by, 0.0)
+
+    def _send(self, vx: float, vy: float, wz: float) -> None:
+        self.cmd.publish(self.codec.twist(vx, vy, wz))
+
+    def stop(self) -> None:
+        """Send a zero Twist, then close the session (idempotent)."""
+        if self._stopped:
+            return
+        self._stopped = True
+        try:
+            self._send(0.0, 0.0, 0.0)
+            log.info(
+                "robot %s: zero Twist sent on %s; %d rejected samples",
+                self.agent.id,
+                self.participant.fqn(self.options.cmd_vel_topic),
+                sum(self.rejected.values()),
+            )
+        finally:
+            # a moment for the last sample to leave before the session closes
+            time.sleep(0.05)
+            self.participant.close()
+
+
+def ros2_port(options: Ros2Options | None = None) -> PortFactory:
+    """The factory of :class:`Ros2Port` with ``options``
+    (:func:`~mascot.field.ports.port_factory` ``("ros2")`` uses the defaults).
+
+    Parameters
+    ----------
+    options
+        The port's options.
+    """
+
+    def factory(agent: AgentSpec, clock: Callable[[], float]) -> RobotPort:
+        return Ros2Port(agent, clock, options)
+
+    return factory
