@@ -14,6 +14,7 @@ from pathlib import Path
 
 from ..errors import MascotError
 from ..scenario import load_scenario
+from .ros2 import ros2_args, ros2_factory
 from .runtime import (
     _bus_args,
     _bus_config,
@@ -92,8 +93,9 @@ def configure_robot(p: argparse.ArgumentParser) -> None:
         "--port",
         default="sim",
         metavar="PORT",
-        help="the robot port: sim (the robot's model, integrated here; default) or "
-        "package.module:Class (a driver: Class(agent, clock) with read, command, stop)",
+        help="the robot port: sim (the robot's model, integrated here; default), ros2 (a "
+        "ROS 2 robot through rmw_zenoh: docs/robots.md) or package.module:Class (a driver: "
+        "Class(agent, clock) with read, command, stop)",
     )
     p.add_argument(
         "--run", default=None, help="the run's id (default: one made from the start time)"
@@ -123,6 +125,7 @@ def configure_robot(p: argparse.ArgumentParser) -> None:
     _common(p)
     _secret_arg(p)
     _bus_args(p, listen_default=None)
+    ros2_args(p)
 
 
 def cmd_robot(args: argparse.Namespace) -> int:
@@ -160,7 +163,8 @@ def cmd_robot(args: argparse.Namespace) -> int:
         max_age=_positive("--max-age", args.max_age),
         horizon=_positive("--horizon", args.horizon),
     )
-    node = RobotNode(sc, str(args.id), opts, port=args.port)
+    port = ros2_factory(args, sc, opts.pace) if args.port == "ros2" else args.port
+    node = RobotNode(sc, str(args.id), opts, port=port)
     _timestamped_logs()
     return node.run(stop_on_signals())
 
@@ -181,6 +185,13 @@ def configure_field(p: argparse.ArgumentParser) -> None:
     _team_arg(p)
     _common(p)
     p.add_argument("--no-figures", action="store_true", help="skip figures and animation")
+    p.add_argument(
+        "--port",
+        choices=("sim", "ros2"),
+        default="sim",
+        help="the robots' port: sim (default), or ros2 against one ROS 2 robot stand-in "
+        "per robot (mascot ros2-standin; docs/robots.md)",
+    )
     p.add_argument(
         "--secret-file",
         type=Path,
@@ -211,6 +222,10 @@ def cmd_field(args: argparse.Namespace) -> int:
         Team(sc)
     except KeyExprError as err:
         raise MascotError(f"{args.scenario}: {err}") from None
+    if args.port == "ros2":
+        from ..field.ros2.messages import Codec
+
+        Codec("jazzy")  # rosbags installed? (one line naming the extra if not)
     opts = FieldOptions(
         scenario_path=args.scenario.resolve(),
         out=args.out.resolve(),
@@ -222,6 +237,7 @@ def cmd_field(args: argparse.Namespace) -> int:
         figures=not args.no_figures,
         secret=secret_of(args) if args.secret_file is not None else None,
         verbose=max(0, getattr(args, "verbose", 0) - 1),
+        port=args.port,
     )
     t0 = time.perf_counter()
     rc = FieldTeam(sc, opts).run(stop_on_signals())

@@ -158,6 +158,13 @@ COMMANDS: tuple[Command, ...] = (
         handler="cmd_record",
     ),
     Command(
+        "ros2-standin",
+        "a ROS 2 robot stand-in on rmw_zenoh: odom out, cmd_vel in (docs/robots.md)",
+        "mascot.cli.ros2",
+        configure="configure_standin",
+        handler="cmd_standin",
+    ),
+    Command(
         "completion",
         "print a shell completion script: mascot completion bash|zsh|tcsh",
         "mascot.cli.completion",

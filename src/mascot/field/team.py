@@ -70,6 +70,10 @@ class FieldOptions:
         The team's secret (None: a fresh one for this run).
     verbose
         Extra ``-v`` for the robots.
+    port
+        The robots' port: ``sim``, or ``ros2`` against a ROS 2 robot stand-in per robot
+        (``mascot ros2-standin``, on a local endpoint of its own, odometry at twice the
+        control rate).
     """
 
     scenario_path: Path
@@ -82,6 +86,7 @@ class FieldOptions:
     figures: bool = True
     secret: bytes | None = field(default=None, repr=False)
     verbose: int = 0
+    port: str = "sim"
 
 
 class FieldTeam:
@@ -106,6 +111,7 @@ class FieldTeam:
         self.start_file = self._tmp / "start"
         self._secret = options.secret.decode() if options.secret else new_secret()
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self.standins: dict[str, subprocess.Popen[bytes]] = {}
         self._files: list[IO[bytes]] = []
         self.record: RunRecord | None = None
 
@@ -119,7 +125,25 @@ class FieldTeam:
         """
         return self.journals / f"robot-{aid}.jsonl"
 
-    def robot_command(self, aid: str, listen: str, connect: list[str]) -> list[str]:
+    def standin_command(self, aid: str, listen: str) -> list[str]:
+        """The command line of robot ``aid``'s ROS 2 stand-in (``--port ros2``).
+
+        Parameters
+        ----------
+        aid
+            The robot's agent id.
+        listen
+            The endpoint its ROS 2 session listens on (the robot's port connects to it).
+        """
+        o = self.options
+        cmd = [sys.executable, "-m", "mascot"] + ["-v"] * o.verbose
+        cmd += ["ros2-standin", str(o.scenario_path), "--id", aid, "--ros-listen", listen]
+        cmd += ["--pace", repr(o.pace), "--rate", repr(2.0 / self.scenario.controller.dt)]
+        return cmd
+
+    def robot_command(
+        self, aid: str, listen: str, connect: list[str], ros: str | None = None
+    ) -> list[str]:
         """The command line of robot ``aid``'s process.
 
         Parameters
@@ -130,12 +154,14 @@ class FieldTeam:
             The endpoint it listens on.
         connect
             The endpoints of the robots started before it.
+        ros
+            Its stand-in's endpoint (``--port ros2``).
         """
         o = self.options
         cmd = [sys.executable, "-m", "mascot"] + ["-v"] * o.verbose
         cmd += ["robot", str(o.scenario_path), "--id", aid, "--team", o.team]
         cmd += ["--run", self.run_id, "--start-file", str(self.start_file)]
-        cmd += ["--journal", str(self.journal_of(aid)), "--listen", listen, "--port", "sim"]
+        cmd += ["--journal", str(self.journal_of(aid)), "--listen", listen, "--port", o.port]
         cmd += ["--pace", repr(o.pace), "--start-timeout", repr(o.start_timeout)]
         if o.max_age is not None:
             cmd += ["--max-age", repr(o.max_age)]
@@ -143,15 +169,19 @@ class FieldTeam:
             cmd += ["--horizon", repr(o.horizon)]
         for e in connect:
             cmd += ["--endpoint", e]
+        if ros is not None:
+            cmd += ["--ros-endpoint", ros]
         return cmd
 
-    def _spawn(self, aid: str, cmd: list[str]) -> None:
-        fh = open(self.logs / f"{aid}.log", "ab")
+    def _spawn(self, aid: str, cmd: list[str], kind: str = "robot") -> None:
+        name = aid if kind == "robot" else f"{kind}-{aid}"
+        fh = open(self.logs / f"{name}.log", "ab")
         self._files.append(fh)
         fh.write(f"--- {time.strftime('%H:%M:%S')} {' '.join(cmd)}\n".encode())
         fh.flush()
         env = dict(os.environ, PYTHONUNBUFFERED="1", **{SECRET_ENV: self._secret})
-        self.procs[aid] = subprocess.Popen(
+        procs = self.procs if kind == "robot" else self.standins
+        procs[aid] = subprocess.Popen(
             cmd,
             stdin=subprocess.DEVNULL,
             stdout=fh,
@@ -160,7 +190,7 @@ class FieldTeam:
             preexec_fn=die_with_parent if sys.platform.startswith("linux") else None,
             env=env,
         )
-        log.info("started robot %s (pid %d)", aid, self.procs[aid].pid)
+        log.info("started %s %s (pid %d)", kind, aid, procs[aid].pid)
 
     def run(self, stop: threading.Event) -> int:
         """Run the team; write the run files; return 0, or 3 if a robot failed.
@@ -176,8 +206,12 @@ class FieldTeam:
         status = 0
         try:
             for aid in self.ids:
+                ros = None
+                if self.options.port == "ros2":
+                    ros = free_endpoint()
+                    self._spawn(aid, self.standin_command(aid, ros), kind="standin")
                 listen = free_endpoint()
-                self._spawn(aid, self.robot_command(aid, listen, list(endpoints)))
+                self._spawn(aid, self.robot_command(aid, listen, list(endpoints), ros))
                 endpoints.append(listen)
             if not self._wait_ready(stop):
                 status = 3
@@ -188,6 +222,7 @@ class FieldTeam:
                 status = self._supervise(stop)
         finally:
             self._stop_all()
+            self._stop_all(self.standins)
             for fh in self._files:
                 fh.close()
             self.start_file.unlink(missing_ok=True)
@@ -235,8 +270,8 @@ class FieldTeam:
             time.sleep(0.1)
         return 0
 
-    def _stop_all(self) -> None:
-        live = [p for p in self.procs.values() if p.poll() is None]
+    def _stop_all(self, procs: dict[str, subprocess.Popen[bytes]] | None = None) -> None:
+        live = [p for p in (self.procs if procs is None else procs).values() if p.poll() is None]
         for p in live:
             try:
                 os.killpg(p.pid, signal.SIGTERM)
