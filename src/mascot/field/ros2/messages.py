@@ -60,12 +60,16 @@ class PoseMsg:
         The position (m) in the message's frame.
     yaw
         The heading (rad) from the orientation quaternion.
+    twist
+        ``(vx, vy, wz)`` in the robot's base frame (an ``Odometry``'s twist; zero for a
+        ``PoseStamped``).
     """
 
     stamp_ns: int
     x: float
     y: float
     yaw: float
+    twist: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def yaw_of(qx: float, qy: float, qz: float, qw: float) -> float:
@@ -252,7 +256,11 @@ class Codec:
             Not an ``Odometry``, a non-finite number or a non-unit quaternion.
         """
         msg = self._decode(data, ODOMETRY)
-        return self._pose(msg.header.stamp, msg.pose.pose)
+        pose = self._pose(msg.header.stamp, msg.pose.pose)
+        tw = msg.twist.twist
+        twist = (float(tw.linear.x), float(tw.linear.y), float(tw.angular.z))
+        _finite(*twist)
+        return PoseMsg(pose.stamp_ns, pose.x, pose.y, pose.yaw, twist)
 
     def read_pose_stamped(self, data: bytes) -> PoseMsg:
         """The pose of a ``PoseStamped``.

@@ -13,13 +13,15 @@ publishes ``geometry_msgs/msg/Twist`` on ``cmd_vel``.
   and initial heading, i.e. the robot was put there with its odometry reset). Its time
   stamp (ROS time, wall seconds) is put on the robot's clock by its age:
   ``t = clock() - pace (time.time() - stamp)`` (the hosts' clocks agree, as field mode
-  assumes). A unicycle's control point is ``offset`` ahead of the base.
+  assumes). The pose a period reads is the newest sample carried forward over its age
+  (at most the age bound; the Twist it reports, then the command sent since): the pose
+  at the period's time, as the ``sim`` port gives it. A unicycle's control point is
+  ``offset`` ahead of the base.
 * **Command.** A unicycle gets ``linear.x = v``, ``angular.z = omega``: the inputs that
   move the control point by ``u dt`` over a period
-  (:func:`~mascot.control.robots.displacement_inputs`, with the heading carried forward
-  over the pose's age by the last turn rate), scaled into the robot model's ``max_v`` and
-  ``max_omega``; a holonomic base gets ``linear.x, linear.y``: ``u`` in its base frame,
-  scaled into the model's ``max_speed``.
+  (:func:`~mascot.control.robots.displacement_inputs`), scaled into the robot model's
+  ``max_v`` and ``max_omega``; a holonomic base gets ``linear.x, linear.y``: ``u`` in its base
+  frame, scaled into the model's ``max_speed``.
 * **Safety.** No odometry yet, or none younger than the age bound: the robot is sent a
   zero Twist every period and the process says so once (and once when it is back). A
   payload that does not decode is counted and dropped. :meth:`Ros2Port.stop` (the end of
@@ -36,10 +38,10 @@ import threading
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from ...agent import Velocity
-from ...control.robots import displacement_inputs, saturate_inputs
+from ...control.robots import displacement_inputs, saturate_inputs, unicycle_step
 from ...errors import MascotError
 from ...runtime.bus import BusConfig
 from ...runtime.wire import should_log
@@ -156,10 +158,11 @@ class Ros2Options:
 
 @dataclass(frozen=True)
 class _Sample:
-    t: float  # the robot's clock
+    t: float  # the robot's clock (read: from the stamp; taken: the ROS stamp, wall s)
     x: float
     y: float
     yaw: float  # workspace
+    twist: tuple[float, float, float] = (0.0, 0.0, 0.0)  # base frame, as reported
 
 
 class Ros2Port:
@@ -201,8 +204,8 @@ class Ros2Port:
         self._lock = threading.Lock()
         self._latest: _Sample | None = None
         self._last = _Sample(-math.inf, x0, y0, theta0)
-        self._last_t = -math.inf
-        self._omega = 0.0
+        self._sent: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._sent_t = -math.inf
         self._holding: bool | None = None  # None: not yet said
         self._stopped = False
         self.participant = Participant(o.net(agent.id))
@@ -239,12 +242,12 @@ class Ros2Port:
     def _take(self, payload: bytes, read: Callable[[bytes], PoseMsg]) -> None:
         try:
             msg = read(payload)
-            now = self.clock()
-            age = self.options.pace * (time.time() - msg.stamp_ns * 1e-9)
-            if age < -self.options.max_age:
-                raise MessageError(f"stamped {-age:.3f} s ahead of this host's clock")
+            stamp = msg.stamp_ns * 1e-9
+            ahead = self.options.pace * (stamp - time.time())
+            if ahead > self.options.max_age:
+                raise MessageError(f"stamped {ahead:.3f} s ahead of this host's clock")
             x, y, yaw = self.frame.to_workspace(msg.x, msg.y, msg.yaw)
-            s = _Sample(now - max(age, 0.0), x, y, yaw)
+            s = _Sample(stamp, x, y, yaw, msg.twist)
         except MessageError as err:
             self.rejected["pose"] += 1
             if should_log(self.rejected["pose"]):
@@ -271,26 +274,61 @@ class Ros2Port:
         self._holding = holding
 
     def read(self) -> Pose:
-        """The newest pose in the workspace, on the robot's clock (the last known one, at
-        now, while the robot holds still)."""
-        now = self.clock()
+        """The robot's pose now, in the workspace, on the robot's clock.
+
+        The newest sample carried forward over its age (at most the age bound): with the
+        Twist it reports up to when the last command was sent, with that command after
+        (latency compensation: the pose at the period's time, as the ``sim`` port gives
+        it). While the robot holds still: the last pose known (at first the agent's
+        start).
+        """
+        now, wall = self._clocks()
         with self._lock:
             s = self._latest
         if s is None:
             self._hold(True, "no pose yet")
-            s = replace(self._last, t=now)
-        elif now - s.t > self.options.max_age:
-            self._hold(True, f"no pose younger than {self.options.max_age:g} s")
-            s = replace(s, t=now)
+            s = self._last
         else:
-            self._hold(False, "")
-        t = max(s.t, self._last_t)
-        self._last, self._last_t = s, t
+            # the sample's age on the robot's clock (taken now: the clock may have been
+            # set since the sample came, at the start of the run)
+            age = max(0.0, self.options.pace * (wall - s.t))
+            if age > self.options.max_age:
+                self._hold(True, f"no pose younger than {self.options.max_age:g} s")
+                s = self._last
+            else:
+                self._hold(False, "")
+                ts = now - age
+                split = min(max(self._sent_t, ts), now)
+                s = self._carry(self._carry(s, split - ts, s.twist), now - split, self._sent)
+        self._last = s
         body = (s.x, s.y)
         if self.unicycle:
             point = (s.x + self.offset * math.cos(s.yaw), s.y + self.offset * math.sin(s.yaw))
-            return Pose(t, point, body, s.yaw)
-        return Pose(t, body, body, None)
+            return Pose(now, point, body, s.yaw)
+        return Pose(now, body, body, None)
+
+    def _clocks(self) -> tuple[float, float]:
+        """The robot's clock and the wall clock read together: a pair whose two readings
+        of the robot's clock are more than 0.2 ms apart (the process was preempted between
+        them) is read again, so that a sample's age is its age."""
+        for _ in range(5):
+            a = self.clock()
+            wall = time.time()
+            b = self.clock()
+            if b - a <= 2e-4 * self.options.pace:
+                break
+        return b, wall
+
+    def _carry(self, s: _Sample, h: float, twist: tuple[float, float, float]) -> _Sample:
+        """``s`` moved on by ``twist`` (base frame) held for ``h`` seconds."""
+        vx, vy, wz = twist
+        if h <= 0.0 or (vx == 0.0 and vy == 0.0 and wz == 0.0):
+            return s
+        if self.unicycle:
+            x, y, yaw = unicycle_step((s.x, s.y, s.yaw), vx, wz, h)
+            return _Sample(s.t, x, y, yaw, s.twist)
+        gx, gy = self.frame.rotate(vx, vy, s.yaw)
+        return _Sample(s.t, s.x + h * gx, s.y + h * gy, s.yaw, s.twist)
 
     def command(self, u: Velocity) -> None:
         """Send the Twist that moves the control point at ``u`` (zero while holding still).
@@ -309,11 +347,8 @@ class Ros2Port:
         dt = self.options.dt
         s = self._last
         if self.unicycle:
-            age = max(0.0, self.clock() - s.t) if math.isfinite(s.t) else 0.0
-            theta = s.yaw + self._omega * min(age, self.options.max_age)
-            v, om = displacement_inputs(theta, (ux * dt, uy * dt), dt, self.offset)
+            v, om = displacement_inputs(s.yaw, (ux * dt, uy * dt), dt, self.offset)
             v, om, _ = saturate_inputs(v, om, self.model.max_v, self.model.max_omega)  # type: ignore[union-attr]
-            self._omega = om
             self._send(v, 0.0, om)
             return
         n = math.hypot(ux, uy)
@@ -324,6 +359,7 @@ class Ros2Port:
         self._send(bx, by, 0.0)
 
     def _send(self, vx: float, vy: float, wz: float) -> None:
+        self._sent, self._sent_t = (vx, vy, wz), self.clock()
         self.cmd.publish(self.codec.twist(vx, vy, wz))
 
     def stop(self) -> None:

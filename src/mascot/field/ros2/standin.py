@@ -112,7 +112,7 @@ class StandIn:
         self.commands = 0
         self.rejected: Counter[str] = Counter()
         self._lock = threading.Lock()
-        self._mono0 = time.monotonic()
+        self._wall0 = time.time()
         self._t = 0.0
         net = Ros2Net(
             domain=o.domain,
@@ -130,9 +130,16 @@ class StandIn:
             self.participant.close()
             raise
 
-    def now(self) -> float:
-        """Its clock: seconds since it started, times the pace."""
-        return self.options.pace * (time.monotonic() - self._mono0)
+    def now(self, wall: float | None = None) -> float:
+        """Its clock: seconds since it started, times the pace (on the wall clock, which
+        stamps its odometry: a sample's stamp is the time of its pose).
+
+        Parameters
+        ----------
+        wall
+            The wall time to read it at (default: now).
+        """
+        return self.options.pace * ((time.time() if wall is None else wall) - self._wall0)
 
     def _advance(self, now: float) -> None:
         """Integrate the held Twist to ``now`` (under the lock)."""
@@ -175,11 +182,12 @@ class StandIn:
     def publish_odometry(self) -> None:
         """Publish one ``Odometry`` of its pose now (in its ``odom`` frame)."""
         with self._lock:
-            self._advance(self.now())
+            stamp = time.time_ns()
+            self._advance(self.now(stamp * 1e-9))
             st, twist = self.state, self.twist
         heading = float(st[2]) if self.unicycle else self.heading
         x, y, yaw = self.frame.from_workspace(float(st[0]), float(st[1]), heading)
-        self.odom.publish(self.codec.odometry(time.time_ns(), (x, y, yaw), twist))
+        self.odom.publish(self.codec.odometry(stamp, (x, y, yaw), twist))
 
     def run(self, stop: threading.Event) -> int:
         """Publish odometry at the rate until ``stop`` is set; return 0.
