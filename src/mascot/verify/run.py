@@ -72,12 +72,14 @@ def check_claims(ctx: RunContext) -> CheckResult:
     steps = [np.diff(tr.t) for tr in ctx.run.trajectories.values() if len(tr) > 1]
     spacing = float(np.median(np.concatenate(steps))) if steps else ctx.dt
     # a field robot samples every period of its own clock, some periods late or thinned:
-    # its spacing is at least about a period and at most the age bound
+    # its spacing is at least about a period (the start of each jitters: the median step
+    # falls a little either side of dt; 10 % below it is still "a period") and at most the
+    # age bound
     field = ctx.field
     off = (
         abs(spacing - ctx.dt) > eps
         if field is None
-        else not ctx.dt - field.clock_sync - eps <= spacing <= field.age_bound + eps
+        else not 0.9 * ctx.dt - field.clock_sync - eps <= spacing <= field.age_bound + eps
     )
     if off:
         findings.append(
