@@ -140,6 +140,8 @@ PROCESS_MODULES = (
     "test_runtime_processes.py",
     "test_runtime_hostile.py",
     "test_field_processes.py",
+    "test_field_ros2_port.py",
+    "test_field_ros2_processes.py",
 )
 """Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""
 

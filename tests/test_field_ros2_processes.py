@@ -1,0 +1,136 @@
+"""The ros2 port end to end with real processes: ``mascot field --port ros2`` runs the case
+study and its unicycle version against one ROS 2 robot stand-in per robot (``mascot
+ros2-standin``), every robot driving its stand-in through rmw_zenoh's wire: every request
+finishes, ``mascot verify`` finds no violation (the funnels hold), and a stand-in alone
+behaves like a ROS 2 robot (tokens, keyed odometry with rmw_zenoh's attachment, a base
+that moves by the Twists it hears and stops on a zero one).
+
+The pace is 0.25 (a quarter of real time): four robots and four stand-ins share this
+machine's two cores, and nothing here measures real time.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import pytest
+import zenoh
+
+from mascot.field.ros2.attachment import Attachment
+from mascot.field.ros2.messages import ODOMETRY, TWIST
+from mascot.runtime.launch import free_endpoint
+
+from .conftest import CASE_STUDY
+
+pytestmark = pytest.mark.slow
+rosbags_typesys = pytest.importorskip("rosbags.typesys")
+
+UNICYCLE = CASE_STUDY.with_name("paper_case_study_unicycle.toml")
+
+
+def _mascot(*args: str, timeout: float = 900) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "mascot", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+
+
+@pytest.mark.parametrize("scenario", [CASE_STUDY, UNICYCLE], ids=["case_study", "unicycle"])
+def test_the_case_study_runs_against_ros2_standins(scenario, tmp_path):
+    out = tmp_path / "run"
+    p = _mascot(
+        "field", str(scenario), "--out", str(out), "--port", "ros2", "--pace", "0.25",
+        "--no-figures",
+    )  # fmt: skip
+    logs = "\n".join(f.read_text()[-3000:] for f in sorted((out / "logs").glob("*.log")))
+    assert p.returncode == 0, p.stdout + p.stderr + logs
+    from mascot.verify import verify_run
+
+    report = verify_run(out)
+    assert report.ok, report.format_text()
+    summary = json.loads((out / "summary.json").read_text())
+    assert len(summary["requests"]) == 6
+    for r in summary["requests"]:
+        assert r["sent_at"] is not None and r["confirmed_at"] is not None, r
+        assert r["finished_at"] is not None, r
+    # every robot drove its own stand-in (its log names it), and neither side rejected a
+    # sample or had to hold its robot still
+    for aid in "1234":
+        robot = (out / "logs" / f"{aid}.log").read_text()
+        standin = (out / "logs" / f"standin-{aid}.log").read_text()
+        assert f"ros2-standin {scenario.resolve()}" in standin and f"--id {aid}" in standin
+        assert "rejected" not in robot + standin and "holding still" not in robot
+    assert all(not r["rejected_payloads"] for r in summary["runtime"]["robots"].values())
+
+
+def test_a_standin_is_a_ros2_robot_on_the_wire(tmp_path):
+    ep = free_endpoint()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mascot", "-v", "ros2-standin", str(CASE_STUDY), "--id", "2",
+         "--ros-listen", ep, "--rate", "50"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+    )  # fmt: skip
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("connect/endpoints", json.dumps([ep]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    session = zenoh.open(conf)
+    store = rosbags_typesys.get_typestore(rosbags_typesys.Stores.ROS2_JAZZY)
+    odom_key = f"0/robot2/odom/nav_msgs::msg::dds_::Odometry_/{store.hash_rihs01(ODOMETRY)}"
+    cmd_key = f"0/robot2/cmd_vel/geometry_msgs::msg::dds_::Twist_/{store.hash_rihs01(TWIST)}"
+    samples: list = []
+    sub = session.declare_subscriber(
+        odom_key,
+        lambda s: samples.append((s.payload.to_bytes(), s.attachment.to_bytes())),
+    )
+    try:
+        t0 = time.monotonic()
+        while len(samples) < 10 and time.monotonic() - t0 < 30:
+            time.sleep(0.05)
+        assert len(samples) >= 10, "no odometry from the stand-in"
+        tokens = [
+            str(r.ok.key_expr)
+            for r in session.liveliness().get("@ros2_lv/0/**", timeout=1.0)
+            if r.ok is not None
+        ]
+        kinds = sorted(t.split("/")[5] for t in tokens if "/robot2/standin" in t.replace("%", "/"))
+        assert kinds == ["MP", "MS", "NN"], tokens
+        msg = store.deserialize_cdr(samples[-1][0], ODOMETRY)
+        # its odometry frame lies at the agent's start: it reports (0, 0) until it moves
+        assert (msg.pose.pose.position.x, msg.pose.pose.position.y) == (0.0, 0.0)
+        seqs = [Attachment.from_bytes(a).seq for _, a in samples[:5]]
+        assert seqs == list(range(seqs[0], seqs[0] + 5))
+        # drive it: 0.5 m/s along x for a while, then a zero Twist holds it
+        t = store.types
+        vec = t["geometry_msgs/msg/Vector3"]
+
+        def twist(vx: float) -> bytes:
+            msg = t[TWIST](linear=vec(vx, 0.0, 0.0), angular=vec(0.0, 0.0, 0.0))
+            return bytes(store.serialize_cdr(msg, TWIST))
+
+        go, halt = twist(0.5), twist(0.0)
+        session.put(cmd_key, go)
+        time.sleep(0.4)
+        session.put(cmd_key, halt)
+        session.put(cmd_key, b"\x00\x01\x00\x00junk")  # counted, not a crash
+        time.sleep(0.3)
+        a = store.deserialize_cdr(samples[-1][0], ODOMETRY).pose.pose.position.x
+        time.sleep(0.3)
+        b = store.deserialize_cdr(samples[-1][0], ODOMETRY).pose.pose.position.x
+        assert a == b and 0.1 < a < 0.35 and not math.isnan(a)
+        assert proc.poll() is None
+    finally:
+        sub.undeclare()
+        session.close()
+        proc.terminate()
+        text = proc.communicate(timeout=30)[0].decode()
+    assert proc.returncode == 0, text
+    assert "ROS 2 node /robot2/standin publishes /robot2/odom" in text
+    assert "rejected a Twist" in text and "2 commands heard, 1 rejected" in text
