@@ -339,3 +339,97 @@ def test_help_and_plan_do_not_import_rosbags(tmp_path):
     p = _fresh(code)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_a_motion_capture_pose_stamped_in_its_own_frame(link):
+    robot, port, spec = link(pose_topic="/vicon/robot1")
+    assert port.source == "/vicon/robot1"
+    store = robot.store
+    t = store.types
+    key = "0/vicon/robot1/geometry_msgs::msg::dds_::PoseStamped_/" + store.hash_rihs01(
+        "geometry_msgs/msg/PoseStamped"
+    )
+    for _ in range(300):
+        stamp = time.time_ns()
+        msg = t["geometry_msgs/msg/PoseStamped"](
+            header=t["std_msgs/msg/Header"](
+                stamp=t["builtin_interfaces/msg/Time"](
+                    sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000
+                ),
+                frame_id="world",
+            ),
+            pose=t["geometry_msgs/msg/Pose"](
+                position=t["geometry_msgs/msg/Point"](x=1.25, y=-0.5, z=0.1),
+                orientation=t["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+            ),
+        )
+        robot.session.put(key, bytes(store.serialize_cdr(msg, "geometry_msgs/msg/PoseStamped")))
+        time.sleep(0.01)
+        if port._latest is not None:
+            break
+    # the motion-capture frame is the workspace frame unless --ros-frame says otherwise
+    assert port.read().body == pytest.approx((1.25, -0.5))
+
+
+def test_the_frame_rotates_a_holonomic_command_into_the_base_frame(link):
+    from mascot.field.ros2.frame import Frame
+
+    robot, port, _ = link(frame=Frame(1.0, 1.0, math.pi / 2))
+    pose = _fresh_pose(robot, port, 0.5, 0.0, 0.0)
+    assert pose.body == pytest.approx((1.0, 1.5))  # R(90 deg) (0.5, 0) + (1, 1)
+    port.command(Velocity((0.3, 0.0)))  # +x of the workspace is -y of the base
+    assert _wait(lambda: robot.last() is not None)
+    m = robot.last()[2]
+    assert (m.linear.x, m.linear.y) == pytest.approx((0.0, -0.3), abs=1e-12)
+
+
+def test_humble_keys_and_tokens_carry_type_hash_not_supported():
+    ep = free_endpoint()
+    robot = Robot(ep)
+    sc = load_scenario(CASE_STUDY)
+    port = Ros2Port(sc.agents[0], time.monotonic, Ros2Options(endpoints=(ep,), distro="humble"))
+    try:
+        assert (
+            port.cmd.key == "0/robot1/cmd_vel/geometry_msgs::msg::dds_::Twist_/TypeHashNotSupported"
+        )
+        assert all(
+            tok.split("/")[-2] == "TypeHashNotSupported" for tok in port.participant.tokens[1:]
+        )
+    finally:
+        port.stop()
+        robot.close()
+
+
+def test_the_domain_comes_from_the_option_or_ros_domain_id(monkeypatch):
+    from mascot.errors import MascotError
+    from mascot.field.ros2.port import domain_from_env
+
+    monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
+    assert domain_from_env() == 0 and Ros2Options().net("3").domain == 0
+    monkeypatch.setenv("ROS_DOMAIN_ID", "42")
+    assert Ros2Options().net("3").domain == 42
+    assert Ros2Options(domain=7).net("3").domain == 7
+    assert Ros2Options().net("3").namespace == "/robot3"
+    assert Ros2Options(namespace="/lab/tb3").net("3").namespace == "/lab/tb3"
+    monkeypatch.setenv("ROS_DOMAIN_ID", "many")
+    with pytest.raises(MascotError, match="ROS_DOMAIN_ID"):
+        domain_from_env()
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--ros-frame", "1,2"], "--ros-frame '1,2': expected X,Y,YAW"),
+        (["--ros-namespace", "/9lives"], "namespace '/9lives'"),
+        (["--odom-max-age", "0"], "--odom-max-age must be > 0"),
+    ],
+)
+def test_bad_ros2_options_are_one_line_and_exit_2(extra, message):
+    p = subprocess.run(
+        [sys.executable, "-m", "mascot", "robot", str(CASE_STUDY), "--id", "1", "--port", "ros2",
+         "--ros-endpoint", free_endpoint(), *extra],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert p.returncode == 2, p.stdout + p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and message in lines[0], p.stderr

@@ -134,3 +134,59 @@ def test_a_standin_is_a_ros2_robot_on_the_wire(tmp_path):
     assert proc.returncode == 0, text
     assert "ROS 2 node /robot2/standin publishes /robot2/odom" in text
     assert "rejected a Twist" in text and "2 commands heard, 1 rejected" in text
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_a_robot_stopped_by_a_signal_leaves_a_zero_twist(sig, tmp_path):
+    import signal
+    import threading
+
+    ep = free_endpoint()
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("listen/endpoints", json.dumps([ep]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    session = zenoh.open(conf)
+    store = rosbags_typesys.get_typestore(rosbags_typesys.Stores.ROS2_JAZZY)
+    odom_key = f"0/robot1/odom/nav_msgs::msg::dds_::Odometry_/{store.hash_rihs01(ODOMETRY)}"
+    cmd_key = f"0/robot1/cmd_vel/geometry_msgs::msg::dds_::Twist_/{store.hash_rihs01(TWIST)}"
+    twists: list = []
+    sub = session.declare_subscriber(
+        cmd_key, lambda s: twists.append(store.deserialize_cdr(s.payload.to_bytes(), TWIST))
+    )
+    from mascot.field.ros2.messages import Codec
+
+    codec = Codec("jazzy")
+    done = threading.Event()
+
+    def odometry() -> None:  # a robot that stays where it is, at 50 Hz
+        while not done.is_set():
+            session.put(odom_key, codec.odometry(time.time_ns(), (0.0, 0.0, 0.0), (0, 0, 0)))
+            done.wait(0.02)
+
+    feeder = threading.Thread(target=odometry, daemon=True)
+    feeder.start()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mascot", "robot", str(CASE_STUDY), "--id", "1",
+         "--port", "ros2", "--ros-endpoint", ep, "--start-at", repr(time.time() + 2.0),
+         "--horizon", "60", "--listen", free_endpoint()],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+    )  # fmt: skip
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 60 and not any(tw.linear.x != 0.0 for tw in twists):
+            time.sleep(0.05)
+        assert any(tw.linear.x != 0.0 or tw.linear.y != 0.0 for tw in twists), "never moved"
+        proc.send_signal(getattr(signal, sig))
+        text = proc.communicate(timeout=30)[0].decode()
+        time.sleep(0.2)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        done.set()
+        feeder.join()
+        sub.undeclare()
+        session.close()
+    assert proc.returncode == 0, text
+    last = twists[-1]
+    assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0), text
