@@ -210,7 +210,11 @@ class RobotNode:
         """
         if self._secret is None:
             log.warning(NO_SECRET)
-        bus = Bus(self.options.bus)
+        try:
+            bus = Bus(self.options.bus)
+        except Exception:
+            self.port.stop()  # the port may hold a session of its own (the ros2 port's)
+            raise
         out = Sealed(bus, self._secret)
         try:
             if bus.tokens(self.keys.alive(self.id), timeout=0.5):

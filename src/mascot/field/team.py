@@ -265,6 +265,10 @@ class FieldTeam:
             if bad:
                 log.error("robot %s exited with status %s", bad[0], codes[bad[0]])
                 return 3
+            gone = [a for a, p in self.standins.items() if p.poll() is not None]
+            if gone:
+                log.error("the ROS 2 stand-in of robot %s exited", gone[0])
+                return 3
             if all(c == 0 for c in codes.values()):
                 return 0
             time.sleep(0.1)
