@@ -215,6 +215,8 @@ def test_the_node_publisher_and_subscription_tokens_are_on_the_network(link):
 def test_no_odometry_yet_holds_still_and_says_so_once(link, caplog):
     caplog.set_level(logging.WARNING, logger="mascot.field.ros2.port")
     robot, port, spec = link()
+    zid = port.participant.bus.zid()
+    assert _wait(lambda: any(zid in t for t in robot.tokens()))  # the link is up
     for _ in range(3):
         pose = port.read()
         port.command(Velocity((0.5, 0.5)))
@@ -264,6 +266,7 @@ def test_odometry_that_stops_gets_a_zero_twist_within_the_age_bound(link, caplog
 def test_malformed_cdr_is_a_counted_rejection(link, caplog):
     caplog.set_level(logging.WARNING, logger="mascot.field.ros2.port")
     robot, port, _ = link()
+    _fresh_pose(robot, port)  # the link is up (a sample put before it is lost, not rejected)
     for bad in (b"", b"\x00\x01\x00\x00", b"\xde\xad\xbe\xef" * 40, bytes(1000)):
         robot.garbage(bad)
     assert _wait(lambda: port.rejected["pose"] == 4)

@@ -341,7 +341,8 @@ class Ros2Port:
         if self._stopped:
             return
         ux, uy = float(u.u[0]), float(u.u[1])
-        if self._holding or not (math.isfinite(ux) and math.isfinite(uy)):
+        # moving needs a fresh pose: holding, or no pose read yet, sends zero
+        if self._holding is not False or not (math.isfinite(ux) and math.isfinite(uy)):
             self._send(0.0, 0.0, 0.0)
             return
         dt = self.options.dt
