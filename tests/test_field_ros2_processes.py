@@ -5,8 +5,8 @@ finishes, ``mascot verify`` finds no violation (the funnels hold), and a stand-i
 behaves like a ROS 2 robot (tokens, keyed odometry with rmw_zenoh's attachment, a base
 that moves by the Twists it hears and stops on a zero one).
 
-The pace is 0.25 (a quarter of real time): four robots and four stand-ins share this
-machine's two cores, and nothing here measures real time.
+The pace is 0.2 (a fifth of real time): four robots and four stand-ins share this
+machine's two cores with whatever else runs, and nothing here measures real time.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def _mascot(*args: str, timeout: float = 900) -> subprocess.CompletedProcess[str
 def test_the_case_study_runs_against_ros2_standins(scenario, tmp_path):
     out = tmp_path / "run"
     p = _mascot(
-        "field", str(scenario), "--out", str(out), "--port", "ros2", "--pace", "0.25",
+        "field", str(scenario), "--out", str(out), "--port", "ros2", "--pace", "0.2",
         "--no-figures",
     )  # fmt: skip
     logs = "\n".join(f.read_text()[-3000:] for f in sorted((out / "logs").glob("*.log")))

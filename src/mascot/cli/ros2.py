@@ -24,6 +24,8 @@ __all__ = ["ros2_args", "ros2_factory", "configure_standin", "cmd_standin"]
 
 log = logging.getLogger(__name__)
 
+# mascot.field.ros2's ROUTER and DISTROS, written out: building the parser (mascot --help)
+# must not import the adapter, which loads Zenoh (tests/test_field_ros2_port.py)
 ROUTER = "tcp/localhost:7447"
 DISTROS = ("humble", "jazzy", "kilted")
 

@@ -72,8 +72,8 @@ class FieldOptions:
         Extra ``-v`` for the robots.
     port
         The robots' port: ``sim``, or ``ros2`` against a ROS 2 robot stand-in per robot
-        (``mascot ros2-standin``, on a local endpoint of its own, odometry at twice the
-        control rate).
+        (``mascot ros2-standin``, on a local endpoint of its own, odometry at the control
+        rate).
     """
 
     scenario_path: Path
@@ -138,7 +138,7 @@ class FieldTeam:
         o = self.options
         cmd = [sys.executable, "-m", "mascot"] + ["-v"] * o.verbose
         cmd += ["ros2-standin", str(o.scenario_path), "--id", aid, "--ros-listen", listen]
-        cmd += ["--pace", repr(o.pace), "--rate", repr(2.0 / self.scenario.controller.dt)]
+        cmd += ["--pace", repr(o.pace), "--rate", repr(1.0 / self.scenario.controller.dt)]
         return cmd
 
     def robot_command(
