@@ -141,6 +141,8 @@ PROCESS_MODULES = (
     "test_runtime_hostile.py",
     "test_field_processes.py",
     "test_field_recorder.py",
+    "test_field_ros2_port.py",
+    "test_field_ros2_processes.py",
     "test_field_netns.py",
 )
 """Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""

@@ -214,7 +214,11 @@ class RobotNode:
         """
         if self._secret is None:
             log.warning(NO_SECRET)
-        bus = Bus(self.options.bus)
+        try:
+            bus = Bus(self.options.bus)
+        except Exception:
+            self.port.stop()  # the port may hold a session of its own (the ros2 port's)
+            raise
         # every publication from a thread of its own: the network never holds up a period
         out = Sender(Sealed(bus, self._secret), self.id)
         try:
@@ -234,6 +238,12 @@ class RobotNode:
                 if start is None:
                     return 0
                 self._mono0 = self._monotonic_of(start)
+            late = self.clock() - self.horizon
+            if late > self.dt:
+                raise MascotError(
+                    f"the run's start is {late + self.horizon:.3f} s of the robot's clock ago: "
+                    f"its horizon of {self.horizon:g} s is over (check --start-at)"
+                )
             sched = Schedule(
                 self.dt / self.options.pace, self._mono0, time.monotonic, time.sleep, name=self.id
             )

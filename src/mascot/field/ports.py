@@ -111,6 +111,11 @@ class SimPort:
         self.t = 0.0
 
     def _advance(self, now: float) -> None:
+        if self.u == (0.0, 0.0):
+            # a robot held still stays where it is (every model's step is the identity
+            # at zero input): no steps to take, however long it stood
+            self.t = max(self.t, now)
+            return
         while now - self.t > 1e-12:
             h = min(self.max_step, now - self.t)
             self.state = self.model.step(self.state, self.u, h).state
@@ -164,8 +169,16 @@ def _sim(agent: AgentSpec, clock: Clock) -> RobotPort:
     return SimPort(agent, clock)
 
 
-PORTS: dict[str, PortFactory] = {"sim": _sim}
-"""The ports named by a word on the command line."""
+def _ros2(agent: AgentSpec, clock: Clock) -> RobotPort:
+    # the ROS 2 adapter (and rosbags) load only when a ros2 port is built
+    from .ros2.port import Ros2Port
+
+    return Ros2Port(agent, clock)
+
+
+PORTS: dict[str, PortFactory] = {"sim": _sim, "ros2": _ros2}
+"""The ports named by a word on the command line (``ros2`` with its default options:
+:func:`mascot.field.ros2.ros2_port` takes others)."""
 
 
 def port_factory(name: str) -> PortFactory:
