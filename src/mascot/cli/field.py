@@ -163,6 +163,9 @@ def cmd_robot(args: argparse.Namespace) -> int:
         check_segment("--run", run)
     except KeyExprError as err:
         raise MascotError(str(err)) from None
+    pace = _positive("--pace", args.pace) or 1.0
+    # the port first: a port that cannot be made is the one error to report
+    port = ros2_factory(args, sc, pace) if args.port == "ros2" else args.port
     opts = RobotOptions(
         team=team,
         bus=bus,
@@ -172,13 +175,15 @@ def cmd_robot(args: argparse.Namespace) -> int:
         start_timeout=_positive("--start-timeout", args.start_timeout) or 60.0,
         journal=args.journal,
         secret=secret_of(args),
-        pace=_positive("--pace", args.pace) or 1.0,
-        max_age=_age_bound(sc, args.max_age),
+        pace=pace,
+        max_age=_positive("--max-age", args.max_age),
         horizon=_positive("--horizon", args.horizon),
     )
-    port = ros2_factory(args, sc, opts.pace) if args.port == "ros2" else args.port
     node = RobotNode(sc, str(args.id), opts, port=port)
     _timestamped_logs()
+    # once every option is known good: the age bound against every formation (a refusal
+    # is the one error; a default the funnels do not take, a warning each)
+    _age_bound(sc, args.max_age)
     return node.run(stop_on_signals())
 
 
