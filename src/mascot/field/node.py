@@ -32,6 +32,7 @@ It ends at the horizon, or on SIGINT / SIGTERM, stopping its robot first.
 
 from __future__ import annotations
 
+import gc
 import logging
 import queue
 import threading
@@ -241,6 +242,9 @@ class RobotNode:
                     f"the run's start is {late + self.horizon:.3f} s of the robot's clock ago: "
                     f"its horizon of {self.horizon:g} s is over (check --start-at)"
                 )
+            # what start-up made stays: the collector no longer walks it in the periods
+            gc.collect()
+            gc.freeze()
             sched = Schedule(
                 self.dt / self.options.pace, self._mono0, time.monotonic, time.sleep, name=self.id
             )
@@ -303,8 +307,10 @@ class RobotNode:
         return last_k + 1
 
     def _period(self, k: int, out: Sealed) -> None:
-        self._drain()
+        # the pose first, as close to the period's start as the clock allows (what
+        # arrived is then taken in: it is predicted to the pose's time either way)
         pose = self.port.read()
+        self._drain()
         # the agent steps at its period's time k dt (its flows count periods: the
         # follower's memory of the leader is of the period before); the pose keeps the
         # time stamp the port gave it (the trajectory's row)
