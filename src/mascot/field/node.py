@@ -35,6 +35,7 @@ from __future__ import annotations
 import gc
 import logging
 import queue
+import sys
 import threading
 import time
 from collections import Counter
@@ -60,6 +61,9 @@ from .wire import FieldKeys, FieldMessageWire, PoseWire
 __all__ = ["RobotOptions", "RobotNode", "wait_for_start"]
 
 log = logging.getLogger(__name__)
+
+_SWITCH_INTERVAL = 2e-4
+"""The interpreter's thread switch interval in a robot process (s)."""
 
 
 @dataclass(frozen=True)
@@ -245,6 +249,9 @@ class RobotNode:
             # what start-up made stays: the collector no longer walks it in the periods
             gc.collect()
             gc.freeze()
+            # a period that wakes while a Zenoh thread runs a callback waits for the GIL
+            # at most this long (Python's default is 5 ms, half a period)
+            sys.setswitchinterval(_SWITCH_INTERVAL)
             sched = Schedule(
                 self.dt / self.options.pace, self._mono0, time.monotonic, time.sleep, name=self.id
             )
