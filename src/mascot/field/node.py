@@ -33,8 +33,10 @@ It ends at the horizon, or on SIGINT / SIGTERM, stopping its robot first.
 
 from __future__ import annotations
 
+import gc
 import logging
 import queue
+import sys
 import threading
 import time
 from collections import Counter
@@ -61,6 +63,9 @@ from .wire import FieldKeys, FieldMessageWire, PoseWire
 __all__ = ["RobotOptions", "RobotNode", "wait_for_start"]
 
 log = logging.getLogger(__name__)
+
+_SWITCH_INTERVAL = 2e-4
+"""The interpreter's thread switch interval in a robot process (s)."""
 
 
 @dataclass(frozen=True)
@@ -244,6 +249,12 @@ class RobotNode:
                     f"the run's start is {late + self.horizon:.3f} s of the robot's clock ago: "
                     f"its horizon of {self.horizon:g} s is over (check --start-at)"
                 )
+            # what start-up made stays: the collector no longer walks it in the periods
+            gc.collect()
+            gc.freeze()
+            # a period that wakes while a Zenoh thread runs a callback waits for the GIL
+            # at most this long (Python's default is 5 ms, half a period)
+            sys.setswitchinterval(_SWITCH_INTERVAL)
             sched = Schedule(
                 self.dt / self.options.pace, self._mono0, time.monotonic, time.sleep, name=self.id
             )
@@ -307,8 +318,10 @@ class RobotNode:
         return last_k + 1
 
     def _period(self, k: int, out: Sender) -> None:
-        self._drain()
+        # the pose first, as close to the period's start as the clock allows (what
+        # arrived is then taken in: it is predicted to the pose's time either way)
         pose = self.port.read()
+        self._drain()
         # the agent steps at its period's time k dt (its flows count periods: the
         # follower's memory of the leader is of the period before); the pose keeps the
         # time stamp the port gave it (the trajectory's row)
