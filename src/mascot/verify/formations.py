@@ -238,11 +238,23 @@ def check_formations(ctx: RunContext, agent: str) -> list[CheckResult]:
     return [check_formation(ctx, q) for q in ctx.obligations("formation") if q.get("from") == agent]
 
 
-def _field_lower(ctx: RunContext, mu: np.ndarray) -> np.ndarray:
-    """The smallest ``mu`` a field run's recomputed ``mu`` allows: ``(sqrt(mu) - d)^2``
-    for ``sqrt(mu) > d``, else 0, with ``d`` twice the position slack."""
-    assert ctx.field is not None
-    d = 2.0 * ctx.field.position_slack
+def _field_lower(
+    ctx: RunContext, w: FormationWindow, times: np.ndarray, mu: np.ndarray
+) -> np.ndarray:
+    """The smallest ``mu`` a field run's recomputed ``mu`` allows at each follower sample:
+    ``(sqrt(mu) - d)^2`` for ``sqrt(mu) > d``, else 0. The follower's sample is its own;
+    the leader's position there is interpolated between the two samples around it, so
+    ``d = v_L (clock_sync + g_L / 2) + v_F clock_sync`` with ``g_L`` that gap."""
+    fc = ctx.field
+    assert fc is not None
+    tl = ctx.run.trajectories[w.leader].t
+    if len(tl) < 2:
+        d = np.full(times.shape, 2.0 * fc.position_slack)
+    else:
+        i = np.clip(np.searchsorted(tl, times), 1, len(tl) - 1)
+        gap = tl[i] - tl[i - 1]
+        v_l, v_f = fc.speeds.get(w.leader, 0.0), fc.speeds.get(w.follower, 0.0)
+        d = v_l * (fc.clock_sync + gap / 2.0) + v_f * fc.clock_sync
     return np.maximum(np.sqrt(np.abs(mu)) - d, 0.0) ** 2
 
 
@@ -256,7 +268,7 @@ def _funnel(ctx: RunContext, w: FormationWindow) -> tuple[list[Violation], dict[
     out = []
     # a field run's mu is known within the slack of its clocks and samples: outside the
     # funnel only where even the smallest mu it allows is (mascot.verify.field)
-    sure = ratio if ctx.field is None else _field_lower(ctx, mu) / rho
+    sure = ratio if ctx.field is None else _field_lower(ctx, w, times, mu) / rho
     for s, e in runs_of(sure >= 1.0):
         k = s + int(np.argmax(ratio[s:e]))
         out.append(
