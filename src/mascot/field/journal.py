@@ -29,8 +29,7 @@ from typing import IO, Any
 from ..agent import Observation
 from ..errors import RunDirError
 from ..run.record import json_default
-from ..runtime.journal import journal_line
-from ..runtime.payloads import observation_from_dict
+from ..runtime.journal import journal_line, replay_entries
 from ..safe_input import InputError, read_text
 
 __all__ = [
@@ -74,24 +73,7 @@ class FieldJournal:
         run
             The run's id.
         """
-        if not self.path.exists():
-            return
-        with open(self.path, encoding="utf-8", errors="replace") as fh:
-            head = journal_line(fh.readline())
-            if head is None or head.get("run") != run or head.get("agent") != self.agent:
-                return
-            for line in fh:
-                entry = journal_line(line)
-                if entry is not None and "end" in entry:
-                    continue
-                if entry is None:
-                    log.warning("journal %s: torn last line ignored", self.path)
-                    return
-                try:
-                    yield int(entry["k"]), observation_from_dict(entry["obs"]), entry
-                except Exception as err:  # a damaged file must not stop the robot
-                    log.warning("journal %s: replay ends at a bad line (%s)", self.path, err)
-                    return
+        yield from replay_entries(self.path, run, self.agent)
 
     def open(self, head: Mapping[str, Any], *, keep: bool) -> None:
         """Start writing: append to the replayed journal (``keep``) or begin a new one

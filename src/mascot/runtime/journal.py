@@ -28,9 +28,53 @@ from ..agent import Observation
 from ..safe_input import parse_json
 from .payloads import observation_dict, observation_from_dict
 
-__all__ = ["Journal"]
+__all__ = ["Journal", "journal_line", "replay_entries"]
 
 log = logging.getLogger(__name__)
+
+
+def replay_entries(
+    path: Path, run: str, agent: str
+) -> Iterator[tuple[int, Observation, dict[str, Any]]]:
+    """``(k, observation, entry)`` of every period journaled in ``path`` for run
+    ``run`` of ``agent``, in order (end lines skipped); nothing if the file is missing or of
+    another run or agent. A torn last line (the process died while writing it) or a
+    damaged one ends the replay: a damaged file must not stop the process that replays it.
+
+    Parameters
+    ----------
+    path
+        The journal file.
+    run
+        The run's id.
+    agent
+        The agent (or robot) whose journal it must be.
+    """
+    if not path.exists():
+        return
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        head = journal_line(fh.readline())
+        if head is None or head.get("run") != run or head.get("agent") != agent:
+            log.info("journal %s is of another run; starting fresh", path)
+            return
+        for n, line in enumerate(fh, start=2):
+            entry = journal_line(line)
+            if entry is None:
+                log.warning("journal %s: torn last line ignored", path)
+                return
+            if "end" in entry:
+                continue
+            try:
+                k, obs = int(entry["k"]), observation_from_dict(entry["obs"])
+            except Exception as err:  # a damaged file must not stop the process
+                log.warning(
+                    "journal %s: line %d unreadable (%s); replay ends there",
+                    path,
+                    n,
+                    f"{type(err).__name__}: {str(err)[:200]}",
+                )
+                return
+            yield k, obs, entry
 
 
 class Journal:
@@ -59,29 +103,8 @@ class Journal:
         run
             The run's id.
         """
-        if not self.path.exists():
-            return
-        with open(self.path, encoding="utf-8", errors="replace") as fh:
-            head = journal_line(fh.readline())
-            if head is None or head.get("run") != run or head.get("agent") != self.agent:
-                log.info("journal %s is of another run; starting fresh", self.path)
-                return
-            for n, line in enumerate(fh, start=2):
-                entry = journal_line(line)
-                if entry is None:
-                    log.warning("journal %s: torn last line ignored", self.path)
-                    return
-                try:
-                    item = int(entry["k"]), observation_from_dict(entry["obs"])
-                except Exception as err:  # a damaged file must not stop the process
-                    log.warning(
-                        "journal %s: line %d unreadable (%s); replay ends there",
-                        self.path,
-                        n,
-                        f"{type(err).__name__}: {str(err)[:200]}",
-                    )
-                    return
-                yield item
+        for k, obs, _ in replay_entries(self.path, run, self.agent):
+            yield k, obs
 
     def open(self, run: str, *, keep: bool) -> None:
         """Start writing: append to the replayed journal (``keep``) or start a new one.

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 from ..errors import ScenarioError
 from .schema import RequestSpec, Scenario
@@ -59,6 +60,12 @@ class _Funnel:
             sc.comm_radius,
         )
 
+    def args(self) -> tuple[tuple[Any, ...], dict[str, Any]]:
+        """The positional and keyword arguments :mod:`mascot.control.pose_age` takes."""
+        pos = (self.rho0, self.rho_inf, self.rate, self.gain, self.offset, self.dt,
+               self.leader_speed, self.follower_speed)  # fmt: skip
+        return pos, {"leader_change": self.leader_change, "comm_radius": self.comm_radius}
+
 
 def formation_unholdable_aged(sc: Scenario, r: RequestSpec, max_age: float) -> str | None:
     """Why the follower of formation request ``r`` cannot hold its funnel when it senses
@@ -80,20 +87,8 @@ def formation_unholdable_aged(sc: Scenario, r: RequestSpec, max_age: float) -> s
     """
     from ..control.pose_age import formation_holdable_aged  # noqa: PLC0415
 
-    f = _Funnel.of(sc, r)
-    return formation_holdable_aged(
-        f.rho0,
-        f.rho_inf,
-        f.rate,
-        f.gain,
-        f.offset,
-        f.dt,
-        f.leader_speed,
-        f.follower_speed,
-        leader_change=f.leader_change,
-        comm_radius=f.comm_radius,
-        max_age=max_age,
-    )
+    pos, kws = _Funnel.of(sc, r).args()
+    return formation_holdable_aged(*pos, **kws, max_age=max_age)
 
 
 def largest_field_age(sc: Scenario, r: RequestSpec, up_to: float) -> float:
@@ -111,20 +106,8 @@ def largest_field_age(sc: Scenario, r: RequestSpec, up_to: float) -> float:
     """
     from ..control.pose_age import largest_pose_age  # noqa: PLC0415
 
-    f = _Funnel.of(sc, r)
-    return largest_pose_age(
-        f.rho0,
-        f.rho_inf,
-        f.rate,
-        f.gain,
-        f.offset,
-        f.dt,
-        f.leader_speed,
-        f.follower_speed,
-        leader_change=f.leader_change,
-        comm_radius=f.comm_radius,
-        up_to=up_to,
-    )
+    pos, kws = _Funnel.of(sc, r).args()
+    return largest_pose_age(*pos, **kws, up_to=up_to)
 
 
 def field_age_bound(sc: Scenario, max_age: float | None, default: float) -> float:
