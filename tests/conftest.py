@@ -131,31 +131,41 @@ def launches():
 
 PROCESS_GROUP = "processes"
 """The xdist group of the tests that start ``mascot launch``, world and agent processes or
-Zenoh sessions: under ``pytest -n N --dist loadgroup`` (``make test``) they all run on one
+Zenoh sessions: under ``pytest -n N --dist loadgroup`` (``make test``) they run on one
 worker, one after the other, so that they never compete with each other for loopback
 ports or for the CPU their time bounds assume; every other test is spread over the
 workers."""
 
-PROCESS_MODULES = (
-    "test_runtime_processes.py",
-    "test_runtime_hostile.py",
-    "test_field_processes.py",
-    "test_field_recorder.py",
-    "test_field_ros2_port.py",
-    "test_field_ros2_processes.py",
-    "test_field_netns.py",
-)
+PACED_GROUPS = {
+    "test_field_processes.py": "field",
+    "test_field_recorder.py": "field",
+    "test_field_ros2_port.py": "field",
+    "test_field_ros2_processes.py": "ros2",
+    "test_field_netns.py": "netns",
+}
+"""Modules of the field runtime, each in an xdist group of its own (one worker each, beside
+:data:`PROCESS_GROUP`'s). Their runs keep robot schedules at a fraction of real time
+(``--pace`` 0.2-0.5), so they mostly sleep: one after the other on the process worker they
+were most of the suite's wall time, while they need a fraction of a core each. Their
+endpoints are drawn per run (``free_endpoint``) and the namespace test's traffic stays in
+its own namespaces, so the groups do not meet on the network."""
+
+PROCESS_MODULES = ("test_runtime_processes.py", "test_runtime_hostile.py")
 """Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""
 
 
-def starts_processes(item: pytest.Item) -> bool:
-    """Whether ``item`` belongs to :data:`PROCESS_GROUP`: every test of
-    :data:`PROCESS_MODULES`, and elsewhere every test whose name (with its parameters) says
-    ``launch`` (test_golden's lockstep launch, test_examples' distributed launch,
-    test_cli's launch, the README tour's launch), and the README tour's ``mascot field``."""
-    return (
-        item.path.name in PROCESS_MODULES or "launch" in item.name or item.name.endswith("[field]")
-    )
+def process_group(item: pytest.Item) -> str | None:
+    """The xdist group of ``item`` if it starts processes: its module's
+    :data:`PACED_GROUPS` entry; :data:`PROCESS_GROUP` for every test of
+    :data:`PROCESS_MODULES`, and elsewhere for every test whose name (with its parameters)
+    says ``launch`` (test_golden's lockstep launch, test_examples' distributed launch,
+    test_cli's launch, the README tour's launch) and the README tour's ``mascot field``;
+    otherwise None."""
+    if item.path.name in PACED_GROUPS:
+        return PACED_GROUPS[item.path.name]
+    if item.path.name in PROCESS_MODULES or "launch" in item.name or item.name.endswith("[field]"):
+        return PROCESS_GROUP
+    return None
 
 
 SHARED_FIXTURE_MODULES = ("test_verify_tamper.py", "test_packaging.py")
@@ -165,11 +175,12 @@ venv) would otherwise be built again on every worker that runs one of their test
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Put the process tests into one xdist group, and each module of
-    :data:`SHARED_FIXTURE_MODULES` into a group of its own (a no-op without
+    """Put the process tests into their xdist groups (:func:`process_group`), and each
+    module of :data:`SHARED_FIXTURE_MODULES` into a group of its own (a no-op without
     ``--dist loadgroup``)."""
     for item in items:
-        if starts_processes(item):
-            item.add_marker(pytest.mark.xdist_group(PROCESS_GROUP))
+        group = process_group(item)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
         elif item.path.name in SHARED_FIXTURE_MODULES:
             item.add_marker(pytest.mark.xdist_group(item.path.stem))

@@ -234,28 +234,46 @@ def test_odometry_that_stops_gets_a_zero_twist_within_the_age_bound(link, caplog
     _fresh_pose(robot, port)
     # a robot that sends odometry at 100 Hz for a while, then falls silent; the port runs
     # a 100 Hz control loop throughout
+    # The judge is the test's own record of when it sent odometry and when the port read
+    # (not the wall clock's idea of a 100 Hz loop): on a loaded machine this thread may
+    # stall for longer than the age bound, and the port must then hold still too.
+    sent: list[float] = []
+    reads: list[float] = []  # when the port read, in the silent phase
     t_end = time.monotonic() + 0.3
     while time.monotonic() < t_end:
         robot.odometry(0.0, 0.0, 0.0)
+        sent.append(time.monotonic())
         port.read()
         port.command(Velocity((0.4, 0.0)))
         time.sleep(0.01)
-    silent = time.monotonic()
+    silent = sent[-1]
     n0 = len(robot.twists)
     for _ in range(40):
+        t_read = time.monotonic()
         port.read()
         port.command(Velocity((0.4, 0.0)))
+        reads.append(t_read)
         time.sleep(0.01)
     assert _wait(lambda: len(robot.twists) >= n0 + 40)
     after = robot.twists[n0:]
-    assert after[0][2].linear.x == pytest.approx(0.4)  # still fresh just after
-    zero = [t for t, _, m, _ in after if m.linear.x == 0.0 and m.linear.y == 0.0]
-    assert zero, "no zero Twist after the odometry stopped"
-    # the first zero Twist within the age bound (plus a control period and the latency)
-    assert zero[0] - silent < age + 0.05
-    assert all(m.linear.x == 0.0 for t, _, m, _ in after if t >= zero[0])
+    commanded = [m.linear.x for _, _, m, _ in after[:40]]
+    # every read whose newest odometry was sent longer ago than the age bound (and the
+    # 20 ms the pose's delivery and stamp may add) gave a zero Twist, and so did every read
+    # after the first zero: the port never drives on a pose older than the bound
+    late = [i for i, t in enumerate(reads) if t - silent > age + 0.02]
+    assert late, "the silent phase did not outlast the age bound"
+    assert all(commanded[i] == 0.0 for i in late), (commanded, [reads[i] - silent for i in late])
+    first_zero = next(i for i, v in enumerate(commanded) if v == 0.0)
+    assert all(v == 0.0 for v in commanded[first_zero:])
+    # and it did not stop early: a read within the bound of the last odometry (and late
+    # enough for that odometry to have arrived) moved it
+    fresh = [i for i, t in enumerate(reads) if 0.03 < t - silent < age - 0.03]
+    assert all(commanded[i] == pytest.approx(0.4) for i in fresh), commanded
     said = [r.getMessage() for r in caplog.records if "holding still" in r.getMessage()]
-    assert len(said) == 1 and "younger than 0.1 s" in said[0]
+    again = [r.getMessage() for r in caplog.records if "again: moving" in r.getMessage()]
+    # once for the silence (and once more for every stall of this thread that outlasted the
+    # bound while it still sent odometry, each ended by an "again")
+    assert len(said) == len(again) + 1 and all("younger than 0.1 s" in m for m in said)
     # odometry again: it moves again, and says so once
     _fresh_pose(robot, port)
     port.command(Velocity((0.4, 0.0)))

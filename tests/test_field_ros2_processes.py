@@ -5,8 +5,9 @@ finishes, ``mascot verify`` finds no violation (the funnels hold), and a stand-i
 behaves like a ROS 2 robot (tokens, keyed odometry with rmw_zenoh's attachment, a base
 that moves by the Twists it hears and stops on a zero one).
 
-The pace is 0.2 (a fifth of real time): four robots and four stand-ins share this
-machine's two cores with whatever else runs, and nothing here measures real time.
+The pace is 0.2 (a fifth of real time): four robots and four stand-ins per case study
+share this machine's two cores with whatever else runs (the two case studies run at the
+same time), and nothing here measures real time.
 """
 
 from __future__ import annotations
@@ -32,25 +33,45 @@ rosbags_typesys = pytest.importorskip("rosbags.typesys")
 UNICYCLE = CASE_STUDY.with_name("paper_case_study_unicycle.toml")
 
 
-def _mascot(*args: str, timeout: float = 900) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "mascot", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        check=False,
-    )
+SCENARIOS = {"case_study": CASE_STUDY, "unicycle": UNICYCLE}
 
 
-@pytest.mark.parametrize("scenario", [CASE_STUDY, UNICYCLE], ids=["case_study", "unicycle"])
-def test_the_case_study_runs_against_ros2_standins(scenario, tmp_path):
-    out = tmp_path / "run"
-    p = _mascot(
-        "field", str(scenario), "--out", str(out), "--port", "ros2", "--pace", "0.2",
-        "--no-figures",
-    )  # fmt: skip
+@pytest.fixture(scope="module")
+def ros2_runs(tmp_path_factory):
+    """Both case studies against their stand-ins, run at the same time: each run is paced
+    (a fifth of real time) and uses about a third of one core, so the two together fit the
+    machine and the module costs one run's wall time, not two."""
+    root = tmp_path_factory.mktemp("ros2")
+    procs = {}
+    for name, scenario in SCENARIOS.items():
+        out = root / name
+        procs[name] = (
+            out,
+            subprocess.Popen(
+                [sys.executable, "-m", "mascot", "field", str(scenario), "--out", str(out),
+                 "--port", "ros2", "--pace", "0.2", "--no-figures"],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            ),
+        )  # fmt: skip
+    runs = {}
+    try:
+        for name, (out, proc) in procs.items():
+            text = proc.communicate(timeout=900)[0]
+            runs[name] = (out, proc.returncode, text)
+    finally:
+        for _, proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    return runs
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_the_case_study_runs_against_ros2_standins(name, ros2_runs):
+    scenario = SCENARIOS[name]
+    out, returncode, text = ros2_runs[name]
     logs = "\n".join(f.read_text()[-3000:] for f in sorted((out / "logs").glob("*.log")))
-    assert p.returncode == 0, p.stdout + p.stderr + logs
+    assert returncode == 0, text + logs
     from mascot.verify import verify_run
 
     report = verify_run(out)

@@ -69,6 +69,11 @@ __all__ = ["CLOCKS", "WorldOptions", "WorldNode"]
 
 log = logging.getLogger(__name__)
 
+STATUS_WHILE_WAITING = 0.1
+"""Seconds between the world's status publications while it waits for its agents: an
+agent that starts waits for one to learn whether a process of its id already runs
+(:meth:`~mascot.runtime.agent_node.AgentNode.run`), so this is most of its start-up."""
+
 
 def _no_hook(point: str) -> None:
     """The default :attr:`WorldNode.between_renames`: nothing."""
@@ -212,7 +217,8 @@ class WorldNode:
                     f"agents {', '.join(missing)} of team {self.options.team} did not join within "
                     f"{self.options.start_timeout:.0f} s"
                 )
-            if time.monotonic() - last_status > 0.5:
+            # often: an agent that joins waits for a status to learn whether its id is free
+            if time.monotonic() - last_status > STATUS_WHILE_WAITING:
                 self._status("waiting")
                 last_status = time.monotonic()
             self._drain(0.1)
