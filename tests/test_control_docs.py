@@ -99,7 +99,7 @@ def _type_checking_imports(module) -> dict[str, str]:
     }
 
 
-@pytest.mark.parametrize("package", ["mascot", "mascot.control", "mascot.sim"])
+@pytest.mark.parametrize("package", ["mascot", "mascot.control", "mascot.sim", "mascot.runtime"])
 def test_a_lazy_package_names_its_public_names_once(package):
     """A lazy package writes its names in its table ``_LAZY`` (and the root package its
     eager ones in ``_EAGER``), from which ``__all__`` and ``dir()`` follow; its

@@ -18,9 +18,6 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import MascotError, RunDirError
-from ..run.read import MAX_SUMMARY_BYTES
-from ..run.record import SUMMARY_FILE
-from ..runtime.keys import KeyExprError
 from ..safe_input import InputError, parse_json, read_text
 from ..scenario import load_scenario
 from .runtime import add_world_args, run_options, secret_of, stop_on_signals, team_of
@@ -89,9 +86,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
     args
         The parsed command line.
     """
-    from ..run.directory import check_destination
-    from ..runtime.launch import Launcher, LaunchOptions, check_endpoint, free_endpoint
-    from ..runtime.team import Team
+    from ..runtime.forks import fork_server
     from .main import main
 
     run = run_options(args)
@@ -99,6 +94,16 @@ def cmd_launch(args: argparse.Namespace) -> int:
         raise MascotError(f"--respawn must be >= 0, got {args.respawn}")
     if args.zenoh_config is not None and not args.zenoh_config.is_file():
         raise MascotError(f"--zenoh-config {args.zenoh_config}: no such file")
+    # the fork server first: its imports of the runtime (about 0.5 s) run while this
+    # process imports the launcher and checks the scenario and the destination
+    forks = fork_server(main, CHILD_PRELOAD)
+    if forks is not None:
+        forks.start_server()
+    from ..run.directory import check_destination
+    from ..runtime.keys import KeyExprError
+    from ..runtime.launch import Launcher, LaunchOptions, check_endpoint, free_endpoint
+    from ..runtime.team import Team
+
     sc = load_scenario(args.scenario)
     check_destination(args.out)
     try:
@@ -118,7 +123,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         **run,
     )
     t0 = time.perf_counter()
-    launcher = Launcher(sc, opts, child_main=main, child_preload=CHILD_PRELOAD)
+    launcher = Launcher(sc, opts, child_main=main, child_preload=CHILD_PRELOAD, forks=forks)
     rc = launcher.run(stop_on_signals())
     wall = time.perf_counter() - t0
     report = _verdict(opts.out) if rc == 0 else None
@@ -136,6 +141,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
 def _verdict(out: Path) -> Any:
     """The :class:`~mascot.verify.Report` of the run files in ``out`` (None: none written,
     or unreadable, which the report says)."""
+    from ..run.record import SUMMARY_FILE
+
     if not (out / SUMMARY_FILE).exists():
         return None
     from ..verify import verify_run
@@ -149,6 +156,9 @@ def _verdict(out: Path) -> Any:
 def _summary(out: Path) -> dict[str, Any] | None:
     """The run's summary.json as parsed JSON (None: the run wrote none), read as every
     run file is: bounded, strict JSON, a one-line :class:`RunDirError` if it is bad."""
+    from ..run.read import MAX_SUMMARY_BYTES
+    from ..run.record import SUMMARY_FILE
+
     path = out / SUMMARY_FILE
     if not path.exists():
         return None

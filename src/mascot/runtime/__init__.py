@@ -21,12 +21,40 @@ The ``agent``, ``world`` and ``launch`` commands are :mod:`mascot.cli.runtime` a
 :mod:`mascot.cli.launch`: they parse the arguments and call this library, which never
 imports the command line (``python -m mascot.runtime ...`` is ``mascot ...``).
 
-Importing this package does not import Zenoh; the nodes and :mod:`~.bus` do.
+Importing this package imports none of its modules (PEP 562: a name is imported on first
+access, :mod:`mascot._lazy`), so ``mascot launch`` can start its fork server before it
+imports the runtime (docs/performance.md, "Start-up"); the nodes and :mod:`~.bus` import
+Zenoh.
 """
 
-from .keys import KeyExprError, Keys, parse_key
-from .radio import RadioTransport
-from .team import Team
-from .wire import WireError
+from .._lazy import load_lazy
 
-__all__ = ["Keys", "KeyExprError", "parse_key", "RadioTransport", "Team", "WireError"]
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
+if TYPE_CHECKING:
+    from .keys import KeyExprError as KeyExprError
+    from .keys import Keys as Keys
+    from .keys import parse_key as parse_key
+    from .radio import RadioTransport as RadioTransport
+    from .team import Team as Team
+    from .wire import WireError as WireError
+
+_LAZY: dict[str, str] = {
+    "Keys": "keys",
+    "KeyExprError": "keys",
+    "parse_key": "keys",
+    "RadioTransport": "radio",
+    "Team": "team",
+    "WireError": "wire",
+}
+
+__all__ = list(_LAZY)
+
+
+def __getattr__(name: str) -> object:
+    """Import a public name on first access (PEP 562)."""
+    return load_lazy(__name__, _LAZY, globals(), name)
+
+
+def __dir__() -> list[str]:
+    """The public names, loaded or not."""
+    return sorted(set(globals()) | set(__all__))

@@ -8,13 +8,13 @@ ids, for operators and tests). It waits for the world to finish, then ends the a
 * Where the platform has it (Linux, macOS) and the caller gives the command line's entry
   point (``child_main``, :class:`Launcher`), the processes are forked from a
   :mod:`multiprocessing` fork server that has imported the runtime once
-  (:data:`FORKSERVER_PRELOAD` and the caller's modules), instead of each starting a fresh
-  interpreter that imports it again: each is still its own process, in its own session,
-  running exactly what ``python -m mascot.runtime world|agent ...`` runs (the command
-  written at the top of its log), but starts without the 0.6 s of imports
-  (docs/performance.md, "Start-up"). Otherwise they are started with that command.
-  This library never imports the command line: :mod:`mascot.cli.launch` passes its entry
-  point in.
+  (:mod:`mascot.runtime.forks`: its ``FORKSERVER_PRELOAD`` and the caller's modules),
+  instead of each starting a fresh interpreter that imports it again: each is still its
+  own process, in its own session, running exactly what ``python -m mascot.runtime
+  world|agent ...`` runs (the command written at the top of its log), but starts without
+  the 0.6 s of imports (docs/performance.md, "Start-up"). Otherwise they are started
+  with that command. This library never imports the command line: :mod:`mascot.cli.launch`
+  passes its entry point in.
 
 * SIGINT / SIGTERM (Ctrl-C): the world is asked to stop (SIGINT), writes the files of the
   part that ran and exits; then the agents are ended (SIGTERM, SIGKILL after a grace
@@ -22,8 +22,9 @@ ids, for operators and tests). It waits for the world to finish, then ends the a
 * An agent process that dies is restarted after ``respawn`` seconds when that is set; it
   rejoins from its journal (``OUT/journal/agent-<id>.jsonl``).
 * Every child gets SIGTERM if the launcher itself dies, so no process is left behind: a
-  forked child when the launcher's lifeline pipe ends (:class:`ForkServer`), a started
-  command on Linux by ``PR_SET_PDEATHSIG``.
+  forked child when the launcher's lifeline pipe ends
+  (:class:`~mascot.runtime.forks.ForkServer`), a started command on Linux by
+  ``PR_SET_PDEATHSIG``.
 * Every run gets a fresh secret (:mod:`mascot.runtime.auth`), handed to the children in
   their environment: every payload of the run is authenticated.
 
@@ -36,7 +37,6 @@ from __future__ import annotations
 
 import json
 import logging
-import multiprocessing
 import os
 import signal
 import socket
@@ -44,16 +44,17 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Protocol
+from typing import IO, Any
 
 from ..errors import MascotError
 from ..run.record import EVENTS_FILE, FORMATION_FILE, SUMMARY_FILE, TRAJECTORY_FILE
 from ..run.write import atomic_write_text
 from ..scenario import Scenario
 from .auth import SECRET_ENV, new_secret
+from .forks import Child, ChildMain, ForkServer, fork_server
 from .options import RunOptions
 
 __all__ = ["LaunchOptions", "Launcher", "free_endpoint", "die_with_parent", "check_endpoint"]
@@ -71,175 +72,7 @@ by a signal, or an internal error): the run files are the world's last checkpoin
 
 _RUNTIME_MODULE = ("-m", "mascot.runtime")
 
-FORKSERVER_PRELOAD = ("mascot.runtime.world_node", "mascot.runtime.agent_node")
-"""Modules the fork server imports once, so that every process forked from it has them
-(with those of the entry point it is given)."""
-
-ChildMain = Callable[[Sequence[str]], int]
-"""The entry point a forked child runs: ``main(argv) -> exit status``, where ``argv`` is
-what follows ``python -m mascot.runtime`` (``mascot.cli.main``; module-level, so that it
-can be sent to the fork server)."""
-
-
-class Child(Protocol):
-    """What the launcher uses of a child process: :class:`subprocess.Popen`'s subset, which
-    :class:`ForkedChild` also has."""
-
-    @property
-    def pid(self) -> int: ...
-
-    def poll(self) -> int | None: ...
-
-    def wait(self, timeout: float | None = None) -> int: ...
-
-    def kill(self) -> None: ...
-
-    def send_signal(self, sig: int) -> None: ...
-
-
-def _watch_lifeline(lifeline: Any) -> None:  # pragma: no cover - runs in the child
-    """Block on the launcher's lifeline; at its end (the launcher is gone, however it died)
-    stop this process with SIGTERM, as ``PR_SET_PDEATHSIG`` does for a started command."""
-    try:
-        lifeline.recv_bytes()
-    except (EOFError, OSError):
-        pass
-    os.kill(os.getpid(), signal.SIGTERM)
-
-
-def _child_main(  # pragma: no cover - runs in the child (its coverage is not measured)
-    main: ChildMain, argv: list[str], log_path: str, env: dict[str, str], lifeline: Any
-) -> None:
-    """Body of a process forked from the fork server: ``main(ARGV)``, what
-    ``python -m mascot.runtime ARGV`` runs, in its own session, its output appended to
-    ``log_path``, stopped when the launcher's ``lifeline`` ends."""
-    os.setsid()  # Ctrl-C reaches the launcher only; it stops the others
-    fd = os.open(log_path, os.O_WRONLY | os.O_APPEND)
-    os.dup2(fd, 1)
-    os.dup2(fd, 2)
-    os.close(fd)
-    for stream in (sys.stdout, sys.stderr):
-        stream.reconfigure(line_buffering=True)  # type: ignore[union-attr]
-    os.environ.update(env)
-    sys.argv = ["mascot", *argv]
-    threading.Thread(target=_watch_lifeline, args=(lifeline,), name="lifeline", daemon=True).start()
-    sys.exit(main(argv))
-
-
-class ForkServer:
-    """The launcher's :mod:`multiprocessing` fork server, with :data:`FORKSERVER_PRELOAD`
-    imported once, and the children's lifeline.
-
-    Parameters
-    ----------
-    main
-        What every child runs (:data:`ChildMain`).
-    preload
-        Further modules to import once in the fork server (the entry point's commands).
-
-    The fork server, not the launcher, is the children's parent, so ``PR_SET_PDEATHSIG``
-    cannot tie them to the launcher; and the fork server outlives the launcher while any
-    child runs. Instead every child watches the read end of a pipe whose write end only the
-    launcher holds: when the launcher is gone (exited, or killed by any signal) the child
-    reads end-of-file and stops itself with SIGTERM (on macOS too, which has no
-    ``PR_SET_PDEATHSIG``).
-    """
-
-    def __init__(self, main: ChildMain, preload: Sequence[str] = ()) -> None:
-        self.main = main
-        self.ctx = multiprocessing.get_context("forkserver")
-        modules = dict.fromkeys([main.__module__, *preload, *FORKSERVER_PRELOAD])
-        self.ctx.set_forkserver_preload(list(modules))
-        self._lifeline, self._held = self.ctx.Pipe(duplex=False)  # read end, write end
-
-    def start(self, argv: list[str], log_path: Path, env: dict[str, str]) -> ForkedChild:
-        """Fork a child running ``python -m mascot.runtime ARGV``.
-
-        Parameters
-        ----------
-        argv
-            The arguments after ``python -m mascot.runtime``.
-        log_path
-            The file its standard output and error are appended to.
-        env
-            Variables added to its environment (the run's secret).
-        """
-        proc = self.ctx.Process(
-            target=_child_main,
-            args=(self.main, argv, str(log_path), env, self._lifeline),
-            name=" ".join(argv[:1]),
-        )
-        proc.start()
-        return ForkedChild(proc)
-
-
-class ForkedChild:
-    """A child forked from the :class:`ForkServer`, with the :class:`Child` methods.
-
-    Parameters
-    ----------
-    proc
-        Its started :class:`multiprocessing.Process`.
-    """
-
-    def __init__(self, proc: Any) -> None:
-        self._proc = proc
-
-    @property
-    def pid(self) -> int:
-        """The process id."""
-        pid = self._proc.pid
-        assert pid is not None
-        return int(pid)
-
-    def poll(self) -> int | None:
-        """The exit status (negative: the signal that ended it), or None while it runs."""
-        code = self._proc.exitcode
-        return None if code is None else int(code)
-
-    def wait(self, timeout: float | None = None) -> int:
-        """Wait for the exit status, as :meth:`subprocess.Popen.wait` does.
-
-        Parameters
-        ----------
-        timeout
-            Seconds to wait (None: without limit).
-
-        Raises
-        ------
-        subprocess.TimeoutExpired
-            If it is still running after ``timeout``.
-        """
-        self._proc.join(timeout)
-        code = self.poll()
-        if code is None:
-            raise subprocess.TimeoutExpired(self._proc.name, timeout or 0.0)
-        return code
-
-    def kill(self) -> None:
-        """SIGKILL."""
-        self.send_signal(signal.SIGKILL)
-
-    def send_signal(self, sig: int) -> None:
-        """Send ``sig``, unless it has already exited.
-
-        Parameters
-        ----------
-        sig
-            The signal number.
-        """
-        if self.poll() is None:
-            try:
-                os.kill(self.pid, sig)
-            except ProcessLookupError:
-                pass
-
-
-def _forkserver(main: ChildMain, preload: Sequence[str] = ()) -> ForkServer | None:
-    """A :class:`ForkServer` running ``main``, or None where the platform has no fork server."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return None
-    return ForkServer(main, preload)
+_forkserver = fork_server  # the launcher's, replaceable (tests run without a fork server)
 
 
 def _signal_name(signum: int) -> str:
@@ -318,7 +151,11 @@ class Launcher:
         has a fork server, every process is forked from one that runs it; None, every
         process is started as the command ``python -m mascot.runtime ...``.
     child_preload
-        Modules the fork server imports once besides :data:`FORKSERVER_PRELOAD`.
+        Modules the fork server imports once besides
+        :data:`~mascot.runtime.forks.FORKSERVER_PRELOAD`.
+    forks
+        A fork server made (and perhaps started) by the caller, used instead of one made
+        from ``child_main`` and ``child_preload``.
     """
 
     def __init__(
@@ -328,6 +165,7 @@ class Launcher:
         *,
         child_main: ChildMain | None = None,
         child_preload: Sequence[str] = (),
+        forks: ForkServer | None = None,
     ) -> None:
         self.scenario = scenario
         self.o = options
@@ -340,7 +178,9 @@ class Launcher:
         self._files: list[IO[bytes]] = []
         # one per run unless given, to the children in their environment (not argv)
         self._secret = options.secret.decode() if options.secret else new_secret()
-        self._forks = None if child_main is None else _forkserver(child_main, child_preload)
+        self._forks = forks
+        if forks is None and child_main is not None:
+            self._forks = _forkserver(child_main, child_preload)
 
     # ------------------------------------------------------------ commands
     def _base(self) -> list[str]:
