@@ -454,3 +454,22 @@ def test_bad_ros2_options_are_one_line_and_exit_2(extra, message):
     assert p.returncode == 2, p.stdout + p.stderr
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and message in lines[0], p.stderr
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--cmd-timeout", "0"], "--cmd-timeout must be > 0, got 0.0"),
+        (["--cmd-timeout", "nan"], "--cmd-timeout must be > 0, got nan"),
+        (["--pace", "-1"], "--pace must be > 0, got -1.0"),
+    ],
+)
+def test_bad_standin_options_are_one_line_and_exit_2(extra, message):
+    p = subprocess.run(
+        [sys.executable, "-m", "mascot", "ros2-standin", str(CASE_STUDY), "--id", "1",
+         "--ros-listen", free_endpoint(), *extra],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert p.returncode == 2, p.stdout + p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and message in lines[0], p.stderr

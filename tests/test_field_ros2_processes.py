@@ -95,7 +95,7 @@ def test_a_standin_is_a_ros2_robot_on_the_wire(tmp_path):
     ep = free_endpoint()
     proc = subprocess.Popen(
         [sys.executable, "-m", "mascot", "-v", "ros2-standin", str(CASE_STUDY), "--id", "2",
-         "--ros-listen", ep, "--rate", "50"],
+         "--ros-listen", ep, "--rate", "50", "--cmd-timeout", "1"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
     )  # fmt: skip
     conf = zenoh.Config()
@@ -146,6 +146,14 @@ def test_a_standin_is_a_ros2_robot_on_the_wire(tmp_path):
         time.sleep(0.3)
         b = store.deserialize_cdr(samples[-1][0], ODOMETRY).pose.pose.position.x
         assert a == b and 0.1 < a < 0.35 and not math.isnan(a)
+        # a driver that falls silent mid-motion: the base's command watchdog stops it one
+        # command timeout (1 s of its clock) after the last Twist, where that Twist took it
+        session.put(cmd_key, go)
+        time.sleep(1.6)
+        c = store.deserialize_cdr(samples[-1][0], ODOMETRY).pose.pose.position.x
+        time.sleep(0.3)
+        d = store.deserialize_cdr(samples[-1][0], ODOMETRY).pose.pose.position.x
+        assert c == d == pytest.approx(b + 0.5 * 1.0, abs=1e-9), (b, c, d)
         assert proc.poll() is None
     finally:
         sub.undeclare()
@@ -154,7 +162,8 @@ def test_a_standin_is_a_ros2_robot_on_the_wire(tmp_path):
         text = proc.communicate(timeout=30)[0].decode()
     assert proc.returncode == 0, text
     assert "ROS 2 node /robot2/standin publishes /robot2/odom" in text
-    assert "rejected a Twist" in text and "2 commands heard, 1 rejected" in text
+    assert "rejected a Twist" in text and "no Twist for 1 s: stopped (command timeout)" in text
+    assert "3 commands heard, 1 rejected, 1 stops by the command timeout" in text
 
 
 @pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])

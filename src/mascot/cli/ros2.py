@@ -192,6 +192,14 @@ def configure_standin(p: argparse.ArgumentParser) -> None:
         metavar="X",
         help="its clock runs X times as fast as the wall clock (default 1: real time)",
     )
+    p.add_argument(
+        "--cmd-timeout",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="with no Twist for S s of its clock it stops, as a base's command watchdog "
+        "does (default 0.5; inf: hold the last Twist)",
+    )
     ros2_args(p, standin=True)
 
 
@@ -221,6 +229,7 @@ def cmd_standin(args: argparse.Namespace) -> int:
         endpoints=_endpoints(args.ros_endpoint, () if args.ros_listen else (ROUTER,)),
         listen=_endpoints(args.ros_listen, ()),
         pace=args.pace,
+        cmd_timeout=args.cmd_timeout,
     )
     standin = StandIn(agent, opts)
     _timestamped_logs()

@@ -7,12 +7,14 @@ publisher of ``odom`` (``nav_msgs/msg/Odometry``, its ``MP`` token), keyed and a
 as rmw_zenoh does (:mod:`~mascot.field.ros2.participant`). It integrates the agent's
 robot model from the scenario (a unicycle from ``linear.x, angular.z``, within its
 ``max_v``/``max_omega``; a holonomic base from ``linear.x, linear.y`` in its base frame)
-with the last Twist held, and publishes its odometry ``rate`` times per second of the
-robot's clock: its pose in its ``odom`` frame, which lies at :class:`~mascot.field.ros2.
-frame.Frame` in the workspace (default: the agent's start pose, as a robot whose
-odometry was reset there), stamped with the wall time (ROS time). ``pace`` runs its
-physics ``pace`` times as fast as the wall clock, as the robot processes of a paced field
-run do, so a metre per second of a command is a metre per second of the robot's clock.
+with the last Twist held for at most ``cmd_timeout`` s (then it stops, as a base's
+command watchdog stops it when its driver falls silent), and publishes its odometry
+``rate`` times per second of the robot's clock: its pose in its ``odom`` frame, which
+lies at :class:`~mascot.field.ros2.frame.Frame` in the workspace (default: the agent's
+start pose, as a robot whose odometry was reset there), stamped with the wall time (ROS
+time). ``pace`` runs its physics ``pace`` times as fast as the wall clock, as the robot
+processes of a paced field run do, so a metre per second of a command is a metre per
+second of the robot's clock.
 """
 
 from __future__ import annotations
@@ -64,6 +66,9 @@ class StandInOptions:
         Its clock runs ``pace`` times as fast as the wall clock.
     node
         Its node's name.
+    cmd_timeout
+        Seconds of its clock a Twist is held: with no Twist for that long it stops (the
+        command watchdog of a robot base; ``math.inf``: the last Twist is held for ever).
     """
 
     rate: float = 50.0
@@ -77,6 +82,7 @@ class StandInOptions:
     listen: tuple[str, ...] = ()
     pace: float = 1.0
     node: str = "standin"
+    cmd_timeout: float = 0.5
 
     def __post_init__(self) -> None:
         if self.distro not in DISTROS:
@@ -85,6 +91,8 @@ class StandInOptions:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise MascotError(f"--{name} must be > 0, got {v}")
+        if not (self.cmd_timeout > 0):  # inf allowed: no watchdog
+            raise MascotError(f"--cmd-timeout must be > 0, got {self.cmd_timeout}")
 
 
 class StandIn:
@@ -109,6 +117,8 @@ class StandIn:
         self.frame = o.frame or Frame(float(agent.start[0]), float(agent.start[1]), theta0)
         self.heading = theta0  # a holonomic base's (fixed) heading in the workspace
         self.twist = (0.0, 0.0, 0.0)
+        self._twist_t = 0.0  # its clock when the held Twist arrived
+        self.watchdog_stops = 0
         self.commands = 0
         self.rejected: Counter[str] = Counter()
         self._lock = threading.Lock()
@@ -142,7 +152,22 @@ class StandIn:
         return self.options.pace * ((time.time() if wall is None else wall) - self._wall0)
 
     def _advance(self, now: float) -> None:
-        """Integrate the held Twist to ``now`` (under the lock)."""
+        """Integrate the held Twist to ``now`` (under the lock); a Twist older than the
+        command timeout is held only to its expiry, and zero from then on."""
+        expiry = self._twist_t + self.options.cmd_timeout
+        if now > expiry and self.twist != (0.0, 0.0, 0.0):
+            self._integrate(expiry)
+            self.twist = (0.0, 0.0, 0.0)
+            self.watchdog_stops += 1
+            log.warning(
+                "stand-in %s: no Twist for %g s: stopped (command timeout)",
+                self.agent.id,
+                self.options.cmd_timeout,
+            )
+        self._integrate(now)
+
+    def _integrate(self, now: float) -> None:
+        """Integrate the held Twist from the last integration to ``now``."""
         h = now - self._t
         if h <= 0:
             return
@@ -168,8 +193,10 @@ class StandIn:
                 log.warning("stand-in %s rejected a Twist: %s", self.agent.id, err)
             return
         with self._lock:
-            self._advance(self.now())
+            now = self.now()
+            self._advance(now)
             self.twist = twist
+            self._twist_t = now
             self.commands += 1
 
     def pose(self) -> tuple[float, float, float]:
@@ -223,11 +250,13 @@ class StandIn:
                 stop.wait(max(0.0, lag))
         finally:
             log.info(
-                "stand-in %s: %d odometry samples, %d commands heard, %d rejected",
+                "stand-in %s: %d odometry samples, %d commands heard, %d rejected, "
+                "%d stops by the command timeout",
                 self.agent.id,
                 self.odom.seq,
                 self.commands,
                 sum(self.rejected.values()),
+                self.watchdog_stops,
             )
             self.close()
         return 0
