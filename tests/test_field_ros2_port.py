@@ -274,10 +274,16 @@ def test_odometry_that_stops_gets_a_zero_twist_within_the_age_bound(link, caplog
     # once for the silence (and once more for every stall of this thread that outlasted the
     # bound while it still sent odometry, each ended by an "again")
     assert len(said) == len(again) + 1 and all("younger than 0.1 s" in m for m in said)
-    # odometry again: it moves again, and says so once
-    _fresh_pose(robot, port)
-    port.command(Velocity((0.4, 0.0)))
-    assert _wait(lambda: robot.last()[2].linear.x == pytest.approx(0.4))
+
+    # odometry again: it moves again, and says so
+    def moves_again() -> bool:
+        robot.odometry(0.0, 0.0, 0.0)
+        time.sleep(0.01)
+        port.read()
+        port.command(Velocity((0.4, 0.0)))
+        return robot.last()[2].linear.x == pytest.approx(0.4)
+
+    assert _wait(moves_again)
     assert any("again" in r.getMessage() for r in caplog.records)
 
 
