@@ -164,6 +164,17 @@ class Hub:
         head, values = lines[0], lines[1]
         return int(values[head.index("RetransSegs")])
 
+    def udp_datagrams(self, ns: str) -> tuple[int, int]:
+        """UDP datagrams sent and received in namespace ``ns`` so far (``OutDatagrams``,
+        ``InDatagrams``)."""
+        lines = [
+            ln.split()
+            for ln in self.read(ns, "/proc/net/snmp").splitlines()
+            if ln.startswith("Udp:")
+        ]
+        head, values = lines[0], lines[1]
+        return int(values[head.index("OutDatagrams")]), int(values[head.index("InDatagrams")])
+
     def listening(self, ns: str, port: int) -> bool:
         """Whether a TCP socket listens on ``port`` in namespace ``ns``."""
         for line in self.read(ns, "/proc/net/tcp").splitlines()[1:]:

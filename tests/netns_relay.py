@@ -1,5 +1,5 @@
-"""The hub of tests/test_field_netns.py: a delaying TCP relay, and random packet loss in
-its network namespace.
+"""The hub of tests/test_field_netns.py: a delaying TCP and UDP relay, and random packet
+loss in its network namespace.
 
 Run inside the hub namespace (``ip netns exec HUB python tests/netns_relay.py ...``), it
 listens on ``--map LISTEN=TARGET`` pairs (``10.0.2.1:7447=10.0.2.2:7447``: a robot's
@@ -7,7 +7,11 @@ endpoint as the others see it, and the robot's own address behind it) and forwar
 connection made to LISTEN to TARGET, both directions, each chunk read held for a delay
 drawn uniformly from ``[delay - jitter, delay + jitter]`` and never before the chunk read
 before it (order is kept, as on one link). It is the delay a kernel without ``netem``
-cannot give (this one has none).
+cannot give (this one has none). With ``--udp`` it forwards UDP on the same pairs too: a
+datagram to LISTEN from a new source opens a flow (a socket of the relay's, connected to
+TARGET, the source's replies to come back from LISTEN), each datagram held as a chunk is,
+order kept within a flow; a datagram the relay cannot send on (the link down) is lost,
+as on a wire.
 
 ``--drop-one-in N`` also installs, before serving, an nftables rule in this namespace that
 drops each IPv4 packet the hub receives (its ``input`` hook: whatever any robot sends into
@@ -18,8 +22,9 @@ in numgen random mod N == 0 drop``, written straight to the kernel over netlink
 retransmits what is dropped.
 
 Once serving it writes ``ready`` to ``--ready FILE``; on SIGTERM it writes its counts
-(connections, chunks, bytes, the largest delay given) to ``--stats FILE`` as JSON and
-exits. Standard library only: it starts in a fraction of a second.
+(connections, chunks, bytes, the largest delay given; UDP flows, datagrams, bytes and
+those lost at the relay) to ``--stats FILE`` as JSON and exits. Standard library only: it
+starts in a fraction of a second.
 """
 
 from __future__ import annotations
@@ -163,6 +168,13 @@ class Relay:
         self.delay, self.jitter = delay, jitter
         self.rng = random.Random(seed)
         self.stats = {"connections": 0, "refused": 0, "chunks": 0, "bytes": 0, "max_delay": 0.0}
+        self.stats |= {
+            "udp_flows": 0,
+            "udp_datagrams": 0,
+            "udp_bytes": 0,
+            "udp_lost": 0,
+            "udp_max_delay": 0.0,
+        }
 
     async def _pump(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         loop = asyncio.get_running_loop()
@@ -219,6 +231,86 @@ class Relay:
         return handle
 
 
+class _Held:
+    """Datagrams of one direction of a flow, each sent after its delay, order kept."""
+
+    def __init__(self, relay: Relay, send) -> None:  # noqa: ANN001 - a callable
+        self.relay, self.send, self.last = relay, send, 0.0
+
+    def hold(self, data: bytes) -> None:
+        loop = asyncio.get_running_loop()
+        now = loop.time()
+        d = self.relay.rng.uniform(
+            self.relay.delay - self.relay.jitter, self.relay.delay + self.relay.jitter
+        )
+        # never before the datagram before it (strictly after: equal times run in any order)
+        self.last = max(now + d, self.last + 1e-6)
+        st = self.relay.stats
+        st["udp_datagrams"] += 1
+        st["udp_bytes"] += len(data)
+        st["udp_max_delay"] = max(st["udp_max_delay"], self.last - now)
+        loop.call_at(self.last, self._send, data)
+
+    def _send(self, data: bytes) -> None:
+        try:
+            self.send(data)
+        except OSError:  # the link is down: the datagram is lost
+            self.relay.stats["udp_lost"] += 1
+
+
+class _Upstream(asyncio.DatagramProtocol):
+    """The relay's side of one UDP flow, towards the target."""
+
+    def __init__(self, back: _Held) -> None:
+        self.back = back
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        self.back.hold(data)
+
+    def error_received(self, exc: Exception) -> None:  # ICMP: unreachable while cut
+        self.back.relay.stats["udp_lost"] += 1
+
+
+class UdpListener(asyncio.DatagramProtocol):
+    """A UDP LISTEN address of the relay: one flow per source, each to ``target``."""
+
+    def __init__(self, relay: Relay, target: tuple[str, int]) -> None:
+        self.relay, self.target = relay, target
+        self.flows: dict[tuple[str, int], tuple[_Held, asyncio.Future]] = {}
+        self.transport: asyncio.DatagramTransport | None = None
+
+    def connection_made(self, transport) -> None:  # noqa: ANN001 - asyncio's type
+        self.transport = transport
+
+    def datagram_received(self, data: bytes, addr: tuple[str, int]) -> None:
+        flow = self.flows.get(addr)
+        if flow is None:
+            flow = self.flows[addr] = self._open(addr)
+        flow[0].hold(data)
+
+    def error_received(self, exc: Exception) -> None:
+        self.relay.stats["udp_lost"] += 1
+
+    def _open(self, source: tuple[str, int]) -> tuple[_Held, asyncio.Future]:
+        """A flow from ``source``: datagrams to the target wait until its socket is up."""
+        loop = asyncio.get_running_loop()
+        assert self.transport is not None
+        listen = self.transport
+        back = _Held(self.relay, lambda d: listen.sendto(d, source))
+        up: asyncio.Future = asyncio.ensure_future(
+            loop.create_datagram_endpoint(lambda: _Upstream(back), remote_addr=self.target)
+        )
+        self.relay.stats["udp_flows"] += 1
+
+        def forward(data: bytes) -> None:
+            if up.done() and not up.cancelled() and up.exception() is None:
+                up.result()[0].sendto(data)
+            else:
+                self.relay.stats["udp_lost"] += 1
+
+        return _Held(self.relay, forward), up
+
+
 def _addr(s: str) -> tuple[str, int]:
     host, port = s.rsplit(":", 1)
     return host, int(port)
@@ -227,12 +319,17 @@ def _addr(s: str) -> tuple[str, int]:
 async def _serve(args: argparse.Namespace) -> None:
     relay = Relay(args.delay, args.jitter, args.seed)
     servers = []
+    loop = asyncio.get_running_loop()
     for pair in args.map:
         listen, target = pair.split("=")
         host, port = _addr(listen)
         servers.append(await asyncio.start_server(relay.handler(_addr(target)), host, port))
+        if args.udp:
+            dst = _addr(target)
+            await loop.create_datagram_endpoint(
+                lambda dst=dst: UdpListener(relay, dst), local_addr=(host, port)
+            )
     stop = asyncio.Event()
-    loop = asyncio.get_running_loop()
     for sig in (signal.SIGTERM, signal.SIGINT):
         loop.add_signal_handler(sig, stop.set)
     Path(args.ready).write_text("ready\n")
@@ -250,6 +347,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jitter", type=float, default=0.01)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--drop-one-in", type=int, default=0, metavar="N")
+    p.add_argument("--udp", action="store_true", help="forward UDP on the same pairs too")
     p.add_argument("--ready", required=True)
     p.add_argument("--stats", required=True)
     args = p.parse_args(argv)

@@ -12,51 +12,52 @@ The faults:
 
 * **delay and jitter** 20 ms +- 10 ms on every path robot -> robot: ``netem`` on the
   links where the kernel has it; this kernel has none (``tc qdisc add ... netem``:
-  "Specified qdisc kind is unknown"), so the relay holds every chunk for a delay drawn
-  from [10, 30] ms, order kept. The test records which was used (``emulation``).
-* **loss** 5 % of the packets on every path, each direction: ``netem loss`` where there
-  is netem, else an nftables rule in the hub (``numgen random mod 20 == 0 drop`` on the
-  packets the hub receives, written over netlink). TCP retransmits; the test checks that
-  it had to.
+  "Specified qdisc kind is unknown"), so the relay holds every chunk (TCP) and datagram
+  (UDP) for a delay drawn from [10, 30] ms, order kept. The test records which was used
+  (``emulation``).
+* **loss** 5 % of the packets on every path, each direction, UDP and TCP alike: ``netem
+  loss`` where there is netem, else an nftables rule in the hub (``numgen random mod 20 ==
+  0 drop`` on the packets the hub receives, written over netlink). TCP retransmits; the
+  test checks that it had to.
 * **a partition**: robot 2's link is taken down at the hub for 2 s of wall time, at
   robot time 10 s (1 s of robot time at pace 0.5), then brought up again. Robot 2 is
   then between its service S12 (finished by about 6.3 s) and its formation F24 (asked at
   about 12.5 s), near robot 1 in most runs: no robot hears robot 2 while the link is
   down, nor robot 2 them, each carries on alone, and TCP delivers what was held back
-  once the link is up (the poses then too old to use).
+  once the link is up (the datagrams sent meanwhile are lost).
+
+Every robot listens, and connects to the robots started before it, on a ``tcp/`` and a
+``udp/`` locator each (``--listen``/``--endpoint``): its Zenoh transport to a peer then holds
+a TCP and a UDP link (``mascot.field.node.pose_links``), and Zenoh sends each message on
+the link whose reliability matches. The pose broadcasts are best effort, so they take
+UDP: a lost datagram costs one sample, and the next period's replaces it. The messages of
+Section IV-C and the journal lines for the recorder are reliable, so they take TCP, which
+retransmits what is lost. The test shows both: each robot's log names its links (a UDP one
+best effort, a TCP one reliable, per peer), the UDP datagrams each robot's namespace sent
+number its pose broadcasts to its neighbours, and every message a robot sent was taken in
+(or dropped as out of range) by its receiver, none lost. The recorder listens on TCP only.
 
 The robots run at ``--pace 0.5`` (half real time: the four robots, the relay and the
 machine's other load share two cores) with the default age bound, 3 dt = 30 ms: a
-neighbour's broadcast is at least one period old when it is used, the relay adds up to
-30 ms of wall time (15 ms of robot time at pace 0.5), and a lost segment costs TCP one
-retransmission, a round trip or a 200 ms timeout (20 to 100 ms of robot time), so after
-a loss a neighbour drops out of the observation for a few periods (a follower
-dead-reckons its leader, then holds still: ``leader_unsensed``; a request judged then is
-denied as out of range and retried). A larger ``--max-age`` is refused at load for the
-case study: Theorem S4 (docs/control.md 9.12) guarantees its 1 cm funnels only with poses
-up to 11.8 ms old, and 3 dt is the default it keeps with a warning. So the funnels are
-judged by ``mascot verify`` with its field slack (the raw ``mu/rho`` of F43 may pass 1
-for a few periods after a loss), and a request whose retries the network delayed past
-``LATE_CONFIRMATION`` may still be pending at the 20 s horizon (verify: pending, not
-violated; S13, when robot 3 lost the race with F31 at 8.5 s, as on one host). The
-messages of Section IV-C are late by the same amount, so the verdict is judged with the
-message latency the network gave this run (verify's ``--tolerance latency=``: the
-largest transit of a message, from its send time on the sender's clock to the period of
-the receiver's that took it in, read from the journals and bounded by ``MAX_TRANSIT``;
-the partition's messages aside) where it exceeds the age bound verify takes for a field
-run.
+neighbour's broadcast is at least one period old when it is used and the relay adds up to
+30 ms of wall time (15 ms of robot time at pace 0.5), so a broadcast delayed most, or
+lost, leaves the observation for a period or two. A larger ``--max-age`` is refused at
+load for the case study: Theorem S4 (docs/control.md 9.12) guarantees its 1 cm funnels
+only with poses up to 11.8 ms old, and 3 dt is the default it keeps with a warning. So the
+funnels are judged by ``mascot verify`` with its field slack. A message lost on TCP waits
+for its retransmission (a round trip or a 200 ms timeout of wall time): the verdict is
+judged with the message latency the network gave this run (verify's ``--tolerance
+latency=``: the largest transit of a message, from its send time on the sender's clock to
+the period of the receiver's that took it in, read from the journals and bounded by
+``MAX_TRANSIT``; the partition's messages aside) where it exceeds the age bound verify
+takes for a field run.
 
 The passive recorder (``mascot record --listen``) runs in its own namespace; every robot
 connects to it through the relay, as to its peers. After the run ``mascot record
 --merge`` merges the robots' journals with the recorder's copies.
 
-The run must complete: every request sent, confirmed and finished (but one confirmed
-late, above), ``mascot verify``
-without a violation (but the speed of a follower's step out of its formation, which the
-speed check of a field run does not judge right yet: :func:`_release_step`; and a funnel
-lost after its follower went periods without sensing its leader, which TCP's
-retransmission stalls under loss cause: :func:`_leader_unsensed`), every
-robot's journal complete (robot 2's included; a period the
+The run must complete: every request sent, confirmed and finished, ``mascot verify``
+without a violation, every robot's journal complete (robot 2's included; a period the
 schedule passed over on the busy machine is counted, and none is stalled by the
 network), what the recorder heard equal to the robots' own record, and the run files
 merged holding exactly what the journals hold, nothing lost.
@@ -78,6 +79,8 @@ from typing import Any
 import pytest
 
 from mascot.field.journal import read_journal
+from mascot.runtime.team import Team
+from mascot.scenario import load_scenario
 
 from .conftest import CASE_STUDY, ROOT
 from .netns import Hub, netem_available, netns_problem
@@ -90,9 +93,6 @@ PORT = 7447
 TEAM = "netns"
 PACE = 0.5
 MAX_AGE = 0.03  # the default age bound, 3 dt (robot time)
-LATE_CONFIRMATION = 14.0
-"""A request confirmed from this time on (s) may still be pending at the 20 s horizon
-(a service takes robot 3 about 5 s)."""
 MAX_TRANSIT = 0.4
 """The largest message transit delay, jitter and loss may cause (s of robot time): the
 relay's 30 ms and a few TCP retransmissions (200 ms, then 400 ms of wall time) at pace
@@ -118,6 +118,7 @@ class NetnsRun:
     emulation: str
     relay: dict[str, Any] = field(default_factory=dict)
     retransmits: int = 0
+    udp_sent: dict[str, int] = field(default_factory=dict)
     direct_path: str = ""
     forwarding: str = ""
     cut_wall: tuple[float, float] = (0.0, 0.0)
@@ -136,13 +137,18 @@ def _log_tail(path: Path, n: int = 3000) -> str:
 def _robot_command(hub: Hub, aid: str, tmp: Path, run: str, secret: Path) -> list[str]:
     i = ROBOTS.index(aid)
     host = f"r{aid}"
-    cmd = [sys.executable, "-m", "mascot", "robot", str(CASE_STUDY), "--id", aid]
+    # -v: the robot logs its links (tests the transport each kind of traffic takes)
+    cmd = [sys.executable, "-m", "mascot", "-v", "robot", str(CASE_STUDY), "--id", aid]
     cmd += ["--team", TEAM, "--run", run, "--start-file", str(tmp / "start")]
     cmd += ["--journal", str(tmp / "journal" / f"robot-{aid}.jsonl")]
+    # a TCP and a UDP link to each peer: the poses take UDP, the rest TCP
     cmd += ["--listen", f"tcp/{hub.address(host)}:{PORT}", "--secret-file", str(secret)]
+    cmd += ["--listen", f"udp/{hub.address(host)}:{PORT}"]
     cmd += ["--pace", repr(PACE), "--start-timeout", "90"]  # the default age bound, 3 dt
-    for b in ("rec", *(f"r{b}" for b in ROBOTS[:i])):  # a full mesh through the relay
-        cmd += ["--endpoint", f"tcp/{hub.hub_address(b)}:{PORT}"]
+    cmd += ["--endpoint", f"tcp/{hub.hub_address('rec')}:{PORT}"]  # the recorder: TCP only
+    for b in ROBOTS[:i]:  # a full mesh through the relay
+        cmd += ["--endpoint", f"tcp/{hub.hub_address(f'r{b}')}:{PORT}"]
+        cmd += ["--endpoint", f"udp/{hub.hub_address(f'r{b}')}:{PORT}"]
     return cmd
 
 
@@ -215,7 +221,7 @@ def netns_run(tmp_path_factory) -> NetnsRun:
             emulation="",
         )
         res.forwarding = hub.sysctl(hub.hub, "net/ipv4/ip_forward")
-        relay_cmd = [sys.executable, str(RELAY), "--seed", "21"]
+        relay_cmd = [sys.executable, str(RELAY), "--seed", "21", "--udp"]
         relay_cmd += ["--ready", str(tmp / "relay.ready"), "--stats", str(tmp / "relay.json")]
         for h in HOSTS:
             relay_cmd += ["--map", f"{hub.hub_address(h)}:{PORT}={hub.address(h)}:{PORT}"]
@@ -283,6 +289,7 @@ def netns_run(tmp_path_factory) -> NetnsRun:
             res.recorder_exit = hub.stop(recorder)
         res.retransmits = sum(hub.tcp_retransmits(hub.ns[f"r{a}"]) for a in ROBOTS)
         res.retransmits += hub.tcp_retransmits(hub.hub)
+        res.udp_sent = {a: hub.udp_datagrams(hub.ns[f"r{a}"])[0] for a in ROBOTS}
         hub.stop(relay)
         if (tmp / "relay.json").exists():
             res.relay = json.loads((tmp / "relay.json").read_text())
@@ -312,6 +319,59 @@ def test_the_hosts_reach_each_other_only_through_the_relay(netns_run, record_pro
         assert DELAY - JITTER <= r.relay["max_delay"]
         # packets were dropped, and TCP had to send them again
         assert r.retransmits > 0
+
+
+_LINKS = re.compile(r"robot (\S+): links at the end (.*)$", re.M)
+
+
+def _links(r: NetnsRun, aid: str) -> list[tuple[str, str]]:
+    """Robot ``aid``'s links at the end of its run, from its log: (protocol, reliability)."""
+    m = _LINKS.search((r.logs / f"{aid}.log").read_text(errors="replace"))
+    assert m is not None and m.group(1) == aid, _log_tail(r.logs / f"{aid}.log")
+    out = []
+    for link in m.group(2).split("; "):
+        src, _, rest = link.partition(" -> ")
+        out.append((src.split("/")[0], rest.rpartition(" (")[2].rstrip(")")))
+    return out
+
+
+def test_poses_take_udp_and_the_protocol_tcp(netns_run):
+    r = netns_run
+    team = Team(load_scenario(CASE_STUDY))
+    for a in ROBOTS:
+        links = _links(r, a)
+        # a reliable TCP link to each peer and the recorder, a best-effort UDP link to each
+        # peer: Zenoh sends a message on the link of its reliability
+        assert links.count(("tcp", "reliable")) == len(ROBOTS), (a, links)
+        assert links.count(("udp", "best effort")) == len(ROBOTS) - 1, (a, links)
+        assert set(links) == {("tcp", "reliable"), ("udp", "best effort")}, (a, links)
+        # the poses went over UDP: one datagram per broadcast to each graph neighbour (the
+        # cut robot's during the partition are lost at its own link)
+        data = read_journal(r.journals[a])
+        poses = len(data.entries) * len(team.neighbors[a])
+        assert 0.9 * poses <= r.udp_sent[a] <= 1.1 * poses, (a, r.udp_sent[a], poses)
+    assert r.relay["udp_datagrams"] > 0.8 * sum(r.udp_sent.values()), r.relay
+    assert r.relay["udp_max_delay"] <= DELAY + JITTER + 0.005, r.relay
+
+
+def test_no_message_is_lost(netns_run):
+    """Every message a robot sent was taken in by its receiver, or dropped as sent from
+    beyond the range (recorded): over TCP, a lost packet is sent again."""
+    r = netns_run
+    data = {a: read_journal(r.journals[a]) for a in ROBOTS}
+    sent = {m["msg_id"]: m for d in data.values() for e in d.entries for m in e["sent"]}
+    taken = {m["msg_id"] for d in data.values() for e in d.entries for m in e["obs"]["inbox"]}
+    dropped = {
+        ev["msg_id"]
+        for d in data.values()
+        for e in d.entries
+        for ev in e["events"]
+        if ev["type"] == "message_dropped"
+    }
+    # a message sent near the horizon may arrive after its receiver's last period
+    late = {i for i, m in sent.items() if m["t"] > PERIODS * DT - MAX_TRANSIT}
+    assert len(sent) > 20
+    assert set(sent) - late <= taken | dropped, sorted(set(sent) - late - taken - dropped)
 
 
 def test_every_robot_completes_its_run(netns_run):
@@ -387,10 +447,7 @@ def test_every_request_is_sent_confirmed_and_finished(netns_run):
     for q in summary["requests"]:
         assert q["sent_at"] is not None, q
         assert q["confirmed_at"] is not None, q
-    late = [q for q in summary["requests"] if q["finished_at"] is None]
-    assert len(late) <= 1, late
-    for q in late:  # its retries delayed by the network: confirmed too late to finish
-        assert q["confirmed_at"] >= LATE_CONFIRMATION, q
+        assert q["finished_at"] is not None, q
 
 
 def test_the_run_verifies(netns_run):
@@ -418,46 +475,7 @@ def test_the_run_verifies(netns_run):
     )  # fmt: skip
     assert p.returncode in (0, 1), p.stderr
     found = json.loads(p.stdout)["violations"]
-    assert [v for v in found if not (_release_step(r, v) or _leader_unsensed(r, v))] == [], found
-
-
-def _leader_unsensed(r: NetnsRun, v: dict[str, Any]) -> bool:
-    """Whether violation ``v`` is a funnel lost after its follower went without its
-    leader: TCP over a lossy link holds a lost segment's successors until it is resent
-    (200 ms at least), so a follower can go many periods with no broadcast of its leader
-    younger than the age bound, and law (13) then has no leader to follow (Theorem S4 of
-    docs/control.md 9.12 assumes every period senses it). The network did it, and the
-    follower's journal shows it: periods of the formation, in the second before, without
-    the leader among its neighbours."""
-    if v["what"] != "formation error outside the funnel":
-        return False
-    m = re.search(r"follower (\S+) off", str(v.get("detail", "")))
-    if m is None:
-        return False
-    leader, t = str(v["agent"]), float(v["t"])
-    entries = read_journal(r.journals[m.group(1)]).entries
-    return any(
-        t - 1.0 <= float(e["pose"]["t"]) <= t
-        and (e.get("formation") or {}).get("leader") == leader
-        and leader not in e["obs"]["neighbors"]
-        for e in entries
-    )
-
-
-def _release_step(r: NetnsRun, v: dict[str, Any]) -> bool:
-    """Whether violation ``v`` is a follower's step out of its formation, a field-mode
-    limit of the speed check rather than something the network did: the period in which a
-    follower takes in its release steps slowly (it replans), and until it writes the new
-    navigation command the robot goes on with the formation's (law (13) has no cap), so
-    the chord from that sample, labelled ``nav``, can be faster than the navigation cap."""
-    if v["what"] != "speed above the robot's cap":
-        return False
-    entries = read_journal(r.journals[str(v["agent"])]).entries
-    for before, e in zip(entries, entries[1:], strict=False):
-        if abs(float(e["pose"]["t"]) - float(v["t"])) < 1e-6:
-            kinds = {x["type"] for x in e["events"]}
-            return before["mode"] == "form" and "release_received" in kinds
-    return False
+    assert found == [], found
 
 
 def test_the_merged_record_is_the_union_of_the_journals(netns_run):

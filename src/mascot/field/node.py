@@ -17,7 +17,10 @@ clock (:class:`~mascot.field.schedule.Schedule`, drift-free, late periods counte
 3. journals the period (:mod:`mascot.field.journal`, before anything is sent), broadcasts
    its pose, sends its messages, one key per receiver, and publishes the journal line for
    recorders (``field/<id>/log``), all sealed, through a :class:`~mascot.field.sender.Sender`
-   (a thread of its own: nothing the network does holds up a period).
+   (a thread of its own: nothing the network does holds up a period). The pose is
+   published best effort, everything else reliably: given ``udp/`` locators beside the
+   ``tcp/`` ones, the robot holds two links per peer (:func:`pose_links`) and its poses
+   take UDP, where a lost datagram costs one sample instead of a TCP stall.
 
 The robot's clock counts seconds from the run's start (an agreed wall time, or the time
 a start file names): on one host every robot reads the same clock. ``pace`` X runs the
@@ -40,7 +43,7 @@ import sys
 import threading
 import time
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -60,7 +63,7 @@ from .schedule import Schedule
 from .sender import Sender
 from .wire import FieldKeys, FieldMessageWire, PoseWire
 
-__all__ = ["RobotOptions", "RobotNode", "wait_for_start"]
+__all__ = ["RobotOptions", "RobotNode", "wait_for_start", "pose_links"]
 
 log = logging.getLogger(__name__)
 
@@ -110,6 +113,46 @@ class RobotOptions:
     pace: float = 1.0
     max_age: float | None = None
     horizon: float | None = None
+
+
+BEST_EFFORT_PROTOCOLS = frozenset({"udp"})
+"""Zenoh link protocols that carry best-effort traffic (no retransmission)."""
+LINK_SETTINGS: tuple[tuple[str, Any], ...] = (
+    ("transport/unicast/open_timeout", 2000),
+    ("transport/link/tx/keep_alive", 10),
+)
+"""Zenoh settings of a robot with UDP links (unless a Zenoh file is given). A UDP link's
+handshake is not retransmitted. When the datagram lost is the last (the accepting side's
+``OpenAck``), the accepting side holds a link the opening side never completed, and sends
+its poses into it, until the opening side, still waiting, receives a keep-alive or a
+pose on it, answers ``Close`` and tries again; otherwise until the link's lease (10 s)
+runs out. So a keep-alive every second (ten per lease, not four) and an open timeout of
+2 s: longer than that second, shorter than Zenoh's 10 s for any other datagram lost."""
+LINK_WAIT = 5.0
+"""How long a robot waits, before it is ready, for a link to each endpoint it was given
+(wall s); it goes on without those still missing (they are retried), with a warning."""
+
+
+def pose_links(config: BusConfig) -> BusConfig:
+    """``config`` with a link per protocol to each peer where its locators name a
+    best-effort protocol (``udp/``) beside a reliable one (``tcp/``, ``tls/``, ...): Zenoh's
+    ``max_links`` the number of protocols, unless ``config`` sets it, and the settings
+    :data:`LINK_SETTINGS` unless a Zenoh file is given. Zenoh sends each
+    message on the link whose reliability matches, so the best-effort pose broadcasts go
+    over UDP and the messages and journal lines over TCP. Otherwise ``config`` unchanged.
+
+    Parameters
+    ----------
+    config
+        The robot's bus configuration (``--listen``, ``--endpoint``).
+    """
+    protocols = {e.partition("/")[0].lower() for e in (*config.listen, *config.connect)}
+    if config.max_links is not None or len(protocols) < 2:
+        return config
+    if not protocols & BEST_EFFORT_PROTOCOLS:
+        return config
+    settings = LINK_SETTINGS if config.config_file is None else ()
+    return replace(config, max_links=len(protocols), settings=settings + config.settings)
 
 
 def wait_for_start(path: Path, stop: threading.Event, timeout: float) -> float | None:
@@ -220,7 +263,7 @@ class RobotNode:
         if self._secret is None:
             log.warning(NO_SECRET)
         try:
-            bus = Bus(self.options.bus)
+            bus = Bus(pose_links(self.options.bus))
         except Exception:
             self.port.stop()  # the port may hold a session of its own (the ros2 port's)
             raise
@@ -234,6 +277,17 @@ class RobotNode:
                 bus.subscribe(self.keys.pose(b), lambda k, p: self._q.put((k, p)))
             bus.subscribe(self.keys.inbox(self.id), lambda k, p: self._q.put((k, p)))
             bus.declare_token(self.keys.alive(self.id, self.instance))
+            # ready (the journal's head) once linked to every endpoint given: the poses take
+            # UDP from the first period where there is a UDP link
+            short = bus.wait_for_links(self.options.bus.connect, LINK_WAIT)
+            if short:
+                log.warning(
+                    "robot %s: no %s link yet to some of its endpoints after %g s; "
+                    "going on (retried meanwhile)",
+                    self.id,
+                    "/".join(short),
+                    LINK_WAIT,
+                )
             first = self._resume()
             self._publish(out, None)
             if self.options.start is None:
@@ -269,12 +323,14 @@ class RobotNode:
                 self.options.run,
                 first,
             )
+            log.info("robot %s: links %s", self.id, "; ".join(bus.links()) or "none yet")
             while not stop.is_set():
                 k = sched.wait()
                 if k > steps:
                     break
                 self._period(k, out)
             self._end(sched, out)
+            log.info("robot %s: links at the end %s", self.id, "; ".join(bus.links()) or "none")
             return 0
         finally:
             try:
@@ -329,7 +385,8 @@ class RobotNode:
         self.port.command(res.result.control)
         if self.journal is not None:
             self.journal.append(res.entry)
-        out.put(self.keys.pose(self.id), encode(res.pose), droppable=True)
+        # latest-value data: best effort (a lost one is replaced by the next period's)
+        out.put(self.keys.pose(self.id), encode(res.pose), droppable=True, best_effort=True)
         self._publish(out, res.entry, droppable=True)
         for m in res.result.outbox:
             payload = {"message": message_payload(m), "sender_body": list(pose.body)}

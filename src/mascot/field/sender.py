@@ -10,7 +10,10 @@ What may be dropped is said by the caller. Pose broadcasts and journal lines for
 recorders are *droppable*: when ``limit`` publications are waiting, a droppable one is
 dropped, counted and logged (a pose that old is of no use, and a recorder's copy is
 filled from the robot's own journal, docs/runtime.md); a message of Section IV-C is
-never dropped, only queued.
+never dropped, only queued. A pose broadcast is also published *best effort*
+(:meth:`~mascot.runtime.bus.Bus.put`): over a peer's ``udp/`` link where the robots open
+one, so that a lost datagram costs one sample, not a TCP retransmission stall; the
+messages and the journal lines stay reliable.
 """
 
 from __future__ import annotations
@@ -24,13 +27,13 @@ __all__ = ["Sender", "Publisher"]
 
 log = logging.getLogger(__name__)
 
-_END = ("", b"")
+_END = ("", b"", False)
 
 
 class Publisher(Protocol):
     """What :class:`Sender` publishes through (a :class:`~mascot.runtime.auth.Sealed`)."""
 
-    def put(self, key: str, payload: bytes) -> None:
+    def put(self, key: str, payload: bytes, *, best_effort: bool = False) -> None:
         """Publish ``payload`` on ``key`` (may block).
 
         Parameters
@@ -39,6 +42,8 @@ class Publisher(Protocol):
             The key expression.
         payload
             The bytes to publish.
+        best_effort
+            Publish it best effort (not retransmitted, dropped under congestion).
         """
 
 
@@ -59,12 +64,14 @@ class Sender:
         self._out = out
         self._name = name
         self._limit = limit
-        self._q: queue.Queue[tuple[str, bytes]] = queue.Queue()
+        self._q: queue.Queue[tuple[str, bytes, bool]] = queue.Queue()
         self.dropped = 0
         self._thread = threading.Thread(target=self._run, name=f"send-{name}", daemon=True)
         self._thread.start()
 
-    def put(self, key: str, payload: bytes, *, droppable: bool = False) -> None:
+    def put(
+        self, key: str, payload: bytes, *, droppable: bool = False, best_effort: bool = False
+    ) -> None:
         """Queue ``payload`` for ``key``; never blocks.
 
         Parameters
@@ -75,6 +82,8 @@ class Sender:
             The bytes to publish.
         droppable
             Drop it instead if ``limit`` publications are waiting.
+        best_effort
+            Publish it best effort (latest-value data: a pose broadcast).
         """
         if droppable and self._q.qsize() >= self._limit:
             self.dropped += 1
@@ -85,7 +94,7 @@ class Sender:
                     self.dropped,
                 )
             return
-        self._q.put((key, payload))
+        self._q.put((key, payload, best_effort))
 
     def close(self, timeout: float) -> bool:
         """Publish what is queued, waiting ``timeout`` seconds at most; whether all was.
@@ -109,10 +118,14 @@ class Sender:
 
     def _run(self) -> None:
         while True:
-            key, payload = self._q.get()
-            if (key, payload) == _END:
+            item = self._q.get()
+            if item == _END:
                 return
+            key, payload, best_effort = item
             try:
-                self._out.put(key, payload)
+                if best_effort:
+                    self._out.put(key, payload, best_effort=True)
+                else:
+                    self._out.put(key, payload)
             except Exception:  # a closed session at exit, a bus error: log, go on
                 log.exception("robot %s: publishing on %s failed", self._name, key)

@@ -225,7 +225,7 @@ class Sealed:
         self._inner = bus
         self.secret = secret
 
-    def put(self, key: str, payload: bytes) -> None:
+    def put(self, key: str, payload: bytes, *, best_effort: bool = False) -> None:
         """Publish ``payload`` on ``key``, sealed.
 
         Parameters
@@ -234,8 +234,14 @@ class Sealed:
             The key expression.
         payload
             A JSON object, encoded.
+        best_effort
+            Publish it best effort (:meth:`~mascot.runtime.bus.Bus.put`).
         """
-        self._inner.put(key, seal(self.secret, key, payload))
+        sealed = seal(self.secret, key, payload)
+        if best_effort:
+            self._inner.put(key, sealed, best_effort=True)
+        else:
+            self._inner.put(key, sealed)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._inner, name)

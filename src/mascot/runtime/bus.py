@@ -10,7 +10,15 @@ multicast scouting off unless asked for, and optionally a Zenoh configuration fi
 TLS, user/password authentication, access control: docs/runtime.md) that the explicit
 settings are applied on top of. Publications are reliable with blocking congestion
 control, so a lockstep run loses nothing on a busy machine (the runtime's fault model, not
-Zenoh, drops messages).
+Zenoh, drops messages); a publication asked for *best effort* (latest-value data, a field
+robot's pose broadcast) is neither retransmitted nor waited for.
+
+Links: a Zenoh session holds one transport per peer, and the transport may hold several
+links (``transport/unicast/max_links``, :attr:`BusConfig.max_links`). Each message takes
+the link whose reliability matches its own (Zenoh's transmission side selects by
+reliability, then priority): with a ``tcp/`` and a ``udp/`` link to a peer, reliable
+publications go over TCP and best-effort ones over UDP, where a lost datagram costs one
+sample instead of a TCP retransmission stall. With one link, every message takes it.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ from __future__ import annotations
 import json
 import logging
 import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,6 +66,12 @@ class BusConfig:
         that processes find each other only through the explicit endpoints.
     config_file
         A Zenoh configuration file (JSON5) read first; the fields above override it.
+    max_links
+        Links per peer (``transport/unicast/max_links``); None: the file's or Zenoh's
+        default (1). Both ends of a transport need more than one for a second link.
+    settings
+        Further Zenoh settings, ``(path, value)`` pairs such as
+        ``("transport/unicast/open_timeout", 2000)``, applied last.
     """
 
     connect: tuple[str, ...] = ()
@@ -64,6 +79,8 @@ class BusConfig:
     mode: str = "peer"
     multicast_scouting: bool = False
     config_file: Path | None = None
+    max_links: int | None = None
+    settings: tuple[tuple[str, Any], ...] = ()
 
     def zenoh_config(self) -> zenoh.Config:
         """The Zenoh configuration (an object of this module only)."""
@@ -83,6 +100,10 @@ class BusConfig:
                 conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
             if self.listen:
                 conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
+            if self.max_links is not None:
+                conf.insert_json5("transport/unicast/max_links", json.dumps(self.max_links))
+            for path, value in self.settings:
+                conf.insert_json5(path, json.dumps(value))
         except Exception as err:  # zenoh.ZError and file errors
             raise BusError(f"invalid Zenoh configuration: {err}") from None
         return conf
@@ -107,8 +128,16 @@ class Bus:
         self._closed = False
 
     # ------------------------------------------------------------ publish
-    def put(self, key: str, payload: bytes, attachment: bytes | None = None) -> None:
-        """Publish ``payload`` on ``key`` (reliable, blocking congestion control, express).
+    def put(
+        self,
+        key: str,
+        payload: bytes,
+        attachment: bytes | None = None,
+        *,
+        best_effort: bool = False,
+    ) -> None:
+        """Publish ``payload`` on ``key`` (express; reliable with blocking congestion
+        control, or best effort).
 
         Parameters
         ----------
@@ -118,18 +147,31 @@ class Bus:
             The bytes to publish.
         attachment
             Bytes the sample carries beside its payload (Zenoh's attachment), if any.
+        best_effort
+            Publish best effort, dropped rather than waited for under congestion: for
+            latest-value data, where the next sample replaces a lost one. It takes a
+            best-effort link (``udp/``) to a peer that has one. A key keeps the kind of
+            its first publication.
         """
         pub = self._publishers.get(key)
         if pub is None:
             with self._lock:
                 pub = self._publishers.get(key)
                 if pub is None:
-                    pub = self._session.declare_publisher(
-                        key,
-                        congestion_control=zenoh.CongestionControl.BLOCK,
-                        reliability=zenoh.Reliability.RELIABLE,
-                        express=True,
-                    )
+                    if best_effort:
+                        pub = self._session.declare_publisher(
+                            key,
+                            congestion_control=zenoh.CongestionControl.DROP,
+                            reliability=zenoh.Reliability.BEST_EFFORT,
+                            express=True,
+                        )
+                    else:
+                        pub = self._session.declare_publisher(
+                            key,
+                            congestion_control=zenoh.CongestionControl.BLOCK,
+                            reliability=zenoh.Reliability.RELIABLE,
+                            express=True,
+                        )
                     self._publishers[key] = pub
         if attachment is None:
             pub.put(payload)
@@ -171,6 +213,42 @@ class Bus:
     def zid(self) -> str:
         """The session's Zenoh id (its hex string)."""
         return str(self._session.zid())
+
+    def links(self) -> list[str]:
+        """The session's links now, one line each: ``<src> -> <dst> (<reliability>)``,
+        e.g. ``udp/10.0.0.2:7447 -> udp/10.0.0.3:41234 (best effort)``."""
+        out = []
+        for link in self._session.info.links():
+            rel = "reliable" if link.reliability == zenoh.Reliability.RELIABLE else "best effort"
+            out.append(f"{link.src} -> {link.dst} ({rel})")
+        return sorted(out)
+
+    def wait_for_links(self, endpoints: Sequence[str], timeout: float) -> list[str]:
+        """Wait until the session holds, for each protocol, at least as many links as
+        ``endpoints`` name (those it connects to); the protocols still short after
+        ``timeout`` seconds (empty: all are up).
+
+        Parameters
+        ----------
+        endpoints
+            The endpoints connected to (``tcp/...``, ``udp/...``).
+        timeout
+            Seconds to wait at most.
+        """
+        want: dict[str, int] = {}
+        for e in endpoints:
+            proto = e.partition("/")[0].lower()
+            want[proto] = want.get(proto, 0) + 1
+        deadline = time.monotonic() + timeout
+        while True:
+            have: dict[str, int] = {}
+            for link in self._session.info.links():
+                proto = str(link.src).partition("/")[0].lower()
+                have[proto] = have.get(proto, 0) + 1
+            short = sorted(p for p, n in want.items() if have.get(p, 0) < n)
+            if not short or time.monotonic() >= deadline:
+                return short
+            time.sleep(0.02)
 
     def declare_token(self, key: str) -> None:
         """A liveliness token on ``key``: present while this session lives.

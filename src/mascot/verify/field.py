@@ -40,13 +40,37 @@ import numpy as np
 from ..errors import RunDirError
 from ..run.record import RunRecord
 
-__all__ = ["FieldClock", "field_clock", "MAX_CLOCK_SYNC", "FIELD_CLOCK"]
+__all__ = [
+    "FieldClock",
+    "field_clock",
+    "field_formation_steps",
+    "MAX_CLOCK_SYNC",
+    "FIELD_CLOCK",
+]
 
 FIELD_CLOCK = "field"
 """summary.json ``runtime.clock`` of a field run."""
 MAX_CLOCK_SYNC = 0.05
 """The largest clock-sync bound a field run may state (s): beyond it times of different
 robots are too far apart for the protocol checks to mean anything."""
+
+
+def field_formation_steps(mode: np.ndarray) -> np.ndarray:
+    """Which steps of a field robot's trajectory law (13) may drive (one flag per step
+    ``k -> k+1``): those with either end logged ``form``, and those whose sample before is.
+    A field robot reads its pose, steps its agent and only then writes the new command
+    (:mod:`mascot.field.node`): from sample ``k`` until that write its port holds the
+    command of period ``k - 1``, so in the period a follower is released (logged ``nav``)
+    it moves on the formation's command for a while.
+
+    Parameters
+    ----------
+    mode
+        The mode logged at each sample.
+    """
+    form = (mode[:-1] == "form") | (mode[1:] == "form")
+    form[1:] |= mode[:-2] == "form"
+    return np.asarray(form)
 
 
 @dataclass(frozen=True)
@@ -160,8 +184,7 @@ def field_clock(
         gaps[agent] = float(steps.max())
         # the bound the trajectory check holds each step to, not the fastest step: a jump
         # is a violation of its own and must not loosen the other checks
-        form = (tr.mode[:-1] == "form") | (tr.mode[1:] == "form")
-        ok = (steps > 0) & form
+        ok = (steps > 0) & field_formation_steps(tr.mode)
         v = np.hypot(np.diff(tr.x), np.diff(tr.y))[ok] / steps[ok]
         # law (13) has no cap: a follower's typical fast step (the 99th percentile), so
         # that a few displaced samples do not widen the slack that would catch them

@@ -15,7 +15,10 @@ Per agent, against the scenario (never against what the run says of itself):
   IV-A); on a step where the agent follows a formation (either end logged ``form``) the
   bound is the scenario's ``controller.follower_speed`` if it sets one; otherwise law (13)
   has no cap of its own and the funnel bounds the step (``v dt + 2 sqrt(rho0)``, see
-  ``_formation_cap``), never less than ``follower_speed`` times the cap.
+  ``_formation_cap``), never less than ``follower_speed`` times the cap. In a field run a
+  step whose sample before is logged ``form`` is a formation step too: the robot's port
+  holds the period before's command until the new one is written
+  (:func:`~mascot.verify.field.field_formation_steps`).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import logging
 import numpy as np
 
 from .context import RunContext
+from .field import field_formation_steps
 from .report import CheckResult, Violation, status_of
 from .trace import runs_of
 
@@ -180,7 +184,10 @@ def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float, str]:
     if len(tr) < 2:
         return [], 0.0, f"no step (navigation bound {nav_cap:.4g} m/s)"
     v = np.hypot(np.diff(tr.x), np.diff(tr.y)) / np.diff(tr.t)
-    form = (tr.mode[:-1] == "form") | (tr.mode[1:] == "form")
+    if ctx.field is not None:  # the port holds the command of the period before a while
+        form = field_formation_steps(tr.mode)
+    else:
+        form = (tr.mode[:-1] == "form") | (tr.mode[1:] == "form")
     form_cap = _formation_cap(ctx, agent)
     cap = np.where(form, form_cap, nav_cap)
     out = []
