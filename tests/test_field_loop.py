@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from mascot.agent import Observation, StepResult, Velocity
+from mascot.agent.events import make_event
 from mascot.agent.messages import Message, ServiceRequest
 from mascot.field.loop import RobotLoop
 from mascot.field.ports import Pose
@@ -19,6 +20,7 @@ from mascot.field.wire import FieldKeys, FieldMessageWire, PoseWire
 from mascot.runtime.keys import KeyExprError
 from mascot.runtime.wire import WireError, decode, encode
 from mascot.scenario import load_scenario
+from mascot.verify.field import STALE_BROADCAST
 
 CASE = Path(__file__).resolve().parents[1] / "scenarios" / "paper_case_study.toml"
 
@@ -195,3 +197,32 @@ def test_field_keys_parse_only_their_shapes():
     for bad in ("mascot/other/field/1/pose", "mascot/t/field/1/tick", "mascot/t/field/*/pose"):
         with pytest.raises(KeyExprError):
             keys.parse(bad)
+
+
+@dataclass
+class Denier:
+    """A Stepper that denies a formation as out of range every period."""
+
+    id: str
+
+    def step(self, obs: Observation) -> StepResult:
+        ev = make_event(
+            obs.t, "request_denied", self.id, peer="3", request="F31", kind="formation",
+            reason="leader not in range",
+        )  # fmt: skip
+        return StepResult(Velocity((0.0, 0.0)), (), (ev,), "nav", None)
+
+
+def test_a_denial_for_want_of_a_fresh_broadcast_says_so(scenario):
+    loop = RobotLoop(scenario, "1", Denier("1"))  # max_age 0.03 s
+    reasons = []
+    loop.hear_pose(bcast("3", 0, 0.0, 5.0, 5.0))  # heard in time, but beyond r
+    reasons.append(loop.period(0, 0.0, pose(0.0, 0.3, 0.5)).entry["events"][0]["reason"])
+    reasons.append(loop.period(5, 0.05, pose(0.05, 0.3, 0.5)).entry["events"][0]["reason"])
+    assert reasons[0] == "leader not in range"
+    assert reasons[1] == (
+        f"leader not in range ({STALE_BROADCAST} 0.03 s of 3: the newest 0.050 s old)"
+    )
+    other = RobotLoop(scenario, "1", Denier("1"))  # nothing heard of 3 at all
+    entry = other.period(0, 0.0, pose(0.0, 0.3, 0.5)).entry
+    assert entry["events"][0]["reason"].endswith(": none heard)")

@@ -68,3 +68,18 @@ def test_a_failing_publisher_is_logged_and_the_sender_goes_on(caplog):
     assert s.close(timeout=5.0)
     assert sent == [b"a", b"b"]
     assert "publishing on k failed" in caplog.text
+
+
+def test_best_effort_is_asked_for_the_poses_only():
+    calls: list[tuple[str, bool]] = []
+
+    class Pub:
+        def put(self, key: str, payload: bytes, *, best_effort: bool = False) -> None:
+            calls.append((key, best_effort))
+
+    s = Sender(Pub(), "4")
+    s.put("pose", b"p", droppable=True, best_effort=True)
+    s.put("log", b"l", droppable=True)
+    s.put("msg", b"m")
+    assert s.close(timeout=5.0)
+    assert calls == [("pose", True), ("log", False), ("msg", False)]

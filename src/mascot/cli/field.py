@@ -211,6 +211,12 @@ def configure_field(p: argparse.ArgumentParser) -> None:
         "per robot (mascot ros2-standin; docs/robots.md)",
     )
     p.add_argument(
+        "--tcp-only",
+        action="store_true",
+        help="every link TCP, the pose broadcasts too (default: each robot also listens "
+        "and connects on UDP, and its poses take it, as on robots: docs/runtime.md)",
+    )
+    p.add_argument(
         "--secret-file",
         type=Path,
         default=None,
@@ -257,6 +263,7 @@ def cmd_field(args: argparse.Namespace) -> int:
         secret=secret_of(args) if args.secret_file is not None else None,
         verbose=max(0, getattr(args, "verbose", 0) - 1),
         port=args.port,
+        pose_udp=not args.tcp_only,
     )
     t0 = time.perf_counter()
     rc = FieldTeam(sc, opts).run(stop_on_signals())

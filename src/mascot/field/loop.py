@@ -28,7 +28,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from ..agent import Observation, Stepper, StepResult, Velocity
@@ -36,6 +36,7 @@ from ..agent.events import Event, make_event, message_dropped
 from ..agent.messages import Message
 from ..runtime.payloads import message_payload, observation_dict
 from ..scenario import Scenario
+from ..verify.field import STALE_BROADCAST
 from .ports import Pose
 from .wire import PoseWire
 
@@ -47,6 +48,8 @@ DEFAULT_AGE_PERIODS = 3
 """The default age bound of a neighbour's pose, in control periods."""
 
 _HISTORY = 256
+UNSENSED_DENIAL = "leader not in range"
+"""The agent's reason for denying a formation whose leader it does not sense."""
 """Own pose samples kept to judge the range of a message at its send time."""
 
 
@@ -228,6 +231,8 @@ class RobotLoop:
             points or None,
         )
         res = self.step(obs)
+        if any(e.type == "request_denied" for e in res.events):
+            res = replace(res, events=tuple(self._why_unsensed(e, pose.t) for e in res.events))
         u = res.control.u
         bcast = PoseWire(
             agent=self.agent_id,
@@ -244,6 +249,23 @@ class RobotLoop:
         return PeriodOutput(
             obs, res, bcast, tuple(dropped), self._entry(k, obs, res, pose, dropped, ages)
         )
+
+    def _why_unsensed(self, e: Event, t: float) -> Event:
+        """``e``, a denial as out of range, with why the requester was not sensed when
+        it was because no broadcast of its was younger than the age bound (a lost or late
+        pose, not the distance): the record then says so, and verify judges the denial by
+        what the robot could sense (docs/verification.md, "Field runs")."""
+        reason = str(e.data.get("reason", ""))
+        peer = str(e.data.get("peer", ""))
+        if e.type != "request_denied" or not reason.startswith(UNSENSED_DENIAL):
+            return e
+        assert self.max_age is not None
+        w = self.heard.get(peer)
+        if w is not None and t - w.t <= self.max_age + 1e-9:
+            return e  # heard in time: beyond r
+        newest = "none heard" if w is None else f"the newest {t - w.t:.3f} s old"
+        why = f"{reason} ({STALE_BROADCAST} {self.max_age:g} s of {peer}: {newest})"
+        return Event(e.t, e.type, e.agent, {**e.data, "reason": why})
 
     def step(self, obs: Observation) -> StepResult:
         """Step the agent on ``obs`` (a failure is recorded, never raised).

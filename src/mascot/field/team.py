@@ -5,7 +5,9 @@ merged from the robots' journals and the recorder's copies at the end.
 :class:`FieldTeam` starts ``python -m mascot robot`` once per agent (each in its own
 process group, and told to die with this process, as the lockstep launcher's children
 are), each listening on a free local endpoint and connecting to the robots started before
-it (a full mesh: every robot talks to every other directly, nothing relays), and to the
+it (a full mesh: every robot talks to every other directly, nothing relays; a ``tcp/`` and
+a ``udp/`` endpoint each, as on robots, so that the pose broadcasts take UDP: see
+:func:`~mascot.field.node.pose_links`; TCP only with ``pose_udp`` off), and to the
 recorder (:class:`~mascot.field.recorder.Recorder`, a thread of this process that only
 listens; its copies go to ``<out>/heard/``). The robots
 come up, declare themselves ready (their journal's head is written), and the team writes
@@ -22,12 +24,14 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
 import threading
 import time
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -43,7 +47,7 @@ from .journal import read_journal
 from .merge import merge_journals
 from .recorder import Recorder, RecorderOptions
 
-__all__ = ["FieldOptions", "FieldTeam", "merge_files"]
+__all__ = ["FieldOptions", "FieldTeam", "merge_files", "free_udp_endpoint"]
 
 log = logging.getLogger(__name__)
 
@@ -78,6 +82,9 @@ class FieldOptions:
         The robots' port: ``sim``, or ``ros2`` against a ROS 2 robot stand-in per robot
         (``mascot ros2-standin``, on a local endpoint of its own, odometry at the control
         rate).
+    pose_udp
+        Each robot also listens and connects on UDP, and its pose broadcasts take it (as
+        on robots, docs/runtime.md); False: every link TCP.
     """
 
     scenario_path: Path
@@ -91,6 +98,21 @@ class FieldOptions:
     secret: bytes | None = field(default=None, repr=False)
     verbose: int = 0
     port: str = "sim"
+    pose_udp: bool = True
+
+
+def free_udp_endpoint(host: str = "127.0.0.1") -> str:
+    """A UDP endpoint on a port that is free now.
+
+    Parameters
+    ----------
+    host
+        The address to bind.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        port = s.getsockname()[1]
+    return f"udp/{host}:{port}"
 
 
 class FieldTeam:
@@ -147,7 +169,7 @@ class FieldTeam:
         return cmd
 
     def robot_command(
-        self, aid: str, listen: str, connect: list[str], ros: str | None = None
+        self, aid: str, listen: str | Sequence[str], connect: list[str], ros: str | None = None
     ) -> list[str]:
         """The command line of robot ``aid``'s process.
 
@@ -156,7 +178,7 @@ class FieldTeam:
         aid
             The robot's agent id.
         listen
-            The endpoint it listens on.
+            The endpoint(s) it listens on.
         connect
             The endpoints of the robots started before it.
         ros
@@ -166,7 +188,9 @@ class FieldTeam:
         cmd = [sys.executable, "-m", "mascot"] + ["-v"] * o.verbose
         cmd += ["robot", str(o.scenario_path), "--id", aid, "--team", o.team]
         cmd += ["--run", self.run_id, "--start-file", str(self.start_file)]
-        cmd += ["--journal", str(self.journal_of(aid)), "--listen", listen, "--port", o.port]
+        cmd += ["--journal", str(self.journal_of(aid)), "--port", o.port]
+        for e in [listen] if isinstance(listen, str) else listen:
+            cmd += ["--listen", e]
         cmd += ["--pace", repr(o.pace), "--start-timeout", repr(o.start_timeout)]
         if o.max_age is not None:
             cmd += ["--max-age", repr(o.max_age)]
@@ -236,9 +260,11 @@ class FieldTeam:
                 if self.options.port == "ros2":
                     ros = free_endpoint()
                     self._spawn(aid, self.standin_command(aid, ros), kind="standin")
-                listen = free_endpoint()
+                listen = [free_endpoint()]
+                if self.options.pose_udp:
+                    listen.append(free_udp_endpoint())
                 self._spawn(aid, self.robot_command(aid, listen, list(endpoints), ros))
-                endpoints.append(listen)
+                endpoints.extend(listen)
             if not self._wait_ready(stop):
                 status = 3
             else:

@@ -46,8 +46,12 @@ __all__ = [
     "field_formation_steps",
     "MAX_CLOCK_SYNC",
     "FIELD_CLOCK",
+    "STALE_BROADCAST",
 ]
 
+STALE_BROADCAST = "no broadcast younger than the age bound"
+"""How a field robot's denial as out of range says the requester went unsensed for want
+of a fresh broadcast (a lost or late pose), not for its distance (``mascot.field.loop``)."""
 FIELD_CLOCK = "field"
 """summary.json ``runtime.clock`` of a field run."""
 MAX_CLOCK_SYNC = 0.05

@@ -15,6 +15,7 @@ import math
 from typing import Any
 
 from ..scenario import agent_order_key
+from .field import STALE_BROADCAST
 from .protocol_state import EventIndex, Findings, Follow, LoggedEvent, ProtocolState
 from .report import Violation
 from .rounds import round_key
@@ -235,6 +236,10 @@ def _unjustified(
             f"rho0 = {rho0:g} at {t:.3f} s (Eq. (5))"
         )
     if kind == "formation" and reason.startswith("leader not in range"):
+        if ctx.field is not None and STALE_BROADCAST in reason:
+            # a field robot senses a neighbour only through a broadcast younger than the
+            # age bound; it states that none was (the network lost or delayed it)
+            return None
         d = ctx.distance(p, a, t)
         if d > ctx.comm_radius - ctx.tol.distance:
             return None
