@@ -41,11 +41,14 @@ The robots run at ``--pace 0.5`` (half real time: the four robots, the relay and
 machine's other load share two cores) with the default age bound, 3 dt = 30 ms: a
 neighbour's broadcast is at least one period old when it is used and the relay adds up to
 30 ms of wall time (15 ms of robot time at pace 0.5), so a broadcast delayed most, or
-lost, leaves the observation for a period or two. A larger ``--max-age`` is refused at
-load for the case study: Theorem S4 (docs/control.md 9.12) guarantees its 1 cm funnels
-only with poses up to 11.8 ms old, and 3 dt is the default it keeps with a warning. So the
-funnels are judged by ``mascot verify`` with its field slack. A message lost on TCP waits
-for its retransmission (a round trip or a 200 ms timeout of wall time): the verdict is
+lost, leaves the observation for a period or two (a formation request judged in such a
+period is denied as out of range, its reason saying that no broadcast of the leader was
+young enough, which verify accepts in a field run; it is asked again). A larger
+``--max-age`` is refused at load for the case study: Theorem S4 (docs/control.md 9.12)
+guarantees its 1 cm funnels only with poses up to 11.8 ms old, and 3 dt is the default it
+keeps with a warning. So the funnels are judged by ``mascot verify`` with its field slack.
+A message lost on TCP waits for its retransmission (a round trip or a 200 ms timeout of
+wall time): the verdict is
 judged with the message latency the network gave this run (verify's ``--tolerance
 latency=``: the largest transit of a message, from its send time on the sender's clock to
 the period of the receiver's that took it in, read from the journals and bounded by
@@ -79,6 +82,7 @@ from typing import Any
 import pytest
 
 from mascot.field.journal import read_journal
+from mascot.field.node import POSE_COPIES
 from mascot.runtime.team import Team
 from mascot.scenario import load_scenario
 
@@ -345,10 +349,10 @@ def test_poses_take_udp_and_the_protocol_tcp(netns_run):
         assert links.count(("tcp", "reliable")) == len(ROBOTS), (a, links)
         assert links.count(("udp", "best effort")) == len(ROBOTS) - 1, (a, links)
         assert set(links) == {("tcp", "reliable"), ("udp", "best effort")}, (a, links)
-        # the poses went over UDP: one datagram per broadcast to each graph neighbour (the
-        # cut robot's during the partition are lost at its own link)
+        # the poses went over UDP: a datagram per copy of a broadcast to each graph
+        # neighbour (the cut robot's during the partition are lost at its own link)
         data = read_journal(r.journals[a])
-        poses = len(data.entries) * len(team.neighbors[a])
+        poses = len(data.entries) * len(team.neighbors[a]) * POSE_COPIES
         assert 0.9 * poses <= r.udp_sent[a] <= 1.1 * poses, (a, r.udp_sent[a], poses)
     assert r.relay["udp_datagrams"] > 0.8 * sum(r.udp_sent.values()), r.relay
     assert r.relay["udp_max_delay"] <= DELAY + JITTER + 0.005, r.relay

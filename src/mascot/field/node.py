@@ -128,9 +128,19 @@ its poses into it, until the opening side, still waiting, receives a keep-alive 
 pose on it, answers ``Close`` and tries again; otherwise until the link's lease (10 s)
 runs out. So a keep-alive every second (ten per lease, not four) and an open timeout of
 2 s: longer than that second, shorter than Zenoh's 10 s for any other datagram lost."""
+POSE_COPIES = 2
+"""How many times a robot with UDP links sends each pose broadcast, back to back. A lost
+datagram makes the neighbour's newest pose a period older when it is used, which often
+puts it past the age bound (a period plus the network's delay is near it already): the
+neighbour drops out for that period, and a follower that loses its leader for a period
+has no estimate of the leader's velocity in the next (the sampled law (13) takes it from
+two sightings one period apart, control/sampled.py). Two copies lose a broadcast only
+when both are lost (0.25 % at 5 % independent loss); the receiver keeps the newest
+broadcast, so the second copy changes nothing else."""
 LINK_WAIT = 5.0
-"""How long a robot waits, before it is ready, for a link to each endpoint it was given
-(wall s); it goes on without those still missing (they are retried), with a warning."""
+"""How long a robot with UDP links waits, before it is ready, for a link to each endpoint
+it was given (wall s); it goes on without those still missing (they are retried), with a
+warning."""
 
 
 def pose_links(config: BusConfig) -> BusConfig:
@@ -237,6 +247,7 @@ class RobotNode:
         )
         self.journal = FieldJournal(options.journal, agent_id) if options.journal else None
         self.head: dict[str, Any] = {}
+        self._pose_copies = 1
 
     @staticmethod
     def _monotonic_of(wall: float) -> float:
@@ -270,16 +281,12 @@ class RobotNode:
         # every publication from a thread of its own: the network never holds up a period
         out = Sender(Sealed(bus, self._secret), self.id)
         try:
-            if bus.tokens(self.keys.alive(self.id), timeout=0.5):
-                raise MascotError(f"robot {self.id} of team {self.options.team} is already running")
-            # the broadcasts of its graph's neighbours only: no other pose is ever used
-            for b in sorted(self.team.neighbors[self.id]):
-                bus.subscribe(self.keys.pose(b), lambda k, p: self._q.put((k, p)))
-            bus.subscribe(self.keys.inbox(self.id), lambda k, p: self._q.put((k, p)))
-            bus.declare_token(self.keys.alive(self.id, self.instance))
-            # ready (the journal's head) once linked to every endpoint given: the poses take
-            # UDP from the first period where there is a UDP link
-            short = bus.wait_for_links(self.options.bus.connect, LINK_WAIT)
+            # with UDP links, linked to every endpoint given before anything is declared
+            # (a declaration takes TCP, not a UDP link opened first) and before ready
+            # (the journal's head): the poses then take UDP from the first period
+            udp = bus.config is not self.options.bus  # pose_links gave it UDP links
+            short = bus.wait_for_links(self.options.bus.connect, LINK_WAIT) if udp else []
+            self._pose_copies = POSE_COPIES if udp else 1
             if short:
                 log.warning(
                     "robot %s: no %s link yet to some of its endpoints after %g s; "
@@ -288,6 +295,13 @@ class RobotNode:
                     "/".join(short),
                     LINK_WAIT,
                 )
+            if bus.tokens(self.keys.alive(self.id), timeout=0.5):
+                raise MascotError(f"robot {self.id} of team {self.options.team} is already running")
+            # the broadcasts of its graph's neighbours only: no other pose is ever used
+            for b in sorted(self.team.neighbors[self.id]):
+                bus.subscribe(self.keys.pose(b), lambda k, p: self._q.put((k, p)))
+            bus.subscribe(self.keys.inbox(self.id), lambda k, p: self._q.put((k, p)))
+            bus.declare_token(self.keys.alive(self.id, self.instance))
             first = self._resume()
             self._publish(out, None)
             if self.options.start is None:
@@ -386,7 +400,9 @@ class RobotNode:
         if self.journal is not None:
             self.journal.append(res.entry)
         # latest-value data: best effort (a lost one is replaced by the next period's)
-        out.put(self.keys.pose(self.id), encode(res.pose), droppable=True, best_effort=True)
+        bcast = encode(res.pose)
+        for _ in range(self._pose_copies):
+            out.put(self.keys.pose(self.id), bcast, droppable=True, best_effort=True)
         self._publish(out, res.entry, droppable=True)
         for m in res.result.outbox:
             payload = {"message": message_payload(m), "sender_body": list(pose.body)}
