@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mascot.field.node import LINK_SETTINGS, pose_links
+from mascot.field.node import LINK_ORDER_TIMEOUT, LINK_SETTINGS, pose_links
 from mascot.runtime.bus import BusConfig
 
 
@@ -15,7 +15,7 @@ def test_tcp_and_udp_locators_give_two_links_per_peer():
         BusConfig(listen=("tcp/0.0.0.0:7447", "udp/0.0.0.0:7447"), connect=("tcp/r1:7447",))
     )
     assert conf.max_links == 2
-    assert conf.settings == LINK_SETTINGS
+    assert conf.settings == LINK_SETTINGS  # nothing to order: no UDP endpoint to connect to
     keys = dict(conf.settings)
     # the open timeout outlasts a keep-alive interval (the lease, 10 s, over keep_alive)
     assert keys["transport/unicast/open_timeout"] > 10_000 / keys["transport/link/tx/keep_alive"]
@@ -37,3 +37,19 @@ def test_a_zenoh_file_keeps_its_settings_and_an_explicit_link_count_is_kept(tmp_
     assert conf.max_links == 2 and conf.settings == ()
     given = BusConfig(listen=("tcp/a:1", "udp/a:1"), max_links=4)
     assert pose_links(given) is given
+
+
+def test_the_reliable_endpoints_are_connected_first():
+    given = BusConfig(
+        listen=("tcp/0.0.0.0:7447", "udp/0.0.0.0:7447"),
+        connect=("udp/r1:7447", "tcp/r1:7447", "tcp/rec:7447#iface=eth0"),
+    )
+    conf = pose_links(given)
+    assert conf.connect == (
+        "tcp/r1:7447#exit_on_failure=true",
+        "tcp/rec:7447#iface=eth0;exit_on_failure=true",
+        "udp/r1:7447",
+    )
+    assert ("connect/timeout_ms", round(1000 * LINK_ORDER_TIMEOUT)) in conf.settings
+    unordered = pose_links(given, ordered=False)
+    assert unordered.connect == given.connect and unordered.max_links == 2

@@ -50,7 +50,7 @@ from typing import Any
 from ..agent import agent_from_scenario
 from ..errors import MascotError
 from ..runtime.auth import NO_SECRET, Sealed, instance_name, unseal
-from ..runtime.bus import Bus, BusConfig
+from ..runtime.bus import Bus, BusConfig, BusError
 from ..runtime.keys import KeyExprError
 from ..runtime.payloads import message_payload, to_message
 from ..runtime.team import Team
@@ -128,6 +128,10 @@ its poses into it, until the opening side, still waiting, receives a keep-alive 
 pose on it, answers ``Close`` and tries again; otherwise until the link's lease (10 s)
 runs out. So a keep-alive every second (ten per lease, not four) and an open timeout of
 2 s: longer than that second, shorter than Zenoh's 10 s for any other datagram lost."""
+LINK_ORDER_TIMEOUT = 5.0
+"""How long a robot with UDP links waits, opening its session, for a TCP link to every
+reliable endpoint it was given, one after the other (wall s); if one is not up by then it
+opens the session again and connects to them all in the background, in any order."""
 POSE_COPIES = 2
 """How many times a robot with UDP links sends each pose broadcast, back to back. A lost
 datagram makes the neighbour's newest pose a period older when it is used, which often
@@ -143,26 +147,54 @@ it was given (wall s); it goes on without those still missing (they are retried)
 warning."""
 
 
-def pose_links(config: BusConfig) -> BusConfig:
+def _protocol(endpoint: str) -> str:
+    return endpoint.partition("/")[0].lower()
+
+
+def pose_links(config: BusConfig, ordered: bool = True) -> BusConfig:
     """``config`` with a link per protocol to each peer where its locators name a
     best-effort protocol (``udp/``) beside a reliable one (``tcp/``, ``tls/``, ...): Zenoh's
     ``max_links`` the number of protocols, unless ``config`` sets it, and the settings
-    :data:`LINK_SETTINGS` unless a Zenoh file is given. Zenoh sends each
-    message on the link whose reliability matches, so the best-effort pose broadcasts go
-    over UDP and the messages and journal lines over TCP. Otherwise ``config`` unchanged.
+    :data:`LINK_SETTINGS` unless a Zenoh file is given. Zenoh sends each message on the
+    link whose reliability matches, so the best-effort pose broadcasts go over UDP and the
+    messages, journal lines and Zenoh's own declarations over TCP. Otherwise ``config``
+    unchanged.
+
+    A transport's first link carries everything until the second opens, and a UDP
+    handshake is quicker than TCP's: ``ordered`` connects to the reliable endpoints first,
+    one after the other, each until it is up (Zenoh's per-endpoint ``exit_on_failure``),
+    within :data:`LINK_ORDER_TIMEOUT` in all (``connect/timeout_ms``; the session does not
+    open if one is not up by then), and only then to the UDP ones, so that no declaration
+    travels over UDP.
 
     Parameters
     ----------
     config
         The robot's bus configuration (``--listen``, ``--endpoint``).
+    ordered
+        Connect the reliable endpoints first (see above).
     """
-    protocols = {e.partition("/")[0].lower() for e in (*config.listen, *config.connect)}
+    protocols = {_protocol(e) for e in (*config.listen, *config.connect)}
     if config.max_links is not None or len(protocols) < 2:
         return config
     if not protocols & BEST_EFFORT_PROTOCOLS:
         return config
     settings = LINK_SETTINGS if config.config_file is None else ()
-    return replace(config, max_links=len(protocols), settings=settings + config.settings)
+    connect = config.connect
+    if ordered:
+        first = [e for e in connect if _protocol(e) not in BEST_EFFORT_PROTOCOLS]
+        then = [e for e in connect if _protocol(e) in BEST_EFFORT_PROTOCOLS]
+        if first and then:
+            mark = "exit_on_failure=true"
+            connect = tuple(f"{e};{mark}" if "#" in e else f"{e}#{mark}" for e in first)
+            connect += tuple(then)
+            settings += (("connect/timeout_ms", round(1000 * LINK_ORDER_TIMEOUT)),)
+    return replace(
+        config,
+        connect=connect,
+        max_links=len(protocols),
+        settings=settings + config.settings,
+    )
 
 
 def wait_for_start(path: Path, stop: threading.Event, timeout: float) -> float | None:
@@ -249,6 +281,25 @@ class RobotNode:
         self.head: dict[str, Any] = {}
         self._pose_copies = 1
 
+    def _open_bus(self) -> Bus:
+        """The robot's Zenoh session: with UDP links, its TCP links first (:func:`pose_links`),
+        or, if a peer is not up within :data:`LINK_ORDER_TIMEOUT`, all in the background."""
+        config = self.options.bus
+        ordered = pose_links(config)
+        if ordered.connect == pose_links(config, ordered=False).connect:
+            return Bus(ordered)
+        try:
+            return Bus(ordered)
+        except BusError:
+            log.warning(
+                "robot %s: not linked over TCP to every endpoint within %g s; connecting to "
+                "them in the background (a UDP link may open first and carry what is reliable "
+                "until the TCP one is up)",
+                self.id,
+                LINK_ORDER_TIMEOUT,
+            )
+            return Bus(pose_links(config, ordered=False))
+
     @staticmethod
     def _monotonic_of(wall: float) -> float:
         return time.monotonic() + (wall - time.time())
@@ -274,7 +325,7 @@ class RobotNode:
         if self._secret is None:
             log.warning(NO_SECRET)
         try:
-            bus = Bus(pose_links(self.options.bus))
+            bus = self._open_bus()
         except Exception:
             self.port.stop()  # the port may hold a session of its own (the ros2 port's)
             raise
