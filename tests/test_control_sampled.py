@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from mascot.control.formation import FormationLaw
 from mascot.control.sampled import (
     DEFAULT_PREDICT_FOR,
+    MAX_SIGHTING_GAP,
     TARGET_RATIO,
     FollowerMemory,
     SampledBounds,
@@ -347,3 +348,24 @@ def test_bad_bounds_are_named(kwargs: dict, message: str) -> None:
 def test_bad_funnel_is_a_reason_not_an_exception() -> None:
     assert "rho_inf" in (formation_holdable(1.0, 2.0, 1.0, 2.0, (0, 0), 0.01, 1.0) or "")
     assert "gain" in (formation_holdable(1.0, 0.1, 1.0, 0.0, (0, 0), 0.01, 1.0) or "")
+
+
+def test_one_missed_sighting_keeps_the_leader_velocity() -> None:
+    """A follower that missed its leader for a period (a lost pose broadcast) takes the
+    leader's velocity from the sightings around the gap: it keeps pace, where without an
+    estimate it would fall back to (A1) and stand nearly still for that period."""
+    law = FormationLaw("4", "3", (0.3, 0.0), 7.0, 1e-4, 10.0, 2.0, 0.0)
+    bounds = SampledBounds(0.01, 1.0, math.inf, 0.5)
+    u = (0.6, -0.8)
+    t = 1.0
+    leader = (2.0, 2.0)
+    follower = (leader[0] - 0.3, leader[1])  # on the offset: no error
+    gone = (leader[0] - 2 * 0.01 * u[0], leader[1] - 2 * 0.01 * u[1])
+    mem = FollowerMemory(gone, t - 0.02, u)  # last sensed two periods ago
+    cmd = follower_command(law, bounds, t, follower, leader, mem)
+    assert cmd.predicted
+    assert cmd.velocity == pytest.approx(u, abs=1e-9)
+    assert cmd.memory.leader_velocity == pytest.approx(u, abs=1e-9)
+    # a gap longer than MAX_SIGHTING_GAP gives no estimate
+    old = FollowerMemory(gone, t - 0.01 * (MAX_SIGHTING_GAP + 1), u)
+    assert not follower_command(law, bounds, t, follower, leader, old).predicted

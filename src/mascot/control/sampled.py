@@ -17,11 +17,14 @@ Assumption on the leader (stated once, used everywhere here)
 (A3) With (A2), the follower knows ``u_{i,k-1}`` at ``t_k``: the leader broadcasts its
      commanded velocity every period and the message arrives one period late, or, which
      gives the same number under (A1), the follower differences its two last sensed leader
-     positions, ``(p_i(t_k) - p_i(t_{k-1})) / dt``.
+     positions, ``(p_i(t_k) - p_i(t_{k-1})) / dt``; after ``g <= MAX_SIGHTING_GAP`` missed
+     sightings, ``(p_i(t_k) - p_i(t_{k-g})) / (g dt)``, the mean of the last ``g``
+     commands, within ``delta_L (g + 1) / 2`` of ``u_{i,k}`` under (A2).
 
 The follower predicts the leader's velocity over the coming period as ``u_hat = u_{i,k-1}``
 under (A2)-(A3) (else ``u_hat = 0``); the part it cannot predict is bounded by ``w = delta_L``
-(else ``w = v_L``), so over one period ``e_{k+1} = e_k - dt (u_j - u_hat) + d_k`` with
+(``delta_L (g + 1) / 2`` after a gap of ``g`` periods; else ``w = v_L``), so over one
+period ``e_{k+1} = e_k - dt (u_j - u_hat) + d_k`` with
 ``|d_k| <= w dt``.
 
 The law
@@ -91,6 +94,7 @@ __all__ = [
     "TARGET_RATIO",
     "ROUNDING_SHRINK",
     "DEFAULT_PREDICT_FOR",
+    "MAX_SIGHTING_GAP",
 ]
 
 #: ``zeta_bar``: the follower keeps the worst-case error at the next sample within this
@@ -100,6 +104,11 @@ TARGET_RATIO = 0.95
 #: An error that starts above ``TARGET_RATIO`` is made to shrink by at least this relative
 #: amount per period, so that ``1 - mu/rho`` never stays below what rounding can reach.
 ROUNDING_SHRINK = 1e-9
+#: A follower that missed its leader for up to this many periods, one sighting lost (a
+#: late or lost pose broadcast in field mode), takes the leader's velocity from the two
+#: sightings around the gap, with the (A2) bound scaled to the gap (:func:`_prediction`);
+#: after a longer gap it has no estimate in its first period back.
+MAX_SIGHTING_GAP = 3
 #: How long (s) a follower that no longer senses its leader steers toward its dead-reckoned
 #: position before it holds still.
 DEFAULT_PREDICT_FOR = 0.5
@@ -256,6 +265,18 @@ def limit_velocity_change(
     return px + f * dx, py + f * dy
 
 
+def _sighting_gap(bounds: SampledBounds, t: float, memory: FollowerMemory) -> int | None:
+    """How many periods ago the leader was last sensed (1 to :data:`MAX_SIGHTING_GAP`), or
+    ``None``."""
+    seen = memory.seen_at
+    if memory.leader_position is None or seen is None:
+        return None
+    g = round((t - seen) / bounds.dt)
+    if 1 <= g <= MAX_SIGHTING_GAP and abs(t - g * bounds.dt - seen) <= TIME_EPS:
+        return g
+    return None
+
+
 def _prediction(
     bounds: SampledBounds,
     law: FormationLaw,
@@ -263,16 +284,22 @@ def _prediction(
     p_leader: tuple[float, float],
     memory: FollowerMemory,
     leader_velocity: Sequence[float] | None,
-) -> tuple[float, float] | None:
-    """``u_hat`` under (A2)-(A3), or ``None`` (first period, (A1) only, nothing known)."""
+) -> tuple[tuple[float, float], int] | None:
+    """``u_hat`` under (A2)-(A3) with the number of periods ``g`` it is taken over, or
+    ``None`` (first period, (A1) only, nothing known). From two sightings ``g`` periods
+    apart, the mean of the leader's last ``g`` commands: within ``delta_L (g + 1) / 2`` of
+    the next one under (A2)."""
     if bounds.leader_change is None or t - law.t0 < 0.5 * bounds.dt:
         return None
     if leader_velocity is not None:
-        return float(leader_velocity[0]), float(leader_velocity[1])
-    last, seen = memory.leader_position, memory.seen_at
-    if last is not None and seen is not None and abs(t - bounds.dt - seen) <= TIME_EPS:
-        return (p_leader[0] - last[0]) / bounds.dt, (p_leader[1] - last[1]) / bounds.dt
-    return None
+        return (float(leader_velocity[0]), float(leader_velocity[1])), 1
+    g = _sighting_gap(bounds, t, memory)
+    if g is None:
+        return None
+    last = memory.leader_position
+    assert last is not None
+    h = g * bounds.dt
+    return ((p_leader[0] - last[0]) / h, (p_leader[1] - last[1]) / h), g
 
 
 def _clip(vx: float, vy: float, cap: float) -> tuple[float, float, bool]:
@@ -344,12 +371,14 @@ def follower_command(
     lx, ly = float(p_leader[0]), float(p_leader[1])
     if not (math.isfinite(lx) and math.isfinite(ly)):
         raise ValueError("`p_leader` must be finite")
-    u_hat = _prediction(bounds, law, t, (lx, ly), memory, leader_velocity)
-    if u_hat is None:
+    pred = _prediction(bounds, law, t, (lx, ly), memory, leader_velocity)
+    u_hat = None if pred is None else pred[0]
+    if pred is None:
         w, hx, hy = bounds.leader_speed, 0.0, 0.0
     else:
         assert bounds.leader_change is not None
-        w, (hx, hy) = bounds.leader_change, u_hat
+        # a mean over g periods (a sighting missed) is off by up to delta_L (g + 1) / 2
+        w, (hx, hy) = bounds.leader_change * (pred[1] + 1) / 2, pred[0]
     cx, cy = law.offset
     ex, ey = lx - fx - cx, ly - fy - cy
     mu = ex * ex + ey * ey
@@ -384,9 +413,9 @@ def follower_command(
     # sightings, which is information the follower has
     est = u_hat
     if est is None and bounds.leader_change is not None:
-        last, seen = memory.leader_position, memory.seen_at
-        if last is not None and seen is not None and abs(t - dt - seen) <= TIME_EPS:
-            est = ((lx - last[0]) / dt, (ly - last[1]) / dt)
+        last, g = memory.leader_position, _sighting_gap(bounds, t, memory)
+        if last is not None and g is not None:
+            est = ((lx - last[0]) / (g * dt), (ly - last[1]) / (g * dt))
     new_memory = FollowerMemory((lx, ly), t, est)
     return FollowerCommand(
         (vx, vy), new_memory, True, mu / rho, bound, u_hat is not None, saturated, override
