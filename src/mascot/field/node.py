@@ -17,7 +17,10 @@ clock (:class:`~mascot.field.schedule.Schedule`, drift-free, late periods counte
 3. journals the period (:mod:`mascot.field.journal`, before anything is sent), broadcasts
    its pose, sends its messages, one key per receiver, and publishes the journal line for
    recorders (``field/<id>/log``), all sealed, through a :class:`~mascot.field.sender.Sender`
-   (a thread of its own: nothing the network does holds up a period).
+   (a thread of its own: nothing the network does holds up a period). The pose is
+   published best effort, everything else reliably: given ``udp/`` locators beside the
+   ``tcp/`` ones, the robot holds two links per peer (:func:`pose_links`) and its poses
+   take UDP, where a lost datagram costs one sample instead of a TCP stall.
 
 The robot's clock counts seconds from the run's start (an agreed wall time, or the time
 a start file names): on one host every robot reads the same clock. ``pace`` X runs the
@@ -40,14 +43,14 @@ import sys
 import threading
 import time
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ..agent import agent_from_scenario
 from ..errors import MascotError
 from ..runtime.auth import NO_SECRET, Sealed, instance_name, unseal
-from ..runtime.bus import Bus, BusConfig
+from ..runtime.bus import Bus, BusConfig, BusError
 from ..runtime.keys import KeyExprError
 from ..runtime.payloads import message_payload, to_message
 from ..runtime.team import Team
@@ -60,7 +63,7 @@ from .schedule import Schedule
 from .sender import Sender
 from .wire import FieldKeys, FieldMessageWire, PoseWire
 
-__all__ = ["RobotOptions", "RobotNode", "wait_for_start"]
+__all__ = ["RobotOptions", "RobotNode", "wait_for_start", "pose_links"]
 
 log = logging.getLogger(__name__)
 
@@ -110,6 +113,88 @@ class RobotOptions:
     pace: float = 1.0
     max_age: float | None = None
     horizon: float | None = None
+
+
+BEST_EFFORT_PROTOCOLS = frozenset({"udp"})
+"""Zenoh link protocols that carry best-effort traffic (no retransmission)."""
+LINK_SETTINGS: tuple[tuple[str, Any], ...] = (
+    ("transport/unicast/open_timeout", 2000),
+    ("transport/link/tx/keep_alive", 10),
+)
+"""Zenoh settings of a robot with UDP links (unless a Zenoh file is given). A UDP link's
+handshake is not retransmitted. When the datagram lost is the last (the accepting side's
+``OpenAck``), the accepting side holds a link the opening side never completed, and sends
+its poses into it, until the opening side, still waiting, receives a keep-alive or a
+pose on it, answers ``Close`` and tries again; otherwise until the link's lease (10 s)
+runs out. So a keep-alive every second (ten per lease, not four) and an open timeout of
+2 s: longer than that second, shorter than Zenoh's 10 s for any other datagram lost."""
+LINK_ORDER_TIMEOUT = 5.0
+"""How long a robot with UDP links waits, opening its session, for a TCP link to every
+reliable endpoint it was given, one after the other (wall s); if one is not up by then it
+opens the session again and connects to them all in the background, in any order."""
+POSE_COPIES = 2
+"""How many times a robot with UDP links sends each pose broadcast, back to back. A lost
+datagram makes the neighbour's newest pose a period older when it is used, which often
+puts it past the age bound (a period plus the network's delay is near it already): the
+neighbour drops out for that period, and a follower that loses its leader for a period
+has no estimate of the leader's velocity in the next (the sampled law (13) takes it from
+two sightings one period apart, control/sampled.py). Two copies lose a broadcast only
+when both are lost (0.25 % at 5 % independent loss); the receiver keeps the newest
+broadcast, so the second copy changes nothing else."""
+LINK_WAIT = 5.0
+"""How long a robot with UDP links waits, before it is ready, for a link to each endpoint
+it was given (wall s); it goes on without those still missing (they are retried), with a
+warning."""
+
+
+def _protocol(endpoint: str) -> str:
+    return endpoint.partition("/")[0].lower()
+
+
+def pose_links(config: BusConfig, ordered: bool = True) -> BusConfig:
+    """``config`` with a link per protocol to each peer where its locators name a
+    best-effort protocol (``udp/``) beside a reliable one (``tcp/``, ``tls/``, ...): Zenoh's
+    ``max_links`` the number of protocols, unless ``config`` sets it, and the settings
+    :data:`LINK_SETTINGS` unless a Zenoh file is given. Zenoh sends each message on the
+    link whose reliability matches, so the best-effort pose broadcasts go over UDP and the
+    messages, journal lines and Zenoh's own declarations over TCP. Otherwise ``config``
+    unchanged.
+
+    A transport's first link carries everything until the second opens, and a UDP
+    handshake is quicker than TCP's: ``ordered`` connects to the reliable endpoints first,
+    one after the other, each until it is up (Zenoh's per-endpoint ``exit_on_failure``),
+    within :data:`LINK_ORDER_TIMEOUT` in all (``connect/timeout_ms``; the session does not
+    open if one is not up by then), and only then to the UDP ones, so that no declaration
+    travels over UDP.
+
+    Parameters
+    ----------
+    config
+        The robot's bus configuration (``--listen``, ``--endpoint``).
+    ordered
+        Connect the reliable endpoints first (see above).
+    """
+    protocols = {_protocol(e) for e in (*config.listen, *config.connect)}
+    if config.max_links is not None or len(protocols) < 2:
+        return config
+    if not protocols & BEST_EFFORT_PROTOCOLS:
+        return config
+    settings = LINK_SETTINGS if config.config_file is None else ()
+    connect = config.connect
+    if ordered:
+        first = [e for e in connect if _protocol(e) not in BEST_EFFORT_PROTOCOLS]
+        then = [e for e in connect if _protocol(e) in BEST_EFFORT_PROTOCOLS]
+        if first and then:
+            mark = "exit_on_failure=true"
+            connect = tuple(f"{e};{mark}" if "#" in e else f"{e}#{mark}" for e in first)
+            connect += tuple(then)
+            settings += (("connect/timeout_ms", round(1000 * LINK_ORDER_TIMEOUT)),)
+    return replace(
+        config,
+        connect=connect,
+        max_links=len(protocols),
+        settings=settings + config.settings,
+    )
 
 
 def wait_for_start(path: Path, stop: threading.Event, timeout: float) -> float | None:
@@ -194,6 +279,26 @@ class RobotNode:
         )
         self.journal = FieldJournal(options.journal, agent_id) if options.journal else None
         self.head: dict[str, Any] = {}
+        self._pose_copies = 1
+
+    def _open_bus(self) -> Bus:
+        """The robot's Zenoh session: with UDP links, its TCP links first (:func:`pose_links`),
+        or, if a peer is not up within :data:`LINK_ORDER_TIMEOUT`, all in the background."""
+        config = self.options.bus
+        ordered = pose_links(config)
+        if ordered.connect == pose_links(config, ordered=False).connect:
+            return Bus(ordered)
+        try:
+            return Bus(ordered)
+        except BusError:
+            log.warning(
+                "robot %s: not linked over TCP to every endpoint within %g s; connecting to "
+                "them in the background (a UDP link may open first and carry what is reliable "
+                "until the TCP one is up)",
+                self.id,
+                LINK_ORDER_TIMEOUT,
+            )
+            return Bus(pose_links(config, ordered=False))
 
     @staticmethod
     def _monotonic_of(wall: float) -> float:
@@ -220,13 +325,27 @@ class RobotNode:
         if self._secret is None:
             log.warning(NO_SECRET)
         try:
-            bus = Bus(self.options.bus)
+            bus = self._open_bus()
         except Exception:
             self.port.stop()  # the port may hold a session of its own (the ros2 port's)
             raise
         # every publication from a thread of its own: the network never holds up a period
         out = Sender(Sealed(bus, self._secret), self.id)
         try:
+            # with UDP links, linked to every endpoint given before anything is declared
+            # (a declaration takes TCP, not a UDP link opened first) and before ready
+            # (the journal's head): the poses then take UDP from the first period
+            udp = bus.config is not self.options.bus  # pose_links gave it UDP links
+            short = bus.wait_for_links(self.options.bus.connect, LINK_WAIT) if udp else []
+            self._pose_copies = POSE_COPIES if udp else 1
+            if short:
+                log.warning(
+                    "robot %s: no %s link yet to some of its endpoints after %g s; "
+                    "going on (retried meanwhile)",
+                    self.id,
+                    "/".join(short),
+                    LINK_WAIT,
+                )
             if bus.tokens(self.keys.alive(self.id), timeout=0.5):
                 raise MascotError(f"robot {self.id} of team {self.options.team} is already running")
             # the broadcasts of its graph's neighbours only: no other pose is ever used
@@ -269,12 +388,14 @@ class RobotNode:
                 self.options.run,
                 first,
             )
+            log.info("robot %s: links %s", self.id, "; ".join(bus.links()) or "none yet")
             while not stop.is_set():
                 k = sched.wait()
                 if k > steps:
                     break
                 self._period(k, out)
             self._end(sched, out)
+            log.info("robot %s: links at the end %s", self.id, "; ".join(bus.links()) or "none")
             return 0
         finally:
             try:
@@ -329,7 +450,10 @@ class RobotNode:
         self.port.command(res.result.control)
         if self.journal is not None:
             self.journal.append(res.entry)
-        out.put(self.keys.pose(self.id), encode(res.pose), droppable=True)
+        # latest-value data: best effort (a lost one is replaced by the next period's)
+        bcast = encode(res.pose)
+        for _ in range(self._pose_copies):
+            out.put(self.keys.pose(self.id), bcast, droppable=True, best_effort=True)
         self._publish(out, res.entry, droppable=True)
         for m in res.result.outbox:
             payload = {"message": message_payload(m), "sender_body": list(pose.body)}
