@@ -9,16 +9,24 @@ from __future__ import annotations
 import csv
 import json
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from mascot.errors import RunDirError
-from mascot.run import SUMMARY_FILE, TRAJECTORY_FILE
+from mascot.run import SUMMARY_FILE, TRAJECTORY_FILE, write_trajectory
+from mascot.verify import field as vfield
 from mascot.verify import verify_run
+from mascot.verify.field import MAX_CLOCK_SYNC
 
-from .verify_helpers import no_fsync  # noqa: F401 (autouse fixture)
+from .verify_helpers import DT as TINY_DT
+from .verify_helpers import T_END, ev, tiny_run
+from .verify_helpers import no_fsync as no_fsync  # autouse fixture
+from .verify_helpers import tiny_speed_validated as tiny_speed_validated  # autouse fixture
 
 DT = 0.01
 OFFSETS = {"1": 0.002, "2": 0.004, "3": 0.006, "4": 0.008}  # each robot's clock phase (s)
@@ -126,3 +134,137 @@ def test_a_formation_leaving_its_funnel_is_still_found(field_run: Path) -> None:
         csv.writer(f, lineterminator="\n").writerows(rows)
     report = verify_run(field_run)
     assert report.of("formation error outside the funnel")
+
+
+# ------------------------------------------------------------- local slacks (verify.field)
+
+TINY_SYNC = 0.001
+PHASES = {"1": 0.0, "2": 0.003, "3": 0.006}  # each tiny robot's clock phase (s)
+
+
+def tiny_field_run(
+    tmp_path: Path,
+    events: list[dict],
+    path: Callable[[str, float], tuple[float, float]],
+    missing: Callable[[str, float], bool],
+) -> Path:
+    """verify_helpers' three-robot run as a field run: each robot sampled every period at
+    its own phase, except where ``missing(agent, t)`` (its missed periods), at the
+    positions ``path`` gives; the scenario's speed cap is 1 m/s (the tiny runs' 1000 m/s
+    would give every robot metres of slack), the age bound 0.35 s (so that a 0.3 s gap
+    is no coverage finding of its own)."""
+    run = tiny_run(tmp_path, events, path=path)
+    rows = []
+    for k in range(int(round(T_END / TINY_DT)) + 1):
+        for a in ("1", "2", "3"):
+            t = round(k * TINY_DT + (PHASES[a] if 0 < k < round(T_END / TINY_DT) else 0.0), 6)
+            if 0 < k < round(T_END / TINY_DT) and missing(a, t):
+                continue
+            x, y = path(a, t)
+            rows.append((t, a, x, y, "nav", ""))
+    rows.sort(key=lambda r: (r[0], r[1]))
+    write_trajectory(run / TRAJECTORY_FILE, rows)
+    summary = json.loads((run / SUMMARY_FILE).read_text())
+    summary["scenario"]["controller"]["speed"] = 1.0
+    summary["runtime"] = {"clock": "field", "clock_sync": TINY_SYNC, "age_bound": 0.35}
+    (run / SUMMARY_FILE).write_text(json.dumps(summary))
+    return run
+
+
+def _done(t: float, sender: str, to: str) -> dict:
+    return ev(t, "service_done", sender, peer=to, request=f"S{to}{sender}", kind="service")
+
+
+def test_one_robots_long_gap_no_longer_hides_a_send_beyond_r_by_others(tmp_path: Path) -> None:
+    """Robot 1 misses 0.3 s of periods (its slack there is 0.16 m, twice that the old
+    run-wide distance slack); robot 2 sends to robot 3 from 1.1 m, 0.1 m beyond r = 1:
+    beyond both robots' own slack (about 0.006 m each), so it is a finding."""
+    home = {"1": (2.0, 3.0), "2": (1.5, 1.0), "3": (2.6, 1.0)}  # 2 and 3: 1.1 m apart
+    run = tiny_field_run(
+        tmp_path,
+        [_done(0.7, "2", "3")],
+        path=lambda a, t: home[a],
+        missing=lambda a, t: a == "1" and 0.2 < t < 0.5,
+    )
+    report = verify_run(run)
+    assert report.tolerances["field_position_slack"] == pytest.approx(1.05 * (0.001 + 0.15))
+    beyond = report.of("message beyond the communication radius")
+    assert [(v.agent, v.t) for v in beyond] == [("2", 0.7)]
+    assert beyond[0].amount == pytest.approx(0.1)
+
+
+def test_a_send_at_the_limit_across_the_senders_long_gap_passes(tmp_path: Path) -> None:
+    """Robot 2 misses 0.3 s of periods while it swings in to r = 1 of robot 3 (at 1 m/s)
+    and back, and sends at its closest: the chord of its gap puts it 0.15 m beyond r at
+    the send, within its own slack there (0.16 m), so the send is no finding. The same
+    logged send with robot 2's long gap earlier, not around it, is found: the slack is the
+    gap's where it is, not the robot's worst."""
+
+    def path(a: str, t: float) -> tuple[float, float]:
+        if a == "2":  # 1.15 m from robot 3 up to 0.4 s and from 0.7 s, 1.0 m at 0.55 s
+            return (1.6 - min(abs(t - 0.55), 0.15), 1.0)
+        return {"1": (2.0, 3.0), "3": (2.6, 1.0)}[a]
+
+    run = tiny_field_run(
+        tmp_path,
+        [_done(0.55, "2", "3")],
+        path=path,
+        missing=lambda a, t: a == "2" and 0.4 < t < 0.7,
+    )
+    report = verify_run(run)
+    assert not report.of("message beyond the communication radius")
+    assert not [v for v in report.violations if v.agent == "2" and "speed" in v.what]
+    run = tiny_field_run(
+        tmp_path / "earlier",
+        [_done(0.55, "2", "3")],
+        path=lambda a, t: (1.45, 1.0) if a == "2" else path(a, t),
+        missing=lambda a, t: a == "2" and 0.1 < t < 0.4,
+    )
+    beyond = verify_run(run).of("message beyond the communication radius")
+    assert [(v.agent, v.t) for v in beyond] == [("2", 0.55)]
+    assert beyond[0].amount == pytest.approx(0.15)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    sync=st.floats(0.0, MAX_CLOCK_SYNC),
+    keep=st.floats(0.05, 1.0),
+)
+def test_the_local_slack_bounds_the_true_position(seed: int, sync: float, keep: float) -> None:
+    """A robot moving at most ``v`` along any path, sampled at random times: at any time
+    ``t`` (inside its samples or beyond them) its position at every time of another
+    clock within ``clock_sync`` of ``t`` is within ``v (clock_sync + g(t) / 2)`` of the
+    interpolated one, ``g(t)`` the local gap; and no local gap exceeds the largest gap
+    inside the samples."""
+    rng = np.random.default_rng(seed)
+    v, h = 1.0, 1e-3
+    fine = np.arange(0.0, 2.0 + h / 2, h)
+    heading = np.cumsum(rng.normal(0.0, 0.5, fine.size))
+    step = v * h * rng.uniform(0.0, 1.0, fine.size)
+    pos = np.cumsum(np.column_stack((np.cos(heading), np.sin(heading))) * step[:, None], axis=0)
+    inner = np.nonzero((fine > 0.3) & (fine < 1.7))[0]
+    picked = np.sort(rng.choice(inner, size=max(2, int(keep * inner.size / 20)), replace=False))
+    ts, ps = fine[picked], pos[picked]
+    t = fine[(fine > 0.25) & (fine < 1.75)][::7]
+    g = vfield.local_gaps(ts, t)
+    assert isinstance(g, np.ndarray) and g.shape == t.shape
+    inside = (t >= ts[0]) & (t <= ts[-1])
+    assert np.all(g[inside] <= np.diff(ts).max() + 1e-12)
+    bound = v * (sync + g / 2.0)
+    est = np.column_stack((np.interp(t, ts, ps[:, 0]), np.interp(t, ts, ps[:, 1])))
+    k = np.searchsorted(fine, t)
+    for shift in range(-int(sync / h), int(sync / h) + 1):
+        true = pos[k + shift]
+        assert np.all(np.hypot(*(true - est).T) <= bound + 1e-9)
+
+
+def test_local_gaps_at_samples_and_beyond_the_ends() -> None:
+    ts = np.array([0.0, 0.01, 0.31, 0.32])
+    assert vfield.local_gaps(ts, 0.005) == pytest.approx(0.01)
+    assert vfield.local_gaps(ts, 0.2) == pytest.approx(0.3)
+    assert vfield.local_gaps(ts, 0.01) == pytest.approx(0.3)  # the larger neighbour
+    assert vfield.local_gaps(ts, 0.32) == pytest.approx(0.01)
+    assert vfield.local_gaps(ts, 0.42) == pytest.approx(0.01 + 0.2)  # held 0.1 s beyond
+    assert vfield.local_gaps(ts, -0.05) == pytest.approx(0.01 + 0.1)
+    assert vfield.local_gaps(ts[:1], np.array([0.0, 1.0])).tolist() == [0.0, 0.0]

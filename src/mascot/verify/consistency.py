@@ -39,7 +39,7 @@ _DISAGREE = "log inconsistency"
 
 def _regions(ctx: RunContext, agent: str) -> list[Violation]:
     # a field robot's event may be a sample gap plus the clock bound off the samples
-    eps = ctx.tol.time_eps + (ctx.field.time_slack if ctx.field else 0.0)
+    eps = ctx.tol.time_eps + ctx.time_slack(agent)
     derived = [(c.kind, c.region, c.t) for c in ctx.traces[agent].crossings]
     logged = [
         (e["type"][len("region_") :], str(e.get("region")), e["t"])
@@ -108,7 +108,6 @@ def _rounding_shift(ctx: RunContext, agent: str, region: str, t0: float, t1: flo
 def _distances(ctx: RunContext, agent: str) -> list[Violation]:
     worst: tuple[float, dict[str, Any], float] | None = None
     pre = ctx.precision
-    field = 2.0 * ctx.field.position_slack if ctx.field else 0.0
     for e in ctx.run.events:
         if e["agent"] != agent or "distance" not in e or e.get("peer") not in ctx.run.trajectories:
             continue
@@ -117,6 +116,8 @@ def _distances(ctx: RunContext, agent: str) -> list[Violation]:
             continue
         d = ctx.distance(agent, str(e["peer"]), e["t"])
         diff = abs(d - float(logged))
+        # a field run's distance is known within the two robots' slack at t (verify.field)
+        field = float(ctx.pair_slack(agent, str(e["peer"]), e["t"]))
         slack = ctx.tol.numeric * max(1.0, d) + pre.position_difference + pre.distance + field
         if diff > slack and (worst is None or diff > worst[0]):
             worst = (diff, e, d)
@@ -170,7 +171,7 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
         d_rho = np.abs(ft.rho[rows] - rho)
         pre = ctx.precision
         bad_mu = d_mu > num * np.maximum(1.0, np.abs(mu_at)) + pre.mu_slack(mu_at) + _field_mu(
-            ctx, mu_at
+            ctx, w, t, mu_at
         )
         bad_rho = d_rho > num * np.maximum(1.0, rho) + pre.rho_slack(w.rate, w.rho0, w.rho_inf, rho)
         bad_h = (ft.h[rows] != (ft.mu[rows] < ft.rho[rows])) & ~pre.h_undecided(
@@ -195,12 +196,13 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
     return out
 
 
-def _field_mu(ctx: RunContext, mu: np.ndarray) -> np.ndarray:
-    """The slack of a recomputed ``mu`` in a field run: ``2 sqrt(mu) d + d^2`` with ``d``
-    twice the position slack of :mod:`~mascot.verify.field` (0 in a lockstep run)."""
+def _field_mu(ctx: RunContext, w: FormationWindow, t: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    """The slack of a recomputed ``mu`` (Eq. (3)) at the rows' times ``t`` in a field run:
+    ``2 sqrt(mu) d + d^2`` with ``d`` the leader's and the follower's position slack at
+    each row (:meth:`~mascot.verify.context.RunContext.pair_slack`; 0 in a lockstep run)."""
     if ctx.field is None:
         return np.zeros_like(mu)
-    d = 2.0 * ctx.field.position_slack
+    d = np.asarray(ctx.pair_slack(w.leader, w.follower, t))
     return 2.0 * np.sqrt(np.abs(mu)) * d + d * d
 
 
@@ -294,7 +296,7 @@ def _modes(ctx: RunContext, agent: str) -> list[Violation]:
     tr = ctx.run.trajectories[agent]
     eps = ctx.tol.time_eps
     # in a field run a sample within the time slack of a switch may show either mode
-    late = ctx.field.time_slack if ctx.field else 0.0
+    late = ctx.time_slack(agent)
     follows = np.zeros(len(tr), dtype=bool)
     surely = np.zeros(len(tr), dtype=bool)
     maybe = np.zeros(len(tr), dtype=bool)

@@ -313,14 +313,13 @@ class RunContext:
         resolved = tolerances.resolved(dt, delay, jitter)
         if field is not None:
             # a field run's times and positions are only as comparable as its clocks
-            # and samples allow (mascot.verify.field)
+            # and samples allow (mascot.verify.field); the position and time slacks are
+            # each robot's own (pair_slack, finish_slack), not widened here
             resolved = replace(
                 resolved,
-                distance=resolved.distance + 2.0 * field.position_slack,
                 # a message travels with the pose broadcast of its period: a receiver
                 # that senses its sender took it within the age bound of its stamp
                 latency=max(resolved.lat, field.age_bound) + field.clock_sync,
-                finish_slack=resolved.slack + field.time_slack,
             )
         return cls(
             run=run,
@@ -381,6 +380,50 @@ class RunContext:
         """
         return float(np.linalg.norm(self.position(a, t) - self.position(b, t)))
 
+    def pair_slack(self, a: str, b: str, t: float | np.ndarray) -> float | np.ndarray:
+        """How far a distance between ``a`` and ``b`` at ``t`` may be from the one their
+        interpolated samples give: ``s_a(t) + s_b(t)`` in a field run
+        (:meth:`~mascot.verify.field.FieldClock.slack_at`, each robot's slack at that
+        time), 0 in a lockstep one; to be added to ``tol.distance`` (m).
+
+        Parameters
+        ----------
+        a
+            One agent id.
+        b
+            The other agent id.
+        t
+            The time(s) compared (s): a float gives a float, an array an array.
+        """
+        fc = self.field
+        if fc is None:
+            return 0.0 if np.ndim(t) == 0 else np.zeros(np.shape(t))
+        return fc.slack_at(a, t) + fc.slack_at(b, t)
+
+    def time_slack(self, agent: str) -> float:
+        """How far an event of ``agent`` may be from the sample that caused it, beyond the
+        time rounding: in a field run its own largest sample gap plus ``clock_sync``
+        (:meth:`~mascot.verify.field.FieldClock.time_slack_of`), 0 in a lockstep one (s).
+
+        Parameters
+        ----------
+        agent
+            The agent id.
+        """
+        return 0.0 if self.field is None else self.field.time_slack_of(agent)
+
+    def finish_slack(self, agent: str) -> float:
+        """How far a finish or release reported by ``agent`` may be from the first time its
+        trace met the task: ``tol.finish_slack``, plus :meth:`time_slack` of ``agent`` in a
+        field run (s).
+
+        Parameters
+        ----------
+        agent
+            The agent whose trace meets the task.
+        """
+        return self.tol.slack + self.time_slack(agent)
+
     def min_distance(self, a: str, b: str, t0: float, t1: float) -> float:
         """Smallest distance between ``a`` and ``b`` at the samples of ``a`` in ``[t0, t1]``
         (and at ``t0`` and ``t1`` themselves).
@@ -402,6 +445,33 @@ class RunContext:
         pa = positions_at(self.run.trajectories[a], times)
         pb = positions_at(self.run.trajectories[b], times)
         return float(np.min(np.linalg.norm(pa - pb, axis=1)))
+
+    def closest(self, a: str, b: str, t0: float, t1: float) -> tuple[float, float]:
+        """Where ``a`` and ``b`` came closest in ``[t0, t1]`` allowing for the slack: the
+        distance and :meth:`pair_slack` at the time (of :meth:`min_distance`'s) where the
+        distance less the slack is least, ``(d, slack)`` (m). In a lockstep run the slack
+        is 0 and ``d`` is :meth:`min_distance`.
+
+        Parameters
+        ----------
+        a
+            The agent whose samples are used.
+        b
+            The other agent id.
+        t0
+            Start of the interval (s).
+        t1
+            End of the interval (s).
+        """
+        ta = self.run.trajectories[a].t
+        inside = ta[(ta >= t0 - self.tol.time_eps) & (ta <= t1 + self.tol.time_eps)]
+        times = np.concatenate(([t0, t1], inside))
+        pa = positions_at(self.run.trajectories[a], times)
+        pb = positions_at(self.run.trajectories[b], times)
+        d = np.linalg.norm(pa - pb, axis=1)
+        slack = np.asarray(self.pair_slack(a, b, times))
+        k = int(np.argmin(d - slack))
+        return float(d[k]), float(slack[k])
 
     def rounds(self, kind: str) -> list[dict[str, Any]]:
         """summary.json's request rounds of ``kind`` (``service`` / ``formation``).

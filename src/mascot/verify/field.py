@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -40,13 +40,53 @@ import numpy as np
 from ..errors import RunDirError
 from ..run.record import RunRecord
 
-__all__ = ["FieldClock", "field_clock", "MAX_CLOCK_SYNC", "FIELD_CLOCK"]
+__all__ = ["FieldClock", "field_clock", "local_gaps", "MAX_CLOCK_SYNC", "FIELD_CLOCK"]
 
 FIELD_CLOCK = "field"
 """summary.json ``runtime.clock`` of a field run."""
 MAX_CLOCK_SYNC = 0.05
 """The largest clock-sync bound a field run may state (s): beyond it times of different
 robots are too far apart for the protocol checks to mean anything."""
+
+
+def local_gaps(times: np.ndarray, t: float | np.ndarray, eps: float = 1e-6) -> float | np.ndarray:
+    """``g_i(t)``: the gap between the two samples of one robot that bracket each ``t``.
+
+    At a sample time (within ``eps``, the time rounding) the larger of its two neighbouring
+    gaps: there the interpolated position is the sample itself, so either gap bounds it,
+    and the larger one keeps ``g_i`` from dropping at a sample whose time was rounded.
+    Before the first sample or after the last, the position is held at that sample
+    (:func:`~mascot.verify.trace.positions_at`), so the robot may have moved on for the
+    time beyond it as well: ``g_i(t)`` is the end gap plus twice that time (``g_i / 2``
+    grows by exactly the time beyond).
+
+    Parameters
+    ----------
+    times
+        The robot's sample times, ascending (s).
+    t
+        The time(s) to evaluate (s).
+    eps
+        Two times closer than this are equal (s).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``g_i(t)`` (s), of ``t``'s shape; 0 for a robot with fewer than two samples.
+    """
+    tt = np.asarray(t, dtype=float)
+    ts = np.asarray(times, dtype=float)
+    if ts.size < 2:
+        out = np.zeros(tt.shape)
+    else:
+        steps = np.diff(ts)
+        last = steps.size - 1
+        # gap k = [ts[k], ts[k + 1]] brackets t when ts[k] <= t + eps and ts[k + 1] >= t - eps
+        lo = np.clip(np.searchsorted(ts, tt - eps, side="left") - 1, 0, last)
+        hi = np.clip(np.searchsorted(ts, tt + eps, side="right") - 1, 0, last)
+        beyond = np.maximum(ts[0] - tt, 0.0) + np.maximum(tt - ts[-1], 0.0)
+        out = np.maximum(steps[lo], steps[hi]) + 2.0 * beyond
+    return float(out) if out.ndim == 0 else out
 
 
 @dataclass(frozen=True)
@@ -63,12 +103,16 @@ class FieldClock:
         Per agent, its largest sample gap (s).
     speeds
         Per agent, its speed bound (m/s).
+    times
+        Per agent, its sample times (s, ascending): the local slacks (:meth:`slack_at`)
+        are read from them.
     """
 
     clock_sync: float
     age_bound: float
     gaps: Mapping[str, float]
     speeds: Mapping[str, float]
+    times: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def slack_of(self, agent: str) -> float:
         """``s_i = v_i (clock_sync + g_i / 2)``: how far agent ``i``'s interpolated position
@@ -81,15 +125,44 @@ class FieldClock:
         """
         return self.speeds.get(agent, 0.0) * (self.clock_sync + self.gaps.get(agent, 0.0) / 2)
 
+    def slack_at(self, agent: str, t: float | np.ndarray) -> float | np.ndarray:
+        """``s_i(t) = v_i (clock_sync + g_i(t) / 2)``: :meth:`slack_of` with the gap that
+        brackets ``t`` (:func:`local_gaps`) instead of the largest, the slack the checks use
+        (m). A robot's missed periods widen its own slack where they are, nobody else's.
+
+        Parameters
+        ----------
+        agent
+            The agent id.
+        t
+            The time(s) on another robot's clock (s): a float gives a float, an array an
+            array of its shape.
+        """
+        ts = self.times.get(agent)
+        g = local_gaps(np.zeros(0) if ts is None else ts, t)
+        return self.speeds.get(agent, 0.0) * (self.clock_sync + g / 2.0)
+
+    def time_slack_of(self, agent: str) -> float:
+        """How far an event of ``agent`` may be from the sample that caused it: its own
+        largest sample gap plus ``clock_sync`` (s), the time slack the checks use.
+
+        Parameters
+        ----------
+        agent
+            The agent id.
+        """
+        return self.gaps.get(agent, 0.0) + self.clock_sync
+
     @property
     def position_slack(self) -> float:
-        """The largest :meth:`slack_of` over the agents (m)."""
+        """The largest :meth:`slack_of` over the agents (m): reported (the run's worst
+        case); the checks use the local :meth:`slack_at`."""
         return max((self.slack_of(a) for a in self.speeds), default=0.0)
 
     @property
     def time_slack(self) -> float:
-        """How far an event may be from the sample that caused it: the largest sample gap
-        plus ``clock_sync`` (s)."""
+        """The largest :meth:`time_slack_of` over the agents (s): reported; the checks use
+        each agent's own."""
         return max(self.gaps.values(), default=0.0) + self.clock_sync
 
     def as_dict(self) -> dict[str, float]:
@@ -152,7 +225,9 @@ def field_clock(
     age = _number(rt, "age_bound", where)
     gaps: dict[str, float] = {}
     speeds: dict[str, float] = {}
+    times: dict[str, np.ndarray] = {}
     for agent, tr in run.trajectories.items():
+        times[agent] = np.asarray(tr.t, dtype=float)
         if len(tr) < 2:
             gaps[agent], speeds[agent] = 0.0, 0.0
             continue
@@ -172,4 +247,5 @@ def field_clock(
         age_bound=3.0 * dt if age is None else age,
         gaps=gaps,
         speeds=speeds,
+        times=times,
     )

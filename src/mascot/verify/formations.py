@@ -154,7 +154,10 @@ def moved_out_of_range(ctx: RunContext, w: FormationWindow) -> tuple[int, float 
     step = np.hypot(tf.x[idx + 1] - tf.x[idx], tf.y[idx + 1] - tf.y[idx])
     pl = positions_at(ctx.run.trajectories[w.leader], times)
     d = np.hypot(*(pl - pf).T)
-    bad = (d > ctx.comm_radius + ctx.tol.distance) & (step > ctx.tol.distance)
+    # a field run's distance is known within the two robots' slack at each follower
+    # sample, and a step within it is no motion to judge (verify.field)
+    eps = ctx.tol.distance + np.asarray(ctx.pair_slack(w.leader, w.follower, times))
+    bad = (d > ctx.comm_radius + eps) & (step > eps)
     if not bad.any():
         return 0, None, 0.0
     return int(bad.sum()), float(times[np.argmax(bad)]), float(d[bad].max())
@@ -249,7 +252,7 @@ def _field_lower(
     assert fc is not None
     tl = ctx.run.trajectories[w.leader].t
     if len(tl) < 2:
-        d = np.full(times.shape, 2.0 * fc.position_slack)
+        d = np.asarray(ctx.pair_slack(w.leader, w.follower, times))
     else:
         i = np.clip(np.searchsorted(tl, times), 1, len(tl) - 1)
         gap = tl[i] - tl[i - 1]
@@ -350,6 +353,8 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
         )
 
     lead = ctx.traces[w.leader]
+    # the leader's own event-detection delay in a field run (verify.field)
+    slack = ctx.finish_slack(w.leader)
     head = f"{w.key} ({w.task}) with follower {w.follower}, confirmed at {w.t_c:.3f} s"
     if w.received is not None:
         # Eq. (9) from the leader's own o^f_ji: the moment it received the confirmation,
@@ -391,7 +396,7 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
                     f"never meets the task (verdict {progs[0].verdict_at(r)} at the release)",
                 )
             )
-        elif r < met_lo - tol.slack:
+        elif r < met_lo - slack:
             v.append(
                 Violation(
                     w.leader,
@@ -402,7 +407,7 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
                     f"task at {met_lo:.3f} s (verdict {progs[0].verdict_at(r)} at the release)",
                 )
             )
-        elif met_hi is not None and r > met_hi + tol.slack:
+        elif met_hi is not None and r > met_hi + slack:
             v.append(
                 Violation(
                     w.leader,
@@ -423,7 +428,7 @@ def check_formation(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
                 "(h U z of Eq. (9) not met)",
             )
         )
-    elif met_lo is not None and met_lo < ctx.t_end - tol.slack - tol.lat:
+    elif met_lo is not None and met_lo < ctx.t_end - slack - tol.lat:
         v.append(
             Violation(
                 w.leader,

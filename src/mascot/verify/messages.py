@@ -73,7 +73,8 @@ def _send_ok(
     if ix.was_dropped(t, sender, receiver, msg_type):
         return
     c["max_distance"] = max(c["max_distance"], d)
-    if d > ctx.comm_radius + ctx.tol.distance:
+    # a field run's distance is known within the two robots' slack at t (verify.field)
+    if d > ctx.comm_radius + ctx.tol.distance + ctx.pair_slack(sender, receiver, t):
         found.messages[sender].append(
             Violation(
                 sender,
@@ -92,8 +93,8 @@ def _delivery_ok(
 ) -> None:
     ctx = ix.ctx
     t = e["t"]
-    d = ctx.min_distance(sender, receiver, t - ctx.tol.lat, t)
-    if d > ctx.comm_radius + ctx.tol.distance:
+    d, slack = ctx.closest(sender, receiver, t - ctx.tol.lat, t)
+    if d > ctx.comm_radius + ctx.tol.distance + slack:
         found.messages[sender].append(
             Violation(
                 sender,

@@ -74,7 +74,6 @@ def _scenario_valid(ctx: RunContext) -> list[Violation]:
 def _drops(ctx: RunContext) -> list[Violation]:
     out = []
     r = ctx.comm_radius
-    eps = ctx.tol.distance
     for e in ctx.run.events:
         if e["type"] != "message_dropped":
             continue
@@ -82,7 +81,9 @@ def _drops(ctx: RunContext) -> list[Violation]:
         if not isinstance(d, int | float) or isinstance(d, bool):
             continue
         # a drop is a finding only where the distance it records is inside r beyond the
-        # slack (a field run's slack is its robots' position uncertainty, verify.field)
+        # slack (a field run's slack is its two robots' position uncertainty at the drop,
+        # verify.field)
+        eps = ctx.tol.distance + _drop_slack(ctx, e)
         if e.get("reason") == _OUT_OF_RANGE and float(d) < r - eps:
             out.append(
                 Violation(
@@ -96,6 +97,17 @@ def _drops(ctx: RunContext) -> list[Violation]:
                 )
             )
     return out
+
+
+def _drop_slack(ctx: RunContext, e: Mapping[str, Any]) -> float:
+    """:meth:`~mascot.verify.context.RunContext.pair_slack` of a drop's two robots at its
+    time; the receiver's own alone when the peer is not an agent of the run."""
+    a, p, t = str(e["agent"]), e.get("peer"), float(e["t"])
+    if ctx.field is None:
+        return 0.0
+    if p in ctx.run.trajectories:
+        return float(ctx.pair_slack(a, str(p), t))
+    return 2.0 * float(ctx.field.slack_at(a, t))
 
 
 def _specs(scenario: Mapping[str, Any]) -> list[SimpleNamespace]:
@@ -253,9 +265,9 @@ def _plan_records(
     out = []
     names = set(ctx.regions.names)
     eps = ctx.tol.time_eps
-    if ctx.field is not None:  # events at k dt on the robot's clock, samples at its poses'
-        eps += ctx.field.time_slack
     for a in ctx.agents:
+        # events at k dt on the robot's clock, samples at its poses' (verify.field)
+        eps = ctx.tol.time_eps + ctx.time_slack(a)
         tr = ctx.run.trajectories[a]
         recs = plans[a]
         initial = [r for r in recs if r[1] == "plan_initial"]

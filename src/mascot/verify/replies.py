@@ -236,7 +236,7 @@ def _unjustified(
         )
     if kind == "formation" and reason.startswith("leader not in range"):
         d = ctx.distance(p, a, t)
-        if d > ctx.comm_radius - ctx.tol.distance:
+        if d > ctx.comm_radius - ctx.tol.distance - ctx.pair_slack(p, a, t):
             return None
         return f"denied formation {key} from {p} as out of range, but they are {d:.4f} m apart"
     return (

@@ -66,6 +66,8 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
     task = str(ctx.specs.get(str(q["name"]), {}).get("task") or q.get("task") or "")
     t_c = float(q["confirmed_at"])
     tol = ctx.tol
+    # the server's own event-detection delay in a field run (verify.field)
+    slack = ctx.finish_slack(server)
     prog = task_progress(ctx.traces[server], task, t_c, eps=tol.time_eps)
     reported = []
     if q.get("finished_at") is not None:
@@ -99,7 +101,7 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
                     f"it (verdict {prog.verdict_at(f)} at the finish, {prog.verdict} at the end)",
                 )
             )
-        elif f < prog.met_at - tol.slack:
+        elif f < prog.met_at - slack:
             v.append(
                 Violation(
                     server,
@@ -110,7 +112,7 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
                     f"{prog.met_at:.3f} s (earlier by {prog.met_at - f:.3f} s)",
                 )
             )
-        elif f > prog.met_at + tol.slack:
+        elif f > prog.met_at + slack:
             v.append(
                 Violation(
                     server,
@@ -122,7 +124,7 @@ def check_service(ctx: RunContext, q: dict[str, Any]) -> CheckResult:
                 )
             )
     if not reported:
-        if prog.met_at is not None and prog.met_at < ctx.t_end - tol.slack - tol.lat:
+        if prog.met_at is not None and prog.met_at < ctx.t_end - slack - tol.lat:
             v.append(
                 Violation(
                     server,
