@@ -186,6 +186,10 @@ class RunContext:
     ``delay`` is the run's plausible fixed message delay (s, 0 in process); ``precision``
     the rounding its files carry (:mod:`~mascot.verify.precision`); ``field`` the clock
     assumption of a field run (:mod:`~mascot.verify.field`), ``None`` for a lockstep one.
+    ``tol`` is the lockstep tolerances (with a field run's latency); the position and
+    time slack of a field run are each robot's own, where it is: a check adds
+    :meth:`pair_slack` of the two robots it compares, at the time it compares them, and
+    :meth:`time_slack` / :meth:`finish_slack` of the robot whose event it judges.
 
     ``horizon`` is the run's: summary.json's ``horizon`` when it is at most the scenario's
     (``mascot run --horizon N`` and ``mascot launch --horizon N`` record a shortened run,

@@ -14,15 +14,28 @@ the hosts' clocks. The verifier judges such a run under a stated **clock assumpt
 From these, per agent ``i`` with speed bound ``v_i`` (the navigation cap
 ``controller.speed (1 + speed)``, or in formation ``controller.follower_speed``, else the
 99th percentile of its logged formation steps: law (13) has no cap, and a few displaced
-samples must not widen the slack that would catch them) and largest sample gap ``g_i``,
-a position at a time of another robot's clock is known within
-``s_i = v_i (clock_sync + g_i / 2)`` (:attr:`FieldClock.position_slack`, the largest over
-the agents): a distance between two robots within ``2 s``; ``mu`` (Eq. (3)) within
-``2 sqrt(mu) 2s + (2s)^2``; a message's receipt may be stamped up to ``clock_sync`` before
-its send; a reply or delivery may follow its message by the larger of one period and the
-age bound, plus ``clock_sync`` (a message travels with its period's pose broadcast, and
-a robot senses a neighbour only through broadcasts younger than the age bound); an event
-of a robot may be a sample gap plus ``clock_sync`` off the sample that caused it.
+samples must not widen the slack that would catch them), its position at a time ``t`` of
+another robot's clock is known within its **local slack**
+
+    ``s_i(t) = v_i (clock_sync + g_i(t) / 2)``   (:meth:`FieldClock.slack_at`)
+
+with ``g_i(t)`` the gap between the two samples of ``i`` that bracket ``t``
+(:func:`local_gaps`). Why: ``t`` is a time of ``i``'s own clock within ``clock_sync`` of
+it, over which ``i`` moves at most ``v_i clock_sync``; and at ``i``'s own time ``t``, a
+fraction ``a / g`` into a gap of length ``g``, the robot is within ``v_i a`` of the
+sample before and ``v_i (g - a)`` of the one after, so within
+``2 v_i a (g - a) / g <= v_i g / 2`` of the chord. So a robot's missed periods widen its
+own slack where they are, nobody else's. From it: a distance between robots ``a`` and
+``b`` at ``t`` within ``s_a(t) + s_b(t)`` (``RunContext.pair_slack``); ``mu`` (Eq. (3))
+within ``2 sqrt(mu) d + d^2`` with ``d`` the leader's and follower's pair slack; a
+message's receipt may be stamped up to ``clock_sync`` before its send; a reply or
+delivery may follow its message by the larger of one period and the age bound, plus
+``clock_sync`` (a message travels with its period's pose broadcast, and a robot senses a
+neighbour only through broadcasts younger than the age bound); an event of robot ``i``
+may be its own largest sample gap ``g_i`` plus ``clock_sync`` off the sample that caused
+it (:meth:`FieldClock.time_slack_of`). The run-wide maxima
+(:attr:`FieldClock.position_slack`, ``v_i (clock_sync + g_i / 2)`` over the agents, and
+:attr:`FieldClock.time_slack`) are reported, not used by the checks.
 :func:`field_clock` reads the assumption; a field run that does not state its clock
 bound, or states one too loose to judge by, is unreadable (exit 2): it is never judged
 with the lockstep tolerances, which do not hold for it.

@@ -111,8 +111,8 @@ def check_claims(ctx: RunContext) -> CheckResult:
             f"field run: hosts' clocks within {field.clock_sync:g} s of each other, samples "
             f"at most {field.age_bound:g} s apart; positions known within "
             f"{field.position_slack:.4g} m at another robot's time, events within "
-            f"{field.time_slack:.4g} s of their samples (docs/verification.md, "
-            '"Field runs")',
+            f"{field.time_slack:.4g} s of their samples, at worst (each check uses the "
+            'two robots\' own slack at its time; docs/verification.md, "Field runs")',
         ),
     )
 
