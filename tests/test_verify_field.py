@@ -2,7 +2,9 @@
 clock assumption (mascot.verify.field). Built synthetically from the case study's run:
 each robot's samples shifted by its own sub-period offset and thinned (every third period
 missed), positions interpolated on the original path, as a field recorder would merge
-them; summary.json's runtime says ``clock: field`` with its clock and age bounds."""
+them; summary.json's runtime says ``clock: field`` with its clock and age bounds. The
+local slacks (each robot's own where its sample gaps are) are pinned on verify_helpers'
+three-robot run made a field run (:func:`tiny_field_run`)."""
 
 from __future__ import annotations
 
@@ -268,3 +270,33 @@ def test_local_gaps_at_samples_and_beyond_the_ends() -> None:
     assert vfield.local_gaps(ts, 0.42) == pytest.approx(0.01 + 0.2)  # held 0.1 s beyond
     assert vfield.local_gaps(ts, -0.05) == pytest.approx(0.01 + 0.1)
     assert vfield.local_gaps(ts[:1], np.array([0.0, 1.0])).tolist() == [0.0, 0.0]
+
+
+def test_pair_slack_is_the_two_robots_own_at_the_time(tmp_path: Path) -> None:
+    """``RunContext.pair_slack``: ``s_a(t) + s_b(t)`` in a field run, scalar or array; 0 in
+    a lockstep run."""
+    from mascot.run.read import load_run
+    from mascot.verify.context import RunContext
+
+    home = {"1": (2.0, 3.0), "2": (1.5, 1.0), "3": (2.6, 1.0)}
+    run = tiny_field_run(
+        tmp_path,
+        [],
+        path=lambda a, t: home[a],
+        missing=lambda a, t: a == "1" and 0.2 < t < 0.5,
+    )
+    ctx = RunContext.of(load_run(run))
+    v = 1.05  # the navigation cap 1 m/s, with the speed tolerance
+    wide, narrow = v * (TINY_SYNC + 0.15), v * (TINY_SYNC + 0.005)
+    assert ctx.pair_slack("1", "2", 0.35) == pytest.approx(wide + narrow)
+    assert ctx.pair_slack("2", "3", 0.35) == pytest.approx(2 * narrow)
+    got = ctx.pair_slack("1", "3", np.array([0.1, 0.35, 0.8]))
+    assert isinstance(got, np.ndarray)
+    assert got == pytest.approx([2 * narrow, wide + narrow, 2 * narrow])
+    assert ctx.field is not None and ctx.field.position_slack == pytest.approx(wide)
+    assert ctx.time_slack("1") == pytest.approx(0.3 + TINY_SYNC)
+    assert ctx.time_slack("2") == pytest.approx(0.013 + TINY_SYNC)  # its first gap: 0 to 0.013 s
+    lockstep = RunContext.of(load_run(tiny_run(tmp_path / "lockstep", [])))
+    assert lockstep.pair_slack("1", "2", 0.35) == 0.0
+    assert lockstep.pair_slack("1", "2", np.array([0.1, 0.2])).tolist() == [0.0, 0.0]
+    assert lockstep.finish_slack("1") == lockstep.tol.slack
