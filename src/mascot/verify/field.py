@@ -14,15 +14,28 @@ the hosts' clocks. The verifier judges such a run under a stated **clock assumpt
 From these, per agent ``i`` with speed bound ``v_i`` (the navigation cap
 ``controller.speed (1 + speed)``, or in formation ``controller.follower_speed``, else the
 99th percentile of its logged formation steps: law (13) has no cap, and a few displaced
-samples must not widen the slack that would catch them) and largest sample gap ``g_i``,
-a position at a time of another robot's clock is known within
-``s_i = v_i (clock_sync + g_i / 2)`` (:attr:`FieldClock.position_slack`, the largest over
-the agents): a distance between two robots within ``2 s``; ``mu`` (Eq. (3)) within
-``2 sqrt(mu) 2s + (2s)^2``; a message's receipt may be stamped up to ``clock_sync`` before
-its send; a reply or delivery may follow its message by the larger of one period and the
-age bound, plus ``clock_sync`` (a message travels with its period's pose broadcast, and
-a robot senses a neighbour only through broadcasts younger than the age bound); an event
-of a robot may be a sample gap plus ``clock_sync`` off the sample that caused it.
+samples must not widen the slack that would catch them), its position at a time ``t`` of
+another robot's clock is known within its **local slack**
+
+    ``s_i(t) = v_i (clock_sync + g_i(t) / 2)``   (:meth:`FieldClock.slack_at`)
+
+with ``g_i(t)`` the gap between the two samples of ``i`` that bracket ``t``
+(:func:`local_gaps`). Why: ``t`` is a time of ``i``'s own clock within ``clock_sync`` of
+it, over which ``i`` moves at most ``v_i clock_sync``; and at ``i``'s own time ``t``, a
+fraction ``a / g`` into a gap of length ``g``, the robot is within ``v_i a`` of the
+sample before and ``v_i (g - a)`` of the one after, so within
+``2 v_i a (g - a) / g <= v_i g / 2`` of the chord. So a robot's missed periods widen its
+own slack where they are, nobody else's. From it: a distance between robots ``a`` and
+``b`` at ``t`` within ``s_a(t) + s_b(t)`` (``RunContext.pair_slack``); ``mu`` (Eq. (3))
+within ``2 sqrt(mu) d + d^2`` with ``d`` the leader's and follower's pair slack; a
+message's receipt may be stamped up to ``clock_sync`` before its send; a reply or
+delivery may follow its message by the larger of one period and the age bound, plus
+``clock_sync`` (a message travels with its period's pose broadcast, and a robot senses a
+neighbour only through broadcasts younger than the age bound); an event of robot ``i``
+may be its own largest sample gap ``g_i`` plus ``clock_sync`` off the sample that caused
+it (:meth:`FieldClock.time_slack_of`). The run-wide maxima
+(:attr:`FieldClock.position_slack`, ``v_i (clock_sync + g_i / 2)`` over the agents, and
+:attr:`FieldClock.time_slack`) are reported, not used by the checks.
 :func:`field_clock` reads the assumption; a field run that does not state its clock
 bound, or states one too loose to judge by, is unreadable (exit 2): it is never judged
 with the lockstep tolerances, which do not hold for it.
@@ -32,7 +45,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -44,6 +57,7 @@ __all__ = [
     "FieldClock",
     "field_clock",
     "field_formation_steps",
+    "local_gaps",
     "MAX_CLOCK_SYNC",
     "FIELD_CLOCK",
     "STALE_BROADCAST",
@@ -77,6 +91,46 @@ def field_formation_steps(mode: np.ndarray) -> np.ndarray:
     return np.asarray(form)
 
 
+def local_gaps(times: np.ndarray, t: float | np.ndarray, eps: float = 1e-6) -> float | np.ndarray:
+    """``g_i(t)``: the gap between the two samples of one robot that bracket each ``t``.
+
+    At a sample time (within ``eps``, the time rounding) the larger of its two neighbouring
+    gaps: there the interpolated position is the sample itself, so either gap bounds it,
+    and the larger one keeps ``g_i`` from dropping at a sample whose time was rounded.
+    Before the first sample or after the last, the position is held at that sample
+    (:func:`~mascot.verify.trace.positions_at`), so the robot may have moved on for the
+    time beyond it as well: ``g_i(t)`` is the end gap plus twice that time (``g_i / 2``
+    grows by exactly the time beyond).
+
+    Parameters
+    ----------
+    times
+        The robot's sample times, ascending (s).
+    t
+        The time(s) to evaluate (s).
+    eps
+        Two times closer than this are equal (s).
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``g_i(t)`` (s), of ``t``'s shape; 0 for a robot with fewer than two samples.
+    """
+    tt = np.asarray(t, dtype=float)
+    ts = np.asarray(times, dtype=float)
+    if ts.size < 2:
+        out = np.zeros(tt.shape)
+    else:
+        steps = np.diff(ts)
+        last = steps.size - 1
+        # gap k = [ts[k], ts[k + 1]] brackets t when ts[k] <= t + eps and ts[k + 1] >= t - eps
+        lo = np.clip(np.searchsorted(ts, tt - eps, side="left") - 1, 0, last)
+        hi = np.clip(np.searchsorted(ts, tt + eps, side="right") - 1, 0, last)
+        beyond = np.maximum(ts[0] - tt, 0.0) + np.maximum(tt - ts[-1], 0.0)
+        out = np.maximum(steps[lo], steps[hi]) + 2.0 * beyond
+    return float(out) if out.ndim == 0 else out
+
+
 @dataclass(frozen=True)
 class FieldClock:
     """The clock assumption of a field run and the slack it gives.
@@ -91,12 +145,16 @@ class FieldClock:
         Per agent, its largest sample gap (s).
     speeds
         Per agent, its speed bound (m/s).
+    times
+        Per agent, its sample times (s, ascending): the local slacks (:meth:`slack_at`)
+        are read from them.
     """
 
     clock_sync: float
     age_bound: float
     gaps: Mapping[str, float]
     speeds: Mapping[str, float]
+    times: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def slack_of(self, agent: str) -> float:
         """``s_i = v_i (clock_sync + g_i / 2)``: how far agent ``i``'s interpolated position
@@ -109,15 +167,44 @@ class FieldClock:
         """
         return self.speeds.get(agent, 0.0) * (self.clock_sync + self.gaps.get(agent, 0.0) / 2)
 
+    def slack_at(self, agent: str, t: float | np.ndarray) -> float | np.ndarray:
+        """``s_i(t) = v_i (clock_sync + g_i(t) / 2)``: :meth:`slack_of` with the gap that
+        brackets ``t`` (:func:`local_gaps`) instead of the largest, the slack the checks use
+        (m). A robot's missed periods widen its own slack where they are, nobody else's.
+
+        Parameters
+        ----------
+        agent
+            The agent id.
+        t
+            The time(s) on another robot's clock (s): a float gives a float, an array an
+            array of its shape.
+        """
+        ts = self.times.get(agent)
+        g = local_gaps(np.zeros(0) if ts is None else ts, t)
+        return self.speeds.get(agent, 0.0) * (self.clock_sync + g / 2.0)
+
+    def time_slack_of(self, agent: str) -> float:
+        """How far an event of ``agent`` may be from the sample that caused it: its own
+        largest sample gap plus ``clock_sync`` (s), the time slack the checks use.
+
+        Parameters
+        ----------
+        agent
+            The agent id.
+        """
+        return self.gaps.get(agent, 0.0) + self.clock_sync
+
     @property
     def position_slack(self) -> float:
-        """The largest :meth:`slack_of` over the agents (m)."""
+        """The largest :meth:`slack_of` over the agents (m): reported (the run's worst
+        case); the checks use the local :meth:`slack_at`."""
         return max((self.slack_of(a) for a in self.speeds), default=0.0)
 
     @property
     def time_slack(self) -> float:
-        """How far an event may be from the sample that caused it: the largest sample gap
-        plus ``clock_sync`` (s)."""
+        """The largest :meth:`time_slack_of` over the agents (s): reported; the checks use
+        each agent's own."""
         return max(self.gaps.values(), default=0.0) + self.clock_sync
 
     def as_dict(self) -> dict[str, float]:
@@ -180,7 +267,9 @@ def field_clock(
     age = _number(rt, "age_bound", where)
     gaps: dict[str, float] = {}
     speeds: dict[str, float] = {}
+    times: dict[str, np.ndarray] = {}
     for agent, tr in run.trajectories.items():
+        times[agent] = np.asarray(tr.t, dtype=float)
         if len(tr) < 2:
             gaps[agent], speeds[agent] = 0.0, 0.0
             continue
@@ -199,4 +288,5 @@ def field_clock(
         age_bound=3.0 * dt if age is None else age,
         gaps=gaps,
         speeds=speeds,
+        times=times,
     )

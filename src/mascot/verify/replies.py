@@ -241,7 +241,7 @@ def _unjustified(
             # age bound; it states that none was (the network lost or delayed it)
             return None
         d = ctx.distance(p, a, t)
-        if d > ctx.comm_radius - ctx.tol.distance:
+        if d > ctx.comm_radius - ctx.tol.distance - ctx.pair_slack(p, a, t):
             return None
         return f"denied formation {key} from {p} as out of range, but they are {d:.4f} m apart"
     return (
