@@ -405,6 +405,7 @@ class RunRecord:
         """
         cols: dict[str, tuple[list[float], ...]] = {}
         modes: dict[str, tuple[list[str], list[str]]] = {}
+        stamps: dict[Any, float] = {}  # file_time of each period's time, once a period
         for a in agents:
             cols[a], modes[a] = ([], [], [], []), ([], [])
         for t, agent, x, y, mode, goal, *rest in trajectory:
@@ -413,7 +414,12 @@ class RunRecord:
                 cols[aid], modes[aid] = ([], [], [], []), ([], [])
             theta = rest[0] if rest else None
             c, m = cols[aid], modes[aid]
-            c[0].append(file_time(t))
+            ft = stamps.get(t)
+            if ft is None:
+                ft = file_time(t)
+                if type(t) is float and t != 0.0:  # (0.0 and -0.0 are one key)
+                    stamps[t] = ft
+            c[0].append(ft)
             c[1].append(float(x))
             c[2].append(float(y))
             c[3].append(math.nan if theta is None else float(theta))

@@ -296,11 +296,60 @@ def write_logs(run_dir: PathLike, run: RunRecord) -> list[Path]:
         The files written.
     """
     d = Path(run_dir)
+    text = _trajectory_text(run)
     return [
-        write_trajectory(d / TRAJECTORY_FILE, run.trajectory_rows()),
+        write_trajectory(d / TRAJECTORY_FILE, run.trajectory_rows())
+        if text is None
+        else atomic_write_text(d / TRAJECTORY_FILE, text),
         write_events(d / EVENTS_FILE, run.events),
         write_formation(d / FORMATION_FILE, run.formation_rows()),
     ]
+
+
+def _plain(values: Iterable[str]) -> bool:
+    """Whether ``csv`` writes every one of ``values`` as it is (no quoting)."""
+    return not any(c in v for v in values for c in ',"\r\n')
+
+
+def _trajectory_text(run: RunRecord) -> str | None:
+    """trajectory.csv of ``run``, the bytes :func:`write_trajectory` writes of
+    ``run.trajectory_rows()``, made column by column (a run of 64 agents has 384 k rows);
+    ``None`` when a value needs :func:`write_trajectory`'s own handling (a non-finite
+    number, a mode other than nav / form, a string the CSV would quote), which then says
+    which row."""
+    trs = list(run.trajectories.values())
+    if not trs:
+        return None
+    times = np.concatenate([tr.t for tr in trs])
+    if not np.isfinite(times).all() or np.signbit(times[times == 0.0]).any():
+        return None  # (-0.0 and 0.0 print differently but are one key of the cache below)
+    # the agents share their sample times: each is printed once
+    stamp = {v: f"{v:.6f}" for v in set(times.tolist())}
+    lines: list[str] = []
+    for tr in trs:
+        t, x, y = map(stamp.__getitem__, tr.t.tolist()), tr.x.tolist(), tr.y.tolist()
+        mode, goal = tr.mode.tolist(), tr.goal.tolist()
+        if not (np.isfinite(tr.x).all() and np.isfinite(tr.y).all()):
+            return None
+        if not set(mode) <= set(MODES) or not _plain({tr.agent, *goal}):
+            return None
+        if tr.theta is None:
+            th = [""] * len(tr)
+        elif np.isfinite(tr.theta).all():
+            th = list(map(repr, tr.theta.tolist()))
+        else:
+            return None
+        a = tr.agent
+        lines += [
+            f"{ti},{a},{xi!r},{yi!r},{m},{g},{h}\n"
+            for ti, xi, yi, m, g, h in zip(t, x, y, mode, goal, th, strict=True)
+        ]
+    # the rows' order of trajectory_rows: by t, then agent in scenario order (both sorts
+    # are stable, so equal keys keep the concatenation's order)
+    order = np.repeat(np.arange(len(trs)), [len(tr) for tr in trs])
+    idx = np.lexsort((order, times)).tolist()
+    header = ",".join((*TRAJECTORY_COLUMNS, THETA_COLUMN)) + "\n"
+    return header + "".join(map(lines.__getitem__, idx))
 
 
 def write_run(run_dir: PathLike, run: RunRecord) -> list[Path]:

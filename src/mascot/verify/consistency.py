@@ -26,7 +26,7 @@ import numpy as np
 
 from ..run.record import FormationTrace
 from .context import RunContext
-from .formations import FormationWindow, formation_error, performance
+from .formations import FormationWindow, formation_error, formation_windows, performance
 from .report import CheckResult, Violation, status_of
 from .rounds import round_key, same_round
 
@@ -141,16 +141,15 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
     num = ctx.tol.numeric
     eps = ctx.tol.time_eps
     windows: dict[str, list[FormationWindow]] = {}
-    for q in ctx.obligations("formation"):
-        w = FormationWindow(ctx, q)
+    every = formation_windows(ctx)
+    for w in every:
         windows.setdefault(w.name, []).append(w)
     for name, rows_of in ctx.run.formations.items():
         if rows_of.leader == agent:
             out += _formation_rows(ctx, agent, rows_of, windows.get(name, []))
-    for q in ctx.obligations("formation"):
+    for q, w in zip(ctx.obligations("formation"), every, strict=True):
         if q.get("from") != agent:
             continue
-        w = FormationWindow(ctx, q)
         ft = ctx.run.formations.get(w.name)
         rows = (
             np.zeros(0, dtype=bool) if ft is None else (ft.t >= w.t_c - eps) & (ft.t <= w.end + eps)

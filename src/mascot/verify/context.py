@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, replace
-from typing import Any
+from dataclasses import field as field_
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -50,6 +51,8 @@ __all__ = [
     "DEFAULT_SPEED",
     "run_horizon",
 ]
+
+T = TypeVar("T")
 
 log = logging.getLogger(__name__)
 
@@ -213,6 +216,8 @@ class RunContext:
     scenario_horizon: float = math.nan
     precision: Precision = Precision()
     field: FieldClock | None = None
+    _memo: dict[str, Any] = field_(default_factory=dict, init=False, repr=False, compare=False)
+    """What the look-ups below derive once per run (the run's files do not change)."""
 
     @classmethod
     def of(
@@ -431,10 +436,16 @@ class RunContext:
             the confirming event: ``task`` is the scenario's (the specification, not the
             run's copy of it), ``sent_at`` and ``finished_at`` the summary entry's claims.
         """
+        cache = self._memo.setdefault("obligations", {})
+        if kind not in cache:
+            cache[kind] = self._obligations(kind)
+        return list(cache[kind])
+
+    def _obligations(self, kind: str) -> list[dict[str, Any]]:
         out: list[dict[str, Any]] = []
         seen: set[str] = set()
-        for e in self.run.events:
-            if e["type"] != "request_confirmed" or e.get("peer") is None:
+        for e in self.events_of_type("request_confirmed"):
+            if e.get("peer") is None:
                 continue
             name = str(e.get("request"))
             spec = self.specs.get(name, {})
@@ -479,8 +490,39 @@ class RunContext:
         """
         return [
             e
-            for e in self.run.events
-            if e["type"] == type_
-            and same_round(entry, e)
-            and (agent is None or e["agent"] == agent)
+            for e in self.events_of_type(type_)
+            if same_round(entry, e) and (agent is None or e["agent"] == agent)
         ]
+
+    def derived(self, key: str, make: Callable[[], T]) -> T:
+        """``make()``, computed once per context under ``key`` (what several checks of
+        every agent derive from the same files).
+
+        Parameters
+        ----------
+        key
+            The name of what is derived.
+        make
+            Computes it.
+        """
+        if key not in self._memo:
+            self._memo[key] = make()
+        value: T = self._memo[key]
+        return value
+
+    def events_of_type(self, type_: str) -> tuple[dict[str, Any], ...]:
+        """The events of one type, in the order of events.jsonl (indexed once per run: a
+        check that looks for one round's events then reads only those of its type).
+
+        Parameters
+        ----------
+        type_
+            The event type, e.g. ``request_confirmed``.
+        """
+        index = self._memo.get("events_of_type")
+        if index is None:
+            by_type: dict[str, list[dict[str, Any]]] = {}
+            for e in self.run.events:
+                by_type.setdefault(e["type"], []).append(e)
+            index = self._memo["events_of_type"] = {k: tuple(v) for k, v in by_type.items()}
+        return index.get(type_, ())

@@ -48,6 +48,7 @@ __all__ = [
     "performance",
     "formation_error",
     "FormationWindow",
+    "formation_windows",
     "moved_out_of_range",
 ]
 
@@ -204,9 +205,8 @@ class FormationWindow:
         written before ``confirm_received`` was logged)."""
         ab = [
             e["t"]
-            for e in ctx.run.events
-            if e["type"] == "formation_abandoned"
-            and e["agent"] in (self.leader, self.follower)
+            for e in ctx.events_of_type("formation_abandoned")
+            if e["agent"] in (self.leader, self.follower)
             and same_round(q, e)
             and e["t"] >= self.t_c - eps
         ]
@@ -222,6 +222,23 @@ class FormationWindow:
     def has_parameters(self) -> bool:
         """Whether the scenario gives ``rho0``, ``rho_inf`` and the rate."""
         return all(math.isfinite(x) for x in (self.rho0, self.rho_inf, self.rate))
+
+
+def formation_windows(ctx: RunContext) -> list[FormationWindow]:
+    """The :class:`FormationWindow` of each confirmed formation round, in the order of
+    :meth:`RunContext.obligations` (made once per run).
+
+    Parameters
+    ----------
+    ctx
+        The run files being judged, read, with their tolerances.
+    """
+    return list(
+        ctx.derived(
+            "formation_windows",
+            lambda: tuple(FormationWindow(ctx, q) for q in ctx.obligations("formation")),
+        )
+    )
 
 
 def check_formations(ctx: RunContext, agent: str) -> list[CheckResult]:

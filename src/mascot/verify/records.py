@@ -262,11 +262,7 @@ def _plan_records(
         t0 = float(tr.t[0])
         # a process restarted without its journal plans afresh: a plan_initial may follow
         # the agent's agent_rejoined, and only then
-        rejoined = [
-            float(e["t"])
-            for e in ctx.run.events
-            if e["agent"] == a and e["type"] == "agent_rejoined"
-        ]
+        rejoined = [float(e["t"]) for e in ctx.events_of_type("agent_rejoined") if e["agent"] == a]
         again = [
             t for t, typ, _ in initial[1:] if not any(recs[0][0] <= r <= t + eps for r in rejoined)
         ]
@@ -307,13 +303,20 @@ def _plan_records(
         k_lo = np.maximum(np.searchsorted(starts, tr.t - eps, side="right") - 1, 0)
         k = np.searchsorted(starts, tr.t + eps, side="right") - 1
         bad = []
-        for i, (goal, mode) in enumerate(zip(tr.goal, tr.mode, strict=True)):
+        # each plan's regions once, each (goal, plans in force) once: most samples repeat
+        # their predecessor's
+        in_plan = [frozenset(_plan_regions(r[2]) or ()) for r in recs]
+        known: dict[tuple[str, int, int], bool] = {}
+        for i, (goal, mode, lo, hi) in enumerate(
+            zip(tr.goal.tolist(), tr.mode.tolist(), k_lo.tolist(), k.tolist(), strict=True)
+        ):
             if not goal or mode == "form":
                 continue
-            if not any(
-                goal in (_plan_regions(recs[j][2]) or [])
-                for j in range(int(k_lo[i]), int(k[i]) + 1)
-            ):
+            key = (goal, lo, hi)
+            ok = known.get(key)
+            if ok is None:
+                ok = known[key] = any(goal in in_plan[j] for j in range(lo, hi + 1))
+            if not ok:
                 bad.append(i)
         if bad:
             i = bad[0]
