@@ -339,6 +339,8 @@ class Agent:
         self._status: PlanStatus | None = None
         self._status_of: object = None
         self._last_seen: dict[str, float] = {}
+        self._mode_of: HybridState | None = None
+        self._mode = ""
         self._started = False
         self.nav_workspace = inflate_regions(ws, config.robot.body_margin())
         """The regions the control point keeps to: grown by the body margin (unicycle)."""
@@ -404,8 +406,7 @@ class Agent:
             self._started = True
             self._do(ctx, [ctx.event("plan_initial", plan=self.planner.cursor.remaining())])
             self._plan_seen = self.planner.plan
-        for name in obs.neighbors:
-            self._last_seen[name] = obs.t
+        self._last_seen.update(dict.fromkeys(obs.neighbors, obs.t))
 
         # (a) event monitor: region crossings; the planner reads every region entered
         for rev in self.monitor.observe(obs.t, pos):
@@ -415,14 +416,21 @@ class Agent:
                 self._do(ctx, self.protocol.finished(done or [], ctx))
 
         # (b) communication: replies and finishes first, then requests in priority order
-        for msg in reply_order(obs.inbox):
+        for msg in reply_order(obs.inbox) if obs.inbox else ():
             if msg.receiver != self.id:
                 log.warning("agent %s: ignored message %s to %s", self.id, msg.msg_id, msg.receiver)
                 continue
             self._do(ctx, self.protocol.receive(msg, ctx, self.hybrid))
-        self._do(ctx, self.protocol.check_partners(ctx, self.hybrid, self._last_seen))
-        self._do(ctx, self.protocol.send_requests(ctx, self.hybrid))
-        self._do(ctx, self.protocol.resend_unacked(ctx))
+        # (most periods have nothing to carry out)
+        acts = self.protocol.check_partners(ctx, self.hybrid, self._last_seen)
+        if acts:
+            self._do(ctx, acts)
+        acts = self.protocol.send_requests(ctx, self.hybrid)
+        if acts:
+            self._do(ctx, acts)
+        acts = self.protocol.resend_unacked(ctx)
+        if acts:
+            self._do(ctx, acts)
 
         # (c) planner: a changed plan is recorded
         if self.planner.plan is not self._plan_seen:
@@ -436,11 +444,18 @@ class Agent:
             control,
             tuple(ctx.outbox),
             tuple(ctx.events),
-            self.mode,
+            self._mode_name(),
             goal,
             self._plan_status(),
             status,
         )
+
+    def _mode_name(self) -> str:
+        """:attr:`mode`, looked up once per hybrid state (the state changes rarely)."""
+        hy = self.hybrid
+        if hy is not self._mode_of:
+            self._mode_of, self._mode = hy, hy.mode.value
+        return self._mode
 
     # ------------------------------------------------------------- actions
     def _do(self, ctx: Period, actions: Sequence[Action | FlowAction]) -> None:
@@ -519,13 +534,17 @@ class Agent:
                 self._do(ctx, acts)
                 return u, None, FormationStatus(law, request)
             case Mode.NAV:
-                self.formation.sight(ctx.t, {n: points.get(n, q) for n, q in ctx.neighbors.items()})
+                near = ctx.neighbors
+                self.formation.sight(
+                    ctx.t, {n: points.get(n, q) for n, q in near.items()} if points else near
+                )
                 goal = self.planner.next_goal()
                 g = self.nav_workspace.index(goal)
                 if self.hybrid.goal != g:
                     self.hybrid = transition(self.hybrid, GoalReached(g))
                 u, acts = self.navigation.command(point, g, self._lead(), self._u_prev)
-                self._do(ctx, acts)
+                if acts:
+                    self._do(ctx, acts)
                 return u, goal, None
 
     def _formation_check(

@@ -229,18 +229,29 @@ class NavigationField:
             cl = math.inf
             sx = sy = 0.0
             bjs: list[float] | None = [] if need_log else None
+            sqrt = math.sqrt
             try:
-                for cx, cy, ra, ra2 in small:
-                    dx, dy = px - cx, py - cy
-                    dd = dx * dx + dy * dy
-                    c = math.sqrt(dd) - ra
-                    if c < cl:  # min(cl, c), without the call
-                        cl = c
-                    bj = dd - ra2
-                    c = 2.0 / bj
-                    sx += c * dx
-                    sy += c * dy
-                    if bjs is not None:
+                if bjs is None:  # the direction alone (every period): the same loop, no logs
+                    for cx, cy, ra, ra2 in small:
+                        dx, dy = px - cx, py - cy
+                        dd = dx * dx + dy * dy
+                        c = sqrt(dd) - ra
+                        if c < cl:  # min(cl, c), without the call
+                            cl = c
+                        c = 2.0 / (dd - ra2)
+                        sx += c * dx
+                        sy += c * dy
+                else:
+                    for cx, cy, ra, ra2 in small:
+                        dx, dy = px - cx, py - cy
+                        dd = dx * dx + dy * dy
+                        c = sqrt(dd) - ra
+                        if c < cl:
+                            cl = c
+                        bj = dd - ra2
+                        c = 2.0 / bj
+                        sx += c * dx
+                        sy += c * dy
                         bjs.append(bj)
             except ZeroDivisionError:
                 # p on an avoided disk's boundary (bj = 0, so clearance <= 0): only the

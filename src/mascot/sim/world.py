@@ -158,7 +158,9 @@ class World:
         a
             The agent id.
         """
-        pts = self._bodies()
+        return self._in_range(a, self._bodies())
+
+    def _in_range(self, a: str, pts: list[tuple[float, float]]) -> dict[str, tuple[float, float]]:
         xi, yi = pts[self._index[a]]
         r = self.radius
         out = {}
@@ -202,9 +204,11 @@ class World:
             The agent id.
         """
         q = self.points[agent_id]
-        body = self._bodies()[self._index[agent_id]]
-        near = self.in_range(agent_id)
-        points = {b: self.points[b] for b, pb in near.items() if self.points[b] != pb}
+        bodies = self._bodies()
+        body = bodies[self._index[agent_id]]
+        near = self._in_range(agent_id, bodies)
+        cp = self.points
+        points = {b: cp[b] for b, pb in near.items() if cp[b] != pb} if near else None
         return Observation(
             t=self.t,
             position=q,

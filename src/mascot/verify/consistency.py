@@ -43,8 +43,8 @@ def _regions(ctx: RunContext, agent: str) -> list[Violation]:
     derived = [(c.kind, c.region, c.t) for c in ctx.traces[agent].crossings]
     logged = [
         (e["type"][len("region_") :], str(e.get("region")), e["t"])
-        for e in ctx.run.events
-        if e["agent"] == agent and e["type"] in ("region_enter", "region_leave")
+        for e in ctx.events_of_agent(agent)
+        if e["type"] in ("region_enter", "region_leave")
     ]
     for k, (a, b) in enumerate(zip(derived, logged, strict=False)):
         if a[:2] == b[:2] and _rounding_shift(ctx, agent, str(a[1]), a[2], b[2]):
@@ -109,8 +109,8 @@ def _distances(ctx: RunContext, agent: str) -> list[Violation]:
     worst: tuple[float, dict[str, Any], float] | None = None
     pre = ctx.precision
     field = 2.0 * ctx.field.position_slack if ctx.field else 0.0
-    for e in ctx.run.events:
-        if e["agent"] != agent or "distance" not in e or e.get("peer") not in ctx.run.trajectories:
+    for e in ctx.events_of_agent(agent):
+        if "distance" not in e or e.get("peer") not in ctx.run.trajectories:
             continue
         logged = e["distance"]
         if not isinstance(logged, int | float) or isinstance(logged, bool):
@@ -273,9 +273,7 @@ def _following(ctx: RunContext, agent: str) -> list[tuple[float, float]]:
     confirmation to its ``release_received`` / ``formation_abandoned``."""
     out: list[tuple[float, float]] = []
     start: float | None = None
-    for e in ctx.run.events:
-        if e["agent"] != agent:
-            continue
+    for e in ctx.events_of_agent(agent):
         if e["type"] == "request_confirmed" and e.get("kind") == "formation":
             start = float(e["t"]) if start is None else start
         elif e["type"] in ("release_received", "formation_abandoned") and start is not None:
@@ -386,8 +384,9 @@ def _summary(ctx: RunContext, agent: str) -> list[Violation]:
         for field, (types, actor) in who.items():
             times = sorted(
                 e["t"]
-                for e in ctx.run.events
-                if e["type"] in types and e["agent"] == actor and same_round(q, e)
+                for type_ in types
+                for e in ctx.events_of_type(type_)
+                if e["agent"] == actor and same_round(q, e)
             )
             first = times[0] if times else None
             v = q.get(field)
@@ -463,8 +462,8 @@ def check_reported_faults(ctx: RunContext, agent: str) -> CheckResult:
             None,
             f"{e['type']} at {e['t']:.3f} s: {e.get('reason', 'no reason given')}",
         )
-        for e in ctx.run.events
-        if e["agent"] == agent and e["type"] in _FAULTS
+        for e in ctx.events_of_agent(agent)
+        if e["type"] in _FAULTS
     ]
     return CheckResult(
         "reported faults",

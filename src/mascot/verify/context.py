@@ -510,6 +510,22 @@ class RunContext:
         value: T = self._memo[key]
         return value
 
+    def events_of_agent(self, agent: str) -> tuple[dict[str, Any], ...]:
+        """The events ``agent`` logged, in the order of events.jsonl (indexed once per run).
+
+        Parameters
+        ----------
+        agent
+            The agent id.
+        """
+        index = self._memo.get("events_of_agent")
+        if index is None:
+            by_agent: dict[str, list[dict[str, Any]]] = {}
+            for e in self.run.events:
+                by_agent.setdefault(e["agent"], []).append(e)
+            index = self._memo["events_of_agent"] = {k: tuple(v) for k, v in by_agent.items()}
+        return index.get(agent, ())
+
     def events_of_type(self, type_: str) -> tuple[dict[str, Any], ...]:
         """The events of one type, in the order of events.jsonl (indexed once per run: a
         check that looks for one round's events then reads only those of its type).

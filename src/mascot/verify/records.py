@@ -302,22 +302,19 @@ def _plan_records(
         # its goal (a field run stamps samples and events on different instants)
         k_lo = np.maximum(np.searchsorted(starts, tr.t - eps, side="right") - 1, 0)
         k = np.searchsorted(starts, tr.t + eps, side="right") - 1
-        bad = []
-        # each plan's regions once, each (goal, plans in force) once: most samples repeat
-        # their predecessor's
+        # a sample's goal must be in one of the plans k_lo..k in force around it: the
+        # membership of each goal in each plan once, then every sample at once
+        goals, gid = np.unique(tr.goal, return_inverse=True)
         in_plan = [frozenset(_plan_regions(r[2]) or ()) for r in recs]
-        known: dict[tuple[str, int, int], bool] = {}
-        for i, (goal, mode, lo, hi) in enumerate(
-            zip(tr.goal.tolist(), tr.mode.tolist(), k_lo.tolist(), k.tolist(), strict=True)
-        ):
-            if not goal or mode == "form":
-                continue
-            key = (goal, lo, hi)
-            ok = known.get(key)
-            if ok is None:
-                ok = known[key] = any(goal in in_plan[j] for j in range(lo, hi + 1))
-            if not ok:
-                bad.append(i)
+        member = np.array([[g in regs for g in goals.tolist()] for regs in in_plan], dtype=bool)
+        member = member.reshape(len(recs), len(goals))
+        span = k - k_lo  # -1: no plan yet
+        ok = np.zeros(len(tr), dtype=bool)
+        for d in range(int(span.max(initial=-1)) + 1):
+            sel = span >= d
+            ok[sel] |= member[k_lo[sel] + d, gid[sel]]
+        need = (tr.goal != "") & (tr.mode != "form")
+        bad = np.flatnonzero(need & ~ok).tolist()
         if bad:
             i = bad[0]
             out.append(
