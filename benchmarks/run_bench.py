@@ -7,8 +7,11 @@ a loaded machine inflates much less than the wall time) and wall time, after one
 run that is not counted. Prints one table with the machine, the date and the load average.
 
 Run: ``.venv/bin/python benchmarks/run_bench.py [--agents 8,16,32,64] [--runs 3] [--json]
-[--keep DIR]`` (``--keep``: the scenarios and the last run of each N stay in DIR, e.g. to
-compare two trees' run files with ``cmp``).
+[--keep DIR] [--compare SRC]`` (``--keep``: the scenarios and the last run of each N stay in
+DIR, e.g. to compare two trees' run files with ``cmp``; ``--compare SRC``: also time the
+``src`` directory of another checkout, e.g. ``git worktree add /tmp/before COMMIT`` and
+``--compare /tmp/before/src``, its runs alternating with this tree's so that both see the
+same load; its run directories are ``run_nN_compare``).
 """
 
 from __future__ import annotations
@@ -36,17 +39,29 @@ def _cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _mascot(*argv: str) -> tuple[float, float]:
-    """Wall and CPU seconds of one whole ``mascot ARGV`` process (exit status 0 or 1)."""
+def _mascot(*argv: str, src: str | None = None) -> tuple[float, float]:
+    """Wall and CPU seconds of one whole ``mascot ARGV`` process (exit status 0 or 1), of
+    the package in ``src`` when given (``PYTHONPATH``)."""
+    env = None if src is None else {**os.environ, "PYTHONPATH": src}
     c0, w0 = _cpu(), time.perf_counter()
-    proc = subprocess.run([MASCOT, *argv], capture_output=True, text=True, check=False)
+    proc = subprocess.run([MASCOT, *argv], capture_output=True, text=True, check=False, env=env)
     wall, cpu = time.perf_counter() - w0, _cpu() - c0
     if proc.returncode not in (0, 1):
         raise SystemExit(f"mascot {' '.join(argv)}: exit {proc.returncode}\n{proc.stderr}")
     return wall, cpu
 
 
-def bench_run(n: int, runs: int, where: Path) -> dict[str, float | int]:
+def _figures(prefix: str, times: list[tuple[float, float]]) -> dict[str, float]:
+    walls, cpus = zip(*times, strict=True)
+    return {
+        f"{prefix}cpu_min_s": min(cpus),
+        f"{prefix}cpu_median_s": statistics.median(cpus),
+        f"{prefix}wall_min_s": min(walls),
+        f"{prefix}wall_median_s": statistics.median(walls),
+    }
+
+
+def bench_run(n: int, runs: int, where: Path, compare: str | None = None) -> dict[str, float | int]:
     """Time ``runs`` whole ``mascot run`` processes of the generated scenario of ``n`` agents.
 
     Parameters
@@ -57,25 +72,31 @@ def bench_run(n: int, runs: int, where: Path) -> dict[str, float | int]:
         Timed runs after one warm-up.
     where
         Directory for the scenario and the run directory.
+    compare
+        Another checkout's ``src``, timed in alternation with this tree (keys
+        ``compare_*``).
     """
     sc = where / f"generated_n{n}.toml"
-    out = where / f"run_n{n}"
     _mascot(
         "generate", "--agents", str(n), "--regions", "30", "--seed", str(n), "--no-check",
         "--out", str(sc),
     )  # fmt: skip
-    argv = ("run", str(sc), "--out", str(out), "--no-figures", "-q")
-    _mascot(*argv)  # warm-up: page cache, the Spot cache of the user's cache directory
-    walls, cpus = zip(*(_mascot(*argv) for _ in range(runs)), strict=True)
-    return {
-        "N": n,
-        "runs": runs,
-        "cpu_min_s": min(cpus),
-        "cpu_median_s": statistics.median(cpus),
-        "wall_min_s": min(walls),
-        "wall_median_s": statistics.median(walls),
-        "x_real_time_cpu_min": HORIZON / min(cpus),
-    }
+    argv = ("run", str(sc), "--out", str(where / f"run_n{n}"), "--no-figures", "-q")
+    other = ("run", str(sc), "--out", str(where / f"run_n{n}_compare"), "--no-figures", "-q")
+    # warm-up: page cache, byte code, the Spot cache of the user's cache directory
+    _mascot(*argv)
+    if compare is not None:
+        _mascot(*other, src=compare)
+    ours, theirs = [], []
+    for _ in range(runs):
+        ours.append(_mascot(*argv))
+        if compare is not None:
+            theirs.append(_mascot(*other, src=compare))
+    row: dict[str, float | int] = {"N": n, "runs": runs, **_figures("", ours)}
+    row["x_real_time_cpu_min"] = HORIZON / row["cpu_min_s"]
+    if compare is not None:
+        row.update(_figures("compare_", theirs))
+    return row
 
 
 def main() -> int:
@@ -84,6 +105,7 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=3, help="timed runs per N (after a warm-up)")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON")
     ap.add_argument("--keep", type=Path, help="keep scenarios and runs in this directory")
+    ap.add_argument("--compare", help="another checkout's src directory, timed alternately")
     args = ap.parse_args()
     ns = [int(s) for s in args.agents.split(",") if s]
     started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
@@ -91,7 +113,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         where = args.keep or Path(tmp)
         where.mkdir(parents=True, exist_ok=True)
-        rows = [bench_run(n, args.runs, where) for n in ns]
+        rows = [bench_run(n, args.runs, where, args.compare) for n in ns]
     load1 = os.getloadavg()[0]
     if args.json:
         print(json.dumps({"date": started, "load": [load0, load1], "rows": rows}, indent=2))
@@ -101,12 +123,26 @@ def main() -> int:
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python "
         f"{platform.python_version()}; load average {load0:.1f} -> {load1:.1f}"
     )
-    print("| N | CPU min (s) | CPU median (s) | wall min (s) | wall median (s) | x real time |")
+    if args.compare is None:
+        print("| N | CPU min (s) | CPU median (s) | wall min (s) | wall median (s) | x real time |")
+        print("| --- | --- | --- | --- | --- | --- |")
+        for r in rows:
+            print(
+                f"| {r['N']} | {r['cpu_min_s']:.2f} | {r['cpu_median_s']:.2f} | "
+                f"{r['wall_min_s']:.2f} | {r['wall_median_s']:.2f} | "
+                f"{r['x_real_time_cpu_min']:.1f}x |"
+            )
+        return 0
+    print(f"(compare: {args.compare})")
+    print(
+        "| N | CPU min compare (s) | CPU min (s) | wall min compare (s) | wall min (s) "
+        "| x real time (CPU min) |"
+    )
     print("| --- | --- | --- | --- | --- | --- |")
     for r in rows:
         print(
-            f"| {r['N']} | {r['cpu_min_s']:.2f} | {r['cpu_median_s']:.2f} | "
-            f"{r['wall_min_s']:.2f} | {r['wall_median_s']:.2f} | "
+            f"| {r['N']} | {r['compare_cpu_min_s']:.2f} | {r['cpu_min_s']:.2f} | "
+            f"{r['compare_wall_min_s']:.2f} | {r['wall_min_s']:.2f} | "
             f"{r['x_real_time_cpu_min']:.1f}x |"
         )
     return 0
