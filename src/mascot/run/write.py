@@ -297,12 +297,15 @@ def write_logs(run_dir: PathLike, run: RunRecord) -> list[Path]:
     """
     d = Path(run_dir)
     text = _trajectory_text(run)
+    form = _formation_text(run)
     return [
         write_trajectory(d / TRAJECTORY_FILE, run.trajectory_rows())
         if text is None
         else atomic_write_text(d / TRAJECTORY_FILE, text),
         write_events(d / EVENTS_FILE, run.events),
-        write_formation(d / FORMATION_FILE, run.formation_rows()),
+        write_formation(d / FORMATION_FILE, run.formation_rows())
+        if form is None
+        else atomic_write_text(d / FORMATION_FILE, form),
     ]
 
 
@@ -321,10 +324,9 @@ def _trajectory_text(run: RunRecord) -> str | None:
     if not trs:
         return None
     times = np.concatenate([tr.t for tr in trs])
-    if not np.isfinite(times).all() or np.signbit(times[times == 0.0]).any():
-        return None  # (-0.0 and 0.0 print differently but are one key of the cache below)
-    # the agents share their sample times: each is printed once
-    stamp = {v: f"{v:.6f}" for v in set(times.tolist())}
+    stamp = _file_times(times)  # the agents share their sample times: each printed once
+    if stamp is None:
+        return None
     lines: list[str] = []
     for tr in trs:
         t, x, y = map(stamp.__getitem__, tr.t.tolist()), tr.x.tolist(), tr.y.tolist()
@@ -350,6 +352,48 @@ def _trajectory_text(run: RunRecord) -> str | None:
     idx = np.lexsort((order, times)).tolist()
     header = ",".join((*TRAJECTORY_COLUMNS, THETA_COLUMN)) + "\n"
     return header + "".join(map(lines.__getitem__, idx))
+
+
+def _file_times(times: np.ndarray) -> dict[float, str] | None:
+    """Each distinct time of ``times`` printed once with 6 decimals; ``None`` when one is
+    not finite or is -0.0 (which prints differently from 0.0 but is the same key)."""
+    if not np.isfinite(times).all() or np.signbit(times[times == 0.0]).any():
+        return None
+    return {v: f"{v:.6f}" for v in set(times.tolist())}
+
+
+def _formation_text(run: RunRecord) -> str | None:
+    """formation.csv of ``run``, the bytes :func:`write_formation` writes of
+    ``run.formation_rows()``, made column by column; ``None`` when a value needs
+    :func:`write_formation`'s own handling (as :func:`_trajectory_text`)."""
+    fts = list(run.formations.values())
+    if not fts:
+        return None
+    times = np.concatenate([ft.t for ft in fts])
+    stamp = _file_times(times)
+    if stamp is None:
+        return None
+    index = {a: i for i, a in enumerate(run.trajectories)}
+    lines: list[str] = []
+    for ft in fts:
+        if not (np.isfinite(ft.mu).all() and np.isfinite(ft.rho).all()):
+            return None
+        if not _plain((ft.leader, ft.follower, ft.request)):
+            return None
+        head = f"{ft.leader},{ft.follower}"
+        lines += [
+            f"{stamp[t]},{head},{mu!r},{rho!r},{'true' if h else 'false'},{ft.request}\n"
+            for t, mu, rho, h in zip(
+                ft.t.tolist(), ft.mu.tolist(), ft.rho.tolist(), ft.h.tolist(), strict=True
+            )
+        ]
+    # formation_rows' order: by t, then follower in scenario order, then request
+    # first-seen order (stable sorts: equal keys keep the concatenation's order)
+    sizes = [len(ft) for ft in fts]
+    order = np.repeat(np.arange(len(fts)), sizes)
+    follower = np.repeat([index.get(ft.follower, len(index)) for ft in fts], sizes)
+    idx = np.lexsort((order, follower, times)).tolist()
+    return ",".join(FORMATION_COLUMNS) + "\n" + "".join(map(lines.__getitem__, idx))
 
 
 def write_run(run_dir: PathLike, run: RunRecord) -> list[Path]:
