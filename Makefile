@@ -3,7 +3,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: demo test bench startup lint clean bytecode
+.PHONY: demo test bench startup run-bench lint clean bytecode
 
 $(STAMP): pyproject.toml
 	@echo "make: installing mascot and its dependencies into $(VENV) (Spot, numpy, matplotlib, Zenoh, ...; about a minute on a fresh machine)"
@@ -38,6 +38,9 @@ bench: bytecode
 
 startup: bytecode
 	$(PY) benchmarks/startup_bench.py
+
+run-bench: bytecode
+	$(PY) benchmarks/run_bench.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check $(LINTED)
