@@ -339,8 +339,6 @@ class Agent:
         self._status: PlanStatus | None = None
         self._status_of: object = None
         self._last_seen: dict[str, float] = {}
-        self._mode_of: HybridState | None = None
-        self._mode = ""
         self._started = False
         self.nav_workspace = inflate_regions(ws, config.robot.body_margin())
         """The regions the control point keeps to: grown by the body margin (unicycle)."""
@@ -444,18 +442,11 @@ class Agent:
             control,
             tuple(ctx.outbox),
             tuple(ctx.events),
-            self._mode_name(),
+            self.mode,
             goal,
             self._plan_status(),
             status,
         )
-
-    def _mode_name(self) -> str:
-        """:attr:`mode`, looked up once per hybrid state (the state changes rarely)."""
-        hy = self.hybrid
-        if hy is not self._mode_of:
-            self._mode_of, self._mode = hy, hy.mode.value
-        return self._mode
 
     # ------------------------------------------------------------- actions
     def _do(self, ctx: Period, actions: Sequence[Action | FlowAction]) -> None:

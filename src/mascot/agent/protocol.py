@@ -463,8 +463,6 @@ class Protocol:
             The period.
         """
         acts: list[Action] = []
-        if not self._unacked:  # most periods
-            return acts
         for p in self._unacked.values():
             if ctx.in_range(p.msg.receiver) and ctx.t - p.last_sent >= self.timing.dwell - TIME_EPS:
                 p.last_sent = ctx.t
@@ -532,16 +530,9 @@ class Protocol:
             The agent's hybrid state (whom it follows).
         """
         acts: list[Action] = []
-        timing, near = self.timing, ctx.neighbors
         for trg in self._triggers:
-            # Trigger.track_meeting and Trigger.due, with their common cases inline (a
-            # trigger's peer in range: met; out of range with no round: nothing to note)
-            if trg.spec.to in near:
-                trg.apart_from = None
-                if trg.due(ctx, timing):
-                    acts += self._try(trg, ctx, hybrid.key)
-            elif trg.current is not None:
-                trg.track_meeting(ctx, timing)
+            if trg.poll(ctx, self.timing):
+                acts += self._try(trg, ctx, hybrid.key)
         return acts
 
     def _try(self, trg: Trigger, ctx: Period, following: str | None) -> list[Action]:

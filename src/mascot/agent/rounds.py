@@ -103,6 +103,25 @@ class Trigger:
                 self.apart_since_finish = cur.finished_at is not None
                 self.apart_since_denial = cur.denied_at is not None
 
+    def poll(self, ctx: Period, timing: Timing) -> bool:
+        """:meth:`track_meeting`, then :meth:`due`: the period's look at the trigger, with
+        the common cases short (peer in range: met; out of range with no round: nothing
+        to note and not due).
+
+        Parameters
+        ----------
+        ctx
+            The period.
+        timing
+            The protocol's times.
+        """
+        if self.spec.to in ctx.neighbors:
+            self.apart_from = None
+            return self.due(ctx, timing)
+        if self.current is not None:
+            self.track_meeting(ctx, timing)
+        return False
+
     def due(self, ctx: Period, timing: Timing) -> bool:
         """In range, ``delta_d`` after the last try, past a denial's wait and the trigger's
         time.
