@@ -404,8 +404,7 @@ class Agent:
             self._started = True
             self._do(ctx, [ctx.event("plan_initial", plan=self.planner.cursor.remaining())])
             self._plan_seen = self.planner.plan
-        for name in obs.neighbors:
-            self._last_seen[name] = obs.t
+        self._last_seen.update(dict.fromkeys(obs.neighbors, obs.t))
 
         # (a) event monitor: region crossings; the planner reads every region entered
         for rev in self.monitor.observe(obs.t, pos):
@@ -415,14 +414,21 @@ class Agent:
                 self._do(ctx, self.protocol.finished(done or [], ctx))
 
         # (b) communication: replies and finishes first, then requests in priority order
-        for msg in reply_order(obs.inbox):
+        for msg in reply_order(obs.inbox) if obs.inbox else ():
             if msg.receiver != self.id:
                 log.warning("agent %s: ignored message %s to %s", self.id, msg.msg_id, msg.receiver)
                 continue
             self._do(ctx, self.protocol.receive(msg, ctx, self.hybrid))
-        self._do(ctx, self.protocol.check_partners(ctx, self.hybrid, self._last_seen))
-        self._do(ctx, self.protocol.send_requests(ctx, self.hybrid))
-        self._do(ctx, self.protocol.resend_unacked(ctx))
+        # (most periods have nothing to carry out)
+        acts = self.protocol.check_partners(ctx, self.hybrid, self._last_seen)
+        if acts:
+            self._do(ctx, acts)
+        acts = self.protocol.send_requests(ctx, self.hybrid)
+        if acts:
+            self._do(ctx, acts)
+        acts = self.protocol.resend_unacked(ctx)
+        if acts:
+            self._do(ctx, acts)
 
         # (c) planner: a changed plan is recorded
         if self.planner.plan is not self._plan_seen:
@@ -519,13 +525,17 @@ class Agent:
                 self._do(ctx, acts)
                 return u, None, FormationStatus(law, request)
             case Mode.NAV:
-                self.formation.sight(ctx.t, {n: points.get(n, q) for n, q in ctx.neighbors.items()})
+                near = ctx.neighbors
+                self.formation.sight(
+                    ctx.t, {n: points.get(n, q) for n, q in near.items()} if points else near
+                )
                 goal = self.planner.next_goal()
                 g = self.nav_workspace.index(goal)
                 if self.hybrid.goal != g:
                     self.hybrid = transition(self.hybrid, GoalReached(g))
                 u, acts = self.navigation.command(point, g, self._lead(), self._u_prev)
-                self._do(ctx, acts)
+                if acts:
+                    self._do(ctx, acts)
                 return u, goal, None
 
     def _formation_check(

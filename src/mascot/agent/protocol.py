@@ -531,8 +531,7 @@ class Protocol:
         """
         acts: list[Action] = []
         for trg in self._triggers:
-            trg.track_meeting(ctx, self.timing)
-            if trg.due(ctx, self.timing):
+            if trg.poll(ctx, self.timing):
                 acts += self._try(trg, ctx, hybrid.key)
         return acts
 

@@ -296,11 +296,104 @@ def write_logs(run_dir: PathLike, run: RunRecord) -> list[Path]:
         The files written.
     """
     d = Path(run_dir)
+    text = _trajectory_text(run)
+    form = _formation_text(run)
     return [
-        write_trajectory(d / TRAJECTORY_FILE, run.trajectory_rows()),
+        write_trajectory(d / TRAJECTORY_FILE, run.trajectory_rows())
+        if text is None
+        else atomic_write_text(d / TRAJECTORY_FILE, text),
         write_events(d / EVENTS_FILE, run.events),
-        write_formation(d / FORMATION_FILE, run.formation_rows()),
+        write_formation(d / FORMATION_FILE, run.formation_rows())
+        if form is None
+        else atomic_write_text(d / FORMATION_FILE, form),
     ]
+
+
+def _plain(values: Iterable[str]) -> bool:
+    """Whether ``csv`` writes every one of ``values`` as it is (no quoting)."""
+    return not any(c in v for v in values for c in ',"\r\n')
+
+
+def _trajectory_text(run: RunRecord) -> str | None:
+    """trajectory.csv of ``run``, the bytes :func:`write_trajectory` writes of
+    ``run.trajectory_rows()``, made column by column (a run of 64 agents has 384 k rows);
+    ``None`` when a value needs :func:`write_trajectory`'s own handling (a non-finite
+    number, a mode other than nav / form, a string the CSV would quote), which then says
+    which row."""
+    trs = list(run.trajectories.values())
+    if not trs:
+        return None
+    times = np.concatenate([tr.t for tr in trs])
+    stamp = _file_times(times)  # the agents share their sample times: each printed once
+    if stamp is None:
+        return None
+    lines: list[str] = []
+    for tr in trs:
+        t, x, y = map(stamp.__getitem__, tr.t.tolist()), tr.x.tolist(), tr.y.tolist()
+        mode, goal = tr.mode.tolist(), tr.goal.tolist()
+        if not (np.isfinite(tr.x).all() and np.isfinite(tr.y).all()):
+            return None
+        if not set(mode) <= set(MODES) or not _plain({tr.agent, *goal}):
+            return None
+        if tr.theta is None:
+            th = [""] * len(tr)
+        elif np.isfinite(tr.theta).all():
+            th = list(map(repr, tr.theta.tolist()))
+        else:
+            return None
+        a = tr.agent
+        lines += [
+            f"{ti},{a},{xi!r},{yi!r},{m},{g},{h}\n"
+            for ti, xi, yi, m, g, h in zip(t, x, y, mode, goal, th, strict=True)
+        ]
+    # the rows' order of trajectory_rows: by t, then agent in scenario order (both sorts
+    # are stable, so equal keys keep the concatenation's order)
+    order = np.repeat(np.arange(len(trs)), [len(tr) for tr in trs])
+    idx = np.lexsort((order, times)).tolist()
+    header = ",".join((*TRAJECTORY_COLUMNS, THETA_COLUMN)) + "\n"
+    return header + "".join(map(lines.__getitem__, idx))
+
+
+def _file_times(times: np.ndarray) -> dict[float, str] | None:
+    """Each distinct time of ``times`` printed once with 6 decimals; ``None`` when one is
+    not finite or is -0.0 (which prints differently from 0.0 but is the same key)."""
+    if not np.isfinite(times).all() or np.signbit(times[times == 0.0]).any():
+        return None
+    return {v: f"{v:.6f}" for v in set(times.tolist())}
+
+
+def _formation_text(run: RunRecord) -> str | None:
+    """formation.csv of ``run``, the bytes :func:`write_formation` writes of
+    ``run.formation_rows()``, made column by column; ``None`` when a value needs
+    :func:`write_formation`'s own handling (as :func:`_trajectory_text`)."""
+    fts = list(run.formations.values())
+    if not fts:
+        return None
+    times = np.concatenate([ft.t for ft in fts])
+    stamp = _file_times(times)
+    if stamp is None:
+        return None
+    index = {a: i for i, a in enumerate(run.trajectories)}
+    lines: list[str] = []
+    for ft in fts:
+        if not (np.isfinite(ft.mu).all() and np.isfinite(ft.rho).all()):
+            return None
+        if not _plain((ft.leader, ft.follower, ft.request)):
+            return None
+        head = f"{ft.leader},{ft.follower}"
+        lines += [
+            f"{stamp[t]},{head},{mu!r},{rho!r},{'true' if h else 'false'},{ft.request}\n"
+            for t, mu, rho, h in zip(
+                ft.t.tolist(), ft.mu.tolist(), ft.rho.tolist(), ft.h.tolist(), strict=True
+            )
+        ]
+    # formation_rows' order: by t, then follower in scenario order, then request
+    # first-seen order (stable sorts: equal keys keep the concatenation's order)
+    sizes = [len(ft) for ft in fts]
+    order = np.repeat(np.arange(len(fts)), sizes)
+    follower = np.repeat([index.get(ft.follower, len(index)) for ft in fts], sizes)
+    idx = np.lexsort((order, follower, times)).tolist()
+    return ",".join(FORMATION_COLUMNS) + "\n" + "".join(map(lines.__getitem__, idx))
 
 
 def write_run(run_dir: PathLike, run: RunRecord) -> list[Path]:

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..run.record import FormationTrace
 from .context import RunContext
-from .formations import FormationWindow, formation_error, performance
+from .formations import FormationWindow, formation_error, formation_windows, performance
 from .report import CheckResult, Violation, status_of
 from .rounds import round_key, same_round
 
@@ -43,8 +43,8 @@ def _regions(ctx: RunContext, agent: str) -> list[Violation]:
     derived = [(c.kind, c.region, c.t) for c in ctx.traces[agent].crossings]
     logged = [
         (e["type"][len("region_") :], str(e.get("region")), e["t"])
-        for e in ctx.run.events
-        if e["agent"] == agent and e["type"] in ("region_enter", "region_leave")
+        for e in ctx.events_of_agent(agent)
+        if e["type"] in ("region_enter", "region_leave")
     ]
     for k, (a, b) in enumerate(zip(derived, logged, strict=False)):
         if a[:2] == b[:2] and _rounding_shift(ctx, agent, str(a[1]), a[2], b[2]):
@@ -108,8 +108,8 @@ def _rounding_shift(ctx: RunContext, agent: str, region: str, t0: float, t1: flo
 def _distances(ctx: RunContext, agent: str) -> list[Violation]:
     worst: tuple[float, dict[str, Any], float] | None = None
     pre = ctx.precision
-    for e in ctx.run.events:
-        if e["agent"] != agent or "distance" not in e or e.get("peer") not in ctx.run.trajectories:
+    for e in ctx.events_of_agent(agent):
+        if "distance" not in e or e.get("peer") not in ctx.run.trajectories:
             continue
         logged = e["distance"]
         if not isinstance(logged, int | float) or isinstance(logged, bool):
@@ -142,16 +142,15 @@ def _formation_csv(ctx: RunContext, agent: str) -> list[Violation]:
     num = ctx.tol.numeric
     eps = ctx.tol.time_eps
     windows: dict[str, list[FormationWindow]] = {}
-    for q in ctx.obligations("formation"):
-        w = FormationWindow(ctx, q)
+    every = formation_windows(ctx)
+    for w in every:
         windows.setdefault(w.name, []).append(w)
     for name, rows_of in ctx.run.formations.items():
         if rows_of.leader == agent:
             out += _formation_rows(ctx, agent, rows_of, windows.get(name, []))
-    for q in ctx.obligations("formation"):
+    for q, w in zip(ctx.obligations("formation"), every, strict=True):
         if q.get("from") != agent:
             continue
-        w = FormationWindow(ctx, q)
         ft = ctx.run.formations.get(w.name)
         rows = (
             np.zeros(0, dtype=bool) if ft is None else (ft.t >= w.t_c - eps) & (ft.t <= w.end + eps)
@@ -276,9 +275,7 @@ def _following(ctx: RunContext, agent: str) -> list[tuple[float, float]]:
     confirmation to its ``release_received`` / ``formation_abandoned``."""
     out: list[tuple[float, float]] = []
     start: float | None = None
-    for e in ctx.run.events:
-        if e["agent"] != agent:
-            continue
+    for e in ctx.events_of_agent(agent):
         if e["type"] == "request_confirmed" and e.get("kind") == "formation":
             start = float(e["t"]) if start is None else start
         elif e["type"] in ("release_received", "formation_abandoned") and start is not None:
@@ -389,8 +386,9 @@ def _summary(ctx: RunContext, agent: str) -> list[Violation]:
         for field, (types, actor) in who.items():
             times = sorted(
                 e["t"]
-                for e in ctx.run.events
-                if e["type"] in types and e["agent"] == actor and same_round(q, e)
+                for type_ in types
+                for e in ctx.events_of_type(type_)
+                if e["agent"] == actor and same_round(q, e)
             )
             first = times[0] if times else None
             v = q.get(field)
@@ -466,8 +464,8 @@ def check_reported_faults(ctx: RunContext, agent: str) -> CheckResult:
             None,
             f"{e['type']} at {e['t']:.3f} s: {e.get('reason', 'no reason given')}",
         )
-        for e in ctx.run.events
-        if e["agent"] == agent and e["type"] in _FAULTS
+        for e in ctx.events_of_agent(agent)
+        if e["type"] in _FAULTS
     ]
     return CheckResult(
         "reported faults",

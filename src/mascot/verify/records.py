@@ -274,11 +274,7 @@ def _plan_records(
         t0 = float(tr.t[0])
         # a process restarted without its journal plans afresh: a plan_initial may follow
         # the agent's agent_rejoined, and only then
-        rejoined = [
-            float(e["t"])
-            for e in ctx.run.events
-            if e["agent"] == a and e["type"] == "agent_rejoined"
-        ]
+        rejoined = [float(e["t"]) for e in ctx.events_of_type("agent_rejoined") if e["agent"] == a]
         again = [
             t for t, typ, _ in initial[1:] if not any(recs[0][0] <= r <= t + eps for r in rejoined)
         ]
@@ -318,15 +314,19 @@ def _plan_records(
         # its goal (a field run stamps samples and events on different instants)
         k_lo = np.maximum(np.searchsorted(starts, tr.t - eps, side="right") - 1, 0)
         k = np.searchsorted(starts, tr.t + eps, side="right") - 1
-        bad = []
-        for i, (goal, mode) in enumerate(zip(tr.goal, tr.mode, strict=True)):
-            if not goal or mode == "form":
-                continue
-            if not any(
-                goal in (_plan_regions(recs[j][2]) or [])
-                for j in range(int(k_lo[i]), int(k[i]) + 1)
-            ):
-                bad.append(i)
+        # a sample's goal must be in one of the plans k_lo..k in force around it: the
+        # membership of each goal in each plan once, then every sample at once
+        goals, gid = np.unique(tr.goal, return_inverse=True)
+        in_plan = [frozenset(_plan_regions(r[2]) or ()) for r in recs]
+        member = np.array([[g in regs for g in goals.tolist()] for regs in in_plan], dtype=bool)
+        member = member.reshape(len(recs), len(goals))
+        span = k - k_lo  # -1: no plan yet
+        ok = np.zeros(len(tr), dtype=bool)
+        for d in range(int(span.max(initial=-1)) + 1):
+            sel = span >= d
+            ok[sel] |= member[k_lo[sel] + d, gid[sel]]
+        need = (tr.goal != "") & (tr.mode != "form")
+        bad = np.flatnonzero(need & ~ok).tolist()
         if bad:
             i = bad[0]
             out.append(
