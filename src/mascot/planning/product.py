@@ -62,36 +62,37 @@ class Product:
     _fwd: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
     _bwd: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
     _preds: tuple[tuple[tuple[int, int], ...], ...] = field(init=False, repr=False, compare=False)
-    _regions_of: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)
+    _regions_of: tuple[list[int], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         aut, m = self.automaton, self.fts.num_regions
         cols = aut.columns_for(self.fts.names)
         object.__setattr__(self, "columns", cols)
-        # Plain Python lists while building (a few dozen edges at small M, where numpy's
-        # per-call cost would dominate), one array each at the end.
-        by_col: list[list[int]] = [[] for _ in range(aut.num_columns)]
-        for pi, c in enumerate(cols.tolist()):
-            by_col[c].append(pi)
         # The read relation: (q, pi) -> (q', pi) for q' in delta(q, L(pi)), as flat indices.
-        src: list[int] = []
-        dst: list[int] = []
-        for c, regions in enumerate(by_col):
-            if not regions:
-                continue
-            for q in range(aut.num_states):
-                for t in aut.succ[q][c]:
-                    src.extend(q * m + pi for pi in regions)
-                    dst.extend(t * m + pi for pi in regions)
+        # One automaton edge (q, c, q') per entry of the successor table (a few dozen at
+        # small M), then every (edge, region) pair with L(pi) = c at once: a fixed number
+        # of array calls whatever the sizes, where a loop per edge pays numpy's per-call
+        # cost or Python's per-element cost.
+        edges = [
+            (q, c, t)
+            for q in range(aut.num_states)
+            for c in range(aut.num_columns)
+            for t in aut.succ[q][c]
+        ]
         preds: list[list[tuple[int, int]]] = [[] for _ in range(aut.num_states)]
-        for q in range(aut.num_states):
-            for c in range(aut.num_columns):
-                for t in aut.succ[q][c]:
-                    preds[t].append((q, c))
+        for q, c, t in edges:
+            preds[t].append((q, c))
         object.__setattr__(self, "_preds", tuple(tuple(p) for p in preds))
-        object.__setattr__(self, "_regions_of", tuple(np.array(r, dtype=np.intp) for r in by_col))
+        col_list = cols.tolist()
+        by_col: list[list[int]] = [[] for _ in range(aut.num_columns)]
+        for pi, c in enumerate(col_list):
+            by_col[c].append(pi)
+        object.__setattr__(self, "_regions_of", tuple(by_col))
+        e = np.array(edges, dtype=np.intp).reshape(-1, 3)
+        e_i, pi_i = np.nonzero(e[:, 1, None] == cols[None, :])
+        src_a = e[e_i, 0] * m + pi_i
+        dst_a = e[e_i, 2] * m + pi_i
         # forward read: reduce over sources grouped by destination; backward: the reverse
-        src_a, dst_a = np.array(src, dtype=np.intp), np.array(dst, dtype=np.intp)
         object.__setattr__(self, "_fwd", _grouping(dst_a, src_a))
         object.__setattr__(self, "_bwd", _grouping(src_a, dst_a))
 
@@ -174,9 +175,10 @@ class Product:
             better = cand < dist
             if not better.any():
                 return Search(dist=dist, rounds=rounds)
-            dist[better] = cand[better]
-            rounds[better] = k
-            cand[~better] = np.inf
+            # masked copies: the same values as boolean indexing, without the gathers
+            np.copyto(dist, cand, where=better)
+            np.copyto(rounds, k, where=better)
+            np.copyto(cand, np.inf, where=~better)
             frontier = cand
         raise RuntimeError("Bellman-Ford did not converge")  # pragma: no cover
 
@@ -196,16 +198,21 @@ class Product:
         pi
             The transition-system state (region index) of the end.
         """
-        dist, rounds, w = search.dist, search.rounds, self.weights
+        # Python floats and ints: the same sums and comparisons as float64, without a
+        # numpy call per predecessor (the walk visits a few states of a few regions each).
+        dist, rounds = search.dist.tolist(), search.rounds.tolist()
+        w = self.weights
         path = [(q, pi)]
-        while rounds[q, pi] > 0:
-            d, k = dist[q, pi], rounds[q, pi]
+        while rounds[q][pi] > 0:
+            d, k = dist[q][pi], rounds[q][pi]
+            w_to = w[:, pi].tolist()
             for q0, c in self._preds[q]:
-                regions = self._regions_of[c]
-                ok = (rounds[q0, regions] < k) & (dist[q0, regions] + w[regions, pi] == d)
-                hit = np.flatnonzero(ok)
-                if hit.size:
-                    q, pi = q0, int(regions[hit[0]])
+                d0, r0 = dist[q0], rounds[q0]
+                hit = next(
+                    (p for p in self._regions_of[c] if r0[p] < k and d0[p] + w_to[p] == d), None
+                )
+                if hit is not None:
+                    q, pi = q0, hit
                     break
             else:  # pragma: no cover - excluded by the argument in the docstring
                 raise RuntimeError("no predecessor on a shortest path")
@@ -297,7 +304,7 @@ def _minplus(a: np.ndarray, w: np.ndarray) -> np.ndarray:
     m = shape[-1]
     rows = a.reshape(-1, m)
     if rows.size * m <= 20_000:  # small: one broadcast beats selecting the live rows
-        return np.min(rows[:, :, None] + w[None, :, :], axis=1).reshape(shape)
+        return np.minimum.reduce(rows[:, :, None] + w[None, :, :], axis=1).reshape(shape)
     finite = np.isfinite(rows)
     live = np.flatnonzero(finite.any(axis=1))
     out = np.full(rows.shape, np.inf)
