@@ -162,3 +162,50 @@ def _fixed():
     )
     aut = spot_adapter.translate("GF r0 & GF r1 & G !r2")
     return ws, (0.0, -1.0), aut, Product(aut, TransitionSystem(ws))
+
+
+# ------------------------------------------------------------- dense and sparse steps
+
+
+@SETTINGS
+@given(products(), st.integers(1, 3), st.integers(0, 2**32 - 1))
+def test_dense_steps_are_the_half_steps_bit_for_bit(inst, batch, seed):
+    """Below ``DENSE_LIMIT`` a search step is one min-plus product with the product's
+    transition matrix; it must give the same costs and rounds, to the last bit, as the two
+    half-steps (which path recovery, hence the plan, depends on)."""
+    ws, _, aut, prod = inst
+    rng = np.random.default_rng(seed)
+    init = rng.uniform(0.0, 4.0, size=(batch, aut.num_states, len(ws.regions)))
+    init[rng.random(init.shape) < 0.6] = np.inf
+    pairs = (
+        (prod._dense_step("forward"), lambda d: prod.move(prod.read(d))),
+        (prod._dense_step("backward"), lambda d: prod.read_back(prod.move(d))),
+    )
+    for dense, sparse in pairs:
+        for d in (init, init[0]):
+            np.testing.assert_array_equal(dense(d), sparse(d))
+            a, b = prod._fixpoint(d, dense), prod._fixpoint(d, sparse)
+            np.testing.assert_array_equal(a.dist, b.dist)
+            np.testing.assert_array_equal(a.rounds, b.rounds)
+
+
+@SETTINGS
+@given(products())
+def test_the_dense_threshold_does_not_change_the_plan(inst):
+    """``optimal_run`` with every search dense and with none: the same plan."""
+    from unittest import mock
+
+    from mascot.errors import InfeasibleTaskError
+    from mascot.planning import optimal_run
+    from mascot.planning import product as product_module
+
+    ws, start, aut, _ = inst
+    plans = []
+    for limit in (0, 10**12):
+        with mock.patch.object(product_module, "DENSE_LIMIT", limit):
+            prod = Product(aut, TransitionSystem(ws))
+            try:
+                plans.append(optimal_run(prod, StartState.initial(ws, start, aut.initial)))
+            except InfeasibleTaskError:  # infeasible: both must say so
+                plans.append(None)
+    assert plans[0] == plans[1]

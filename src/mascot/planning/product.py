@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -59,10 +60,11 @@ class Product:
     automaton: Automaton
     fts: TransitionSystem
     columns: np.ndarray = field(init=False, repr=False, compare=False)
-    _fwd: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
-    _bwd: tuple[np.ndarray, np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
     _preds: tuple[tuple[tuple[int, int], ...], ...] = field(init=False, repr=False, compare=False)
     _regions_of: tuple[list[int], ...] = field(init=False, repr=False, compare=False)
+    _dense: dict[str, Any] = field(init=False, repr=False, compare=False)
+    _edges: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
+    _columns: list[int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         aut, m = self.automaton, self.fts.num_regions
@@ -84,6 +86,7 @@ class Product:
             preds[t].append((q, c))
         object.__setattr__(self, "_preds", tuple(tuple(p) for p in preds))
         col_list = cols.tolist()
+        object.__setattr__(self, "_columns", col_list)
         by_col: list[list[int]] = [[] for _ in range(aut.num_columns)]
         for pi, c in enumerate(col_list):
             by_col[c].append(pi)
@@ -92,9 +95,8 @@ class Product:
         e_i, pi_i = np.nonzero(e[:, 1, None] == cols[None, :])
         src_a = e[e_i, 0] * m + pi_i
         dst_a = e[e_i, 2] * m + pi_i
-        # forward read: reduce over sources grouped by destination; backward: the reverse
-        object.__setattr__(self, "_fwd", _grouping(dst_a, src_a))
-        object.__setattr__(self, "_bwd", _grouping(src_a, dst_a))
+        object.__setattr__(self, "_edges", (src_a, dst_a))
+        object.__setattr__(self, "_dense", {})
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -121,7 +123,7 @@ class Product:
         dist
             Costs ``dist[..., q, pi]`` before reading the labels.
         """
-        return _reduce(dist, self._fwd, self.num_states, self.num_regions)
+        return _reduce(dist, self._grouping("forward"), self.num_states, self.num_regions)
 
     def read_back(self, dist: np.ndarray) -> np.ndarray:
         """Backward read: ``out[..., q, pi] = min {dist[..., q', pi] : q' in delta(q, L(pi))}``.
@@ -131,7 +133,18 @@ class Product:
         dist
             Costs ``dist[..., q', pi]`` after reading the labels.
         """
-        return _reduce(dist, self._bwd, self.num_states, self.num_regions)
+        return _reduce(dist, self._grouping("backward"), self.num_states, self.num_regions)
+
+    def _grouping(self, direction: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The read relation sorted for ``minimum.reduceat``, made on first use (a small
+        product's searches take dense steps and never read it)."""
+        g = self._dense.get("read " + direction)
+        if g is None:
+            src, dst = self._edges
+            # forward read: reduce over sources grouped by destination; backward: the reverse
+            g = _grouping(dst, src) if direction == "forward" else _grouping(src, dst)
+            self._dense["read " + direction] = g
+        return g
 
     def move(self, dist: np.ndarray) -> np.ndarray:
         """Min-plus product with ``W``: ``out[..., q, pi'] = min_pi dist[..., q, pi] + W[pi, pi']``.
@@ -154,7 +167,21 @@ class Product:
         init
             Arrival costs ``init[..., q, pi]`` (``inf`` where not a source).
         """
+        if _is_small(init, self.num_states * self.num_regions):
+            return self._fixpoint(init, self._dense_step("forward"))
         return self._fixpoint(init, lambda d: self.move(self.read(d)))
+
+    def step(self, dist: np.ndarray) -> np.ndarray:
+        """One forward step, ``move(read(dist))``: the costs one transition later.
+
+        Parameters
+        ----------
+        dist
+            Costs ``dist[..., q, pi]`` before the step.
+        """
+        if _is_small(dist, self.num_states * self.num_regions):
+            return self._dense_step("forward")(dist)
+        return self.move(self.read(dist))
 
     def backward(self, target: np.ndarray) -> Search:
         """Cheapest runs to a target: ``target[..., q, pi]`` is the cost of stopping there.
@@ -164,7 +191,42 @@ class Product:
         target
             Stopping costs ``target[..., q, pi]`` (``inf`` where not a target).
         """
+        if _is_small(target, self.num_states * self.num_regions):
+            return self._fixpoint(target, self._dense_step("backward"))
         return self._fixpoint(target, lambda d: self.read_back(self.move(d)))
+
+    def _dense_step(self, direction: str) -> Callable[[np.ndarray], np.ndarray]:
+        """One search step (read then move, or move then read back) as one min-plus product.
+
+        The product's transition matrix ``A[<pi, q>, <pi', q'>] = W(pi, pi')`` where
+        ``q' in delta(q, L(pi))`` (``inf`` elsewhere), for the forward step, and for the
+        backward one ``B[<pi', q'>, <pi, q>] = W(pi', pi)`` on the same transitions.
+        Reading takes a minimum before the move adds ``W`` and IEEE addition is monotone,
+        so ``min(d) + w == min(d + w)`` exactly: the same costs as the two half-steps,
+        in two array calls a step instead of a dozen (used below :data:`DENSE_LIMIT`).
+        """
+        a = self._dense.get(direction)
+        if a is None:
+            q_n, m = self.num_states, self.num_regions
+            src, dst = self._edges
+            w = self.weights if direction == "forward" else self.weights.T
+            a = np.full((q_n * m, q_n, m), np.inf)
+            # forward: row <pi, q> (the read's source), columns <pi', q'> for every pi'
+            # backward: row <pi', q'> for every pi', column <pi, q>; built as the transpose
+            # of the same layout with W read the other way round
+            a[src, dst // m, :] = w[src % m, :]
+            a = a.reshape(q_n * m, q_n * m)
+            if direction == "backward":
+                a = np.ascontiguousarray(a.T)
+            self._dense[direction] = a
+        n = a.shape[0]
+
+        def step(d: np.ndarray) -> np.ndarray:
+            rows = d.reshape(-1, n)
+            out = np.minimum.reduce(rows[:, :, None] + a[None, :, :], axis=1)
+            return out.reshape(d.shape)
+
+        return step
 
     def _fixpoint(self, dist: np.ndarray, relax: Callable[[np.ndarray], np.ndarray]) -> Search:
         dist = np.array(dist, dtype=float, copy=True)
@@ -231,15 +293,19 @@ class Product:
         pi
             The transition-system state (region index) of the start.
         """
-        dist, rounds, w = search.dist, search.rounds, self.weights
+        dist, rounds = search.dist.tolist(), search.rounds.tolist()
+        w, succ, cols = self.weights, self.automaton.succ, self._columns
         path = [(q, pi)]
-        while rounds[q, pi] > 0:
-            d, k = dist[q, pi], rounds[q, pi]
-            for q1 in self.automaton.succ[q][int(self.columns[pi])]:
-                ok = (rounds[q1] < k) & (w[pi] + dist[q1] == d)
-                hit = np.flatnonzero(ok)
-                if hit.size:
-                    q, pi = q1, int(hit[0])
+        while rounds[q][pi] > 0:
+            d, k = dist[q][pi], rounds[q][pi]
+            w_from = w[pi].tolist()
+            for q1 in succ[q][cols[pi]]:
+                d1, r1 = dist[q1], rounds[q1]
+                hit = next(
+                    (p for p, wp in enumerate(w_from) if r1[p] < k and wp + d1[p] == d), None
+                )
+                if hit is not None:
+                    q, pi = q1, hit
                     break
             else:  # pragma: no cover
                 raise RuntimeError("no successor on a shortest path")
@@ -267,6 +333,18 @@ class Product:
             d0 = self.fts.workspace.distances_from(position)
             init[sorted(targets)] = d0
         return init
+
+
+DENSE_LIMIT = 32_768
+"""Largest ``rows x (|Q| M)^2`` for which a search step is one dense min-plus product with
+the product's transition matrix (:meth:`Product._dense_step`): below it the broadcast's
+temporary (at most 256 KB) costs less than the dozen array calls of the two sparse
+half-steps; above it the half-steps, whose work grows with the transitions only, win."""
+
+
+def _is_small(dist: np.ndarray, n: int) -> bool:
+    """Whether a search over ``dist[..., q, pi]`` (``n = |Q| M`` states) takes dense steps."""
+    return (dist.size // max(n, 1)) * n * n <= DENSE_LIMIT
 
 
 def _grouping(key: np.ndarray, other: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

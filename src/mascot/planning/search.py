@@ -150,7 +150,7 @@ def cycle_costs(
     group = np.full((q_n, m), -1, dtype=np.intp)
     source = np.full((q_n, m), -1, dtype=np.intp)
     groups: list[_CycleGroup] = []
-    used_columns = set(int(c) for c in product.columns)
+    used_columns = set(product.columns.tolist())
     for comp in strongly_connected_components(aut.graph(used_columns)):
         acc = [i for i, q in enumerate(comp) if q in aut.accepting]
         if not acc:
@@ -175,7 +175,7 @@ def cycle_costs(
         flat[np.arange(n_src), f_idx] = 0.0
         # one source per row, as a (n_src, k, m) block of the product's states
         onehot = flat.reshape(n_src, k, m)
-        fwd = sub.forward(sub.move(sub.read(onehot)))  # D+(f, .)
+        fwd = sub.forward(sub.step(onehot))  # D+(f, .)
         bwd = None
         if objective == "restricted":
             total = np.full((n_src, k * m), np.inf)
