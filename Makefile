@@ -23,12 +23,12 @@ demo: bytecode
 	$(VENV)/bin/mascot demo
 
 LINTED := src tests benchmarks tools examples
-# The suite on every core (pytest-xdist), and on at least 4 workers: the field runtime's
-# paced runs mostly sleep, so on a 2-core machine 4 workers keep both cores busy
-# (docs/performance.md, "The test suite's wall time"). The process tests keep to their
-# groups (tests/conftest.py). `make test PYTEST_PARALLEL=` runs it in one process.
-PYTEST_WORKERS ?= $(shell python3 -c "import os; print(max(4, os.cpu_count() or 1))")
-PYTEST_PARALLEL ?= -n $(PYTEST_WORKERS) --dist loadgroup
+# The suite on every core (pytest-xdist); the process tests keep to their groups
+# (tests/conftest.py). One worker a core: the field runtime's paced runs keep real-time
+# schedules, and with more workers than cores they late-start their periods
+# (docs/performance.md, "The test suite's wall time"). `make test PYTEST_PARALLEL=` runs
+# it in one process.
+PYTEST_PARALLEL ?= -n auto --dist loadgroup
 
 test: bytecode
 	$(VENV)/bin/ruff check $(LINTED)

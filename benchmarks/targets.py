@@ -226,9 +226,8 @@ def rows_plan(tmp: Path, runs: int) -> list[dict[str, object]]:
 def row_suite() -> dict[str, object]:
     """The test suite as ``make test`` runs it (pytest's own "passed in" figure)."""
     c0, t0 = _cpu(), time.perf_counter()
-    workers = str(max(4, os.cpu_count() or 1))
     p = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-n", workers, "--dist", "loadgroup"],
+        [sys.executable, "-m", "pytest", "-q", "-n", "auto", "--dist", "loadgroup"],
         cwd=ROOT, capture_output=True, text=True, check=False,
     )  # fmt: skip
     wall, cpu = time.perf_counter() - t0, _cpu() - c0
