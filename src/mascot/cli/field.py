@@ -211,10 +211,11 @@ def configure_field(p: argparse.ArgumentParser) -> None:
         "per robot (mascot ros2-standin; docs/robots.md)",
     )
     p.add_argument(
-        "--tcp-only",
+        "--udp",
         action="store_true",
-        help="every link TCP, the pose broadcasts too (default: each robot also listens "
-        "and connects on UDP, and its poses take it, as on robots: docs/runtime.md)",
+        help="each robot also listens and connects on UDP and its pose broadcasts take it, "
+        "as on a lossy network (docs/runtime.md; default: every link TCP, the loopback "
+        "loses nothing)",
     )
     p.add_argument(
         "--secret-file",
@@ -263,7 +264,7 @@ def cmd_field(args: argparse.Namespace) -> int:
         secret=secret_of(args) if args.secret_file is not None else None,
         verbose=max(0, getattr(args, "verbose", 0) - 1),
         port=args.port,
-        pose_udp=not args.tcp_only,
+        pose_udp=args.udp,
     )
     t0 = time.perf_counter()
     rc = FieldTeam(sc, opts).run(stop_on_signals())

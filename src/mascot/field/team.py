@@ -5,9 +5,9 @@ merged from the robots' journals and the recorder's copies at the end.
 :class:`FieldTeam` starts ``python -m mascot robot`` once per agent (each in its own
 process group, and told to die with this process, as the lockstep launcher's children
 are), each listening on a free local endpoint and connecting to the robots started before
-it (a full mesh: every robot talks to every other directly, nothing relays; a ``tcp/`` and
-a ``udp/`` endpoint each, as on robots, so that the pose broadcasts take UDP: see
-:func:`~mascot.field.node.pose_links`; TCP only with ``pose_udp`` off), and to the
+it (a full mesh: every robot talks to every other directly, nothing relays; a ``tcp/``
+endpoint each, and with ``pose_udp`` a ``udp/`` one too, as on a lossy network, so that
+the pose broadcasts take UDP: see :func:`~mascot.field.node.pose_links`), and to the
 recorder (:class:`~mascot.field.recorder.Recorder`, a thread of this process that only
 listens; its copies go to ``<out>/heard/``). The robots
 come up, declare themselves ready (their journal's head is written), and the team writes
@@ -84,7 +84,8 @@ class FieldOptions:
         rate).
     pose_udp
         Each robot also listens and connects on UDP, and its pose broadcasts take it (as
-        on robots, docs/runtime.md); False: every link TCP.
+        on a lossy network, docs/runtime.md); False (the default): every link TCP, as the
+        loopback loses nothing and a robot then starts without waiting for its UDP links.
     """
 
     scenario_path: Path
@@ -98,7 +99,7 @@ class FieldOptions:
     secret: bytes | None = field(default=None, repr=False)
     verbose: int = 0
     port: str = "sim"
-    pose_udp: bool = True
+    pose_udp: bool = False
 
 
 def free_udp_endpoint(host: str = "127.0.0.1") -> str:
