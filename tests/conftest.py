@@ -136,14 +136,12 @@ worker, one after the other, so that they never compete with each other for loop
 ports or for the CPU their time bounds assume; every other test is spread over the
 workers."""
 
-PACED_GROUPS = {"test_field_ros2_processes.py": "ros2"}
-"""Modules in an xdist group of their own, so that they run beside :data:`PROCESS_GROUP`'s
-tests and the rest instead of after them on one worker: the two ROS 2 case studies (robots
-and stand-ins at a fifth of real time, run together in one fixture) mostly sleep, and one
-after the other on the process worker they were most of the suite's wall time. At that pace
-a robot has five times its period to spare, so it keeps its schedule beside any one other
-test (``-n auto``: one worker a core). Their endpoints are drawn per run
-(``free_endpoint``), so they do not meet the other groups on the network."""
+PACED_GROUPS: dict[str, str] = {}
+"""Modules in an xdist group of their own beside :data:`PROCESS_GROUP`: none. Runs of the
+field runtime keep real-time schedules at a fraction of real time; beside a lockstep launch
+(five processes that take both cores) or another paced run they started periods late in CI
+runs (gaps in their logs over the 30 ms age bound, a funnel lost), so every process test
+runs on the process worker, beside at most one other test."""
 
 PROCESS_MODULES = (
     "test_runtime_processes.py",
@@ -151,12 +149,10 @@ PROCESS_MODULES = (
     "test_field_processes.py",
     "test_field_recorder.py",
     "test_field_ros2_port.py",
+    "test_field_ros2_processes.py",
     "test_field_netns.py",
 )
-"""Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast). The
-field runtime's runs at half real time are among them: beside a lockstep launch (five
-processes that take both cores) or another paced run, the namespace run's robots started
-periods late in a CI run (gaps in their logs over the 30 ms age bound)."""
+"""Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""
 
 
 def process_group(item: pytest.Item) -> str | None:
