@@ -28,7 +28,6 @@ import argparse
 import datetime
 import json
 import os
-import platform
 import re
 import resource
 import statistics
@@ -81,20 +80,12 @@ def whole_process(argv: Sequence[str], runs: int, warmup: bool = True) -> dict[s
 
 
 def machine() -> dict[str, object]:
-    """What the figures were measured on, and when."""
-    cpu = platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    """What the figures were measured on (:func:`mascot.bench.machine`), when, at what load."""
+    sys.path.insert(0, str(ROOT / "src"))
+    from mascot.bench import machine as measured_on
+
     return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "system": f"{platform.system()} {platform.release()}",
-        "python": platform.python_version(),
+        **measured_on(),
         "date": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "load_average": [round(x, 2) for x in os.getloadavg()],
     }

@@ -24,7 +24,6 @@ from __future__ import annotations
 import logging
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -47,7 +46,7 @@ from .journal import read_journal
 from .merge import merge_journals
 from .recorder import Recorder, RecorderOptions
 
-__all__ = ["FieldOptions", "FieldTeam", "merge_files", "free_udp_endpoint"]
+__all__ = ["FieldOptions", "FieldTeam", "merge_files"]
 
 log = logging.getLogger(__name__)
 
@@ -100,20 +99,6 @@ class FieldOptions:
     verbose: int = 0
     port: str = "sim"
     pose_udp: bool = False
-
-
-def free_udp_endpoint(host: str = "127.0.0.1") -> str:
-    """A UDP endpoint on a port that is free now.
-
-    Parameters
-    ----------
-    host
-        The address to bind.
-    """
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind((host, 0))
-        port = s.getsockname()[1]
-    return f"udp/{host}:{port}"
 
 
 class FieldTeam:
@@ -263,7 +248,7 @@ class FieldTeam:
                     self._spawn(aid, self.standin_command(aid, ros), kind="standin")
                 listen = [free_endpoint()]
                 if self.options.pose_udp:
-                    listen.append(free_udp_endpoint())
+                    listen.append(free_endpoint(protocol="udp"))
                 self._spawn(aid, self.robot_command(aid, listen, list(endpoints), ros))
                 endpoints.extend(listen)
             if not self._wait_ready(stop):

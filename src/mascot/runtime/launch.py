@@ -82,18 +82,21 @@ def _signal_name(signum: int) -> str:
         return f"signal {signum}"
 
 
-def free_endpoint(host: str = "127.0.0.1") -> str:
-    """A TCP endpoint on a port that is free now.
+def free_endpoint(host: str = "127.0.0.1", protocol: str = "tcp") -> str:
+    """A ``tcp/`` (or ``udp/``) endpoint on a port that is free now.
 
     Parameters
     ----------
     host
         The address to bind.
+    protocol
+        ``tcp`` or ``udp``.
     """
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+    kind = {"tcp": socket.SOCK_STREAM, "udp": socket.SOCK_DGRAM}[protocol]
+    with socket.socket(socket.AF_INET, kind) as s:
         s.bind((host, 0))
         port = s.getsockname()[1]
-    return f"tcp/{host}:{port}"
+    return f"{protocol}/{host}:{port}"
 
 
 def die_with_parent() -> None:  # pragma: no cover - runs in the child

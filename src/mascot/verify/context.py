@@ -448,12 +448,19 @@ class RunContext:
         t1
             End of the interval (s).
         """
+        return float(np.min(self._distances_over(a, b, t0, t1)[1]))
+
+    def _distances_over(
+        self, a: str, b: str, t0: float, t1: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The times of :meth:`min_distance` (``t0``, ``t1`` and the samples of ``a``
+        between) and the distance between ``a`` and ``b`` at each."""
         ta = self.run.trajectories[a].t
         inside = ta[(ta >= t0 - self.tol.time_eps) & (ta <= t1 + self.tol.time_eps)]
         times = np.concatenate(([t0, t1], inside))
         pa = positions_at(self.run.trajectories[a], times)
         pb = positions_at(self.run.trajectories[b], times)
-        return float(np.min(np.linalg.norm(pa - pb, axis=1)))
+        return times, np.linalg.norm(pa - pb, axis=1)
 
     def closest(self, a: str, b: str, t0: float, t1: float) -> tuple[float, float]:
         """Where ``a`` and ``b`` came closest in ``[t0, t1]`` allowing for the slack: the
@@ -472,12 +479,7 @@ class RunContext:
         t1
             End of the interval (s).
         """
-        ta = self.run.trajectories[a].t
-        inside = ta[(ta >= t0 - self.tol.time_eps) & (ta <= t1 + self.tol.time_eps)]
-        times = np.concatenate(([t0, t1], inside))
-        pa = positions_at(self.run.trajectories[a], times)
-        pb = positions_at(self.run.trajectories[b], times)
-        d = np.linalg.norm(pa - pb, axis=1)
+        times, d = self._distances_over(a, b, t0, t1)
         slack = np.asarray(self.pair_slack(a, b, times))
         k = int(np.argmin(d - slack))
         return float(d[k]), float(slack[k])
