@@ -114,6 +114,24 @@ def test_the_summary_states_the_field_clock(field_run, case):
     assert rt["late_periods"] == 0
 
 
+def test_the_summary_states_each_robots_stamp_offset(field_run, case):
+    """``max_stamp_offset_s``: the largest distance between a pose's stamp and its period
+    time (0 on the fake clock); a robot whose port stamped one pose 2.5 ms into its period
+    (and one 1.2 ms before the next) states 2.5 ms, rounded up to the microsecond, and
+    verify widens its time slack by it (test_verify_field)."""
+    paths, record = field_run
+    assert {a: r["max_stamp_offset_s"] for a, r in record.summary.runtime["robots"].items()} == {
+        a: 0.0 for a in ("1", "2", "3", "4")
+    }
+    data = [read_journal(p) for p in paths]
+    late = data[1].entries
+    late[40] = {**late[40], "pose": {**late[40]["pose"], "t": late[40]["obs"]["t"] + 0.0025}}
+    late[41] = {**late[41], "pose": {**late[41]["pose"], "t": late[41]["obs"]["t"] - 0.0012}}
+    robots = merge_journals(case, data).summary.runtime["robots"]
+    assert robots["2"]["max_stamp_offset_s"] == 0.0025
+    assert robots["1"]["max_stamp_offset_s"] == 0.0
+
+
 def test_the_merge_is_the_union_of_the_journals(field_run):
     paths, record = field_run
     total_rows = 0

@@ -149,18 +149,24 @@ def tiny_field_run(
     events: list[dict],
     path: Callable[[str, float], tuple[float, float]],
     missing: Callable[[str, float], bool],
+    *,
+    phase: Callable[[str, int], float] = lambda a, k: PHASES[a],
+    tasks: dict[str, str] | None = None,
+    robots: dict | None = None,
 ) -> Path:
     """verify_helpers' three-robot run as a field run: each robot sampled every period at
-    its own phase, except where ``missing(agent, t)`` (its missed periods), at the
-    positions ``path`` gives; the scenario's speed cap is 1 m/s (the tiny runs' 1000 m/s
-    would give every robot metres of slack), the age bound 0.35 s (so that a 0.3 s gap
-    is no coverage finding of its own)."""
-    run = tiny_run(tmp_path, events, path=path)
+    its own phase (``phase(agent, k)``, default :data:`PHASES`), except where
+    ``missing(agent, t)`` (its missed periods), at the positions ``path`` gives; the
+    scenario's speed cap is 1 m/s (the tiny runs' 1000 m/s would give every robot metres
+    of slack), the age bound 0.35 s (so that a 0.3 s gap is no coverage finding of its
+    own); ``robots`` is summary.json's ``runtime.robots``."""
+    run = tiny_run(tmp_path, events, path=path, tasks=tasks)
     rows = []
     for k in range(int(round(T_END / TINY_DT)) + 1):
         for a in ("1", "2", "3"):
-            t = round(k * TINY_DT + (PHASES[a] if 0 < k < round(T_END / TINY_DT) else 0.0), 6)
-            if 0 < k < round(T_END / TINY_DT) and missing(a, t):
+            inner = 0 < k < round(T_END / TINY_DT)
+            t = round(k * TINY_DT + (phase(a, k) if inner else 0.0), 6)
+            if inner and missing(a, t):
                 continue
             x, y = path(a, t)
             rows.append((t, a, x, y, "nav", ""))
@@ -169,6 +175,8 @@ def tiny_field_run(
     summary = json.loads((run / SUMMARY_FILE).read_text())
     summary["scenario"]["controller"]["speed"] = 1.0
     summary["runtime"] = {"clock": "field", "clock_sync": TINY_SYNC, "age_bound": 0.35}
+    if robots is not None:
+        summary["runtime"]["robots"] = robots
     (run / SUMMARY_FILE).write_text(json.dumps(summary))
     return run
 
@@ -300,3 +308,78 @@ def test_pair_slack_is_the_two_robots_own_at_the_time(tmp_path: Path) -> None:
     assert lockstep.pair_slack("1", "2", 0.35) == 0.0
     assert lockstep.pair_slack("1", "2", np.array([0.1, 0.2])).tolist() == [0.0, 0.0]
     assert lockstep.finish_slack("1") == lockstep.tol.slack
+
+
+# ------------------------------------------- events at period times, samples at their stamps
+
+
+def _entering_r0(a: str, t: float) -> tuple[float, float]:
+    """Robot 1 walks up into R0 (centre (2, 2), r = 0.3) at 1 m/s, inside from t = 0.7 s;
+    the others stand."""
+    return (2.0, 1.0 + t) if a == "1" else {"2": (2.3, 1.0), "3": (1.7, 1.0)}[a]
+
+
+def _late_read(a: str, k: int) -> float:
+    """Robot 1's pose read 3 ms into its periods, but 1.5 ms into periods 1 and 80."""
+    return (0.0015 if k in (1, 80) else 0.003) if a == "1" else PHASES[a]
+
+
+@pytest.mark.parametrize("offset", [None, 0.003])
+def test_an_event_at_its_period_time_is_judged_with_the_robots_stamp_offset(
+    tmp_path: Path, offset: float | None
+) -> None:
+    """A field robot's agent steps at the period times k dt and stamps its events with
+    them; its pose samples carry the port's stamps, here 3 ms later (1.5 ms in periods 1
+    and 80). Robot 1's first sample inside R0 is period 70's (0.703 s); its agent's dwell
+    rule (0.1 s, on period times) logs the entry at period 80, 0.80 s; on the stamps that
+    sample is 0.0985 s after the first inside, so the trajectory enters at the next one,
+    0.813 s: 13 ms off the event, beyond its largest sample gap (11.5 ms) and the clock
+    bound (1 ms). The README tour's field run failed in CI on this (by 0.7 ms). With the
+    stamp offset the merge states (``max_stamp_offset_s``), the event is within
+    ``g + o + clock_sync`` of its sample; without it, as before, it is a log
+    inconsistency."""
+    robots = None if offset is None else {"1": {"max_stamp_offset_s": offset}}
+    run = tiny_field_run(
+        tmp_path,
+        [ev(0.8, "region_enter", "1", region="R0")],
+        path=_entering_r0,
+        missing=lambda a, t: False,
+        phase=_late_read,
+        tasks={"1": "G !R1"},
+        robots=robots,
+    )
+    report = verify_run(run)
+    found = report.of("log inconsistency")
+    if offset is None:
+        assert [(v.agent, v.t) for v in found] == [("1", 0.8)]
+        assert found[0].amount == pytest.approx(0.013)
+    else:
+        assert found == []
+    assert [v for v in report.violations if v.what != "log inconsistency"] == []
+
+
+@pytest.mark.parametrize(
+    ("value", "why"),
+    [
+        (-0.001, "expected a finite number >= 0 (s), got -0.001"),
+        ("0.001", "expected a finite number >= 0 (s), got '0.001'"),
+        (0.5, "0.5 s is more than the age bound 0.35 s"),
+    ],
+)
+def test_a_bad_stamp_offset_is_one_line_naming_the_robot(
+    tmp_path: Path, value: object, why: str
+) -> None:
+    run = tiny_field_run(
+        tmp_path,
+        [],
+        path=_entering_r0,
+        missing=lambda a, t: False,
+        tasks={"1": "G !R1"},
+        robots={"2": {"max_stamp_offset_s": value}},
+    )
+    with pytest.raises(RunDirError) as err:
+        verify_run(run)
+    msg = str(err.value)
+    assert "\n" not in msg
+    assert "summary.json: runtime.robots.2.max_stamp_offset_s: " in msg
+    assert why in msg

@@ -24,6 +24,7 @@ run needs: the age bound of neighbour poses, the clock-synchronisation bound ass
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -66,6 +67,12 @@ def _periods(j: JournalData) -> list[dict[str, Any]]:
     for e in j.entries:
         seen[int(e["k"])] = e
     return [seen[k] for k in sorted(seen)]
+
+
+def _microseconds_up(seconds: float) -> float:
+    """``seconds`` rounded up to the microsecond (a bound stays a bound), after the float
+    noise of a difference of two times is rounded away."""
+    return math.ceil(round(seconds * 1e6, 3)) / 1e6
 
 
 def _points(entries: Sequence[Mapping[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -113,6 +120,7 @@ def merge_journals(
     formation: list[FormationRow] = []
     plans: dict[str, PlanStatus | None] = {a: None for a in ids}
     max_mu_hat: dict[str, float] = {}
+    offsets: dict[str, float] = {}
     leader_points = {a: _points(es) for a, es in periods.items() if es}
     n = 0
     aid, k = "", -1
@@ -121,6 +129,12 @@ def merge_journals(
             for e in entries:
                 k = int(e["k"])
                 pose = e["pose"]
+                # how far the pose's stamp (the trajectory's t) is from the period's time
+                # k dt the agent stepped at and stamps its events with: the period starts a
+                # little late, a ROS 2 robot's odometry is stamped before the period reads
+                # it; verify widens the robot's time slack by it (verify.field)
+                offset = abs(float(pose["t"]) - float(e["obs"]["t"]))
+                offsets[aid] = max(offsets.get(aid, 0.0), offset)
                 theta = pose.get("theta")
                 trajectory.append(
                     (
@@ -175,6 +189,7 @@ def merge_journals(
                 "periods": len(periods.get(a, ())),
                 "ended": bool(by[a].end) if a in by else False,
                 **{k: v for k, v in (by[a].end if a in by else {}).items()},
+                "max_stamp_offset_s": _microseconds_up(offsets.get(a, 0.0)),
             }
             for a in ids
         },

@@ -411,8 +411,9 @@ class RunContext:
 
     def time_slack(self, agent: str) -> float:
         """How far an event of ``agent`` may be from the sample that caused it, beyond the
-        time rounding: in a field run its own largest sample gap plus ``clock_sync``
-        (:meth:`~mascot.verify.field.FieldClock.time_slack_of`), 0 in a lockstep one (s).
+        time rounding: in a field run its own largest sample gap, its stamp offset and
+        ``clock_sync`` (:meth:`~mascot.verify.field.FieldClock.time_slack_of`), 0 in a
+        lockstep one (s).
 
         Parameters
         ----------

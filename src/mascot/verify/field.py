@@ -17,11 +17,14 @@ From these, per agent ``i`` with speed bound ``v_i`` (the navigation cap
 samples must not widen the slack that would catch them), its position at a time ``t`` of
 another robot's clock is known within its **local slack**
 
-    ``s_i(t) = v_i (clock_sync + g_i(t) / 2)``   (:meth:`FieldClock.slack_at`)
+    ``s_i(t) = v_i (clock_sync + o_i + g_i(t) / 2)``   (:meth:`FieldClock.slack_at`)
 
 with ``g_i(t)`` the gap between the two samples of ``i`` that bracket ``t``
-(:func:`local_gaps`). Why: ``t`` is a time of ``i``'s own clock within ``clock_sync`` of
-it, over which ``i`` moves at most ``v_i clock_sync``; and at ``i``'s own time ``t``, a
+(:func:`local_gaps`) and ``o_i`` the robot's stamp offset (``runtime.robots.<id>.
+max_stamp_offset_s``: how far a pose's stamp may be from the period time ``k dt`` its
+agent stepped at and stamped its events with). Why: ``t`` is a time of ``i``'s own clock
+within ``clock_sync`` of it, over which ``i`` moves at most ``v_i clock_sync``; an event
+at ``i``'s period time acted on a sample up to ``o_i`` away; and at ``i``'s own time ``t``, a
 fraction ``a / g`` into a gap of length ``g``, the robot is within ``v_i a`` of the
 sample before and ``v_i (g - a)`` of the one after, so within
 ``2 v_i a (g - a) / g <= v_i g / 2`` of the chord. So a robot's missed periods widen its
@@ -32,9 +35,9 @@ message's receipt may be stamped up to ``clock_sync`` before its send; a reply o
 delivery may follow its message by the larger of one period and the age bound, plus
 ``clock_sync`` (a message travels with its period's pose broadcast, and a robot senses a
 neighbour only through broadcasts younger than the age bound); an event of robot ``i``
-may be its own largest sample gap ``g_i`` plus ``clock_sync`` off the sample that caused
-it (:meth:`FieldClock.time_slack_of`). The run-wide maxima
-(:attr:`FieldClock.position_slack`, ``v_i (clock_sync + g_i / 2)`` over the agents, and
+may be its own largest sample gap ``g_i`` plus ``o_i`` plus ``clock_sync`` off the sample
+that caused it (:meth:`FieldClock.time_slack_of`). The run-wide maxima
+(:attr:`FieldClock.position_slack`, ``v_i (clock_sync + o_i + g_i / 2)`` over the agents, and
 :attr:`FieldClock.time_slack`) are reported, not used by the checks.
 :func:`field_clock` reads the assumption; a field run that does not state its clock
 bound, or states one too loose to judge by, is unreadable (exit 2): it is never judged
@@ -148,6 +151,10 @@ class FieldClock:
     times
         Per agent, its sample times (s, ascending): the local slacks (:meth:`slack_at`)
         are read from them.
+    offsets
+        Per agent, ``o_i``: the largest distance between a pose sample's time stamp and the
+        period time ``k dt`` its agent stepped at and stamped its events with (s,
+        ``runtime.robots.<id>.max_stamp_offset_s``; 0 where the run does not say).
     """
 
     clock_sync: float
@@ -155,20 +162,24 @@ class FieldClock:
     gaps: Mapping[str, float]
     speeds: Mapping[str, float]
     times: Mapping[str, np.ndarray] = field(default_factory=dict)
+    offsets: Mapping[str, float] = field(default_factory=dict)
 
     def slack_of(self, agent: str) -> float:
-        """``s_i = v_i (clock_sync + g_i / 2)``: how far agent ``i``'s interpolated position
-        at a time of another clock may be from where it was (m).
+        """``s_i = v_i (clock_sync + o_i + g_i / 2)``: how far agent ``i``'s interpolated
+        position at a time of another clock may be from where it was (m).
 
         Parameters
         ----------
         agent
             The agent id.
         """
-        return self.speeds.get(agent, 0.0) * (self.clock_sync + self.gaps.get(agent, 0.0) / 2)
+        g = self.gaps.get(agent, 0.0)
+        return self.speeds.get(agent, 0.0) * (
+            self.clock_sync + self.offsets.get(agent, 0.0) + g / 2
+        )
 
     def slack_at(self, agent: str, t: float | np.ndarray) -> float | np.ndarray:
-        """``s_i(t) = v_i (clock_sync + g_i(t) / 2)``: :meth:`slack_of` with the gap that
+        """``s_i(t) = v_i (clock_sync + o_i + g_i(t) / 2)``: :meth:`slack_of` with the gap that
         brackets ``t`` (:func:`local_gaps`) instead of the largest, the slack the checks use
         (m). A robot's missed periods widen its own slack where they are, nobody else's.
 
@@ -182,18 +193,20 @@ class FieldClock:
         """
         ts = self.times.get(agent)
         g = local_gaps(np.zeros(0) if ts is None else ts, t)
-        return self.speeds.get(agent, 0.0) * (self.clock_sync + g / 2.0)
+        o = self.offsets.get(agent, 0.0)
+        return self.speeds.get(agent, 0.0) * (self.clock_sync + o + g / 2.0)
 
     def time_slack_of(self, agent: str) -> float:
-        """How far an event of ``agent`` may be from the sample that caused it: its own
-        largest sample gap plus ``clock_sync`` (s), the time slack the checks use.
+        """How far an event of ``agent`` may be from the sample that caused it:
+        ``g_i + o_i + clock_sync``, its own largest sample gap, its largest stamp offset
+        and the clock bound (s), the time slack the checks use.
 
         Parameters
         ----------
         agent
             The agent id.
         """
-        return self.gaps.get(agent, 0.0) + self.clock_sync
+        return self.gaps.get(agent, 0.0) + self.offsets.get(agent, 0.0) + self.clock_sync
 
     @property
     def position_slack(self) -> float:
@@ -205,7 +218,7 @@ class FieldClock:
     def time_slack(self) -> float:
         """The largest :meth:`time_slack_of` over the agents (s): reported; the checks use
         each agent's own."""
-        return max(self.gaps.values(), default=0.0) + self.clock_sync
+        return max((self.time_slack_of(a) for a in self.gaps), default=self.clock_sync)
 
     def as_dict(self) -> dict[str, float]:
         """JSON-ready form (the report's ``tolerances``, ``field_*``)."""
@@ -265,6 +278,8 @@ def field_clock(
             "times are too far apart to judge the protocol"
         )
     age = _number(rt, "age_bound", where)
+    age_bound = 3.0 * dt if age is None else age
+    offsets = _stamp_offsets(rt, where, age_bound)
     gaps: dict[str, float] = {}
     speeds: dict[str, float] = {}
     times: dict[str, np.ndarray] = {}
@@ -285,8 +300,34 @@ def field_clock(
         speeds[agent] = max(nav_cap, fast if follower_cap is None else min(fast, follower_cap))
     return FieldClock(
         clock_sync=sync,
-        age_bound=3.0 * dt if age is None else age,
+        age_bound=age_bound,
         gaps=gaps,
         speeds=speeds,
         times=times,
+        offsets=offsets,
     )
+
+
+def _stamp_offsets(rt: Mapping[str, Any], where: str, age_bound: float) -> dict[str, float]:
+    """Each robot's ``runtime.robots.<id>.max_stamp_offset_s`` (0 where it is not stated:
+    runs recorded before it was), at most ``age_bound``: a robot whose samples lie further
+    from its periods than its neighbours accept a pose's age is not judged by these
+    slacks."""
+    robots = rt.get("robots")
+    out: dict[str, float] = {}
+    if not isinstance(robots, Mapping):
+        return out
+    for agent, stats in robots.items():
+        if not isinstance(stats, Mapping):
+            continue
+        at = f"{where}.robots.{agent}"
+        o = _number(stats, "max_stamp_offset_s", at)
+        if o is None:
+            continue
+        if o > age_bound + 1e-9:
+            raise RunDirError(
+                f"{at}.max_stamp_offset_s: {o:g} s is more than the age bound {age_bound:g} s: "
+                "the robot's pose samples are too far from its periods to judge its events by"
+            )
+        out[str(agent)] = o
+    return out
