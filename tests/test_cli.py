@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from mascot.cli import build_parser, main
-from mascot.cli.main import configure_logging
+from mascot.cli.main import BLAS_THREADS, configure_logging, one_blas_thread
 from mascot.cli.registry import COMMANDS
 from mascot.errors import RunDirError
 from mascot.run import directory as run_directory
@@ -579,3 +579,38 @@ def test_no_animation_draws_every_figure_but_the_animation(tiny, tmp_path, resto
     figures = {p.name for p in (out / "figures").iterdir()}
     assert {"snapshots.png", "engagement.png"} <= figures
     assert not {"animation.gif", "animation.mp4"} & figures
+
+
+# ----------------------------------------------------------------------- BLAS threads
+
+_THREADS = (
+    "from mascot.cli import main; import os, sys; "
+    "main(['plan', sys.argv[1]]); print('threads', len(os.listdir('/proc/self/task')))"
+)
+
+
+@pytest.mark.parametrize(("given", "threads"), [(None, 1), ("2", 2)])
+def test_mascot_starts_one_blas_thread_unless_told(given, threads, tmp_path):
+    """numpy's BLAS starts a thread per core at import (2 here) and they spin: ``mascot``
+    asks for one before anything imports numpy; a number the user set is kept."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in BLAS_THREADS}
+    if given is not None:
+        env["OPENBLAS_NUM_THREADS"] = given
+    if os.cpu_count() == 1 and given is None:
+        pytest.skip("one core: BLAS starts one thread either way")  # never in CI (2 cores)
+    out = subprocess.run(
+        [sys.executable, "-c", _THREADS, str(ROOT / "scenarios" / "paper_case_study.toml")],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    ).stdout
+    assert out.splitlines()[-1] == f"threads {threads}"
+
+
+def test_one_blas_thread_keeps_what_the_user_set():
+    environ = {"OMP_NUM_THREADS": "4"}
+    one_blas_thread(environ)
+    assert environ == {"OMP_NUM_THREADS": "4", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}

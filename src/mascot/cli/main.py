@@ -9,16 +9,17 @@ interrupted. The distributed runtime's commands add their own (docs/runtime.md).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .registry import COMMANDS, Command, find
 
 TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
 if TYPE_CHECKING:
-    from collections.abc import Sequence
+    from collections.abc import MutableMapping, Sequence
     from typing import Any
 
-__all__ = ["build_parser", "main", "configure_logging"]
+__all__ = ["build_parser", "main", "configure_logging", "one_blas_thread"]
 
 _CONFIGURED = "_mascot_configured"
 
@@ -158,6 +159,28 @@ def configure_logging(verbose: int, quiet: int, *, base: int = 0) -> int:
 _INFO_BY_DEFAULT = frozenset({"world", "agent"})
 
 
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+"""The variables that set how many threads numpy's BLAS starts at import."""
+
+
+def one_blas_thread(environ: MutableMapping[str, str]) -> None:
+    """Ask numpy's BLAS for one thread, unless the user chose a number (``environ``, before
+    numpy is imported; its child processes inherit it).
+
+    mascot's arrays are small (a plan's product, a team's positions): BLAS's threads do
+    not speed them up, but they start at numpy's import and spin on every core, so one
+    ``mascot plan`` costs a third more CPU than its wall time and the workers of a sweep
+    compete for the cores (docs/performance.md, "Campaigns").
+
+    Parameters
+    ----------
+    environ
+        The environment to set (``os.environ``).
+    """
+    for name in BLAS_THREADS:
+        environ.setdefault(name, "1")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``mascot`` console script (and of ``python -m mascot``).
 
@@ -171,6 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         The exit status.
     """
+    one_blas_thread(os.environ)
     from ..errors import MascotError
 
     parser = build_parser()
