@@ -1,5 +1,6 @@
-"""The cache of Spot's answers (mascot.spot_adapter.cache): a hit needs no Spot, and a
-corrupt, foreign or tampered file, or an unwritable directory, falls back to Spot."""
+"""The cache of Spot's answers (mascot.spot_adapter.cache): a hit needs no Spot; a lookup
+reads only its own file; a corrupt, foreign or tampered file, or an unwritable directory,
+falls back to Spot."""
 
 from __future__ import annotations
 
@@ -72,62 +73,99 @@ def _ask():
     )
 
 
+def _entries(cache_home):
+    """The answer files of the cache under ``cache_home`` (one Spot: one folder)."""
+    folders = list((cache_home / "mascot" / "spot").iterdir())
+    assert len(folders) == 1
+    return sorted(folders[0].iterdir())
+
+
 def test_a_hit_needs_no_spot(cache_home, monkeypatch):
     want = _fill()
-    assert (cache_home / "mascot" / "spot-cache.json").is_file()
+    assert len(_entries(cache_home)) >= 6
     _no_spot(monkeypatch)
     assert _ask() == want
 
 
-def test_the_file_is_written_atomically(cache_home):
+def test_each_answer_is_a_file_written_atomically(cache_home):
     _fill()
-    folder = cache_home / "mascot"
-    assert [p.name for p in folder.iterdir()] == ["spot-cache.json"]  # no temporary left
-    doc = json.loads((folder / "spot-cache.json").read_text())
-    assert doc["format"] == cache.FORMAT and doc["version"] == cache.VERSION
+    files = _entries(cache_home)
+    assert all(p.suffix == ".json" and not p.name.startswith(".") for p in files)  # no temporary
+    docs = [json.loads(p.read_text()) for p in files]
+    assert {(d["format"], d["version"]) for d in docs} == {(cache.FORMAT, cache.VERSION)}
+    assert any(d["key"].startswith("translate|") for d in docs)
+
+
+def test_a_lookup_reads_only_its_own_file(cache_home, monkeypatch):
+    """The cost of a plan does not grow with what earlier runs cached: 3000 other answers
+    on disk, and the case study's queries read one file each."""
+    want = _fill()
+    for i in range(3000):
+        cache.put_fact("props", f"F R{i} & G !Q{i}", [f"R{i}"])
+    cache._STORE.save()
+    cache._reset()
+    spot_mod._needs_quotes.cache_clear()
+    from mascot import safe_input
+
+    read: list[str] = []
+    real = safe_input.read_bytes
+    monkeypatch.setattr(safe_input, "read_bytes", lambda p, n: read.append(str(p)) or real(p, n))
+    _no_spot(monkeypatch)
+    assert _ask() == want
+    assert 0 < len(read) == len(set(read)) <= 12
 
 
 @pytest.mark.parametrize(
     "content",
-    [b"\x00\xff not json", b'{"format": "mascot-spot-cache", "version": 1', b"[1, 2]", b"NaN"],
+    [b"\x00\xff not json", b'{"format": "mascot-spot-cache", "version": 2', b"[1, 2]", b"NaN"],
     ids=["binary", "truncated", "a list", "NaN"],
 )
 def test_a_corrupt_file_falls_back_to_spot(cache_home, content):
     want = _fill()
-    path = cache_home / "mascot" / "spot-cache.json"
-    path.write_bytes(content)
+    for path in _entries(cache_home):
+        path.write_bytes(content)
     assert _ask() == want
     cache._STORE.save()
-    assert json.loads(path.read_text())["format"] == cache.FORMAT  # rewritten valid
+    for path in _entries(cache_home):
+        assert json.loads(path.read_text())["format"] == cache.FORMAT  # rewritten valid
 
 
 def test_a_foreign_file_is_ignored(cache_home, monkeypatch):
     want = _fill()
-    path = cache_home / "mascot" / "spot-cache.json"
-    doc = json.loads(path.read_text())
-    for change in ({"format": "other"}, {"version": 99}, {"spot": "another Spot"}):
-        path.write_text(json.dumps({**doc, **change}))
+    files = _entries(cache_home)
+    docs = {p: json.loads(p.read_text()) for p in files}
+    for change in ({"format": "other"}, {"version": 1}, {"spot": "another Spot"}, {"key": "x"}):
+        for p, doc in docs.items():
+            p.write_text(json.dumps({**doc, **change}))
         cache._reset()
-        assert cache._STORE.load() and cache._STORE.entries == {}
+        assert all(cache._STORE.get(doc["key"]) is None for doc in docs.values())
     cache._reset()
     assert _ask() == want
 
 
 def test_a_tampered_entry_falls_back_to_spot(cache_home):
     want = _fill()
-    path = cache_home / "mascot" / "spot-cache.json"
-    doc = json.loads(path.read_text())
-    for key, entry in doc["entries"].items():
-        if key.startswith("translate|"):
+    for path in _entries(cache_home):
+        doc = json.loads(path.read_text())
+        entry = doc["value"]
+        if doc["key"].startswith("translate|"):
             entry["succ"][0][0] = [999]  # out of range: the Automaton refuses it
         elif isinstance(entry, bool):
-            doc["entries"][key] = "yes"
+            doc["value"] = "yes"
         elif isinstance(entry, list):
-            doc["entries"][key] = [1, 2]
+            doc["value"] = [1, 2]
         else:
-            doc["entries"][key] = "Z"
-    path.write_text(json.dumps(doc))
+            doc["value"] = "Z"
+        path.write_text(json.dumps(doc))
     assert _ask() == want
+
+
+def test_the_old_single_file_is_removed(cache_home):
+    old = cache_home / "mascot" / "spot-cache.json"
+    old.parent.mkdir(parents=True)
+    old.write_text('{"format": "mascot-spot-cache", "version": 1, "entries": {}}')
+    _fill()
+    assert not old.exists()
 
 
 def test_an_unwritable_directory_is_no_error(cache_home):
@@ -180,6 +218,16 @@ def test_the_cache_keeps_at_most_max_entries(cache_home, monkeypatch):
         cache.put_fact("props", f"F R{i}", [f"R{i}"])
     assert list(cache._STORE.entries) == [cache._key("props", f"F R{i}") for i in (2, 3, 4)]
     cache._STORE.save()
+    assert len(_entries(cache_home)) == 3
     cache._reset()
     assert cache.get_fact("props", "F R4", list) == ["R4"]
     assert cache.get_fact("props", "F R0", list) is None
+    # a later process's answers push out older files, never its own (files written in one
+    # save may share a modification time: which of them goes first is not pinned)
+    cache.put_fact("props", "F R9", ["R9"])
+    cache._STORE.save()
+    cache._reset()
+    assert len(_entries(cache_home)) == 3
+    assert cache.get_fact("props", "F R9", list) == ["R9"]
+    kept = [cache.get_fact("props", f"F R{i}", list) for i in (2, 3, 4)]
+    assert sorted(map(bool, kept)) == [False, True, True]

@@ -5,23 +5,30 @@ Every answer the scenario's checks and the planner need from Spot is a pure func
 its arguments and of the Spot installed: the translated automaton of a formula
 (:func:`~mascot.spot_adapter.translate`, Section II-A, a fresh-process translation, so
 it depends on the formula and the options only), a formula's propositions, whether it
-uses ``X``, its Manna-Pnueli class, and whether a region name needs quotes. They are kept
-in one JSON file, ``$XDG_CACHE_HOME/mascot/spot-cache.json`` (``~/.cache/mascot/...``
-when the variable is unset or not an absolute path), keyed by the query and stamped with
-Spot's installation (the path, size and modification time of its package file, read
-without importing it). ``MASCOT_NO_CACHE=1`` turns the cache off.
+uses ``X``, its Manna-Pnueli class, and whether a region name needs quotes.
 
-The file is read through :mod:`mascot.safe_input` (bounded, strict JSON) and every entry is
-checked before use (types, and the automaton's own range checks): a missing, corrupt,
-foreign or stale file, or a bad entry, is ignored and Spot answers instead; nothing here
-raises. New answers are written once, at exit, atomically (a temporary file in the same
-directory renamed over the old one), at most :data:`MAX_ENTRIES` of them (the oldest go
-first).
+Each answer is one small JSON file, ``$XDG_CACHE_HOME/mascot/spot/<S>/<K>.json``
+(``~/.cache/mascot/...`` when the variable is unset or not an absolute path): ``S`` a
+digest of Spot's installation (the path, size and modification time of its package file,
+read without importing it), ``K`` a digest of the query. A lookup reads only its own file,
+so the cost of a plan does not grow with what earlier runs cached (one file of every
+answer took 16 ms to parse at 2172 entries, on every process), workers of a sweep that
+write at the same time do not overwrite each other's answers, and two installations of
+Spot keep apart. ``MASCOT_NO_CACHE=1`` turns the cache off.
+
+A file is read through :mod:`mascot.safe_input` (bounded, strict JSON) and checked before
+use (its format, version, Spot and query, the value's types, and the automaton's own range
+checks): a missing, corrupt, foreign or stale file, or a bad entry, is ignored (a bad one
+is removed) and Spot answers instead; nothing here raises. New answers are written at
+exit, each atomically (a temporary file in the same directory renamed over it; not
+synced, since a lost answer is only asked again), and the oldest files beyond
+:data:`MAX_ENTRIES` are removed then.
 """
 
 from __future__ import annotations
 
 import atexit
+import hashlib
 import json
 import logging
 import os
@@ -38,20 +45,24 @@ __all__ = ["bypass", "cache_path", "get_automaton", "put_automaton", "get_fact",
 log = logging.getLogger(__name__)
 
 FORMAT = "mascot-spot-cache"
-VERSION = 1
-MAX_BYTES = 16 * 1024 * 1024
-"""The largest cache file read; a larger one is ignored (and replaced at exit)."""
+VERSION = 2
+"""2: one file per answer (1 was one file of every answer, ``spot-cache.json``)."""
+MAX_BYTES = 4 * 1024 * 1024
+"""The largest entry file read; a larger one is ignored (and replaced at exit)."""
 MAX_ENTRIES = 4096
-"""Entries kept; beyond this the oldest are dropped when the file is written."""
+"""Entries kept for one Spot; beyond this the oldest files are removed at exit."""
+_MISSING = object()
 
 
 def cache_path() -> Path | None:
-    """The cache file, or ``None`` when ``MASCOT_NO_CACHE`` is set (to anything but ``0``)."""
+    """The cache's folder, or ``None`` when ``MASCOT_NO_CACHE`` is set (to anything but
+    ``0``); the answers of one Spot are in a folder of it named by :func:`_spot_stamp`'s
+    digest."""
     if os.environ.get("MASCOT_NO_CACHE", "0") not in ("", "0"):
         return None
     base = os.environ.get("XDG_CACHE_HOME", "")
     root = Path(base) if base and os.path.isabs(base) else Path.home() / ".cache"
-    return root / "mascot" / "spot-cache.json"
+    return root / "mascot" / "spot"
 
 
 def _spot_stamp() -> str | None:
@@ -68,79 +79,146 @@ def _spot_stamp() -> str | None:
     return f"{spec.origin}|{st.st_size}|{st.st_mtime_ns}"
 
 
+def _digest(text: str, n: int) -> str:
+    return hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()[:n]
+
+
 class _Store:
-    """The entries of the cache file, loaded on first use and written at exit if changed."""
+    """The answers asked for in this process: read from their files on first use, new
+    ones written at exit."""
 
     def __init__(self) -> None:
         self.loaded = False
-        self.path: Path | None = None
+        self.folder: Path | None = None
         self.stamp: str | None = None
         self.entries: dict[str, Any] = {}
-        self.dirty = False
+        """What each key asked for holds (:data:`_MISSING` where no valid file was)."""
+        self.new: dict[str, Any] = {}
+        """The answers to write at exit, in the order they came."""
+        self.registered = False
 
     def load(self) -> bool:
-        """Read the file once; False when the cache is off or Spot is not installed."""
+        """Find the folder once; False when the cache is off or Spot is not installed."""
         if not self.loaded:
             self.loaded = True
-            self.path = cache_path()
-            self.stamp = _spot_stamp() if self.path is not None else None
-            if self.path is not None and self.stamp is not None:
-                self.entries = _read(self.path, self.stamp)
-        return self.path is not None and self.stamp is not None
+            root = cache_path()
+            self.stamp = _spot_stamp() if root is not None else None
+            if root is not None and self.stamp is not None:
+                self.folder = root / _digest(self.stamp, 16)
+        return self.folder is not None
+
+    def file_of(self, key: str) -> Path:
+        assert self.folder is not None
+        return self.folder / f"{_digest(key, 40)}.json"
 
     def get(self, key: str) -> Any:
-        return self.entries.get(key) if not _BYPASS and self.load() else None
+        if _BYPASS or not self.load():
+            return None
+        v = self.entries.get(key, None)
+        if v is None:
+            v = self.entries[key] = _read(self.file_of(key), self.stamp or "", key)
+            self._bound()
+        return None if v is _MISSING else v
 
     def put(self, key: str, value: Any) -> None:
         if _BYPASS or not self.load():
             return
-        if not self.dirty:
+        if not self.registered:
+            self.registered = True
             atexit.register(self.save)
         self.entries.pop(key, None)
         self.entries[key] = value
-        while len(self.entries) > MAX_ENTRIES:  # a long-lived process stays bounded too
-            del self.entries[next(iter(self.entries))]
-        self.dirty = True
+        self.new.pop(key, None)
+        self.new[key] = value
+        self._bound()
+
+    def _bound(self) -> None:
+        # a long-lived process stays bounded too
+        while len(self.entries) > MAX_ENTRIES:
+            old = next(iter(self.entries))
+            del self.entries[old]
+            self.new.pop(old, None)
 
     def drop(self, key: str) -> None:
-        if self.entries.pop(key, None) is not None and not self.dirty:
-            atexit.register(self.save)
-            self.dirty = True
+        """Forget a bad entry and remove its file (best effort)."""
+        self.entries[key] = _MISSING
+        self.new.pop(key, None)
+        if self.folder is not None:
+            try:
+                self.file_of(key).unlink(missing_ok=True)
+            except OSError as err:
+                log.debug("spot cache entry %s not removed: %s", key, err)
 
     def save(self) -> None:
-        """Write the entries atomically; a failure is logged, never raised."""
-        if not self.dirty or self.path is None:
+        """Write the new answers, each atomically, then remove the oldest files beyond
+        :data:`MAX_ENTRIES`; a failure is logged, never raised."""
+        if not self.new or self.folder is None:
             return
-        self.dirty = False
-        items = dict(list(self.entries.items())[-MAX_ENTRIES:])
-        doc = {"format": FORMAT, "version": VERSION, "spot": self.stamp, "entries": items}
+        new, self.new = self.new, {}
+        written: list[Path] = []
         try:
-            _write_atomic(self.path, json.dumps(doc, separators=(",", ":")).encode())
+            for key, value in new.items():
+                doc = {
+                    "format": FORMAT,
+                    "version": VERSION,
+                    "spot": self.stamp,
+                    "key": key,
+                    "value": value,
+                }
+                path = self.file_of(key)
+                _write_atomic(path, json.dumps(doc, separators=(",", ":")).encode())
+                written.append(path)
+            _prune(self.folder, written)
+            # the single file of every answer that version 1 kept is no longer read
+            (self.folder.parent.parent / "spot-cache.json").unlink(missing_ok=True)
         except OSError as err:
-            log.debug("spot cache %s not written: %s", self.path, err)
+            log.debug("spot cache %s not written: %s", self.folder, err)
 
 
-def _read(path: Path, stamp: str) -> dict[str, Any]:
-    """The entries of the file at ``path`` if it is this format, version and Spot, else {}."""
+def _read(path: Path, stamp: str, key: str) -> Any:
+    """The value the file at ``path`` holds for ``key`` if it is this format, version,
+    Spot and key, else :data:`_MISSING`."""
     from ..safe_input import InputError, parse_json, read_bytes  # noqa: PLC0415
 
     try:
         doc = parse_json(read_bytes(path, MAX_BYTES))
     except FileNotFoundError:
-        return {}
+        return _MISSING
     except (InputError, OSError, ValueError, RecursionError) as err:
         log.debug("spot cache %s ignored: %s", path, err)
-        return {}
+        return _MISSING
     if (
         not isinstance(doc, dict)
         or doc.get("format") != FORMAT
         or doc.get("version") != VERSION
         or doc.get("spot") != stamp
-        or not isinstance(doc.get("entries"), dict)
+        or doc.get("key") != key
+        or doc.get("value") is None
     ):
-        log.debug("spot cache %s ignored: another format, version or Spot", path)
-        return {}
-    return dict(doc["entries"])
+        log.debug("spot cache %s ignored: another format, version, Spot or query", path)
+        return _MISSING
+    return doc["value"]
+
+
+def _prune(folder: Path, written: list[Path]) -> None:
+    """Remove the oldest answer files of ``folder`` beyond :data:`MAX_ENTRIES`: other
+    processes' by their modification time first, then this one's in the order written."""
+    mine = set(written)
+    others: list[tuple[int, str, Path]] = []
+    with os.scandir(folder) as it:
+        for e in it:
+            p = Path(e.path)
+            if e.name.endswith(".json") and p not in mine:
+                try:
+                    others.append((e.stat().st_mtime_ns, e.name, p))
+                except OSError:
+                    continue
+    excess = len(others) + len(written) - MAX_ENTRIES
+    if excess <= 0:
+        return
+    victims = [p for _, _, p in sorted(others)] + written
+    for p in victims[:excess]:
+        p.unlink(missing_ok=True)
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
@@ -150,8 +228,6 @@ def _write_atomic(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
