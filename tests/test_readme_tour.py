@@ -199,7 +199,8 @@ def test_the_readme_tour_runs_as_written(tmp_path, chain):
             text=True,
             timeout=600,
         )
-        assert res.returncode == 0, f"{shlex.join(cmd)}: {res.stderr[-2000:]}"
+        # stdout too: a verdict's violations are printed there, warnings on stderr
+        assert res.returncode == 0, f"{shlex.join(cmd)}: {res.stdout[-2000:]}\n{res.stderr[-2000:]}"
         assert "Traceback" not in res.stderr, shlex.join(cmd)
     assert not list(tmp_path.glob("*/figures/animation.*")), "the animation was drawn"
     for cmd in chain:

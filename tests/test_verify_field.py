@@ -383,3 +383,20 @@ def test_a_bad_stamp_offset_is_one_line_naming_the_robot(
     assert "\n" not in msg
     assert "summary.json: runtime.robots.2.max_stamp_offset_s: " in msg
     assert why in msg
+
+
+def test_mascot_field_lists_the_violations_it_exits_1_for(tmp_path: Path, capsys) -> None:
+    """``mascot field``'s closing lines say which violations its verdict found (the count
+    alone left a failed CI run with nothing to read), as ``mascot launch`` does."""
+    from mascot.cli.field import _report
+
+    home = {"1": (2.0, 3.0), "2": (1.5, 1.0), "3": (2.6, 1.0)}  # 2 and 3: 1.1 m apart
+    run = tiny_field_run(
+        tmp_path, [_done(0.7, "2", "3")], path=lambda a, t: home[a], missing=lambda a, t: False
+    )
+    assert _report(run, 0, 1.0, quiet=False) == 1
+    out = capsys.readouterr().out
+    flat = " ".join(out.split())
+    assert "violation(s); files in" in flat  # the summary line, as before
+    assert "violation(s): agent " in flat
+    assert "agent 2 t = 0.700 s message beyond the communication radius" in flat

@@ -274,7 +274,7 @@ def cmd_field(args: argparse.Namespace) -> int:
 def _report(out: Path, rc: int, wall: float, *, quiet: bool) -> int:
     from ..verify import verify_run
     from .console import console as make_console
-    from .console import print_requests
+    from .console import print_requests, print_verdict
     from .launch import _summary
 
     console = make_console(quiet)
@@ -291,6 +291,8 @@ def _report(out: Path, rc: int, wall: float, *, quiet: bool) -> int:
         f"verify: {'OK' if report.ok else f'{len(report.violations)} violation(s)'}; "
         f"files in {out}"
     )
+    if not report.ok:
+        print_verdict(report, console)  # which violations, as `mascot launch` lists them
     if rc:
         return rc
     return 0 if report.ok else 1
