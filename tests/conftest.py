@@ -185,3 +185,33 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(pytest.mark.xdist_group(group))
         elif item.path.name in SHARED_FIXTURE_MODULES:
             item.add_marker(pytest.mark.xdist_group(item.path.stem))
+
+
+# ------------------------------------------------------------ the process tests' CPU share
+
+BACKGROUND_NICE = 10
+"""The nice value of a worker while it runs a test outside :data:`PROCESS_GROUP` (and of the
+processes that test starts). The process tests' runs keep real-time schedules (the field
+runtime at a fraction of real time; their verdicts count a robot's periods that started
+late or were missed); beside them the other worker runs every other test, some with
+processes of their own (a sweep's pool, a Dask cluster, pip). At nice 10 against 0 the
+scheduler gives those about a tenth of a contended core, so the robots keep their periods
+(CI runs as root). Where the worker may not lower its nice value again (not root), it
+stays as it is."""
+
+
+def _may_renice() -> bool:
+    return hasattr(os, "setpriority") and hasattr(os, "geteuid") and os.geteuid() == 0
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None):
+    """Run each test (its set-up and tear-down too) at nice 0 if it is a process test, else
+    at :data:`BACKGROUND_NICE`, under ``pytest -n`` as root (a no-op otherwise)."""
+    if _may_renice() and os.environ.get("PYTEST_XDIST_WORKER"):
+        nice = 0 if process_group(item) == PROCESS_GROUP else BACKGROUND_NICE
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, nice)
+        except OSError:
+            pass
+    yield
