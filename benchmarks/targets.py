@@ -18,6 +18,11 @@ says otherwise. The rows (docs/performance.md states them, with today's figures)
   mode), the slowest speed-up at M <= 15 and at M = 100;
 * with ``--suite``: the test suite as ``make test`` runs it (its pytest "passed in").
 
+Before and after the rows, the CPU time of a fixed pure-Python loop
+(:data:`REFERENCE_LOOP`, ``reference_loop_cpu_s``) says how fast the machine was: on a
+shared VM the same process takes up to 1.5-2x longer from one quarter of an hour to the
+next, so two tables are compared through it.
+
 Run: ``.venv/bin/python benchmarks/targets.py [--runs 3] [--sizes 8,16,32,64] [--suite]
 [--json]``. No test depends on these numbers.
 """
@@ -77,6 +82,17 @@ def whole_process(argv: Sequence[str], runs: int, warmup: bool = True) -> dict[s
         if p.returncode != 0:
             raise SystemExit(f"{' '.join(argv)} exited {p.returncode}: {p.stderr.decode()[-500:]}")
     return {"wall_s": statistics.median(wall), "cpu_s": statistics.median(cpu), "runs": len(wall)}
+
+
+REFERENCE_LOOP = "x = 0\nfor i in range(3_000_000):\n    x += i\n"
+"""A fixed pure-Python workload, timed before and after the rows: this shared VM's speed
+moves by up to 1.5-2x within minutes, so a table's figures are read against it."""
+
+
+def reference_cpu(runs: int = 3) -> float:
+    """The median CPU seconds of :data:`REFERENCE_LOOP` in a fresh interpreter (its start-up
+    included, about 0.02 s)."""
+    return whole_process([sys.executable, "-c", REFERENCE_LOOP], runs, warmup=False)["cpu_s"]
 
 
 def machine() -> dict[str, object]:
@@ -247,6 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     sizes = [int(x) for x in args.sizes.split(",") if x.strip()]
     info = machine()
+    before = reference_cpu()
     with tempfile.TemporaryDirectory(prefix="mascot-targets-") as d:
         tmp = Path(d)
         rows = rows_in_process(tmp, args.runs)
@@ -255,6 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.suite:
             rows.append(row_suite())
     info["load_average_after"] = [round(x, 2) for x in os.getloadavg()]
+    info["reference_loop_cpu_s"] = [round(before, 3), round(reference_cpu(), 3)]
     if args.json:
         print(json.dumps({"machine": info, "rows": rows}, indent=2))
         return 0
