@@ -17,13 +17,13 @@ from ..errors import MascotError
 from ..scenario import Scenario, load_scenario
 from .ros2 import ros2_args, ros2_factory
 from .runtime import (
-    _bus_args,
-    _bus_config,
-    _secret_arg,
-    _timestamped_logs,
+    bus_args,
+    bus_config,
+    secret_arg,
     secret_of,
     stop_on_signals,
     team_of,
+    timestamped_logs,
 )
 
 __all__ = [
@@ -136,8 +136,8 @@ def configure_robot(p: argparse.ArgumentParser) -> None:
         help="the robot's journal (its samples, events and messages; a restart replays it)",
     )
     _common(p)
-    _secret_arg(p)
-    _bus_args(p, listen_default=None)
+    secret_arg(p)
+    bus_args(p, listen_default=None)
     ros2_args(p)
 
 
@@ -153,7 +153,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
     from ..runtime.keys import KeyExprError, check_segment
 
     sc = load_scenario(args.scenario)
-    bus = _bus_config(args, listen_default=None, connect_default=None)
+    bus = bus_config(args, listen_default=None, connect_default=None)
     team = team_of(args, sc)
     start = args.start_at
     if start is None and args.start_file is None:
@@ -180,7 +180,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
         horizon=_positive("--horizon", args.horizon),
     )
     node = RobotNode(sc, str(args.id), opts, port=port)
-    _timestamped_logs()
+    timestamped_logs()
     # once every option is known good: the age bound against every formation (a refusal
     # is the one error; a default the funnels do not take, a warning each)
     _age_bound(sc, args.max_age)
@@ -272,13 +272,13 @@ def cmd_field(args: argparse.Namespace) -> int:
 
 
 def _report(out: Path, rc: int, wall: float, *, quiet: bool) -> int:
+    from ..run.read import read_summary_json
     from ..verify import verify_run
     from .console import console as make_console
     from .console import print_requests, print_verdict
-    from .launch import _summary
 
     console = make_console(quiet)
-    summary = _summary(out)
+    summary = read_summary_json(out)
     if summary is None:
         console.print(f"no run files written (status {rc}); logs in {out / 'logs'}")
         return rc or 3
@@ -343,8 +343,8 @@ def configure_record(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="seconds to wait for the first line (default 120)",
     )
-    _secret_arg(p)
-    _bus_args(p, listen_default=None)
+    secret_arg(p)
+    bus_args(p, listen_default=None)
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -380,7 +380,7 @@ def _record_live(args: argparse.Namespace, sc: Scenario, horizon: float | None) 
 
     opts = RecorderOptions(
         team=team_of(args, sc),
-        bus=_bus_config(args, listen_default=None, connect_default=None),
+        bus=bus_config(args, listen_default=None, connect_default=None),
         out=args.out,
         secret=secret_of(args),
         run=args.run,
@@ -388,7 +388,7 @@ def _record_live(args: argparse.Namespace, sc: Scenario, horizon: float | None) 
         wait=_positive("--wait", args.wait) or 120.0,
     )
     rec = Recorder(sc, opts)
-    _timestamped_logs()
+    timestamped_logs()
     heard = rec.run(stop_on_signals())
     if not heard:
         raise MascotError(f"recorder: nothing heard from team {opts.team}")

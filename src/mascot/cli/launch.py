@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import MascotError, RunDirError
-from ..safe_input import InputError, parse_json, read_text
 from ..scenario import load_scenario
 from .runtime import add_world_args, run_options, secret_of, stop_on_signals, team_of
 
@@ -153,29 +152,13 @@ def _verdict(out: Path) -> Any:
         return None
 
 
-def _summary(out: Path) -> dict[str, Any] | None:
-    """The run's summary.json as parsed JSON (None: the run wrote none), read as every
-    run file is: bounded, strict JSON, a one-line :class:`RunDirError` if it is bad."""
-    from ..run.read import MAX_SUMMARY_BYTES
-    from ..run.record import SUMMARY_FILE
-
-    path = out / SUMMARY_FILE
-    if not path.exists():
-        return None
-    try:
-        summary = parse_json(read_text(path, MAX_SUMMARY_BYTES))
-    except InputError as err:
-        raise RunDirError(f"{path}: {err.reason}") from None
-    if not isinstance(summary, dict):
-        raise RunDirError(f"{path}: not a JSON object")
-    return summary
-
-
 def _json_report(out: Path, rc: int, wall: float) -> dict[str, Any]:
     """``mascot launch --json``: what was written, the runtime's record and the verdict."""
+    from ..run.read import read_summary_json
+
     obj: dict[str, Any] = {"out": str(out), "status": rc, "wall_s": wall, "files": []}
     obj["files"] = sorted(str(p) for p in out.rglob("*") if p.is_file())
-    summary = _summary(out)
+    summary = read_summary_json(out)
     if summary is None:
         obj.update(runtime=None, requests=None, verdict=None)
         return obj
@@ -192,11 +175,12 @@ def _json_report(out: Path, rc: int, wall: float) -> dict[str, Any]:
 
 
 def _report(out: Path, rc: int, wall: float, *, quiet: bool = False, verdict: Any = None) -> None:
+    from ..run.read import read_summary_json
     from .console import console as make_console
     from .console import print_requests, print_verdict
 
     console = make_console(quiet)
-    summary = _summary(out)
+    summary = read_summary_json(out)
     if summary is None:
         console.print(f"no run files written (status {rc}); logs in {out / 'logs'}")
         return

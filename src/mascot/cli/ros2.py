@@ -13,7 +13,7 @@ from pathlib import Path
 from ..errors import MascotError
 from ..scenario import Scenario, load_scenario
 from ..scenario.schema import AgentSpec
-from .runtime import _timestamped_logs, stop_on_signals
+from .runtime import stop_on_signals, timestamped_logs
 
 TYPE_CHECKING = False
 if TYPE_CHECKING:
@@ -232,5 +232,5 @@ def cmd_standin(args: argparse.Namespace) -> int:
         cmd_timeout=args.cmd_timeout,
     )
     standin = StandIn(agent, opts)
-    _timestamped_logs()
+    timestamped_logs()
     return standin.run(stop_on_signals())

@@ -40,6 +40,10 @@ __all__ = [
     "add_world_args",
     "run_options",
     "secret_of",
+    "bus_args",
+    "bus_config",
+    "secret_arg",
+    "timestamped_logs",
 ]
 
 log = logging.getLogger(__name__)
@@ -70,7 +74,7 @@ def stop_on_signals() -> threading.Event:
     return stop
 
 
-def _timestamped_logs() -> None:
+def timestamped_logs() -> None:
     """Process logs with wall-clock times (they are read side by side)."""
     fmt = logging.Formatter(
         "%(asctime)s.%(msecs)03d %(levelname)s %(name)s: %(message)s", "%H:%M:%S"
@@ -105,7 +109,7 @@ def team_of(args: argparse.Namespace, scenario: Scenario) -> str:
         raise MascotError(str(err)) from None
 
 
-def _bus_args(p: argparse.ArgumentParser, *, listen_default: str | None) -> None:
+def bus_args(p: argparse.ArgumentParser, *, listen_default: str | None) -> None:
     g = p.add_argument_group("Zenoh")
     g.add_argument(
         "--endpoint",
@@ -143,7 +147,7 @@ def _bus_args(p: argparse.ArgumentParser, *, listen_default: str | None) -> None
     )
 
 
-def _bus_config(
+def bus_config(
     args: argparse.Namespace, *, listen_default: str | None, connect_default: str | None
 ) -> Any:
     from ..runtime.bus import BusConfig, endpoints
@@ -242,7 +246,7 @@ def run_options(args: argparse.Namespace) -> dict[str, Any]:
     return RunOptions.from_args(args)
 
 
-def _secret_arg(p: argparse.ArgumentParser) -> None:
+def secret_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--secret-file",
         type=Path,
@@ -286,8 +290,8 @@ def configure_agent(p: argparse.ArgumentParser) -> None:
         default=None,
         help="journal file: a restarted process replays it and rejoins with its state",
     )
-    _secret_arg(p)
-    _bus_args(p, listen_default=None)
+    secret_arg(p)
+    bus_args(p, listen_default=None)
 
 
 def cmd_agent(args: argparse.Namespace) -> int:
@@ -301,11 +305,11 @@ def cmd_agent(args: argparse.Namespace) -> int:
     from ..runtime.agent_node import AgentNode, AgentOptions
 
     sc = load_scenario(args.scenario)
-    bus = _bus_config(args, listen_default=None, connect_default=DEFAULT_ENDPOINT)
+    bus = bus_config(args, listen_default=None, connect_default=DEFAULT_ENDPOINT)
     team = team_of(args, sc)
     opts = AgentOptions(team=team, bus=bus, journal=args.journal, secret=secret_of(args))
     node = AgentNode(sc, str(args.id), opts)
-    _timestamped_logs()
+    timestamped_logs()
     log.info(
         "agent %s of %s: team %s, connecting to %s",
         args.id,
@@ -330,8 +334,8 @@ def configure_world(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     add_world_args(p)
-    _secret_arg(p)
-    _bus_args(p, listen_default=DEFAULT_ENDPOINT)
+    secret_arg(p)
+    bus_args(p, listen_default=DEFAULT_ENDPOINT)
 
 
 def cmd_world(args: argparse.Namespace) -> int:
@@ -348,11 +352,11 @@ def cmd_world(args: argparse.Namespace) -> int:
     run = run_options(args)
     sc = load_scenario(args.scenario)
     check_destination(args.out)
-    bus = _bus_config(args, listen_default=DEFAULT_ENDPOINT, connect_default=None)
+    bus = bus_config(args, listen_default=DEFAULT_ENDPOINT, connect_default=None)
     opts = WorldOptions(
         team=team_of(args, sc), bus=bus, out=args.out, secret=secret_of(args), **run
     )
-    _timestamped_logs()
+    timestamped_logs()
     log.info(
         "world of %s: team %s, %s clock, %d agents, listening on %s; files to %s",
         args.scenario,

@@ -37,13 +37,13 @@ from ..runtime.wire import (
     MessageWire,
     Point,
     Time,
-    _Wire,  # the runtime's base: extra="forbid", frozen
+    WireModel,
 )
 
 __all__ = ["PoseWire", "FieldMessageWire", "LogWire", "FieldKeys"]
 
 
-class PoseWire(_Wire):
+class PoseWire(WireModel):
     """A robot's broadcast of one period: its pose sample and the command it holds.
 
     ``t`` is the sample's time stamp on the robot's clock; ``point`` the control point,
@@ -60,14 +60,14 @@ class PoseWire(_Wire):
     u: Point = (0.0, 0.0)
 
 
-class FieldMessageWire(_Wire):
+class FieldMessageWire(WireModel):
     """A Section IV-C message sent peer to peer, with its sender's body at the send time."""
 
     message: MessageWire
     sender_body: Point
 
 
-class LogWire(_Wire):
+class LogWire(WireModel):
     """One line of a robot's journal as it publishes it: the journal's ``head`` and the
     ``line`` (a period entry or the end line; None with the head alone)."""
 

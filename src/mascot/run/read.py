@@ -35,7 +35,13 @@ from .record import (
 )
 from .summary import REQUEST_TIMES, Summary
 
-__all__ = ["load_run", "MAX_SUMMARY_BYTES", "MAX_EVENTS_BYTES", "MAX_CSV_BYTES"]
+__all__ = [
+    "load_run",
+    "read_summary_json",
+    "MAX_SUMMARY_BYTES",
+    "MAX_EVENTS_BYTES",
+    "MAX_CSV_BYTES",
+]
 
 log = logging.getLogger(__name__)
 
@@ -292,6 +298,33 @@ def _load_formation(where: _RunFile, known: Sequence[str]) -> dict[str, Formatio
         c[4].append(_parse_float(f[4], "rho", where, line))
         c[5].append(f[5] == "true")
     return {name: FormationTrace.from_columns(name, *c) for name, c in cols.items()}
+
+
+def read_summary_json(run_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """A run's summary.json as parsed JSON, unvalidated (``None``: the run wrote none), read
+    as every run file is: bounded, strict JSON. The launchers' reports read it from a run
+    that may have stopped early; :func:`load_run` validates it.
+
+    Parameters
+    ----------
+    run_dir
+        The run directory.
+
+    Raises
+    ------
+    RunDirError
+        One line naming the file: unreadable, not strict JSON, or not a JSON object.
+    """
+    path = Path(run_dir) / SUMMARY_FILE
+    if not path.exists():
+        return None
+    try:
+        summary = parse_json(read_text(path, MAX_SUMMARY_BYTES))
+    except InputError as err:
+        raise RunDirError(f"{path}: {err.reason}") from None
+    if not isinstance(summary, dict):
+        raise RunDirError(f"{path}: not a JSON object")
+    return summary
 
 
 def load_run(run_dir: str | os.PathLike[str]) -> RunRecord:

@@ -51,6 +51,7 @@ from ..safe_input import InputError
 __all__ = [
     "MAX_PAYLOAD",
     "WireError",
+    "WireModel",
     "MessageWire",
     "EventWire",
     "VelocityWire",
@@ -85,11 +86,13 @@ Point = tuple[Finite, Finite]
 Text = Annotated[str, Field(max_length=2000)]
 
 
-class _Wire(BaseModel):
+class WireModel(BaseModel):
+    """The base of every payload model: unknown fields refused, instances frozen."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class RequestBody(_Wire):
+class RequestBody(WireModel):
     """Body of a ``request`` (Section III-B): kind and task, and for a formation the data
     of Eq. (3), (5), (13)."""
 
@@ -120,17 +123,17 @@ class RequestBody(_Wire):
         return self
 
 
-class DenyBody(_Wire):
+class DenyBody(WireModel):
     """Body of a ``deny``."""
 
     reason: Text
 
 
-class EmptyBody(_Wire):
+class EmptyBody(WireModel):
     """Body of ``done``, ``release``, ``ack``."""
 
 
-class ConfirmBody(_Wire):
+class ConfirmBody(WireModel):
     """Body of a ``confirm``: empty for a service, the follower's forbidden regions (names)
     for a formation."""
 
@@ -139,7 +142,7 @@ class ConfirmBody(_Wire):
     )
 
 
-_BODIES: dict[str, type[_Wire]] = {
+_BODIES: dict[str, type[WireModel]] = {
     "request": RequestBody,
     "deny": DenyBody,
     "confirm": ConfirmBody,
@@ -149,7 +152,7 @@ _BODIES: dict[str, type[_Wire]] = {
 }
 
 
-class MessageWire(_Wire):
+class MessageWire(WireModel):
     """A :class:`~mascot.agent.messages.Message` on ``agent/<receiver>/inbox/<sender>`` (and in
     a result's ``outbox``); ``seq`` is the world radio's delivery number. The body is
     validated with the model of the message's type, kept as :attr:`body_model`."""
@@ -163,7 +166,7 @@ class MessageWire(_Wire):
     ref: Annotated[str, Field(max_length=90)] = ""
     body: dict[str, Any] = Field(default_factory=dict)
     seq: Annotated[int, Field(ge=0)] | None = None
-    _body_model: _Wire = PrivateAttr()
+    _body_model: WireModel = PrivateAttr()
 
     @model_validator(mode="after")
     def _body(self) -> MessageWire:
@@ -173,7 +176,7 @@ class MessageWire(_Wire):
         return self
 
     @property
-    def body_model(self) -> _Wire:
+    def body_model(self) -> WireModel:
         """The validated body (:class:`RequestBody`, :class:`DenyBody` or
         :class:`EmptyBody`)."""
         return self._body_model
@@ -203,7 +206,7 @@ _EVENT_FIELD_TYPES: dict[str, Any] = {
 """The value of each event payload field on the wire."""
 
 
-class EventWire(_Wire):
+class EventWire(WireModel):
     """An :class:`~mascot.agent.events.Event`: the payload ``data`` is validated with the model of
     its type (:data:`~mascot.agent.events.EVENT_FIELDS`); it may not carry ``t``, ``type`` or
     ``agent``."""
@@ -225,7 +228,7 @@ class EventWire(_Wire):
         return self
 
 
-class VelocityWire(_Wire):
+class VelocityWire(WireModel):
     """The control in every mode: the control point's velocity ``u`` held over the
     period."""
 
@@ -233,7 +236,7 @@ class VelocityWire(_Wire):
     u: Point
 
 
-class FormationWire(_Wire):
+class FormationWire(WireModel):
     """In ``form``, for the record: the confirmed formation (the fields of
     :class:`~mascot.control.formation.FormationLaw`) the world logs to formation.csv."""
 
@@ -241,17 +244,17 @@ class FormationWire(_Wire):
     request: Annotated[str, Field(max_length=100)] = ""
 
 
-class PlanWire(_Wire):
+class PlanWire(WireModel):
     """``{"prefix": [...], "suffix": [...]}`` in region names."""
 
     prefix: list[Annotated[str, Field(max_length=100)]]
     suffix: list[Annotated[str, Field(max_length=100)]]
 
 
-_EVENT_MODELS: dict[str, type[_Wire]] = {
+_EVENT_MODELS: dict[str, type[WireModel]] = {
     kind: create_model(  # type: ignore[call-overload]
         f"{kind.title().replace('_', '')}Data",
-        __base__=_Wire,
+        __base__=WireModel,
         **{
             f: (PlanWire if _EVENT_FIELD_TYPES[f] == "PlanWire" else _EVENT_FIELD_TYPES[f], None)
             for f in fields
@@ -262,7 +265,7 @@ _EVENT_MODELS: dict[str, type[_Wire]] = {
 """One payload model per event type."""
 
 
-class ResultWire(_Wire):
+class ResultWire(WireModel):
     """What agent ``agent`` did in period ``k`` (on ``agent/<id>/out``)."""
 
     k: Annotated[int, Field(ge=0)]
@@ -278,7 +281,7 @@ class ResultWire(_Wire):
     replans: Annotated[int, Field(ge=0)] | None = None
 
 
-class TickWire(_Wire):
+class TickWire(WireModel):
     """The world's observation for one agent in period ``k`` (on ``agent/<id>/tick``).
 
     ``inbox`` lists the ``seq`` of the messages delivered this period, published on the
@@ -305,7 +308,7 @@ class TickWire(_Wire):
     """The agent process the world admitted for this id (``agent/<id>/alive/<instance>``)."""
 
 
-class StateWire(_Wire):
+class StateWire(WireModel):
     """An agent's state after a step (on ``agent/<id>/state``), for monitors and peers."""
 
     agent: Id
@@ -316,7 +319,7 @@ class StateWire(_Wire):
     goal: Annotated[str, Field(max_length=100)] | None = None
 
 
-class StatusWire(_Wire):
+class StatusWire(WireModel):
     """The world's run status (on ``world/status``); ``alive`` lists the agents whose
     process is on the network (liveliness token seen), ``admitted`` which process of each
     id the world admitted (one per id, the first whose token it saw)."""
@@ -332,7 +335,7 @@ class StatusWire(_Wire):
 
 # ------------------------------------------------------------------------- codec
 
-W = TypeVar("W", bound=_Wire)
+W = TypeVar("W", bound=WireModel)
 
 
 MAX_INT_DIGITS = 18
@@ -391,7 +394,7 @@ def parse_json(payload: bytes | str) -> Any:
     return data
 
 
-def encode(obj: Mapping[str, Any] | _Wire) -> bytes:
+def encode(obj: Mapping[str, Any] | WireModel) -> bytes:
     """One payload: compact JSON, no NaN.
 
     Parameters
