@@ -110,6 +110,17 @@ def team_of(args: argparse.Namespace, scenario: Scenario) -> str:
 
 
 def bus_args(p: argparse.ArgumentParser, *, listen_default: str | None) -> None:
+    """Add the Zenoh options every runtime command shares (``--endpoint``, ``--listen``,
+    ``--mode``, ``--scouting``, ``--zenoh-config``, ``--team``).
+
+    Parameters
+    ----------
+    p
+        The command's parser.
+    listen_default
+        The endpoint the command listens on when ``--listen`` is not given (its help says
+        so), or ``None`` for a command that connects by default.
+    """
     g = p.add_argument_group("Zenoh")
     g.add_argument(
         "--endpoint",
@@ -150,6 +161,23 @@ def bus_args(p: argparse.ArgumentParser, *, listen_default: str | None) -> None:
 def bus_config(
     args: argparse.Namespace, *, listen_default: str | None, connect_default: str | None
 ) -> Any:
+    """The :class:`~mascot.runtime.bus.BusConfig` of :func:`bus_args`' options.
+
+    Parameters
+    ----------
+    args
+        The parsed command line.
+    listen_default
+        The endpoint listened on without ``--listen``, or ``None``.
+    connect_default
+        The endpoint connected to without ``--endpoint`` (and without ``--listen``), or
+        ``None``.
+
+    Raises
+    ------
+    MascotError
+        A bad locator, or a ``--zenoh-config`` that is no file.
+    """
     from ..runtime.bus import BusConfig, endpoints
     from ..runtime.launch import check_endpoint
 
@@ -247,6 +275,13 @@ def run_options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def secret_arg(p: argparse.ArgumentParser) -> None:
+    """Add ``--secret-file`` (read by :func:`secret_of`).
+
+    Parameters
+    ----------
+    p
+        The command's parser.
+    """
     p.add_argument(
         "--secret-file",
         type=Path,
