@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import logging
+import os
 import shutil
 import subprocess
 import sys
@@ -590,16 +591,14 @@ _THREADS = (
 
 
 @pytest.mark.parametrize(("given", "threads"), [(None, 1), ("2", 2)])
-def test_mascot_starts_one_blas_thread_unless_told(given, threads, tmp_path):
+def test_mascot_starts_one_blas_thread_unless_told(given, threads):
     """numpy's BLAS starts a thread per core at import (2 here) and they spin: ``mascot``
     asks for one before anything imports numpy; a number the user set is kept."""
-    import os
-
+    if given is not None and (os.cpu_count() or 1) < int(given):
+        pytest.skip("fewer cores than the threads asked for: BLAS starts fewer")  # not in CI
     env = {k: v for k, v in os.environ.items() if k not in BLAS_THREADS}
     if given is not None:
         env["OPENBLAS_NUM_THREADS"] = given
-    if os.cpu_count() == 1 and given is None:
-        pytest.skip("one core: BLAS starts one thread either way")  # never in CI (2 cores)
     out = subprocess.run(
         [sys.executable, "-c", _THREADS, str(ROOT / "scenarios" / "paper_case_study.toml")],
         capture_output=True,
