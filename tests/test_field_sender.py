@@ -17,7 +17,7 @@ class Stuck:
         self.open = threading.Event()
         self.sent: list[tuple[str, bytes]] = []
 
-    def put(self, key: str, payload: bytes) -> None:
+    def put(self, key: str, payload: bytes, *, best_effort: bool = False) -> None:
         self.open.wait()
         self.sent.append((key, payload))
 
@@ -57,7 +57,7 @@ def test_a_failing_publisher_is_logged_and_the_sender_goes_on(caplog):
     sent = []
 
     class Flaky:
-        def put(self, key: str, payload: bytes) -> None:
+        def put(self, key: str, payload: bytes, *, best_effort: bool = False) -> None:
             if payload == b"bad":
                 raise RuntimeError("session closed")
             sent.append(payload)

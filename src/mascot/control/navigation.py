@@ -228,31 +228,17 @@ class NavigationField:
             # known and kept only when it is positive (outside F they are not meaningful).
             cl = math.inf
             sx = sy = 0.0
-            bjs: list[float] | None = [] if need_log else None
             sqrt = math.sqrt
             try:
-                if bjs is None:  # the direction alone (every period): the same loop, no logs
-                    for cx, cy, ra, ra2 in small:
-                        dx, dy = px - cx, py - cy
-                        dd = dx * dx + dy * dy
-                        c = sqrt(dd) - ra
-                        if c < cl:  # min(cl, c), without the call
-                            cl = c
-                        c = 2.0 / (dd - ra2)
-                        sx += c * dx
-                        sy += c * dy
-                else:
-                    for cx, cy, ra, ra2 in small:
-                        dx, dy = px - cx, py - cy
-                        dd = dx * dx + dy * dy
-                        c = sqrt(dd) - ra
-                        if c < cl:
-                            cl = c
-                        bj = dd - ra2
-                        c = 2.0 / bj
-                        sx += c * dx
-                        sy += c * dy
-                        bjs.append(bj)
+                for cx, cy, ra, ra2 in small:
+                    dx, dy = px - cx, py - cy
+                    dd = dx * dx + dy * dy
+                    c = sqrt(dd) - ra
+                    if c < cl:  # min(cl, c), without the call
+                        cl = c
+                    c = 2.0 / (dd - ra2)
+                    sx += c * dx
+                    sy += c * dy
             except ZeroDivisionError:
                 # p on an avoided disk's boundary (bj = 0, so clearance <= 0): only the
                 # clearance is meaningful there
@@ -264,8 +250,11 @@ class NavigationField:
             if clear > 0:
                 lx += sx
                 ly += sy
-                if bjs is not None:
-                    log_beta += sum(math.log(b) for b in bjs)
+                if need_log:  # the value of Phi (not asked every period): beta_j again
+                    log_beta += sum(
+                        math.log((px - cx) * (px - cx) + (py - cy) * (py - cy) - ra2)
+                        for cx, cy, _, ra2 in small
+                    )
         elif self._ra.size:
             d = np.array((px, py)) - self._ca
             dd = np.einsum("ij,ij->i", d, d)

@@ -50,7 +50,7 @@ from typing import Any
 from ..agent import agent_from_scenario
 from ..errors import MascotError
 from ..runtime.auth import NO_SECRET, Sealed, instance_name, unseal
-from ..runtime.bus import Bus, BusConfig, BusError
+from ..runtime.bus import Bus, BusConfig, BusError, protocol_of
 from ..runtime.keys import KeyExprError
 from ..runtime.payloads import message_payload, to_message
 from ..runtime.team import Team
@@ -147,10 +147,6 @@ it was given (wall s); it goes on without those still missing (they are retried)
 warning."""
 
 
-def _protocol(endpoint: str) -> str:
-    return endpoint.partition("/")[0].lower()
-
-
 def pose_links(config: BusConfig, ordered: bool = True) -> BusConfig:
     """``config`` with a link per protocol to each peer where its locators name a
     best-effort protocol (``udp/``) beside a reliable one (``tcp/``, ``tls/``, ...): Zenoh's
@@ -174,7 +170,7 @@ def pose_links(config: BusConfig, ordered: bool = True) -> BusConfig:
     ordered
         Connect the reliable endpoints first (see above).
     """
-    protocols = {_protocol(e) for e in (*config.listen, *config.connect)}
+    protocols = {protocol_of(e) for e in (*config.listen, *config.connect)}
     if config.max_links is not None or len(protocols) < 2:
         return config
     if not protocols & BEST_EFFORT_PROTOCOLS:
@@ -182,8 +178,8 @@ def pose_links(config: BusConfig, ordered: bool = True) -> BusConfig:
     settings = LINK_SETTINGS if config.config_file is None else ()
     connect = config.connect
     if ordered:
-        first = [e for e in connect if _protocol(e) not in BEST_EFFORT_PROTOCOLS]
-        then = [e for e in connect if _protocol(e) in BEST_EFFORT_PROTOCOLS]
+        first = [e for e in connect if protocol_of(e) not in BEST_EFFORT_PROTOCOLS]
+        then = [e for e in connect if protocol_of(e) in BEST_EFFORT_PROTOCOLS]
         if first and then:
             mark = "exit_on_failure=true"
             connect = tuple(f"{e};{mark}" if "#" in e else f"{e}#{mark}" for e in first)

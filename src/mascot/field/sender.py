@@ -123,9 +123,6 @@ class Sender:
                 return
             key, payload, best_effort = item
             try:
-                if best_effort:
-                    self._out.put(key, payload, best_effort=True)
-                else:
-                    self._out.put(key, payload)
+                self._out.put(key, payload, best_effort=best_effort)
             except Exception:  # a closed session at exit, a bus error: log, go on
                 log.exception("robot %s: publishing on %s failed", self._name, key)

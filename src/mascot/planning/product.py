@@ -62,7 +62,7 @@ class Product:
     columns: np.ndarray = field(init=False, repr=False, compare=False)
     _preds: tuple[tuple[tuple[int, int], ...], ...] = field(init=False, repr=False, compare=False)
     _regions_of: tuple[list[int], ...] = field(init=False, repr=False, compare=False)
-    _dense: dict[str, Any] = field(init=False, repr=False, compare=False)
+    _made: dict[str, Any] = field(init=False, repr=False, compare=False)  # made on first use
     _edges: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
     _columns: list[int] = field(init=False, repr=False, compare=False)
 
@@ -96,7 +96,7 @@ class Product:
         src_a = e[e_i, 0] * m + pi_i
         dst_a = e[e_i, 2] * m + pi_i
         object.__setattr__(self, "_edges", (src_a, dst_a))
-        object.__setattr__(self, "_dense", {})
+        object.__setattr__(self, "_made", {})
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -138,12 +138,12 @@ class Product:
     def _grouping(self, direction: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The read relation sorted for ``minimum.reduceat``, made on first use (a small
         product's searches take dense steps and never read it)."""
-        g = self._dense.get("read " + direction)
+        g = self._made.get("read " + direction)
         if g is None:
             src, dst = self._edges
             # forward read: reduce over sources grouped by destination; backward: the reverse
             g = _grouping(dst, src) if direction == "forward" else _grouping(src, dst)
-            self._dense["read " + direction] = g
+            self._made["read " + direction] = g
         return g
 
     def move(self, dist: np.ndarray) -> np.ndarray:
@@ -205,7 +205,7 @@ class Product:
         so ``min(d) + w == min(d + w)`` exactly: the same costs as the two half-steps,
         in two array calls a step instead of a dozen (used below :data:`DENSE_LIMIT`).
         """
-        a = self._dense.get(direction)
+        a = self._made.get("dense " + direction)
         if a is None:
             q_n, m = self.num_states, self.num_regions
             src, dst = self._edges
@@ -218,7 +218,7 @@ class Product:
             a = a.reshape(q_n * m, q_n * m)
             if direction == "backward":
                 a = np.ascontiguousarray(a.T)
-            self._dense[direction] = a
+            self._made["dense " + direction] = a
         n = a.shape[0]
 
         def step(d: np.ndarray) -> np.ndarray:

@@ -237,11 +237,7 @@ class Sealed:
         best_effort
             Publish it best effort (:meth:`~mascot.runtime.bus.Bus.put`).
         """
-        sealed = seal(self.secret, key, payload)
-        if best_effort:
-            self._inner.put(key, sealed, best_effort=True)
-        else:
-            self._inner.put(key, sealed)
+        self._inner.put(key, seal(self.secret, key, payload), best_effort=best_effort)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._inner, name)

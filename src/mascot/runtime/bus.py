@@ -27,6 +27,7 @@ import json
 import logging
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,7 +37,7 @@ import zenoh
 
 from ..errors import MascotError
 
-__all__ = ["BusConfig", "Bus", "BusError"]
+__all__ = ["BusConfig", "Bus", "BusError", "protocol_of"]
 
 log = logging.getLogger(__name__)
 
@@ -158,20 +159,14 @@ class Bus:
             with self._lock:
                 pub = self._publishers.get(key)
                 if pub is None:
-                    if best_effort:
-                        pub = self._session.declare_publisher(
-                            key,
-                            congestion_control=zenoh.CongestionControl.DROP,
-                            reliability=zenoh.Reliability.BEST_EFFORT,
-                            express=True,
-                        )
-                    else:
-                        pub = self._session.declare_publisher(
-                            key,
-                            congestion_control=zenoh.CongestionControl.BLOCK,
-                            reliability=zenoh.Reliability.RELIABLE,
-                            express=True,
-                        )
+                    cc, rel = (
+                        (zenoh.CongestionControl.DROP, zenoh.Reliability.BEST_EFFORT)
+                        if best_effort
+                        else (zenoh.CongestionControl.BLOCK, zenoh.Reliability.RELIABLE)
+                    )
+                    pub = self._session.declare_publisher(
+                        key, congestion_control=cc, reliability=rel, express=True
+                    )
                     self._publishers[key] = pub
         if attachment is None:
             pub.put(payload)
@@ -235,16 +230,10 @@ class Bus:
         timeout
             Seconds to wait at most.
         """
-        want: dict[str, int] = {}
-        for e in endpoints:
-            proto = e.partition("/")[0].lower()
-            want[proto] = want.get(proto, 0) + 1
+        want = Counter(protocol_of(e) for e in endpoints)
         deadline = time.monotonic() + timeout
         while True:
-            have: dict[str, int] = {}
-            for link in self._session.info.links():
-                proto = str(link.src).partition("/")[0].lower()
-                have[proto] = have.get(proto, 0) + 1
+            have = Counter(protocol_of(str(link.src)) for link in self._session.info.links())
             short = sorted(p for p, n in want.items() if have.get(p, 0) < n)
             if not short or time.monotonic() >= deadline:
                 return short
@@ -319,6 +308,17 @@ class Bus:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def protocol_of(locator: str) -> str:
+    """The link protocol a Zenoh locator names (``tcp``, ``udp``, ``tls``, ...), lower case.
+
+    Parameters
+    ----------
+    locator
+        E.g. ``udp/10.0.0.2:7447``.
+    """
+    return locator.partition("/")[0].lower()
 
 
 def endpoints(values: Sequence[str] | None) -> tuple[str, ...]:

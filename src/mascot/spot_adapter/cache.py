@@ -11,8 +11,8 @@ Each answer is one small JSON file, ``$XDG_CACHE_HOME/mascot/spot/<S>/<K>.json``
 (``~/.cache/mascot/...`` when the variable is unset or not an absolute path): ``S`` a
 digest of Spot's installation (the path, size and modification time of its package file,
 read without importing it), ``K`` a digest of the query. A lookup reads only its own file,
-so the cost of a plan does not grow with what earlier runs cached (one file of every
-answer took 16 ms to parse at 2172 entries, on every process), workers of a sweep that
+so the cost of a plan does not grow with what other runs cached (one file of every
+answer would be parsed whole by every process: 16 ms at 2172 entries), workers of a sweep that
 write at the same time do not overwrite each other's answers, and two installations of
 Spot keep apart. ``MASCOT_NO_CACHE=1`` turns the cache off.
 
@@ -46,7 +46,7 @@ log = logging.getLogger(__name__)
 
 FORMAT = "mascot-spot-cache"
 VERSION = 2
-"""2: one file per answer (1 was one file of every answer, ``spot-cache.json``)."""
+"""The format of an answer's file; a file of another version is ignored."""
 MAX_BYTES = 4 * 1024 * 1024
 """The largest entry file read; a larger one is ignored (and replaced at exit)."""
 MAX_ENTRIES = 4096
@@ -169,7 +169,7 @@ class _Store:
                 _write_atomic(path, json.dumps(doc, separators=(",", ":")).encode())
                 written.append(path)
             _prune(self.folder, written)
-            # the single file of every answer that version 1 kept is no longer read
+            # a single file of every answer (an older mascot's cache) is never read: remove it
             (self.folder.parent.parent / "spot-cache.json").unlink(missing_ok=True)
         except OSError as err:
             log.debug("spot cache %s not written: %s", self.folder, err)

@@ -513,10 +513,7 @@ class RunContext:
             the confirming event: ``task`` is the scenario's (the specification, not the
             run's copy of it), ``sent_at`` and ``finished_at`` the summary entry's claims.
         """
-        cache = self._memo.setdefault("obligations", {})
-        if kind not in cache:
-            cache[kind] = self._obligations(kind)
-        return list(cache[kind])
+        return list(self.derived(f"obligations {kind}", lambda: self._obligations(kind)))
 
     def _obligations(self, kind: str) -> list[dict[str, Any]]:
         out: list[dict[str, Any]] = []
@@ -595,13 +592,7 @@ class RunContext:
         agent
             The agent id.
         """
-        index = self._memo.get("events_of_agent")
-        if index is None:
-            by_agent: dict[str, list[dict[str, Any]]] = {}
-            for e in self.run.events:
-                by_agent.setdefault(e["agent"], []).append(e)
-            index = self._memo["events_of_agent"] = {k: tuple(v) for k, v in by_agent.items()}
-        return index.get(agent, ())
+        return self._events_by("agent").get(agent, ())
 
     def events_of_type(self, type_: str) -> tuple[dict[str, Any], ...]:
         """The events of one type, in the order of events.jsonl (indexed once per run: a
@@ -612,10 +603,15 @@ class RunContext:
         type_
             The event type, e.g. ``request_confirmed``.
         """
-        index = self._memo.get("events_of_type")
-        if index is None:
-            by_type: dict[str, list[dict[str, Any]]] = {}
+        return self._events_by("type").get(type_, ())
+
+    def _events_by(self, key: str) -> dict[str, tuple[dict[str, Any], ...]]:
+        """The events grouped by their field ``key``, each group in file order (made once)."""
+
+        def index() -> dict[str, tuple[dict[str, Any], ...]]:
+            groups: dict[str, list[dict[str, Any]]] = {}
             for e in self.run.events:
-                by_type.setdefault(e["type"], []).append(e)
-            index = self._memo["events_of_type"] = {k: tuple(v) for k, v in by_type.items()}
-        return index.get(type_, ())
+                groups.setdefault(e[key], []).append(e)
+            return {k: tuple(v) for k, v in groups.items()}
+
+        return self.derived(f"events by {key}", index)

@@ -60,6 +60,7 @@ __all__ = [
     "FieldClock",
     "field_clock",
     "field_formation_steps",
+    "formation_steps",
     "local_gaps",
     "MAX_CLOCK_SYNC",
     "FIELD_CLOCK",
@@ -89,9 +90,21 @@ def field_formation_steps(mode: np.ndarray) -> np.ndarray:
     mode
         The mode logged at each sample.
     """
-    form = (mode[:-1] == "form") | (mode[1:] == "form")
+    form = formation_steps(mode)
     form[1:] |= mode[:-2] == "form"
-    return np.asarray(form)
+    return form
+
+
+def formation_steps(mode: np.ndarray) -> np.ndarray:
+    """Which steps ``k -> k+1`` of a trajectory law (13) may drive in a lockstep run: those
+    with either end logged ``form``.
+
+    Parameters
+    ----------
+    mode
+        The mode logged at each sample.
+    """
+    return np.asarray((mode[:-1] == "form") | (mode[1:] == "form"))
 
 
 def local_gaps(times: np.ndarray, t: float | np.ndarray, eps: float = 1e-6) -> float | np.ndarray:
@@ -173,10 +186,7 @@ class FieldClock:
         agent
             The agent id.
         """
-        g = self.gaps.get(agent, 0.0)
-        return self.speeds.get(agent, 0.0) * (
-            self.clock_sync + self.offsets.get(agent, 0.0) + g / 2
-        )
+        return float(self._slack(agent, self.gaps.get(agent, 0.0)))
 
     def slack_at(self, agent: str, t: float | np.ndarray) -> float | np.ndarray:
         """``s_i(t) = v_i (clock_sync + o_i + g_i(t) / 2)``: :meth:`slack_of` with the gap that
@@ -192,9 +202,13 @@ class FieldClock:
             array of its shape.
         """
         ts = self.times.get(agent)
-        g = local_gaps(np.zeros(0) if ts is None else ts, t)
-        o = self.offsets.get(agent, 0.0)
-        return self.speeds.get(agent, 0.0) * (self.clock_sync + o + g / 2.0)
+        return self._slack(agent, local_gaps(np.zeros(0) if ts is None else ts, t))
+
+    def _slack(self, agent: str, g: float | np.ndarray) -> float | np.ndarray:
+        # v_i (clock_sync + o_i + g / 2), with the gap g of the caller's choosing
+        return self.speeds.get(agent, 0.0) * (
+            self.clock_sync + self.offsets.get(agent, 0.0) + g / 2
+        )
 
     def time_slack_of(self, agent: str) -> float:
         """How far an event of ``agent`` may be from the sample that caused it:
@@ -309,8 +323,8 @@ def field_clock(
 
 
 def _stamp_offsets(rt: Mapping[str, Any], where: str, age_bound: float) -> dict[str, float]:
-    """Each robot's ``runtime.robots.<id>.max_stamp_offset_s`` (0 where it is not stated:
-    runs recorded before it was), at most ``age_bound``: a robot whose samples lie further
+    """Each robot's ``runtime.robots.<id>.max_stamp_offset_s`` (0 where the run does not
+    state it), at most ``age_bound``: a robot whose samples lie further
     from its periods than its neighbours accept a pose's age is not judged by these
     slacks."""
     robots = rt.get("robots")

@@ -28,7 +28,7 @@ import logging
 import numpy as np
 
 from .context import RunContext
-from .field import field_formation_steps
+from .field import field_formation_steps, formation_steps
 from .report import CheckResult, Violation, status_of
 from .trace import runs_of
 
@@ -187,7 +187,7 @@ def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float, str]:
     if ctx.field is not None:  # the port holds the command of the period before a while
         form = field_formation_steps(tr.mode)
     else:
-        form = (tr.mode[:-1] == "form") | (tr.mode[1:] == "form")
+        form = formation_steps(tr.mode)
     form_cap = _formation_cap(ctx, agent)
     cap = np.where(form, form_cap, nav_cap)
     out = []
