@@ -99,7 +99,7 @@ T = TypeVar("T")
 # ----------------------------------------------------------------------- interface
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Observation:
     """What the world lets an agent observe in one control period."""
 
@@ -118,7 +118,7 @@ class Observation:
     their body (unicycles: a relative pose sensor); ``None`` when there are none."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class FormationStatus:
     """Formation mode, for the record only: the formation the follower holds (the world
     logs its ``mu`` and ``rho`` to formation.csv from the true positions).
@@ -135,7 +135,7 @@ class FormationStatus:
     request: str = ""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class PlanStatus:
     """The agent's plan as it reports it: what is still to be reached, and how often it
     replanned (``summary.json``'s ``final_plan`` and ``replans``)."""
@@ -149,7 +149,7 @@ class PlanStatus:
         return {"prefix": list(self.prefix), "suffix": list(self.suffix)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class StepResult:
     """What the agent does in one period.
 
@@ -366,6 +366,16 @@ class Agent:
         )
         """The flow of ``q_form`` (law (13), sampled)."""
         self._u_prev: tuple[float, float] | None = None
+        self._now: tuple[Observation, tuple[float, float], tuple[float, float]] | None = None
+        """The period being stepped: its observation, control point and body position."""
+        self._period_queries = (
+            self._feasible,
+            self._forbidden_names,
+            self._lead_goals,
+            self._period_formation_check,
+        )
+        """What a :class:`Period` asks the agent (its ``feasible``, ``forbidden``,
+        ``lead_goals`` and ``formation_check``), bound once: they read :attr:`_now`."""
 
     @property
     def mode(self) -> str:
@@ -386,25 +396,12 @@ class Agent:
         pos = (float(body[0]), float(body[1]))
         # the period reads bodies (regions, ranges, logged distances); the flows steer the
         # control point (point, and the neighbours' control points)
-        ctx = Period(
-            self.id,
-            obs.t,
-            pos,
-            obs.neighbors,
-            feasible=lambda task: self.planner.can_accept(task, pos, self.monitor.current),
-            forbidden=lambda: tuple(
-                self.cfg.workspace.regions[i].name for i in self.planner.forbidden_regions()
-            ),
-            lead_goals=lambda task: self.planner.lead_goals(task, pos, self.monitor.current),
-            formation_check=lambda sender, body: self._formation_check(
-                sender, body, obs.t, point, obs.points or {}, obs.neighbors
-            ),
-        )
+        self._now = (obs, point, pos)
+        ctx = Period(self.id, obs.t, pos, obs.neighbors, *self._period_queries)
         if not self._started:
             self._started = True
             self._do(ctx, [ctx.event("plan_initial", plan=self.planner.cursor.remaining())])
             self._plan_seen = self.planner.plan
-        self._last_seen.update(dict.fromkeys(obs.neighbors, obs.t))
 
         # (a) event monitor: region crossings; the planner reads every region entered
         for rev in self.monitor.observe(obs.t, pos):
@@ -447,6 +444,27 @@ class Agent:
             self._plan_status(),
             status,
         )
+
+    # ------------------------------------------------ the period's queries
+    def _period_now(self) -> tuple[Observation, tuple[float, float], tuple[float, float]]:
+        assert self._now is not None, "asked outside a period"
+        return self._now
+
+    def _feasible(self, task: str) -> bool:
+        pos = self._period_now()[2]
+        return self.planner.can_accept(task, pos, self.monitor.current)
+
+    def _forbidden_names(self) -> tuple[str, ...]:
+        regions = self.cfg.workspace.regions
+        return tuple(regions[i].name for i in self.planner.forbidden_regions())
+
+    def _lead_goals(self, task: str) -> tuple[str, ...]:
+        pos = self._period_now()[2]
+        return self.planner.lead_goals(task, pos, self.monitor.current)
+
+    def _period_formation_check(self, sender: str, body: FormationRequest) -> str | None:
+        obs, point, _ = self._period_now()
+        return self._formation_check(sender, body, obs.t, point, obs.points or {}, obs.neighbors)
 
     # ------------------------------------------------------------- actions
     def _do(self, ctx: Period, actions: Sequence[Action | FlowAction]) -> None:

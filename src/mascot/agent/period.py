@@ -81,7 +81,7 @@ class StopFollowing:
 Action = Send | Log | AddTask | DropTask | StartFollowing | StopFollowing
 
 
-@dataclass
+@dataclass(slots=True)
 class Period:
     """The context of one control period of agent ``agent``.
 

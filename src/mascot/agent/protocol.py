@@ -35,7 +35,7 @@ Message (from :mod:`mascot.agent.messages`)
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import MutableMapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -151,6 +151,9 @@ class Protocol:
     """Per formation round led: the follower's forbidden regions from its confirmation."""
     _seq: int = 0
     _triggers: list[Trigger] = field(init=False)
+    """The triggers that may still send, in the order of ``requests``."""
+    _confirmed: bool = False
+    """A round was confirmed since :meth:`send_requests` last dropped spent triggers."""
     _unacked: dict[str, Pending] = field(init=False, default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -345,6 +348,7 @@ class Protocol:
         if rnd is None or rnd.confirmed_at is not None or rnd.msg_id != msg.ref:
             return []  # duplicate or stale
         rnd.confirmed_at = ctx.t
+        self._confirmed = True
         # o_ji at the requester: the moment it learns of the confirmation (t_0 of (8)/(9))
         received = ctx.receipt("confirm_received", msg, rnd.kind)
         if rnd.kind != "formation":
@@ -377,6 +381,7 @@ class Protocol:
         rnd = self.rounds.get(msg.key)
         if rnd is not None and rnd.finished_at is None:
             rnd.confirmed_at = rnd.confirmed_at if rnd.confirmed_at is not None else ctx.t
+            self._confirmed = True
             rnd.finished_at = ctx.t
             acts.append(ctx.receipt("done_received", msg, "service"))
         return acts
@@ -471,9 +476,11 @@ class Protocol:
 
     # ------------------------------------------------------------- partners
     def check_partners(
-        self, ctx: Period, hybrid: HybridState, last_seen: Mapping[str, float]
+        self, ctx: Period, hybrid: HybridState, last_seen: MutableMapping[str, float]
     ) -> list[Action]:
         """Give up a formation partner silent for longer than the timeout (faults).
+
+        Called every period; it notes in ``last_seen`` the partners in range now.
 
         Parameters
         ----------
@@ -482,12 +489,16 @@ class Protocol:
         hybrid
             The agent's hybrid state (the leader it follows, if any).
         last_seen
-            When each neighbour was last in range.
+            When each formation partner was last in range (since the formation started:
+            a sighting before it is never read, as the timeout counts from its start).
         """
         t, limit = ctx.t, self.timing.formation_timeout
         acts: list[Action] = []
         law = hybrid.law
+        near = ctx.neighbors
         if law is not None:
+            if law.leader in near:
+                last_seen[law.leader] = t
             seen = last_seen.get(law.leader, law.t0)
             if t - max(seen, law.t0) > limit:
                 if hybrid.key is not None:
@@ -503,6 +514,8 @@ class Protocol:
                 ]
         for key in sorted(self.leading) if self.leading else ():
             rnd = self.rounds[key]
+            if rnd.peer in near:
+                last_seen[rnd.peer] = t
             seen = max(last_seen.get(rnd.peer, -math.inf), rnd.confirmed_at or t)
             if t - seen > limit:
                 self.leading.discard(key)
@@ -529,6 +542,11 @@ class Protocol:
         hybrid
             The agent's hybrid state (whom it follows).
         """
+        if self._confirmed:
+            # a spent trigger's poll changes nothing that is read again: it is polled no
+            # more (in a team of 64 the polls of spent triggers were a tenth of a period)
+            self._confirmed = False
+            self._triggers = [trg for trg in self._triggers if not trg.spent]
         acts: list[Action] = []
         for trg in self._triggers:
             if trg.poll(ctx, self.timing):

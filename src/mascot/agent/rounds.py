@@ -83,6 +83,14 @@ class Trigger:
     apart_from: float | None = None
     last_try: float = -math.inf
 
+    @property
+    def spent(self) -> bool:
+        """Whether the trigger can never send again: its round was confirmed and the
+        trigger is not ``repeat`` (a round's confirmation is never taken back, and only a
+        ``repeat`` trigger starts a round after a confirmed one)."""
+        cur = self.current
+        return cur is not None and cur.confirmed_at is not None and self.spec.trigger != "repeat"
+
     def track_meeting(self, ctx: Period, timing: Timing) -> None:
         """Note when the two parted: a later meeting may repeat or retry the request.
 

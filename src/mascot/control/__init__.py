@@ -57,6 +57,8 @@ if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
     )
     from .navigation import NavigationField as NavigationField
     from .navigation import avoid_set as avoid_set
+    from .navigation import check_law_parameters as check_law_parameters
+    from .navigation import law11 as law11
     from .navigation import nav_command as nav_command
     from .navigation import nav_velocity as nav_velocity
     from .pose_age import formation_holdable_aged as formation_holdable_aged
@@ -116,6 +118,8 @@ _LAZY: dict[str, str] = {
     "avoid_set": "navigation",
     "nav_velocity": "navigation",
     "nav_command": "navigation",
+    "check_law_parameters": "navigation",
+    "law11": "navigation",
     "RobotStep": "robots",
     "SingleIntegrator": "robots",
     "Unicycle": "robots",

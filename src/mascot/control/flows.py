@@ -30,7 +30,7 @@ from ..epsilons import TIME_EPS
 from ..workspace import Workspace
 from .formation import FormationLaw
 from .leader import leader_field
-from .navigation import NavigationField, avoid_set, nav_command
+from .navigation import NavigationField, avoid_set, check_law_parameters, law11
 from .safety import SafetyFilter
 from .sampled import FollowerMemory, SampledBounds, follower_command, limit_velocity_change
 
@@ -47,8 +47,12 @@ __all__ = [
 
 Point = tuple[float, float]
 
+STEP_FRACTION = 0.5
+"""The share of the clearance one navigation step may use (the default of
+:func:`~mascot.control.navigation.nav_velocity`)."""
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, slots=True)
 class Velocity:
     """The velocity command held over the period, in every mode: the navigation law (11)
     in ``nav``, the sampled follower law (13) of :mod:`mascot.control.sampled` in
@@ -166,8 +170,10 @@ class NavigationFlow:
         self.dt = dt
         self.leader_change = leader_change
         self.safety_margin = safety_margin
+        check_law_parameters(speed, slow_radius, dt)
         self._fields: dict[tuple[int, int | None], NavigationField] = {}
         self._leg: tuple[int, int | None] | None = None  # (goal, start region of the leg)
+        self._leg_fld: NavigationField | None = None  # the field of _leg, once asked
         self._lead_fields: dict[tuple[str, int], NavigationField | None] = {}
 
     def new_leg(self) -> None:
@@ -203,18 +209,22 @@ class NavigationFlow:
         if self._leg is None or self._leg[0] != goal:
             here = ws.region_at(point)
             self._leg = (goal, None if here == goal else here)
-        lead_fld = self._leader_field(lead, goal, point) if lead is not None else None
+            self._leg_fld = None
+        speed, slow, dt = self.speed, self.slow_radius, self.dt
         got = None
-        if lead_fld is not None:
-            try:  # Phi^f where the leader is in its free space (one evaluation of the field)
-                got = nav_command(lead_fld, point, self.speed, self.slow_radius, dt=self.dt)
-            except ValueError:
-                got = None  # outside it: the leg's field
+        if lead is not None:
+            lead_fld = self._leader_field(lead, goal, point)
+            if lead_fld is not None:
+                try:  # Phi^f where the leader is in its free space (one evaluation)
+                    got = law11(lead_fld, point, speed, slow, dt, STEP_FRACTION)
+                except ValueError:
+                    got = None  # outside it: the leg's field
         try:
             if got is None:
-                got = nav_command(
-                    self._leg_field(goal), point, self.speed, self.slow_radius, dt=self.dt
-                )
+                fld = self._leg_fld
+                if fld is None:
+                    fld = self._leg_fld = self._leg_field(goal)
+                got = law11(fld, point, speed, slow, dt, STEP_FRACTION)
             ux, uy, clear = got
         except ValueError:
             # Outside the field's free space (e.g. released inside a region that is not
@@ -224,7 +234,8 @@ class NavigationFlow:
                 ws, goal, avoid_set(ws, goal, None if here == goal else here), self.k
             )
             self._leg = (goal, here)
-            ux, uy, clear = nav_command(fld, point, self.speed, self.slow_radius, dt=self.dt)
+            self._leg_fld = None
+            ux, uy, clear = law11(fld, point, speed, slow, dt, STEP_FRACTION)
         if lead is not None:
             ux, uy = limit_velocity_change((ux, uy), u_prev, self.leader_change)
             cap = 0.5 * clear / self.dt
@@ -322,7 +333,8 @@ class FormationFlow:
         self.follower_safety = follower_safety
         self._safety: dict[tuple[int, ...], SafetyFilter] = {}
         self._round: _Round | None = None
-        self._sightings: dict[str, tuple[float, Point]] = {}
+        self._sighted: tuple[float, Mapping[str, Point]] = (-math.inf, {})
+        """When the neighbours were last sensed outside ``q_form``, and where."""
 
     def sight(self, t: float, points: Mapping[str, Point]) -> None:
         """A period outside ``q_form``: remember where each neighbour was sensed at ``t``
@@ -336,7 +348,8 @@ class FormationFlow:
             The control points of the neighbours sensed.
         """
         self._round = None
-        self._sightings = {n: (t, q) for n, q in points.items()}
+        # kept, not copied (asked only when a formation starts): the period's mapping
+        self._sighted = (t, points)
 
     def command(
         self,
@@ -374,10 +387,11 @@ class FormationFlow:
         """
         f = self._round
         if f is None or f.key != key:
-            seen = self._sightings.get(law.leader)
+            seen_at, seen = self._sighted
+            q = seen.get(law.leader)
             mem = FollowerMemory()
-            if seen is not None and abs(t - self.bounds.dt - seen[0]) <= TIME_EPS:
-                mem = FollowerMemory(seen[1], seen[0], None)
+            if q is not None and abs(t - self.bounds.dt - seen_at) <= TIME_EPS:
+                mem = FollowerMemory(q, seen_at, None)
             f = self._round = _Round(key, law, mem)
         actions: list[FlowAction] = []
         cur = f.law
@@ -402,7 +416,7 @@ class FormationFlow:
             safety=self._safety_filter(tuple(forbidden)),
         )
         f.memory = cmd.memory
-        self._sightings = {}
+        self._sighted = (-math.inf, {})
         if cmd.safety_override and not f.overridden:
             actions.append(
                 SafetyOverride(

@@ -30,6 +30,9 @@ nav_velocity(field, p, speed, slow_radius, *, dt=None, step_fraction=0.5)
     The law (11) with the speed profile documented below (Lemma 1: ``||u|| <= speed``).
 nav_command(field, p, speed, slow_radius, *, dt=None, step_fraction=0.5)
     The same law as a ``(u, clearance)`` pair of floats, for the control period's hot path.
+check_law_parameters(speed, slow_radius, dt, step_fraction), law11(...)
+    The law's parameter checks, and the law without them (a flow checks once, then
+    evaluates every period).
 
 The validity conditions of [24] (regions strictly inside pi_B, pairwise disjoint) hold by
 construction of :class:`~mascot.workspace.Workspace`, which checks them once. The rule for
@@ -58,6 +61,8 @@ __all__ = [
     "avoid_set",
     "nav_velocity",
     "nav_command",
+    "check_law_parameters",
+    "law11",
 ]
 
 
@@ -549,18 +554,60 @@ def nav_command(
     ValueError
         If ``p`` is outside the free space of ``field`` or a parameter is invalid.
     """
+    check_law_parameters(speed, slow_radius, dt, step_fraction)
+    return law11(field, p, speed, slow_radius, dt, step_fraction)
+
+
+def check_law_parameters(
+    speed: float, slow_radius: float, dt: float | None, step_fraction: float = 0.5
+) -> None:
+    """Raise ``ValueError`` unless the parameters of :func:`nav_velocity` are valid.
+
+    Parameters
+    ----------
+    speed, slow_radius, dt, step_fraction
+        As for :func:`nav_velocity`.
+    """
     if not (speed > 0 and math.isfinite(speed)):
         raise ValueError(f"`speed` must be finite and > 0, got {speed!r}")
     if not (slow_radius > 0 and math.isfinite(slow_radius)):
         raise ValueError(f"`slow_radius` must be finite and > 0, got {slow_radius!r}")
     if not 0 < step_fraction < 1:
         raise ValueError(f"`step_fraction` must be in (0, 1), got {step_fraction!r}")
+    if dt is not None and not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"`dt` must be finite and > 0, got {dt!r}")
+
+
+def law11(
+    field: NavigationField,
+    p: Sequence[float],
+    speed: float,
+    slow_radius: float,
+    dt: float | None,
+    step_fraction: float,
+) -> tuple[float, float, float]:
+    """:func:`nav_command` with parameters :func:`check_law_parameters` accepted: a flow
+    that checks them once calls this every period.
+
+    Parameters
+    ----------
+    field, p, speed, slow_radius, dt, step_fraction
+        As for :func:`nav_velocity`.
+
+    Returns
+    -------
+    tuple
+        As :func:`nav_command`.
+
+    Raises
+    ------
+    ValueError
+        If ``p`` is outside the free space of ``field``.
+    """
     dx, dy, clear = field._direction_clearance(p)
     cgx, cgy = field._geo[0], field._geo[1]
     dist = math.hypot(float(p[0]) - cgx, float(p[1]) - cgy)
     v = min(speed, speed * dist / slow_radius)
     if dt is not None:
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"`dt` must be finite and > 0, got {dt!r}")
         v = min(v, step_fraction * clear / dt)
     return v * dx, v * dy, clear

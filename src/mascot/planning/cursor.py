@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 from .search import Plan
 
@@ -45,9 +46,9 @@ class PlanCursor:
             return pre[k]
         return suf[(k - len(pre)) % len(suf)]
 
-    @property
+    @cached_property
     def next_goal(self) -> str:
-        """The region to reach next."""
+        """The region to reach next (asked every control period; a cursor never moves)."""
         return self.goal_at(self.index)
 
     @property

@@ -203,19 +203,19 @@ class World:
         agent_id
             The agent id.
         """
-        q = self.points[agent_id]
+        cp = self.points
+        q = cp[agent_id]
         bodies = self._bodies()
         body = bodies[self._index[agent_id]]
         near = self._in_range(agent_id, bodies)
-        cp = self.points
         points = {b: cp[b] for b, pb in near.items() if cp[b] != pb} if near else None
         return Observation(
-            t=self.t,
-            position=q,
-            neighbors=near,
-            inbox=self.transport.receive(agent_id),
-            body=None if body == q else body,
-            points=points or None,
+            self.k * self.dt,  # t
+            q,
+            near,
+            self.transport.receive(agent_id),
+            None if body == q else body,
+            points or None,
         )
 
     def step(self) -> None:
