@@ -380,7 +380,7 @@ class Agent:
     @property
     def mode(self) -> str:
         """The Figure 2 mode, ``nav`` or ``form``."""
-        return self.hybrid.mode.value
+        return self.hybrid.mode._value_  # (the enum's ``value``, without its descriptor)
 
     # -------------------------------------------------------------------- step
     def step(self, obs: Observation) -> StepResult:

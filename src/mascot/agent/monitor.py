@@ -65,7 +65,7 @@ class EventMonitor:
         self.current = None if i is None else self.workspace.regions[i].name
         self._candidate = self.current
 
-    def observe(self, t: float, p: Sequence[float]) -> list[RegionEvent]:
+    def observe(self, t: float, p: Sequence[float]) -> Sequence[RegionEvent]:
         """Feed one position sample; return the crossings it completes.
 
         Parameters
@@ -80,9 +80,11 @@ class EventMonitor:
         if here != self._candidate:
             self._candidate = here
             self._since = t
+        if here == self.current:
+            return ()  # (most periods)
         events: list[RegionEvent] = []
         # Wait for the dwell; the tolerance absorbs float error of t = k * dt.
-        if here != self.current and t - self._since >= self.dwell - TIME_EPS:
+        if t - self._since >= self.dwell - TIME_EPS:
             if self.current is not None:
                 events.append(RegionEvent("leave", self.current, t, self._since))
             if here is not None:

@@ -55,6 +55,7 @@ __all__ = [
     "RunRecord",
     "RunFrames",
     "TrajectoryRow",
+    "AgentColumns",
     "FormationRow",
     "file_time",
     "json_value",
@@ -79,6 +80,11 @@ PANDAS_HINT = "mascot.to_pandas needs pandas: pip install 'mascot[pandas]' (or p
 TrajectoryRow = tuple[float, str, float, float, str, "str | None", "float | None"]
 """One logged sample ``(t, agent, x, y, mode, goal, theta)``: body position, hybrid mode,
 navigation goal (``None`` when none) and heading (``None`` for a single integrator)."""
+AgentColumns = tuple[
+    Sequence[float], Sequence[float], Sequence[float], Sequence[str], Sequence[str], Sequence[float]
+]
+"""One agent's samples as columns ``(t, x, y, mode, goal, theta)``: file times, body
+position, hybrid mode, navigation goal (``""`` when none), heading (NaN when none)."""
 FormationRow = tuple[float, str, str, float, float, bool, str]
 """One formation sample ``(t, leader, follower, mu, rho, h, request)``."""
 
@@ -425,10 +431,34 @@ class RunRecord:
             c[3].append(math.nan if theta is None else float(theta))
             m[0].append(str(mode))
             m[1].append("" if goal is None else str(goal))
-        trajectories = {
-            a: AgentTrajectory.from_columns(a, c[0], c[1], c[2], *modes[a], c[3])
-            for a, c in cols.items()
-        }
+        columns = {a: (c[0], c[1], c[2], *modes[a], c[3]) for a, c in cols.items()}
+        return cls.from_columns(summary, columns, events, formation, run_dir=run_dir)
+
+    @classmethod
+    def from_columns(
+        cls,
+        summary: Summary,
+        columns: Mapping[str, AgentColumns],
+        events: Iterable[Mapping[str, Any]],
+        formation: Iterable[Sequence[Any]],
+        *,
+        run_dir: str | os.PathLike[str] | None = None,
+    ) -> RunRecord:
+        """The record of a run whose trajectories are already columns, one set an agent
+        (the simulator's world records them so); otherwise as :meth:`from_logs`.
+
+        Parameters
+        ----------
+        summary
+            The run's summary.
+        columns
+            By agent id, in scenario order: :data:`AgentColumns` ``(t, x, y, mode, goal,
+            theta)``, the times already file times (:func:`file_time`), ``theta`` NaN where
+            a sample has none.
+        events, formation, run_dir
+            As for :meth:`from_logs`.
+        """
+        trajectories = {a: AgentTrajectory.from_columns(a, *c) for a, c in columns.items()}
         forms: dict[str, tuple[str, str, list[float], list[float], list[float], list[bool]]] = {}
         for t, leader, follower, mu, rho, h, request in formation:
             f = forms.setdefault(str(request), (str(leader), str(follower), [], [], [], []))

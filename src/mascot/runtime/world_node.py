@@ -557,7 +557,7 @@ class WorldNode:
         log.info(
             "%s at t = %.2f s; files in %s",
             "stopped" if stopped else "finished",
-            self.world.trajectory[-1][0],
+            self.world.sample_times[-1],
             self.options.out,
         )
 
@@ -565,9 +565,9 @@ class WorldNode:
         """The run so far as a record, summary.json's ``runtime`` part included; None if
         nothing ran yet."""
         w = self.world
-        if not w.trajectory:
+        if not w.sample_times:
             return None
-        t_end = w.trajectory[-1][0]
+        t_end = w.sample_times[-1]
         runtime = {
             "team": self.options.team,
             "run": self.run_id,

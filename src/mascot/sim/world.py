@@ -39,7 +39,7 @@ from ..agent.events import message_dropped
 from ..agent.messages import Message
 from ..agent.transport import Transport
 from ..control.robots import SingleIntegrator, Unicycle
-from ..run.record import FormationRow, RunRecord, TrajectoryRow
+from ..run.record import FormationRow, RunRecord, TrajectoryRow, file_time
 from ..run.summary import Summary
 from ..scenario import Scenario
 
@@ -83,6 +83,8 @@ class LoopbackTransport:
         return tuple(msgs)
 
 
+_Samples = tuple[list[float], list[float], list[str], list["str | None"], list["float | None"]]
+
 RunResult = RunRecord
 """What :func:`simulate` returns: the run's :class:`~mascot.run.record.RunRecord` (the same
 class; the name says where it comes from)."""
@@ -121,6 +123,7 @@ class World:
             self.models[a.id] = a.robot.robot_model()
             self.states[a.id] = a.robot.initial_state(a.start)
         self.points = {a: self.models[a].control_point(st) for a, st in self.states.items()}
+        self._unicycles = any(isinstance(m, Unicycle) for m in self.models.values())
         """Control points (what the controllers steer)."""
         self.neighbors = {a.id: tuple(a.neighbors) for a in scenario.agents}
         self.radius = scenario.comm_radius
@@ -130,7 +133,10 @@ class World:
         )
         self.plans: dict[str, PlanStatus | None] = {a: None for a in self.ids}
         self.k = 0
-        self.trajectory: list[TrajectoryRow] = []
+        self.sample_times: list[float] = []
+        """The time of each recorded period (each agent has one sample a period)."""
+        self._samples: dict[str, _Samples] = {a: ([], [], [], [], []) for a in self.ids}
+        """Each agent's samples as columns: x, y, mode, goal, heading (None when none)."""
         self.events: list[dict[str, Any]] = []
         self.formation: list[FormationRow] = []
         self.max_mu_hat: dict[str, float] = {}
@@ -143,6 +149,17 @@ class World:
     def positions(self) -> dict[str, np.ndarray]:
         """Body positions (regions and ranges refer to them), from the robot states."""
         return {a: np.array(st[:2], dtype=float) for a, st in self.states.items()}
+
+    @property
+    def trajectory(self) -> list[TrajectoryRow]:
+        """The recorded samples as rows ``(t, agent, x, y, mode, goal, theta)``, by time,
+        then agent in scenario order."""
+        cols = [(a, *self._samples[a]) for a in self.ids]
+        return [
+            (t, a, xs[k], ys[k], modes[k], goals[k], ths[k])
+            for k, t in enumerate(self.sample_times)
+            for a, xs, ys, modes, goals, ths in cols
+        ]
 
     @property
     def t(self) -> float:
@@ -208,14 +225,16 @@ class World:
         bodies = self._bodies()
         body = bodies[self._index[agent_id]]
         near = self._in_range(agent_id, bodies)
-        points = {b: cp[b] for b, pb in near.items() if cp[b] != pb} if near else None
+        points = None
+        if near and self._unicycles:  # a single integrator's control point is its body
+            points = {b: cp[b] for b, pb in near.items() if cp[b] != pb} or None
         return Observation(
             self.k * self.dt,  # t
             q,
             near,
             self.transport.receive(agent_id),
             None if body == q else body,
-            points or None,
+            points,
         )
 
     def step(self) -> None:
@@ -236,6 +255,8 @@ class World:
             Each agent's :class:`~mascot.agent.StepResult` of this period, by agent id.
         """
         t = self.t
+        self.sample_times.append(t)
+        samples = self._samples
         for aid, (x, y) in zip(self.ids, self._bodies(), strict=True):
             res = results[aid]
             if res.events:
@@ -243,8 +264,12 @@ class World:
             if res.plan is not None:
                 self.plans[aid] = res.plan
             st = self.states[aid]
-            theta = float(st[2]) if len(st) > 2 else None
-            self.trajectory.append((t, aid, x, y, res.mode, res.goal, theta))
+            xs, ys, modes, goals, thetas = samples[aid]
+            xs.append(x)
+            ys.append(y)
+            modes.append(res.mode)
+            goals.append(res.goal)
+            thetas.append(float(st[2]) if len(st) > 2 else None)
         for aid in self.ids:
             status = results[aid].formation
             if status is not None:
@@ -308,9 +333,20 @@ class World:
             max_normalised_error=self.max_mu_hat,
             runtime=runtime,
         )
-        return RunRecord.from_logs(
-            summary, self.trajectory, events, self.formation, agents=self.ids
-        )
+        stamps = [file_time(t) for t in self.sample_times]
+        nan = math.nan
+        columns = {}
+        for a in self.ids:
+            xs, ys, modes, goals, ths = self._samples[a]
+            columns[a] = (
+                stamps,
+                xs,
+                ys,
+                modes,
+                ["" if g is None else g for g in goals],
+                [nan if h is None else h for h in ths],
+            )
+        return RunRecord.from_columns(summary, columns, events, self.formation)
 
 
 def simulate(
