@@ -9,7 +9,8 @@ says otherwise. The rows (docs/performance.md states them, with today's figures)
 * the case study in process: the simulator's CPU time (``simulate``, as ``mascot bench sim``
   reports it), and the whole ``mascot run scenarios/paper_case_study.toml --no-figures``;
 * generated teams: ``mascot generate --agents N --regions 30 --seed N --no-check``, then
-  ``mascot run --no-figures`` over its 60 s (one run each: 64 agents take tens of seconds);
+  ``mascot run --no-figures`` over its 60 s (the median of ``--runs`` runs, the first one
+  with the tasks not yet in the Spot cache);
 * the lockstep runtime: ``mascot launch --no-figures`` of the case study, against the
   in-process run of the same scenario (whole processes both);
 * ``mascot plan`` of the case study (its Spot cache warm after the warm-up), beside the
@@ -160,9 +161,10 @@ def simulator_cpu(runs: int) -> float:
     return min(cpu)
 
 
-def rows_generated(tmp: Path, sizes: Sequence[int]) -> list[dict[str, object]]:
-    """One row per team size: the whole ``mascot run`` of a generated scenario (one run,
-    after the generation, which is not timed)."""
+def rows_generated(tmp: Path, sizes: Sequence[int], runs: int = 1) -> list[dict[str, object]]:
+    """One row per team size: the whole ``mascot run`` of a generated scenario, the median
+    of ``runs`` runs after the generation, which is not timed (the first run translates
+    the tasks with Spot, the others find them in the Spot cache)."""
     out = []
     for n in sizes:
         sc = tmp / f"gen{n}.toml"
@@ -173,7 +175,7 @@ def rows_generated(tmp: Path, sizes: Sequence[int]) -> list[dict[str, object]]:
         )  # fmt: skip
         r = whole_process(
             [MASCOT, "run", str(sc), "--out", str(tmp / f"gen{n}"), "--no-figures"],
-            1,
+            runs,
             warmup=False,
         )
         factor = GENERATED_HORIZON / r["wall_s"]
@@ -267,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="mascot-targets-") as d:
         tmp = Path(d)
         rows = rows_in_process(tmp, args.runs)
-        rows += rows_generated(tmp, sizes)
+        rows += rows_generated(tmp, sizes, args.runs)
         rows += rows_plan(tmp, args.runs)
         if args.suite:
             rows.append(row_suite())
