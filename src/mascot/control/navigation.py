@@ -418,14 +418,6 @@ class NavigationField:
             return np.zeros(2)
         return np.array([-wx / n, -wy / n])
 
-    def _direction_clearance(self, p: Sequence[float]) -> tuple[float, float, float]:
-        wx, wy, _, _, clear = self._w(p, need_log=False)
-        self._require_free(p, clear)
-        n = math.hypot(wx, wy)
-        if n == 0.0:
-            return 0.0, 0.0, clear
-        return -wx / n, -wy / n, clear
-
 
 def _w_jac_batch(
     f: NavigationField, pts: np.ndarray, *, jacobian: bool = True
@@ -604,7 +596,12 @@ def law11(
     ValueError
         If ``p`` is outside the free space of ``field``.
     """
-    dx, dy, clear = field._direction_clearance(p)
+    # the direction of (11) as NavigationField.direction computes it, without its array
+    wx, wy, _, _, clear = field._w(p, need_log=False)
+    if not clear > 0:
+        field._require_free(p, clear)
+    n = math.hypot(wx, wy)
+    dx, dy = (0.0, 0.0) if n == 0.0 else (-wx / n, -wy / n)
     cgx, cgy = field._geo[0], field._geo[1]
     dist = math.hypot(float(p[0]) - cgx, float(p[1]) - cgy)
     v = min(speed, speed * dist / slow_radius)

@@ -127,6 +127,8 @@ class World:
         """Control points (what the controllers steer)."""
         self.neighbors = {a.id: tuple(a.neighbors) for a in scenario.agents}
         self.radius = scenario.comm_radius
+        self._r2_inside = self.radius * self.radius * (1.0 - 1e-12)
+        self._r2_outside = self.radius * self.radius * (1.0 + 1e-12)
         self.dt = scenario.controller.dt
         self.transport: Transport = (
             transport if transport is not None else LoopbackTransport(self.radius)
@@ -179,11 +181,15 @@ class World:
 
     def _in_range(self, a: str, pts: list[tuple[float, float]]) -> dict[str, tuple[float, float]]:
         xi, yi = pts[self._index[a]]
-        r = self.radius
+        r, inside, outside = self.radius, self._r2_inside, self._r2_outside
         out = {}
         for b, j in self._near[a]:
             xj, yj = pts[j]
-            if math.sqrt((xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)) <= r:
+            d2 = (xi - xj) * (xi - xj) + (yi - yj) * (yi - yj)
+            # sqrt(d2) <= r, the square root taken only within 1e-12 of the radius: below
+            # r^2 (1 - 1e-12) it is at most r, above r^2 (1 + 1e-12) more (it is rounded
+            # correctly, and the bounds' own rounding is some 1e-16)
+            if d2 <= inside or (d2 <= outside and math.sqrt(d2) <= r):
                 out[b] = (xj, yj)
         return out
 
