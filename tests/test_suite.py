@@ -28,3 +28,14 @@ def test_no_test_module_imports_another():
         for path in sorted(TESTS.rglob("test_*.py"))
     }
     assert {p: ms for p, ms in offenders.items() if ms} == {}
+
+
+def test_the_xdist_groups_name_modules_that_exist_and_never_both():
+    """A paced or process module renamed without its group would spread its runs over the
+    workers (paced robots beside a lockstep launch at the same nice value)."""
+    from .conftest import PACED_MODULES, PROCESS_MODULES, SHARED_FIXTURE_MODULES
+
+    modules = {path.name for path in TESTS.glob("test_*.py")}
+    named = {*PACED_MODULES, *PROCESS_MODULES, *SHARED_FIXTURE_MODULES}
+    assert named - modules == set()
+    assert set(PACED_MODULES) & set(PROCESS_MODULES) == set()
