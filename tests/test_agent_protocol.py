@@ -105,6 +105,28 @@ def test_a_denied_request_waits_then_a_fresh_message_is_sent():
     assert fresh.msg_id != req.msg_id and fresh.key == "S12#1"
 
 
+@pytest.mark.parametrize("trigger", ["once", "repeat"])
+def test_a_confirmed_request_is_spent_unless_it_repeats(trigger):
+    """A spent trigger is polled no more (Protocol.send_requests drops it), so it must be
+    one that could never send again: confirmed, and not ``repeat``."""
+    spec = SPECS["S12"].model_copy(update={"trigger": trigger})
+    p = Protocol("1", (spec,), Timing(dwell=0.1, remeet_after=0.2))
+    (trg,) = p._triggers
+    (req,) = messages(p.send_requests(period(0.0, "1"), NAV))
+    assert not trg.spent
+    confirm = Message("2:1", "2", "1", "confirm", "S12#1", 0.01, req.msg_id)
+    assert events(p.receive(confirm, period(0.01, "1"), NAV)) == ["confirm_received"]
+    assert trg.spent is (trigger == "once")
+    done = Message("2:2", "2", "1", "done", "S12#1", 0.5)
+    p.receive(done, period(0.5, "1"), NAV)
+    assert p.send_requests(period(0.6, "1"), NAV) == []  # they have not parted yet
+    assert p._triggers == ([] if trigger == "once" else [trg])
+    p.send_requests(period(0.7, "1", near=False), NAV)
+    p.send_requests(period(1.0, "1", near=False), NAV)  # apart for remeet_after
+    sent = events(p.send_requests(period(1.1, "1"), NAV))  # and they meet again
+    assert sent == ([] if trigger == "once" else ["request_sent"])
+
+
 # ----------------------------------------------------------------------- receiving
 
 
@@ -262,6 +284,18 @@ def test_a_silent_leader_is_given_up():
     acts = p.check_partners(period(1.5, near=False), FOLLOWING, {"1": 0.2})
     assert events(acts) == ["formation_abandoned"]
     assert isinstance(acts[-1], StopFollowing) and acts[-1].reason == "leader silent"
+
+
+def test_check_partners_notes_when_the_leader_was_last_in_range():
+    """The agent keeps no sighting of other neighbours: check_partners, called every
+    period, notes its formation partners' (a silent leader counts from the last)."""
+    p = Protocol("2", timing=Timing(formation_timeout=1.0))
+    seen: dict[str, float] = {}
+    assert p.check_partners(period(0.5), NAV, seen) == [] and seen == {}  # no partner
+    assert p.check_partners(period(0.5), FOLLOWING, seen) == [] and seen == {"1": 0.5}
+    assert p.check_partners(period(1.4, near=False), FOLLOWING, seen) == []
+    acts = p.check_partners(period(1.6, near=False), FOLLOWING, seen)
+    assert events(acts) == ["formation_abandoned"] and seen == {"1": 0.5}
 
 
 def test_a_silent_follower_is_given_up_and_its_task_dropped():
