@@ -174,6 +174,11 @@ class NavigationFlow:
         self._fields: dict[tuple[int, int | None], NavigationField] = {}
         self._leg: tuple[int, int | None] | None = None  # (goal, start region of the leg)
         self._leg_fld: NavigationField | None = None  # the field of _leg, once asked
+        self._last: tuple[NavigationField, Point, tuple[float, float, float]] | None = None
+        """The last evaluation of a leg's law (11): its field, point and result. A robot
+        parked at its goal's centre stays at one point period after period (in the 64
+        agents' run of the benchmarks, 16 % of the agent periods), and a point equal to the
+        last is the same floats, unless a coordinate is 0.0, which equals -0.0."""
         self._lead_fields: dict[tuple[str, int], NavigationField | None] = {}
 
     def new_leg(self) -> None:
@@ -224,7 +229,12 @@ class NavigationFlow:
                 fld = self._leg_fld
                 if fld is None:
                     fld = self._leg_fld = self._leg_field(goal)
-                got = law11(fld, point, speed, slow, dt, STEP_FRACTION)
+                last = self._last
+                if last is not None and last[0] is fld and last[1] == point and all(point):
+                    got = last[2]  # the law is a function of the point: the same command
+                else:
+                    got = law11(fld, point, speed, slow, dt, STEP_FRACTION)
+                    self._last = (fld, point, got)
             ux, uy, clear = got
         except ValueError:
             # Outside the field's free space (e.g. released inside a region that is not
