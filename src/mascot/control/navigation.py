@@ -578,8 +578,9 @@ def law11(
     dt: float | None,
     step_fraction: float,
 ) -> tuple[float, float, float]:
-    """:func:`nav_command` with parameters :func:`check_law_parameters` accepted: a flow
-    that checks them once calls this every period.
+    """The navigation law (11) as :func:`nav_command` computes it, for parameters that
+    :func:`check_law_parameters` accepted: a flow that checks them once calls this every
+    period.
 
     Parameters
     ----------
