@@ -334,9 +334,8 @@ def test_an_event_at_its_period_time_is_judged_with_the_robots_stamp_offset(
     rule (0.1 s, on period times) logs the entry at period 80, 0.80 s; on the stamps that
     sample is 0.0985 s after the first inside, so the trajectory enters at the next one,
     0.813 s: 13 ms off the event, beyond its largest sample gap (11.5 ms) and the clock
-    bound (1 ms). The README tour's field run failed in CI on this (by 0.7 ms). With the
-    stamp offset the merge states (``max_stamp_offset_s``), the event is within
-    ``g + o + clock_sync`` of its sample; without it, as before, it is a log
+    bound (1 ms). With the stamp offset the merge states (``max_stamp_offset_s``), the
+    event is within ``g + o + clock_sync`` of its sample; without it, it is a log
     inconsistency."""
     robots = None if offset is None else {"1": {"max_stamp_offset_s": offset}}
     run = tiny_field_run(
@@ -397,6 +396,6 @@ def test_mascot_field_lists_the_violations_it_exits_1_for(tmp_path: Path, capsys
     assert _report(run, 0, 1.0, quiet=False) == 1
     out = capsys.readouterr().out
     flat = " ".join(out.split())
-    assert "violation(s); files in" in flat  # the summary line, as before
+    assert "violation(s); files in" in flat  # the summary line
     assert "violation(s): agent " in flat
     assert "agent 2 t = 0.700 s message beyond the communication radius" in flat

@@ -543,8 +543,8 @@ class Protocol:
             The agent's hybrid state (whom it follows).
         """
         if self._confirmed:
-            # a spent trigger's poll changes nothing that is read again: it is polled no
-            # more (in a team of 64 the polls of spent triggers were a tenth of a period)
+            # a spent trigger's poll changes nothing that is read again, so it is not
+            # polled (in a large team most triggers are spent early in the run)
             self._confirmed = False
             self._triggers = [trg for trg in self._triggers if not trg.spent]
         acts: list[Action] = []

@@ -30,7 +30,13 @@ from ..epsilons import TIME_EPS
 from ..workspace import Workspace
 from .formation import FormationLaw
 from .leader import leader_field
-from .navigation import NavigationField, avoid_set, check_law_parameters, law11
+from .navigation import (
+    STEP_FRACTION,
+    NavigationField,
+    avoid_set,
+    check_law_parameters,
+    law11,
+)
 from .safety import SafetyFilter
 from .sampled import FollowerMemory, SampledBounds, follower_command, limit_velocity_change
 
@@ -46,10 +52,6 @@ __all__ = [
 ]
 
 Point = tuple[float, float]
-
-STEP_FRACTION = 0.5
-"""The share of the clearance one navigation step may use (the default of
-:func:`~mascot.control.navigation.nav_velocity`)."""
 
 
 @dataclass(frozen=True, slots=True)

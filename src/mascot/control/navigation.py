@@ -63,6 +63,7 @@ __all__ = [
     "nav_command",
     "check_law_parameters",
     "law11",
+    "STEP_FRACTION",
 ]
 
 
@@ -118,6 +119,10 @@ def _check_index(i: int, m: int, what: str) -> None:
 
 
 # --------------------------------------------------------------------------- the field
+
+STEP_FRACTION = 0.5
+"""The share of the clearance one step of the law (11) may use by default (see
+:func:`nav_velocity`)."""
 
 #: Up to this many avoided disks, the field is evaluated with plain floats (see ``_w``).
 _SMALL_AVOID = 40
@@ -411,12 +416,18 @@ class NavigationField:
         ValueError
             If ``p`` is outside the free space.
         """
+        dx, dy, _ = self._direction_clearance(p)
+        return np.array([dx, dy])
+
+    def _direction_clearance(self, p: Sequence[float]) -> tuple[float, float, float]:
+        """:meth:`direction` as floats, with the clearance: the navigation law's step."""
         wx, wy, _, _, clear = self._w(p, need_log=False)
-        self._require_free(p, clear)
+        if not clear > 0:
+            self._require_free(p, clear)
         n = math.hypot(wx, wy)
         if n == 0.0:
-            return np.zeros(2)
-        return np.array([-wx / n, -wy / n])
+            return 0.0, 0.0, clear
+        return -wx / n, -wy / n, clear
 
 
 def _w_jac_batch(
@@ -466,7 +477,7 @@ def nav_velocity(
     slow_radius: float,
     *,
     dt: float | None = None,
-    step_fraction: float = 0.5,
+    step_fraction: float = STEP_FRACTION,
 ) -> np.ndarray:
     """The navigation law (11) with a direction-preserving speed profile.
 
@@ -523,7 +534,7 @@ def nav_command(
     slow_radius: float,
     *,
     dt: float | None = None,
-    step_fraction: float = 0.5,
+    step_fraction: float = STEP_FRACTION,
 ) -> tuple[float, float, float]:
     """:func:`nav_velocity` as plain floats, with the clearance it used.
 
@@ -551,7 +562,7 @@ def nav_command(
 
 
 def check_law_parameters(
-    speed: float, slow_radius: float, dt: float | None, step_fraction: float = 0.5
+    speed: float, slow_radius: float, dt: float | None, step_fraction: float = STEP_FRACTION
 ) -> None:
     """Raise ``ValueError`` unless the parameters of :func:`nav_velocity` are valid.
 
@@ -597,12 +608,7 @@ def law11(
     ValueError
         If ``p`` is outside the free space of ``field``.
     """
-    # the direction of (11) as NavigationField.direction computes it, without its array
-    wx, wy, _, _, clear = field._w(p, need_log=False)
-    if not clear > 0:
-        field._require_free(p, clear)
-    n = math.hypot(wx, wy)
-    dx, dy = (0.0, 0.0) if n == 0.0 else (-wx / n, -wy / n)
+    dx, dy, clear = field._direction_clearance(p)
     cgx, cgy = field._geo[0], field._geo[1]
     dist = math.hypot(float(p[0]) - cgx, float(p[1]) - cgy)
     v = min(speed, speed * dist / slow_radius)
