@@ -14,7 +14,7 @@ publishes ``geometry_msgs/msg/Twist`` on ``cmd_vel``.
   stamp (ROS time, wall seconds) is put on the robot's clock by its age:
   ``t = clock() - pace (time.time() - stamp)`` (the hosts' clocks agree, as field mode
   assumes). The pose a period reads is the newest sample carried forward over its age
-  (at most the age bound; the Twist it reports, then the command sent since): the pose
+  (at most the age bound; the Twist it reports, then the commands sent since): the pose
   at the period's time, as the ``sim`` port gives it. A unicycle's control point is
   ``offset`` ahead of the base.
 * **Command.** A unicycle gets ``linear.x = v``, ``angular.z = omega``: the inputs that
@@ -37,8 +37,9 @@ import os
 import threading
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol, TypeVar
 
 from ...agent import Velocity
 from ...control.robots import displacement_inputs, saturate_inputs, unicycle_step
@@ -156,13 +157,70 @@ class Ros2Options:
         )
 
 
+Twist = tuple[float, float, float]
+"""``(linear.x, linear.y, angular.z)`` in the robot's base frame."""
+
+
+class _Reported(Protocol):
+    @property
+    def twist(self) -> Twist: ...
+
+
+S = TypeVar("S", bound=_Reported)
+
+
 @dataclass(frozen=True)
 class _Sample:
     t: float  # the robot's clock (read: from the stamp; taken: the ROS stamp, wall s)
     x: float
     y: float
     yaw: float  # workspace
-    twist: tuple[float, float, float] = (0.0, 0.0, 0.0)  # base frame, as reported
+    twist: Twist = (0.0, 0.0, 0.0)  # base frame, as reported
+
+
+def carry_forward(
+    sample: S,
+    ts: float,
+    now: float,
+    sent: Sequence[tuple[float, Twist]],
+    carry: Callable[[S, float, Twist], S],
+) -> S:
+    """A pose sample taken at ``ts`` carried forward to ``now`` (latency compensation).
+
+    The robot holds the Twist it reported with the sample until the first command sent
+    after ``ts``, then each command from when it was sent until the next one (a robot
+    base holds its last ``cmd_vel``); with no command sent after ``ts``, the newest command
+    sent (the one the robot holds, or will once it arrives) from ``ts`` on, and with none
+    ever sent, the sample stays where it is. Every command sent since the sample counts:
+    the pose rate may be below the control rate (a 50 Hz odometry under a 100 Hz agent),
+    and a prediction that carried only the newest command would move the robot over the
+    earlier ones' holds with the reported Twist instead.
+
+    Parameters
+    ----------
+    sample
+        The sample, with its reported Twist as ``sample.twist``.
+    ts
+        Its time on the robot's clock (s).
+    now
+        The time to carry it to (s, the same clock).
+    sent
+        The commands sent, ``(time, twist)`` on the robot's clock, oldest first.
+    carry
+        ``carry(pose, h, twist)``: the pose moved on by ``twist`` held for ``h`` seconds.
+
+    Returns
+    -------
+    The sample's pose at ``now``.
+    """
+    after = [c for c in sent if c[0] > ts]
+    if not after:
+        return carry(sample, now - ts, sent[-1][1]) if sent else sample
+    t, twist = ts, sample.twist
+    for t_c, next_twist in after:
+        t_c = min(t_c, now)
+        sample, t, twist = carry(sample, t_c - t, twist), t_c, next_twist
+    return carry(sample, now - t, twist)
 
 
 class Ros2Port:
@@ -204,8 +262,9 @@ class Ros2Port:
         self._lock = threading.Lock()
         self._latest: _Sample | None = None
         self._last = _Sample(-math.inf, x0, y0, theta0)
-        self._sent: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self._sent_t = -math.inf
+        # the commands sent, (robot clock, Twist), oldest first: those a sample younger
+        # than the age bound may predate, and the newest before them (carry_forward)
+        self._sent_log: list[tuple[float, Twist]] = []
         self._holding: bool | None = None  # None: not yet said
         self._stopped = False
         self.participant = Participant(o.net(agent.id))
@@ -276,11 +335,11 @@ class Ros2Port:
     def read(self) -> Pose:
         """The robot's pose now, in the workspace, on the robot's clock.
 
-        The newest sample carried forward over its age (at most the age bound): with the
-        Twist it reports up to when the last command was sent, with that command after
-        (latency compensation: the pose at the period's time, as the ``sim`` port gives
-        it). While the robot holds still: the last pose known (at first the agent's
-        start).
+        The newest sample carried forward over its age (at most the age bound) by
+        :func:`carry_forward`: with the Twist it reports up to the first command sent
+        after it, then with each command sent since, each from when it was sent (latency
+        compensation: the pose at the period's time, as the ``sim`` port gives it). While
+        the robot holds still: the last pose known (at first the agent's start).
         """
         now, wall = self._clocks()
         with self._lock:
@@ -297,9 +356,7 @@ class Ros2Port:
                 s = self._last
             else:
                 self._hold(False, "")
-                ts = now - age
-                split = min(max(self._sent_t, ts), now)
-                s = self._carry(self._carry(s, split - ts, s.twist), now - split, self._sent)
+                s = carry_forward(s, now - age, now, self._sent_log, self._carry)
         self._last = s
         body = (s.x, s.y)
         if self.unicycle:
@@ -360,7 +417,14 @@ class Ros2Port:
         self._send(bx, by, 0.0)
 
     def _send(self, vx: float, vy: float, wz: float) -> None:
-        self._sent, self._sent_t = (vx, vy, wz), self.clock()
+        now = self.clock()
+        log_ = self._sent_log
+        log_.append((now, (vx, vy, wz)))
+        # a sample is read only while younger than the age bound, so a command that the
+        # next one sent before now - max_age can never be carried again
+        horizon = now - self.options.max_age
+        while len(log_) > 1 and log_[1][0] <= horizon:
+            del log_[0]
         self.cmd.publish(self.codec.twist(vx, vy, wz))
 
     def stop(self) -> None:
