@@ -38,6 +38,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -82,8 +83,39 @@ def _signal_name(signum: int) -> str:
         return f"signal {signum}"
 
 
+EPHEMERAL_RANGE_FILE = Path("/proc/sys/net/ipv4/ip_local_port_range")
+"""Linux's range of the ports it gives outgoing connections (and ``bind`` to port 0)."""
+
+_LISTEN_BAND = 12_000
+"""How many ports below the ephemeral range :func:`free_endpoint` picks from."""
+
+_pick = random.SystemRandom()  # never the global generator a test or a seed may set
+_handed: set[int] = set()  # the ports this process has handed out
+
+
+def _listener_band(text: str | None) -> range | None:
+    """The ports just below the ephemeral range ``text`` states (``"low high"``), at least
+    1024; None when the range leaves fewer than 1000 of them, or cannot be read."""
+    try:
+        low = int((text or "").split()[0])
+    except (IndexError, ValueError):
+        return None
+    start = max(1024, low - _LISTEN_BAND)
+    return range(start, low) if low - start >= 1000 else None
+
+
 def free_endpoint(host: str = "127.0.0.1", protocol: str = "tcp") -> str:
-    """A ``tcp/`` (or ``udp/``) endpoint on a port that is free now.
+    """A ``tcp/`` (or ``udp/``) endpoint on a port that is free now, below the kernel's
+    ephemeral range where it has one.
+
+    The caller binds the port later (a robot or world process started with it). An
+    ephemeral port would be free for anyone in between: any outgoing connection on the
+    host may be given it as its local port, and the listener then cannot bind. A port
+    below the range is given to no connection (Linux hands out only the range of
+    ``/proc/sys/net/ipv4/ip_local_port_range``), so only another listener could take it:
+    it is drawn at random from the 12 000 below the range, tried, and never handed out
+    twice by one process. Where the range cannot be read, or leaves too few ports below
+    it, the kernel picks (port 0).
 
     Parameters
     ----------
@@ -93,6 +125,21 @@ def free_endpoint(host: str = "127.0.0.1", protocol: str = "tcp") -> str:
         ``tcp`` or ``udp``.
     """
     kind = {"tcp": socket.SOCK_STREAM, "udp": socket.SOCK_DGRAM}[protocol]
+    try:
+        band = _listener_band(EPHEMERAL_RANGE_FILE.read_text())
+    except OSError:
+        band = None
+    for _ in range(64 if band else 0):
+        port = _pick.choice(band or range(1))
+        if port in _handed:
+            continue
+        with socket.socket(socket.AF_INET, kind) as s:
+            try:
+                s.bind((host, port))
+            except OSError:  # a listener has it
+                continue
+        _handed.add(port)
+        return f"{protocol}/{host}:{port}"
     with socket.socket(socket.AF_INET, kind) as s:
         s.bind((host, 0))
         port = s.getsockname()[1]
