@@ -40,12 +40,43 @@ __all__ = [
     "head_error",
     "entry_error",
     "MAX_JOURNAL_BYTES",
+    "journal_text",
+    "log_payload",
 ]
 
 log = logging.getLogger(__name__)
 
 MAX_JOURNAL_BYTES = 2 * 1024**3
 """Largest journal read back (bytes)."""
+
+
+def journal_text(entry: Mapping[str, Any]) -> str:
+    """One journal line's JSON, without its newline: compact, no NaN, as
+    :func:`mascot.runtime.wire.encode` writes a payload.
+
+    Parameters
+    ----------
+    entry
+        JSON data.
+    """
+    return json.dumps(entry, separators=(",", ":"), allow_nan=False, default=json_default)
+
+
+def log_payload(head: Mapping[str, Any], line: str) -> bytes:
+    """The payload a robot publishes for recorders, ``{"head": head, "line": entry}``, from
+    the entry's journal text ``line`` (:func:`journal_text`): the bytes
+    :func:`mascot.runtime.wire.encode` gives that object (a JSON object's members are
+    written in order with these separators), without encoding the entry a second time
+    each period.
+
+    Parameters
+    ----------
+    head
+        The journal's head.
+    line
+        The entry's journal text.
+    """
+    return f'{{"head":{journal_text(head)},"line":{line}}}'.encode()
 
 
 class FieldJournal:
@@ -113,11 +144,18 @@ class FieldJournal:
         entry
             JSON data.
         """
+        self.append_text(journal_text(entry))
+
+    def append_text(self, line: str) -> None:
+        """Write one line already encoded by :func:`journal_text` (flushed).
+
+        Parameters
+        ----------
+        line
+            The entry's JSON, without its newline.
+        """
         if self._fh is not None:
-            self._fh.write(
-                json.dumps(entry, separators=(",", ":"), allow_nan=False, default=json_default)
-                + "\n"
-            )
+            self._fh.write(line + "\n")
             self._fh.flush()
 
     def close(self) -> None:

@@ -56,7 +56,7 @@ from ..runtime.payloads import message_payload, to_message
 from ..runtime.team import Team
 from ..runtime.wire import WireError, decode, encode, should_log
 from ..scenario import Scenario
-from .journal import FieldJournal
+from .journal import FieldJournal, journal_text, log_payload
 from .loop import RobotLoop
 from .ports import PortFactory, RobotPort, port_factory
 from .schedule import Schedule
@@ -444,13 +444,14 @@ class RobotNode:
         # time stamp the port gave it (the trajectory's row)
         res = self.loop.period(k, k * self.dt, pose)
         self.port.command(res.result.control)
+        line = journal_text(res.entry)  # once: the journal's line is the published one
         if self.journal is not None:
-            self.journal.append(res.entry)
+            self.journal.append_text(line)
         # latest-value data: best effort (a lost one is replaced by the next period's)
         bcast = encode(res.pose)
         for _ in range(self._pose_copies):
             out.put(self.keys.pose(self.id), bcast, droppable=True, best_effort=True)
-        self._publish(out, res.entry, droppable=True)
+        out.put(self.keys.log(self.id), log_payload(self.head, line), droppable=True)
         for m in res.result.outbox:
             payload = {"message": message_payload(m), "sender_body": list(pose.body)}
             out.put(self.keys.message(m.receiver, self.id), encode(payload))
