@@ -129,8 +129,7 @@ def free_endpoint(host: str = "127.0.0.1", protocol: str = "tcp") -> str:
         band = _listener_band(EPHEMERAL_RANGE_FILE.read_text())
     except OSError:
         band = None
-    for _ in range(64 if band else 0):
-        port = _pick.choice(band or range(1))
+    for port in (_pick.choice(band) for _ in range(64)) if band else ():
         if port in _handed:
             continue
         with socket.socket(socket.AF_INET, kind) as s:

@@ -166,7 +166,7 @@ class _Reported(Protocol):
     def twist(self) -> Twist: ...
 
 
-S = TypeVar("S", bound=_Reported)
+_S = TypeVar("_S", bound=_Reported)
 
 
 @dataclass(frozen=True)
@@ -179,12 +179,12 @@ class _Sample:
 
 
 def carry_forward(
-    sample: S,
+    sample: _S,
     ts: float,
     now: float,
     sent: Sequence[tuple[float, Twist]],
-    carry: Callable[[S, float, Twist], S],
-) -> S:
+    carry: Callable[[_S, float, Twist], _S],
+) -> _S:
     """A pose sample taken at ``ts`` carried forward to ``now`` (latency compensation).
 
     The robot holds the Twist it reported with the sample until the first command sent
@@ -211,7 +211,8 @@ def carry_forward(
 
     Returns
     -------
-    The sample's pose at ``now``.
+    _S
+        The sample's pose at ``now``, made by ``carry``.
     """
     after = [c for c in sent if c[0] > ts]
     if not after:
@@ -420,8 +421,8 @@ class Ros2Port:
         now = self.clock()
         log_ = self._sent_log
         log_.append((now, (vx, vy, wz)))
-        # a sample is read only while younger than the age bound, so a command that the
-        # next one sent before now - max_age can never be carried again
+        # a sample is read only while younger than the age bound: a command followed by
+        # another one sent before now - max_age is never carried again
         horizon = now - self.options.max_age
         while len(log_) > 1 and log_[1][0] <= horizon:
             del log_[0]
