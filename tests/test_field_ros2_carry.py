@@ -1,10 +1,12 @@
 """The ros2 port's latency compensation (``carry_forward``): a pose sample is carried to the
-period's time with every command sent since it, each held from when it was sent, judged
-against the displacement integrated on a fine grid of the Twist a robot base would hold
-(the reported one until the first command after the sample, then the newest command sent).
-With odometry at half the control rate two commands follow a sample; a prediction that
-carried only the newest one moved the robot over the first one's hold at the reported
-Twist, and the logged positions stepped faster than the robot's cap."""
+period's time with every command sent since it, each held from when it was sent (from the
+sample's time, the newest one sent by then), judged against the displacement integrated
+on a fine grid of the Twist a robot base would hold. With odometry at half the control
+rate two commands follow a sample; a prediction that carried only the newest one moved
+the robot over the first one's hold at the reported Twist. The rule is the same at every
+instant, so carrying a sample to one time and the result on to a later one is carrying
+it to the later one: two poses read from one sample are the commanded motion apart,
+which the port's pose corrections (and verify's speed bound) rest on."""
 
 from __future__ import annotations
 
@@ -53,20 +55,17 @@ def test_with_no_command_ever_sent_the_sample_stays():
     assert carry_forward(s, 0.0, 0.05, [], holonomic) == s
 
 
-def test_a_command_stamped_after_now_is_held_from_now_for_nothing():
+def test_before_any_command_the_sample_stays_and_one_after_now_is_not_held():
     s = P(0.0, 0.0, twist=(1.0, 0.0, 0.0))
     p = carry_forward(s, 0.0, 0.01, [(0.02, (0.0, 9.0, 0.0))], holonomic)
-    assert (p.x, p.y) == pytest.approx((0.01, 0.0))
+    assert (p.x, p.y) == (0.0, 0.0)
 
 
-def _held(t: float, ts: float, reported, sent) -> tuple[float, float]:
-    """The Twist a base holds at ``t`` (the judge's rule, stated on its own)."""
-    since = [tw for tc, tw in sent if ts < tc <= t]
-    if since:
-        return since[-1][:2]
-    if any(tc > ts for tc, _ in sent):
-        return reported[:2]
-    return sent[-1][1][:2] if sent else (0.0, 0.0)
+def _held(t: float, sent) -> tuple[float, float]:
+    """The Twist a base holds at ``t`` (the judge's rule, stated on its own): the newest
+    command sent by then; before any, none."""
+    by_then = [tw for tc, tw in sent if tc <= t]
+    return by_then[-1][:2] if by_then else (0.0, 0.0)
 
 
 @settings(max_examples=60, deadline=None)
@@ -85,8 +84,25 @@ def test_the_carry_is_the_integral_of_the_held_twist(reported, times, twists, no
     n = 4000
     h = now / n
     mids = (np.arange(n) + 0.5) * h
-    v = np.array([_held(t, 0.0, reported, sent) for t in mids])
+    v = np.array([_held(t, sent) for t in mids])
     want = v.sum(axis=0) * h
     tol = (len(sent) + 1) * h * 2.0
     assert p.x == pytest.approx(want[0], abs=tol)
     assert p.y == pytest.approx(want[1], abs=tol)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    times=st.lists(st.floats(-0.05, 0.05), max_size=6),
+    twists=st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.just(0.0)), min_size=6),
+    t1=st.floats(0.0, 0.05),
+    t2=st.floats(0.0, 0.05),
+)
+def test_carrying_on_from_a_pose_read_is_carrying_the_sample(times, twists, t1, t2):
+    t1, t2 = sorted((t1, t2))
+    sent = list(zip(sorted(times), twists, strict=False))
+    s = P(0.1, -0.2, twist=(0.3, 0.3, 0.0))
+    read = carry_forward(s, 0.0, t1, sent, holonomic)
+    direct = carry_forward(s, 0.0, t2, sent, holonomic)
+    on = carry_forward(read, t1, t2, sent, holonomic)
+    assert (on.x, on.y) == pytest.approx((direct.x, direct.y), abs=1e-12)

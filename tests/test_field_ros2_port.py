@@ -287,6 +287,28 @@ def test_odometry_that_stops_gets_a_zero_twist_within_the_age_bound(link, caplog
     assert any("again" in r.getMessage() for r in caplog.records)
 
 
+def test_a_sample_that_moves_the_carried_pose_is_its_largest_correction(link):
+    """A robot still at its start: the poses read are its samples, and a new sample moves
+    them by nothing. It then reports itself 5 cm on, with no command sent: the pose read
+    jumps 5 cm, and that is the port's largest pose correction, which the robot's end
+    line gives verify (``max_pose_correction_m``, rounded up to the micrometre)."""
+    robot, port, spec = link(max_age=1.0)
+    _fresh_pose(robot, port)
+    seen = port._latest
+    for _ in range(3):  # further samples at the same pose
+        robot.odometry(0.0, 0.0, 0.0)
+        assert _wait(lambda old=seen: port._latest is not old)
+        seen = port._latest
+        port.read()
+    assert port.stats() == {"max_pose_correction_m": 0.0}
+    robot.odometry(0.05, 0.0, 0.0)
+    assert _wait(lambda: port._latest is not seen)
+    pose = port.read()
+    assert pose.body == pytest.approx((spec.start[0] + 0.05, spec.start[1]))
+    assert port.stats()["max_pose_correction_m"] == pytest.approx(0.05, abs=2e-6)
+    assert port.stats()["max_pose_correction_m"] >= 0.05
+
+
 def test_malformed_cdr_is_a_counted_rejection(link, caplog):
     caplog.set_level(logging.WARNING, logger="mascot.field.ros2.port")
     robot, port, _ = link()

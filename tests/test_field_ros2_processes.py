@@ -89,6 +89,10 @@ def test_the_case_study_runs_against_ros2_standins(name, ros2_runs):
         assert f"ros2-standin {scenario.resolve()}" in standin and f"--id {aid}" in standin
         assert "rejected" not in robot + standin and "holding still" not in robot
     assert all(not r["rejected_payloads"] for r in summary["runtime"]["robots"].values())
+    # each robot states how far a new sample moved the poses its port carried (verify
+    # allows a step that much beyond the cap): a stand-in takes up a Twist when it hears it
+    robots = summary["runtime"]["robots"]
+    assert all(isinstance(robots[a]["max_pose_correction_m"], float) for a in "1234"), robots
 
 
 def test_a_standin_is_a_ros2_robot_on_the_wire(tmp_path):

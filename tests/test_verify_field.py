@@ -26,7 +26,7 @@ from mascot.verify import verify_run
 from mascot.verify.field import MAX_CLOCK_SYNC
 
 from .verify_helpers import DT as TINY_DT
-from .verify_helpers import T_END, ev, tiny_run
+from .verify_helpers import HOME, T_END, ev, tiny_run
 from .verify_helpers import no_fsync as no_fsync  # autouse fixture
 from .verify_helpers import tiny_speed_validated as tiny_speed_validated  # autouse fixture
 
@@ -399,3 +399,71 @@ def test_mascot_field_lists_the_violations_it_exits_1_for(tmp_path: Path, capsys
     assert "violation(s); files in" in flat  # the summary line
     assert "violation(s): agent " in flat
     assert "agent 2 t = 0.700 s message beyond the communication radius" in flat
+
+
+# ------------------------------------------------- a port's pose corrections (the ros2 port)
+
+
+def _jumping(a: str, t: float) -> tuple[float, float]:
+    """Robot 1 walks down at 1 m/s (into no region), its pose read at 0.5 s 3 mm ahead (a
+    sample that corrected the port's carried pose); the others stand."""
+    if a != "1":
+        return HOME[a]
+    return (2.0, 1.0 - t - (0.003 if abs(t - 0.5) < 1e-9 else 0.0))
+
+
+@pytest.mark.parametrize(("correction", "flagged"), [(None, True), (0.002, True), (0.003, False)])
+def test_a_step_may_be_the_ports_largest_pose_correction_longer(
+    tmp_path: Path, correction: float | None, flagged: bool
+) -> None:
+    """The step into the 3 mm jump is 13 mm in 10 ms: 1.3 m/s against the cap of 1 m/s
+    (1.05 with the tolerance). With ``max_pose_correction_m`` = 3 mm it is within
+    ``(cap dt + c) / dt``; with 2 mm, or none stated, it is a finding."""
+    robots = None if correction is None else {"1": {"max_pose_correction_m": correction}}
+    run = tiny_field_run(
+        tmp_path,
+        [],
+        path=_jumping,
+        missing=lambda a, t: False,
+        tasks={"1": "G !R1"},
+        robots=robots,
+    )
+    report = verify_run(run)
+    found = report.of("speed above the robot's cap")
+    if flagged:
+        assert [(v.agent, v.t) for v in found] == [("1", 0.49)]
+        assert found[0].amount == pytest.approx(1.3)
+        assert ("pose correction 0.002 m" in found[0].detail) == (correction is not None)
+    else:
+        assert found == []
+        summary = report.agent("1").check("trajectory").summary
+        assert "pose correction, 0.003 m, longer" in summary
+    others = [v for v in report.violations if v.what != "speed above the robot's cap"]
+    assert others == []
+
+
+@pytest.mark.parametrize(
+    ("value", "why"),
+    [
+        (-0.001, "expected a finite number >= 0 (m), got -0.001"),
+        ("0.001", "expected a finite number >= 0 (m), got '0.001'"),
+        (2.0, "2 m is more than 4 x its speed bound x the age bound (1.47 m)"),
+    ],
+)
+def test_a_bad_pose_correction_is_one_line_naming_the_robot(
+    tmp_path: Path, value: object, why: str
+) -> None:
+    run = tiny_field_run(
+        tmp_path,
+        [],
+        path=_entering_r0,
+        missing=lambda a, t: False,
+        tasks={"1": "G !R1"},
+        robots={"2": {"max_pose_correction_m": value}},
+    )
+    with pytest.raises(RunDirError) as err:
+        verify_run(run)
+    msg = str(err.value)
+    assert "\n" not in msg
+    assert "summary.json: runtime.robots.2.max_pose_correction_m: " in msg
+    assert why in msg

@@ -516,6 +516,10 @@ class RobotNode:
             "rejected_payloads": dict(self.rejected),
             "dropped_out_of_range": self.loop.dropped_total,
         }
+        # a port's own figures (the ros2 port's largest pose correction, for verify)
+        port_stats = getattr(self.port, "stats", None)
+        if callable(port_stats):
+            stats.update(port_stats())
         if self.journal is not None:
             self.journal.append({"end": stats})
         self._publish(out, {"end": stats})

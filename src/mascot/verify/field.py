@@ -168,6 +168,11 @@ class FieldClock:
         Per agent, ``o_i``: the largest distance between a pose sample's time stamp and the
         period time ``k dt`` its agent stepped at and stamped its events with (s,
         ``runtime.robots.<id>.max_stamp_offset_s``; 0 where the run does not say).
+    corrections
+        Per agent, ``c_i``: the largest jump a new pose sample made in the poses its port
+        read, beyond their carried motion (m, ``runtime.robots.<id>.max_pose_correction_m``,
+        written by the ros2 port; 0 where the run does not say). The trajectory check
+        allows a step ``c_i`` beyond the speed cap.
     """
 
     clock_sync: float
@@ -176,6 +181,7 @@ class FieldClock:
     speeds: Mapping[str, float]
     times: Mapping[str, np.ndarray] = field(default_factory=dict)
     offsets: Mapping[str, float] = field(default_factory=dict)
+    corrections: Mapping[str, float] = field(default_factory=dict)
 
     def slack_of(self, agent: str) -> float:
         """``s_i = v_i (clock_sync + o_i + g_i / 2)``: how far agent ``i``'s interpolated
@@ -244,12 +250,12 @@ class FieldClock:
         }
 
 
-def _number(rt: Mapping[str, Any], key: str, where: str) -> float | None:
+def _number(rt: Mapping[str, Any], key: str, where: str, unit: str = "s") -> float | None:
     v = rt.get(key)
     if v is None:
         return None
     if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
-        raise RunDirError(f"{where}.{key}: expected a finite number >= 0 (s), got {v!r}")
+        raise RunDirError(f"{where}.{key}: expected a finite number >= 0 ({unit}), got {v!r}")
     return float(v)
 
 
@@ -319,7 +325,37 @@ def field_clock(
         speeds=speeds,
         times=times,
         offsets=offsets,
+        corrections=_pose_corrections(rt, where, age_bound, speeds),
     )
+
+
+def _pose_corrections(
+    rt: Mapping[str, Any], where: str, age_bound: float, speeds: Mapping[str, float]
+) -> dict[str, float]:
+    """Each robot's ``runtime.robots.<id>.max_pose_correction_m`` (0 where the run does not
+    state it), at most ``4 v_i age_bound``: two poses carried from samples younger than the
+    age bound are each within ``2 v_i age_bound`` of where the robot is, so a larger jump
+    is no correction of a prediction, and would blunt the speed check."""
+    robots = rt.get("robots")
+    out: dict[str, float] = {}
+    if not isinstance(robots, Mapping):
+        return out
+    for agent, stats in robots.items():
+        if not isinstance(stats, Mapping):
+            continue
+        at = f"{where}.robots.{agent}"
+        c = _number(stats, "max_pose_correction_m", at, unit="m")
+        if c is None:
+            continue
+        top = 4.0 * speeds.get(str(agent), 0.0) * age_bound
+        if c > top + 1e-9:
+            raise RunDirError(
+                f"{at}.max_pose_correction_m: {c:g} m is more than 4 x its speed bound x the "
+                f"age bound ({top:.4g} m): no prediction from a sample that young is that far "
+                "off"
+            )
+        out[str(agent)] = c
+    return out
 
 
 def _stamp_offsets(rt: Mapping[str, Any], where: str, age_bound: float) -> dict[str, float]:

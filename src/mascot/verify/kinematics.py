@@ -18,7 +18,10 @@ Per agent, against the scenario (never against what the run says of itself):
   ``_formation_cap``), never less than ``follower_speed`` times the cap. In a field run a
   step whose sample before is logged ``form`` is a formation step too: the robot's port
   holds the period before's command until the new one is written
-  (:func:`~mascot.verify.field.field_formation_steps`).
+  (:func:`~mascot.verify.field.field_formation_steps`); and a step may be longer by the
+  largest correction the robot's port made of its carried poses when a sample arrived
+  (``runtime.robots.<id>.max_pose_correction_m``, the ros2 port's; 0 where the run does
+  not state it).
 """
 
 from __future__ import annotations
@@ -190,9 +193,15 @@ def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float, str]:
         form = formation_steps(tr.mode)
     form_cap = _formation_cap(ctx, agent)
     cap = np.where(form, form_cap, nav_cap)
+    # a field robot's port may correct its carried poses by up to c_i when a sample
+    # arrives (runtime.robots.<id>.max_pose_correction_m): a step may be c_i longer
+    corr = ctx.field.corrections.get(agent, 0.0) if ctx.field is not None else 0.0
+    if corr > 0.0:
+        cap = cap + corr / np.diff(tr.t)
     out = []
     for s, e in runs_of(v > cap):
         k = s + int(np.argmax(v[s:e] / cap[s:e]))
+        allowed = f" with the port's pose correction {corr:.4g} m over the step" if corr else ""
         out.append(
             Violation(
                 agent,
@@ -201,7 +210,7 @@ def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float, str]:
                 float(v[k]),
                 f"{e - s} step(s) from {tr.t[s]:.3f} s; fastest {v[k]:.4g} m/s from "
                 f"{tr.t[k]:.3f} to {tr.t[k + 1]:.3f} s ({'formation' if form[k] else 'navigation'}"
-                f" bound {cap[k]:.4g} m/s: controller.speed = {ctx.speed:g} m/s)",
+                f" bound {cap[k]:.4g} m/s{allowed}: controller.speed = {ctx.speed:g} m/s)",
             )
         )
     words = [
@@ -216,6 +225,8 @@ def _speed(ctx: RunContext, agent: str) -> tuple[list[Violation], float, str]:
             + _formation_source(ctx)
             + ")"
         )
+    if corr > 0.0:
+        words.append(f"a step may be the port's largest pose correction, {corr:.4g} m, longer")
     return out, float(v.max()), ", ".join(words)
 
 

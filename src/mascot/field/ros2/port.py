@@ -14,7 +14,7 @@ publishes ``geometry_msgs/msg/Twist`` on ``cmd_vel``.
   stamp (ROS time, wall seconds) is put on the robot's clock by its age:
   ``t = clock() - pace (time.time() - stamp)`` (the hosts' clocks agree, as field mode
   assumes). The pose a period reads is the newest sample carried forward over its age
-  (at most the age bound; the Twist it reports, then the commands sent since): the pose
+  (at most the age bound; with the command in force then, and each one sent since): the pose
   at the period's time, as the ``sim`` port gives it. A unicycle's control point is
   ``offset`` ahead of the base.
 * **Command.** A unicycle gets ``linear.x = v``, ``angular.z = omega``: the inputs that
@@ -185,21 +185,22 @@ def carry_forward(
     sent: Sequence[tuple[float, Twist]],
     carry: Callable[[_S, float, Twist], _S],
 ) -> _S:
-    """A pose sample taken at ``ts`` carried forward to ``now`` (latency compensation).
+    """A pose taken at ``ts`` carried forward to ``now`` (latency compensation).
 
-    The robot holds the Twist it reported with the sample until the first command sent
-    after ``ts``, then each command from when it was sent until the next one (a robot
-    base holds its last ``cmd_vel``); with no command sent after ``ts``, the newest command
-    sent (the one the robot holds, or will once it arrives) from ``ts`` on, and with none
-    ever sent, the sample stays where it is. Every command sent since the sample counts:
-    the pose rate may be below the control rate (a 50 Hz odometry under a 100 Hz agent),
-    and a prediction that carried only the newest command would move the robot over the
-    earlier ones' holds with the reported Twist instead.
+    The robot is taken to hold, at each instant, the newest command sent by then (a robot
+    base holds its last ``cmd_vel``): from ``ts`` the newest sent at or before ``ts``, then
+    each one sent since from when it was sent until the next; before any command, it
+    stays where it is. Every command sent since the sample counts (the pose rate may be
+    below the control rate: 50 Hz odometry under a 100 Hz agent). The rule is the same at
+    every instant, so the pose carried from one sample to successive times only grows
+    along one path: two poses read from the same sample are the commanded motion apart,
+    and a pose carried from the pose read before (as :class:`Ros2Port` measures its
+    corrections) is where that one is now.
 
     Parameters
     ----------
     sample
-        The sample, with its reported Twist as ``sample.twist``.
+        The pose (its ``twist`` is the one it reports; the commands decide the motion).
     ts
         Its time on the robot's clock (s).
     now
@@ -212,16 +213,17 @@ def carry_forward(
     Returns
     -------
     _S
-        The sample's pose at ``now``, made by ``carry``.
+        The pose at ``now``, made by ``carry``.
     """
-    after = [c for c in sent if c[0] > ts]
-    if not after:
-        return carry(sample, now - ts, sent[-1][1]) if sent else sample
-    t, twist = ts, sample.twist
-    for t_c, next_twist in after:
-        t_c = min(t_c, now)
-        sample, t, twist = carry(sample, t_c - t, twist), t_c, next_twist
-    return carry(sample, now - t, twist)
+    t, twist = ts, None
+    for t_c, next_twist in sent:
+        if t_c > ts:
+            t_c = min(t_c, now)
+            if twist is not None:
+                sample = carry(sample, t_c - t, twist)
+            t = t_c
+        twist = next_twist
+    return sample if twist is None else carry(sample, now - t, twist)
 
 
 class Ros2Port:
@@ -268,6 +270,9 @@ class Ros2Port:
         self._sent_log: list[tuple[float, Twist]] = []
         self._holding: bool | None = None  # None: not yet said
         self._stopped = False
+        self._read_t: float | None = None  # when the last pose was read (its clock)
+        self.max_correction = 0.0
+        """The largest move a new sample made of the pose read (m): see :meth:`stats`."""
         self.participant = Participant(o.net(agent.id))
         self.codec = self.participant.codec
         try:
@@ -337,10 +342,11 @@ class Ros2Port:
         """The robot's pose now, in the workspace, on the robot's clock.
 
         The newest sample carried forward over its age (at most the age bound) by
-        :func:`carry_forward`: with the Twist it reports up to the first command sent
-        after it, then with each command sent since, each from when it was sent (latency
-        compensation: the pose at the period's time, as the ``sim`` port gives it). While
-        the robot holds still: the last pose known (at first the agent's start).
+        :func:`carry_forward`: with the command in force at its stamp (the newest sent
+        by then), then with each command sent since, each from when it was sent (latency
+        compensation: the pose at the period's time, as the ``sim`` port gives it); the
+        jump a new sample makes beyond the commanded motion is noted (:meth:`stats`).
+        While the robot holds still: the last pose known (at first the agent's start).
         """
         now, wall = self._clocks()
         with self._lock:
@@ -357,13 +363,40 @@ class Ros2Port:
                 s = self._last
             else:
                 self._hold(False, "")
-                s = carry_forward(s, now - age, now, self._sent_log, self._carry)
-        self._last = s
+                fresh = carry_forward(s, now - age, now, self._sent_log, self._carry)
+                self._note_correction(fresh, now)
+                s = fresh
+        self._last, self._read_t = s, now
         body = (s.x, s.y)
         if self.unicycle:
             point = (s.x + self.offset * math.cos(s.yaw), s.y + self.offset * math.sin(s.yaw))
             return Pose(now, point, body, s.yaw)
         return Pose(now, body, body, None)
+
+    def _note_correction(self, fresh: _Sample, now: float) -> None:
+        """Note how far ``fresh`` (the newest sample carried to ``now``) is from the pose
+        read before carried to ``now`` by the same rule (:func:`carry_forward`): zero while
+        no new sample came, the jump a new sample makes in the poses read beyond the
+        commanded motion when one did."""
+        if self._read_t is None:
+            return  # the first pose read: nothing was logged before it
+        was = carry_forward(self._last, self._read_t, now, self._sent_log, self._carry)
+        jump = math.hypot(fresh.x - was.x, fresh.y - was.y)
+        self.max_correction = max(self.max_correction, jump)
+
+    def stats(self) -> dict[str, float]:
+        """What the robot process adds to its end line (``runtime.robots.<id>``):
+        ``max_pose_correction_m``, the largest jump a new sample made in the poses read
+        (m, rounded up to the micrometre).
+
+        Between two samples the poses read are one sample carried forward with the
+        commands sent, so they move at most the commands' speed; when a sample arrives,
+        the pose read moves by that plus the sample's correction of the prediction (the
+        robot took up a command later than it was sent, or followed it less closely).
+        ``mascot verify`` allows a logged step that much beyond the speed cap
+        (docs/verification.md, "Field runs").
+        """
+        return {"max_pose_correction_m": math.ceil(self.max_correction * 1e6) / 1e6}
 
     def _clocks(self) -> tuple[float, float]:
         """The robot's clock and the wall clock read together: a pair whose two readings
@@ -421,9 +454,11 @@ class Ros2Port:
         now = self.clock()
         log_ = self._sent_log
         log_.append((now, (vx, vy, wz)))
-        # a sample is read only while younger than the age bound: a command followed by
-        # another one sent before now - max_age is never carried again
+        # a pose is carried from a sample younger than the age bound, or from the pose
+        # read last: a command followed by another one sent before both is never used
         horizon = now - self.options.max_age
+        if self._read_t is not None:
+            horizon = min(horizon, self._read_t)
         while len(log_) > 1 and log_[1][0] <= horizon:
             del log_[0]
         self.cmd.publish(self.codec.twist(vx, vy, wz))
