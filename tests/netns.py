@@ -3,8 +3,9 @@
 :class:`Hub` builds one namespace per host (each robot, the recorder) and one hub
 namespace, with a veth pair from each host into the hub: host ``i`` is ``198.18.i.2/30``
 on its ``eth0``, the hub ``198.18.i.1`` on its side (named after the host), the host's
-default route points at the hub, and IP forwarding is OFF in the hub, so no packet
-crosses from one host to another through the kernel: hosts reach each other only through
+default route points at the hub (its TCP retransmission timeout capped at
+:data:`RTO_MAX_MS` where the kernel allows it), and IP forwarding is OFF in the hub, so
+no packet crosses from one host to another through the kernel: hosts reach each other only through
 a process listening in the hub (the relay of tests/netns_relay.py). 198.18.0.0/15 is the
 range set aside for network tests (RFC 2544); it exists only inside these namespaces,
 which the hub creates with names unique to it (``mascot-<pid>-<tag>-<host>``) and removes
@@ -26,7 +27,25 @@ from typing import IO, Any
 
 from mascot.runtime.launch import die_with_parent
 
-__all__ = ["Hub", "NetnsUnavailable", "netns_problem", "netem_available"]
+__all__ = [
+    "Hub",
+    "NetnsUnavailable",
+    "netns_problem",
+    "netem_available",
+    "RTO_MAX_FILE",
+    "RTO_MAX_MS",
+]
+
+RTO_MAX_FILE = Path("/proc/sys/net/ipv4/tcp_rto_max_ms")
+RTO_MAX_MS = 1000
+"""The hosts' and the hub's longest TCP retransmission timeout (ms: the smallest the kernel
+takes; its default is 120 000), where the kernel lets a namespace set it. A connection
+whose link was down backs its timer off, doubling it at each lost try: after a 2 s
+partition its next try comes up to about 2 s after the link is back, and one of those
+tries lost to the relay's random loss doubles that again, so that a message sent seconds
+after the heal waited behind it (a 0.9 s transit of robot time in one run). Capped, a
+healed link is tried again within a second, as on a robot network whose stack is tuned
+for it."""
 
 
 class NetnsUnavailable(RuntimeError):
@@ -112,6 +131,9 @@ class Hub:
             self._made.append(ns)
             _ip("-n", ns, "link", "set", "lo", "up")
         self._sysctl(self.hub, "net/ipv4/ip_forward", "0")
+        if RTO_MAX_FILE.exists():  # Linux 6.15 and later
+            for ns in (self.hub, *self.ns.values()):
+                self._sysctl(ns, "net/ipv4/tcp_rto_max_ms", str(RTO_MAX_MS))
         for h, ns in self.ns.items():
             _ip(
                 "link",

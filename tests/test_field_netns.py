@@ -87,7 +87,7 @@ from mascot.runtime.team import Team
 from mascot.scenario import load_scenario
 
 from .conftest import CASE_STUDY, ROOT
-from .netns import Hub, netem_available, netns_problem
+from .netns import RTO_MAX_FILE, RTO_MAX_MS, Hub, netem_available, netns_problem
 
 pytestmark = pytest.mark.slow
 
@@ -101,7 +101,9 @@ MAX_TRANSIT = 0.4
 """The largest message transit delay, jitter and loss may cause (s of robot time): the
 relay's 30 ms and a few TCP retransmissions (200 ms, then 400 ms of wall time) at pace
 0.5. A message to or from robot 2 that the partition held back is taken in once it heals
-instead."""
+instead; so is one sent after the heal while TCP has not yet tried the link again, which
+the namespaces' capped retransmission timeout (``netns.RTO_MAX_MS``) keeps to a second of
+wall time."""
 DT = 0.01
 DELAY, JITTER = 0.020, 0.010
 LOSS_ONE_IN = 20  # 5 %
@@ -125,6 +127,7 @@ class NetnsRun:
     udp_sent: dict[str, int] = field(default_factory=dict)
     direct_path: str = ""
     forwarding: str = ""
+    rto_max: dict[str, str] = field(default_factory=dict)
     cut_wall: tuple[float, float] = (0.0, 0.0)
     start: float = 0.0
     merge: subprocess.CompletedProcess[str] | None = None
@@ -225,6 +228,10 @@ def netns_run(tmp_path_factory) -> NetnsRun:
             emulation="",
         )
         res.forwarding = hub.sysctl(hub.hub, "net/ipv4/ip_forward")
+        if RTO_MAX_FILE.exists():
+            res.rto_max = {
+                ns: hub.sysctl(ns, "net/ipv4/tcp_rto_max_ms") for ns in (hub.hub, *hub.ns.values())
+            }
         relay_cmd = [sys.executable, str(RELAY), "--seed", "21", "--udp"]
         relay_cmd += ["--ready", str(tmp / "relay.ready"), "--stats", str(tmp / "relay.json")]
         for h in HOSTS:
@@ -313,6 +320,9 @@ def test_the_hosts_reach_each_other_only_through_the_relay(netns_run, record_pro
     record_property("network_emulation", r.emulation)
     print(f"network emulation: {r.emulation}")  # shown with -rP
     assert r.forwarding == "0"
+    # every namespace retries a healed link within RTO_MAX_MS (where the kernel has it)
+    assert set(r.rto_max.values()) <= {str(RTO_MAX_MS)}, r.rto_max
+    assert bool(r.rto_max) == RTO_MAX_FILE.exists()
     assert r.direct_path.startswith("failed"), r.direct_path
     for a in ROBOTS:
         assert r.peers[a] and r.peers[a] <= r.hub_addresses, (a, r.peers[a])
@@ -438,9 +448,12 @@ def _transits(r: NetnsRun) -> list[Transit]:
 
 
 def _held_by_the_partition(r: NetnsRun, m: Transit) -> bool:
-    """Whether ``m`` was to or from the robot cut off, sent while (or just before) it was."""
+    """Whether ``m`` was to or from the robot cut off, sent while (or just before) it was,
+    or after the heal before TCP tried the link again."""
     lo, hi = _robot_times(r)
-    return CUT in (m.sender, m.receiver) and lo - MAX_TRANSIT <= m.sent <= hi
+    # after the heal TCP tries the link again within its (capped) retransmission timeout
+    retry = RTO_MAX_MS / 1000 * PACE if r.rto_max else 0.0
+    return CUT in (m.sender, m.receiver) and lo - MAX_TRANSIT <= m.sent <= hi + retry
 
 
 def test_every_request_is_sent_confirmed_and_finished(netns_run):
@@ -462,7 +475,8 @@ def test_the_run_verifies(netns_run):
     assert free and max(free) <= MAX_TRANSIT, sorted(free)[-5:]
     # what the partition held back is taken in once it heals (TCP sends it again when
     # its retransmission timer, backed off over the 2 s, next fires: within 2 s of wall
-    # time)
+    # time; where the kernel lets the namespaces cap it, within netns.RTO_MAX_MS of a try
+    # lost to the relay's loss)
     _, hi = _robot_times(r)
     assert all(m.taken <= hi + CUT_FOR * PACE for m in held), held
     # the latency of the verdict: a reply is sent in the period that took its request in;
