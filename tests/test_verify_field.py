@@ -447,7 +447,6 @@ def test_a_step_may_be_the_ports_largest_pose_correction_longer(
     [
         (-0.001, "expected a finite number >= 0 (m), got -0.001"),
         ("0.001", "expected a finite number >= 0 (m), got '0.001'"),
-        (2.0, "2 m is more than 4 x its speed bound x the age bound (1.47 m)"),
     ],
 )
 def test_a_bad_pose_correction_is_one_line_naming_the_robot(
@@ -467,3 +466,24 @@ def test_a_bad_pose_correction_is_one_line_naming_the_robot(
     assert "\n" not in msg
     assert "summary.json: runtime.robots.2.max_pose_correction_m: " in msg
     assert why in msg
+
+
+def test_a_pose_correction_is_allowed_for_up_to_what_a_prediction_can_be_off(
+    tmp_path: Path,
+) -> None:
+    """Two poses carried from samples younger than the age bound (0.35 s) are at most
+    ``4 v age_bound`` = 1.47 m apart: a robot that states 2 m (a stall its robot's watchdog
+    stopped it in, say) is allowed 1.47 m, and a step beyond that is still a finding."""
+    far = lambda a, t: (2.0, 1.0 - (1.6 if t >= 0.5 else 0.0)) if a == "1" else HOME[a]  # noqa: E731
+    run = tiny_field_run(
+        tmp_path,
+        [],
+        path=far,
+        missing=lambda a, t: False,
+        tasks={"1": "G !R1"},
+        robots={"1": {"max_pose_correction_m": 2.0}},
+    )
+    report = verify_run(run)
+    assert "pose correction, 1.47 m, longer" in report.agent("1").check("trajectory").summary
+    found = report.of("speed above the robot's cap")
+    assert [(v.agent, v.t) for v in found] == [("1", 0.49)]

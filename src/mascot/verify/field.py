@@ -171,8 +171,8 @@ class FieldClock:
     corrections
         Per agent, ``c_i``: the largest jump a new pose sample made in the poses its port
         read, beyond their carried motion (m, ``runtime.robots.<id>.max_pose_correction_m``,
-        written by the ros2 port; 0 where the run does not say). The trajectory check
-        allows a step ``c_i`` beyond the speed cap.
+        written by the ros2 port; 0 where the run does not say; at most ``4 v_i
+        age_bound``). The trajectory check allows a step ``c_i`` beyond the speed cap.
     """
 
     clock_sync: float
@@ -333,9 +333,11 @@ def _pose_corrections(
     rt: Mapping[str, Any], where: str, age_bound: float, speeds: Mapping[str, float]
 ) -> dict[str, float]:
     """Each robot's ``runtime.robots.<id>.max_pose_correction_m`` (0 where the run does not
-    state it), at most ``4 v_i age_bound``: two poses carried from samples younger than the
-    age bound are each within ``2 v_i age_bound`` of where the robot is, so a larger jump
-    is no correction of a prediction, and would blunt the speed check."""
+    state it), taken as at most ``4 v_i age_bound``: two poses carried from samples younger
+    than the age bound are each within ``2 v_i age_bound`` of where the robot is, so a
+    larger jump (a robot that stopped by its command watchdog through a stall of its
+    process, say) is not allowed for as a correction, and the step that shows it is
+    judged."""
     robots = rt.get("robots")
     out: dict[str, float] = {}
     if not isinstance(robots, Mapping):
@@ -347,14 +349,7 @@ def _pose_corrections(
         c = _number(stats, "max_pose_correction_m", at, unit="m")
         if c is None:
             continue
-        top = 4.0 * speeds.get(str(agent), 0.0) * age_bound
-        if c > top + 1e-9:
-            raise RunDirError(
-                f"{at}.max_pose_correction_m: {c:g} m is more than 4 x its speed bound x the "
-                f"age bound ({top:.4g} m): no prediction from a sample that young is that far "
-                "off"
-            )
-        out[str(agent)] = c
+        out[str(agent)] = min(c, 4.0 * speeds.get(str(agent), 0.0) * age_bound)
     return out
 
 
