@@ -456,7 +456,17 @@ def _held_by_the_partition(r: NetnsRun, m: Transit) -> bool:
     return CUT in (m.sender, m.receiver) and lo - MAX_TRANSIT <= m.sent <= hi + retry
 
 
+S13_TASK = 4.9
+"""How long S13's task takes robot 3 from its confirmation (s; 8.64 -> 13.56 s in the
+simulated case study)."""
+
+
 def test_every_request_is_sent_confirmed_and_finished(netns_run):
+    """Every request is sent, confirmed and finished; S13 may be confirmed too late to
+    finish. As in test_field_processes: the robots' clocks and the network decide the order
+    in which messages meet the periods, and when robot 3 is already executing F31's task
+    it denies S13 (Section IV-C); the retry may then be confirmed less than S13's task
+    before the 20 s horizon (one run: confirmed at 16.37 s)."""
     r = netns_run
     assert r.merge is not None and r.merge.returncode == 0, r.merge and r.merge.stderr
     summary = json.loads((r.out / "summary.json").read_text())
@@ -464,7 +474,8 @@ def test_every_request_is_sent_confirmed_and_finished(netns_run):
     for q in summary["requests"]:
         assert q["sent_at"] is not None, q
         assert q["confirmed_at"] is not None, q
-        assert q["finished_at"] is not None, q
+        late = q["name"] == "S13" and q["confirmed_at"] > PERIODS * DT - S13_TASK
+        assert q["finished_at"] is not None or late, q
 
 
 def test_the_run_verifies(netns_run):
