@@ -2,8 +2,8 @@
 period's time with every command sent since it, each held from when it was sent (from the
 sample's time, the newest one sent by then), judged against the displacement integrated
 on a fine grid of the Twist a robot base would hold. With odometry at half the control
-rate two commands follow a sample; a prediction that carried only the newest one moved
-the robot over the first one's hold at the reported Twist. The rule is the same at every
+rate two commands follow a sample, and both count: carrying only the newest one would
+hold the first one's interval at another Twist. The rule is the same at every
 instant, so carrying a sample to one time and the result on to a later one is carrying
 it to the later one: two poses read from one sample are the commanded motion apart,
 which the port's pose corrections (and verify's speed bound) rest on."""

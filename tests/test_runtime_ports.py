@@ -1,8 +1,8 @@
 """``free_endpoint``'s ports lie below the kernel's ephemeral range, so that no outgoing
-connection can be given one between its pick and the listener's bind (a ROS 2 robot could
-not bind its port once a lockstep launch's connection on the other xdist worker had taken
-it as its local port); they are free when picked and one process never hands one out
-twice; where the range leaves too few ports below it, the kernel picks."""
+connection can be given one between its pick and the listener's bind (a robot process
+binds its port seconds after the launcher picks it, while other processes on the host
+open connections); they are free when picked and one process never hands one out twice;
+where the range leaves too few ports below it, the kernel picks."""
 
 from __future__ import annotations
 

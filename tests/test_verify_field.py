@@ -358,29 +358,32 @@ def test_an_event_at_its_period_time_is_judged_with_the_robots_stamp_offset(
 
 
 @pytest.mark.parametrize(
-    ("value", "why"),
+    ("key", "value", "why"),
     [
-        (-0.001, "expected a finite number >= 0 (s), got -0.001"),
-        ("0.001", "expected a finite number >= 0 (s), got '0.001'"),
-        (0.5, "0.5 s is more than the age bound 0.35 s"),
+        ("max_stamp_offset_s", -0.001, "expected a finite number >= 0 (s), got -0.001"),
+        ("max_stamp_offset_s", "0.001", "expected a finite number >= 0 (s), got '0.001'"),
+        ("max_stamp_offset_s", 0.5, "0.5 s is more than the age bound 0.35 s"),
+        ("max_pose_correction_m", -0.001, "expected a finite number >= 0 (m), got -0.001"),
+        ("max_pose_correction_m", "0.001", "expected a finite number >= 0 (m), got '0.001'"),
     ],
 )
-def test_a_bad_stamp_offset_is_one_line_naming_the_robot(
-    tmp_path: Path, value: object, why: str
+def test_a_bad_robot_figure_is_one_line_naming_the_robot(
+    tmp_path: Path, key: str, value: object, why: str
 ) -> None:
+    """A robot's stamp offset or pose correction that verify cannot use."""
     run = tiny_field_run(
         tmp_path,
         [],
         path=_entering_r0,
         missing=lambda a, t: False,
         tasks={"1": "G !R1"},
-        robots={"2": {"max_stamp_offset_s": value}},
+        robots={"2": {key: value}},
     )
     with pytest.raises(RunDirError) as err:
         verify_run(run)
     msg = str(err.value)
     assert "\n" not in msg
-    assert "summary.json: runtime.robots.2.max_stamp_offset_s: " in msg
+    assert f"summary.json: runtime.robots.2.{key}: " in msg
     assert why in msg
 
 
@@ -440,32 +443,6 @@ def test_a_step_may_be_the_ports_largest_pose_correction_longer(
         assert "pose correction, 0.003 m, longer" in summary
     others = [v for v in report.violations if v.what != "speed above the robot's cap"]
     assert others == []
-
-
-@pytest.mark.parametrize(
-    ("value", "why"),
-    [
-        (-0.001, "expected a finite number >= 0 (m), got -0.001"),
-        ("0.001", "expected a finite number >= 0 (m), got '0.001'"),
-    ],
-)
-def test_a_bad_pose_correction_is_one_line_naming_the_robot(
-    tmp_path: Path, value: object, why: str
-) -> None:
-    run = tiny_field_run(
-        tmp_path,
-        [],
-        path=_entering_r0,
-        missing=lambda a, t: False,
-        tasks={"1": "G !R1"},
-        robots={"2": {"max_pose_correction_m": value}},
-    )
-    with pytest.raises(RunDirError) as err:
-        verify_run(run)
-    msg = str(err.value)
-    assert "\n" not in msg
-    assert "summary.json: runtime.robots.2.max_pose_correction_m: " in msg
-    assert why in msg
 
 
 def test_a_pose_correction_is_allowed_for_up_to_what_a_prediction_can_be_off(

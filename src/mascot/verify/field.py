@@ -47,7 +47,7 @@ with the lockstep tolerances, which do not hold for it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -329,6 +329,23 @@ def field_clock(
     )
 
 
+def _robot_numbers(
+    rt: Mapping[str, Any], where: str, key: str, unit: str = "s"
+) -> Iterator[tuple[str, float, str]]:
+    """``(agent, value, where)`` of each robot's ``runtime.robots.<id>.<key>`` the run
+    states (a finite number >= 0, else :class:`RunDirError`)."""
+    robots = rt.get("robots")
+    if not isinstance(robots, Mapping):
+        return
+    for agent, stats in robots.items():
+        if not isinstance(stats, Mapping):
+            continue
+        at = f"{where}.robots.{agent}"
+        v = _number(stats, key, at, unit)
+        if v is not None:
+            yield str(agent), v, at
+
+
 def _pose_corrections(
     rt: Mapping[str, Any], where: str, age_bound: float, speeds: Mapping[str, float]
 ) -> dict[str, float]:
@@ -338,19 +355,10 @@ def _pose_corrections(
     larger jump (a robot that stopped by its command watchdog through a stall of its
     process, say) is not allowed for as a correction, and the step that shows it is
     judged."""
-    robots = rt.get("robots")
-    out: dict[str, float] = {}
-    if not isinstance(robots, Mapping):
-        return out
-    for agent, stats in robots.items():
-        if not isinstance(stats, Mapping):
-            continue
-        at = f"{where}.robots.{agent}"
-        c = _number(stats, "max_pose_correction_m", at, unit="m")
-        if c is None:
-            continue
-        out[str(agent)] = min(c, 4.0 * speeds.get(str(agent), 0.0) * age_bound)
-    return out
+    return {
+        agent: min(c, 4.0 * speeds.get(agent, 0.0) * age_bound)
+        for agent, c, _ in _robot_numbers(rt, where, "max_pose_correction_m", unit="m")
+    }
 
 
 def _stamp_offsets(rt: Mapping[str, Any], where: str, age_bound: float) -> dict[str, float]:
@@ -358,21 +366,12 @@ def _stamp_offsets(rt: Mapping[str, Any], where: str, age_bound: float) -> dict[
     state it), at most ``age_bound``: a robot whose samples lie further
     from its periods than its neighbours accept a pose's age is not judged by these
     slacks."""
-    robots = rt.get("robots")
     out: dict[str, float] = {}
-    if not isinstance(robots, Mapping):
-        return out
-    for agent, stats in robots.items():
-        if not isinstance(stats, Mapping):
-            continue
-        at = f"{where}.robots.{agent}"
-        o = _number(stats, "max_stamp_offset_s", at)
-        if o is None:
-            continue
+    for agent, o, at in _robot_numbers(rt, where, "max_stamp_offset_s"):
         if o > age_bound + 1e-9:
             raise RunDirError(
                 f"{at}.max_stamp_offset_s: {o:g} s is more than the age bound {age_bound:g} s: "
                 "the robot's pose samples are too far from its periods to judge its events by"
             )
-        out[str(agent)] = o
+        out[agent] = o
     return out

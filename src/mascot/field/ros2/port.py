@@ -39,7 +39,7 @@ import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, TypeVar
+from typing import TypeVar
 
 from ...agent import Velocity
 from ...control.robots import displacement_inputs, saturate_inputs, unicycle_step
@@ -161,12 +161,7 @@ Twist = tuple[float, float, float]
 """``(linear.x, linear.y, angular.z)`` in the robot's base frame."""
 
 
-class _Reported(Protocol):
-    @property
-    def twist(self) -> Twist: ...
-
-
-_S = TypeVar("_S", bound=_Reported)
+_S = TypeVar("_S")
 
 
 @dataclass(frozen=True)
@@ -175,7 +170,6 @@ class _Sample:
     x: float
     y: float
     yaw: float  # workspace
-    twist: Twist = (0.0, 0.0, 0.0)  # base frame, as reported
 
 
 def carry_forward(
@@ -200,7 +194,7 @@ def carry_forward(
     Parameters
     ----------
     sample
-        The pose (its ``twist`` is the one it reports; the commands decide the motion).
+        The pose.
     ts
         Its time on the robot's clock (s).
     now
@@ -312,7 +306,7 @@ class Ros2Port:
             if ahead > self.options.max_age:
                 raise MessageError(f"stamped {ahead:.3f} s ahead of this host's clock")
             x, y, yaw = self.frame.to_workspace(msg.x, msg.y, msg.yaw)
-            s = _Sample(stamp, x, y, yaw, msg.twist)
+            s = _Sample(stamp, x, y, yaw)
         except MessageError as err:
             self.rejected["pose"] += 1
             if should_log(self.rejected["pose"]):
@@ -410,16 +404,16 @@ class Ros2Port:
                 break
         return b, wall
 
-    def _carry(self, s: _Sample, h: float, twist: tuple[float, float, float]) -> _Sample:
+    def _carry(self, s: _Sample, h: float, twist: Twist) -> _Sample:
         """``s`` moved on by ``twist`` (base frame) held for ``h`` seconds."""
         vx, vy, wz = twist
         if h <= 0.0 or (vx == 0.0 and vy == 0.0 and wz == 0.0):
             return s
         if self.unicycle:
             x, y, yaw = unicycle_step((s.x, s.y, s.yaw), vx, wz, h)
-            return _Sample(s.t, x, y, yaw, s.twist)
+            return _Sample(s.t, x, y, yaw)
         gx, gy = self.frame.rotate(vx, vy, s.yaw)
-        return _Sample(s.t, s.x + h * gx, s.y + h * gy, s.yaw, s.twist)
+        return _Sample(s.t, s.x + h * gx, s.y + h * gy, s.yaw)
 
     def command(self, u: Velocity) -> None:
         """Send the Twist that moves the control point at ``u`` (zero while holding still).
