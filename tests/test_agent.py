@@ -4,6 +4,7 @@ between whole agents, and the Figure 2 mode they drive."""
 from __future__ import annotations
 
 import copy
+import math
 
 import pytest
 
@@ -278,6 +279,65 @@ def test_leader_counts_the_follower_busy_until_the_release_is_acknowledged():
     (ack,) = sent(b.step(obs(b, t, [rel], pos=(1.7, 0.0), peers={"1": (2.0, 0.0)})), "ack")
     a.step(obs(a, t + 0.01, [ack], pos=(2.0, 0.0), peers={"2": (1.7, 0.0)}))
     assert a.protocol.may_send("formation", "2")
+
+
+def _lead_to_the_release(peers):
+    """Leader 1 and follower 2 in formation F12 (task ``F B``), the leader stepped inside
+    B until it sends the release; its next goal is A, the other way. Returns the agents,
+    the next period's time, the release period's result and the command held before it."""
+    ag = make([formation("F12", "1", "2", task="F B")])
+    a, b = ag["1"], ag["2"]
+    (req,) = sent(a.step(obs(a, 0.0)), "request")
+    (conf,) = sent(b.step(obs(b, 0.01, [req])), "confirm")
+    a.step(obs(a, 0.02, [conf]))
+    t, r, u_prev = 0.03, None, None
+    while r is None or not sent(r, "release"):
+        u_prev = r.control.u if r is not None else None
+        r = a.step(obs(a, t, pos=(1.9, 0.0), peers=peers))
+        t += 0.01
+        assert t < 1.0
+    assert a.planner.next_goal() == "A"
+    return a, b, t, r, u_prev
+
+
+def _change(u, u_prev):
+    return math.hypot(u[0] - u_prev[0], u[1] - u_prev[1])
+
+
+def test_the_leader_keeps_a2_until_its_release_is_acknowledged():
+    """The follower follows until it takes the release, which may be a period or more
+    after it was sent (the field runtime): meanwhile the leader's velocity changes by at
+    most ``leader_change`` a period (assumption (A2)), even as it turns to its next goal."""
+    a, b, t, r, u_prev = _lead_to_the_release({"2": (1.6, 0.0)})
+    limit = a.cfg.controller.leader_change
+    assert _change(r.control.u, u_prev) <= limit + 1e-12  # the release period: it turns
+    assert a.protocol.releasing(a_period(a, t))
+    r2 = a.step(obs(a, t, pos=(1.9, 0.0), peers={"2": (1.6, 0.0)}))  # no ack yet
+    assert _change(r2.control.u, r.control.u) <= limit + 1e-12
+    # the same two periods with the ack in the second: free of (A2) at once
+    a, b, t, r, _ = _lead_to_the_release({"2": (1.6, 0.0)})
+    (rel,) = sent(r, "release")
+    (ack,) = sent(b.step(obs(b, t, [rel], pos=(1.6, 0.0), peers={"1": (1.9, 0.0)})), "ack")
+    r2 = a.step(obs(a, t, [ack], pos=(1.9, 0.0), peers={"2": (1.6, 0.0)}))
+    assert not a.protocol.releasing(a_period(a, t))
+    assert _change(r2.control.u, r.control.u) > limit
+
+
+def test_a_leader_whose_follower_is_out_of_range_turns_at_once():
+    """A follower out of range does not sense the leader, so it cannot follow it: the
+    release period's command is the law's, not limited by (A2)."""
+    a, _, t, r, u_prev = _lead_to_the_release({})
+    assert _change(r.control.u, u_prev) > a.cfg.controller.leader_change
+    assert not a.protocol.releasing(a_period(a, t, peers={}))
+    assert a.protocol.releasing(a_period(a, t))  # the release waits for its ack
+
+
+def a_period(agent, t, peers=None):
+    """A :class:`Period` of ``agent`` at ``t`` with ``peers`` (default: 2 in range)."""
+    from mascot.agent.period import Period
+
+    near = {"2": (1.6, 0.0)} if peers is None else peers
+    return Period(agent.id, t, (1.9, 0.0), near, *agent._period_queries)
 
 
 def test_the_mode_is_the_figure_2_automaton():

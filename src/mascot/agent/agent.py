@@ -551,7 +551,13 @@ class Agent:
                 g = self.nav_workspace.index(goal)
                 if self.hybrid.goal != g:
                     self.hybrid = transition(self.hybrid, GoalReached(g))
-                u, acts = self.navigation.command(point, g, self._lead(), self._u_prev)
+                u, acts = self.navigation.command(
+                    point,
+                    g,
+                    self._lead(),
+                    self._u_prev,
+                    keep_change=self.protocol.releasing(ctx),
+                )
                 if acts:
                     self._do(ctx, acts)
                 return u, goal, None

@@ -458,6 +458,23 @@ class Protocol:
         self._unacked[msg.msg_id] = Pending(msg, t)
         return [Send(msg)]
 
+    def releasing(self, ctx: Period) -> bool:
+        """Whether a follower in range may still follow this agent: a release it sent is
+        not acknowledged yet. Until the follower has taken the release it keeps to ``q_form``
+        behind this agent, so the agent keeps to assumption (A2) meanwhile (the leader's
+        velocity changes by at most ``delta_L`` a period; docs/deviations.md). A follower
+        out of range does not sense this agent, so it cannot follow it.
+
+        Parameters
+        ----------
+        ctx
+            The period.
+        """
+        for p in self._unacked.values() if self._unacked else ():
+            if p.msg.type == "release" and ctx.in_range(p.msg.receiver):
+                return True
+        return False
+
     def resend_unacked(self, ctx: Period) -> list[Action]:
         """Resend, every ``delta_d`` while the receiver is in range, each message that must
         arrive and is not acknowledged yet.

@@ -193,6 +193,8 @@ class NavigationFlow:
         goal: int,
         lead: Lead | None = None,
         u_prev: tuple[float, float] | None = None,
+        *,
+        keep_change: bool = False,
     ) -> tuple[Velocity, tuple[FlowAction, ...]]:
         """The period's velocity towards region ``goal`` (Eq. (11)-(12)).
 
@@ -206,6 +208,10 @@ class NavigationFlow:
             The formation the agent leads, if any.
         u_prev
             The velocity held over the last period (for (A2) while leading).
+        keep_change
+            Keep to (A2) without leading: a follower may still follow the agent (its
+            release is not acknowledged yet, :meth:`Protocol.releasing
+            <mascot.agent.protocol.Protocol.releasing>`).
 
         Returns
         -------
@@ -248,7 +254,7 @@ class NavigationFlow:
             self._leg = (goal, here)
             self._leg_fld = None
             ux, uy, clear = law11(fld, point, speed, slow, dt, STEP_FRACTION)
-        if lead is not None:
+        if lead is not None or keep_change:
             ux, uy = limit_velocity_change((ux, uy), u_prev, self.leader_change)
             cap = 0.5 * clear / self.dt
             n = math.hypot(ux, uy)
