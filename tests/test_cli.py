@@ -133,6 +133,40 @@ def test_help_and_plan_import_only_what_they_use():
     assert "matplotlib" not in planned and "zenoh" not in planned
 
 
+def test_the_console_script_freezes_what_its_command_left(tmp_path):
+    """``mascot`` and ``python -m mascot`` run :func:`mascot.cli.entry`: the command, then
+    ``gc.freeze`` (the shutdown's collections would walk every object left, 0.1 s after a
+    plan); :func:`main` alone freezes nothing, and the Spot cache is still written at exit
+    (a second plan imports no Spot)."""
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"mascot": "mascot.cli:entry"}
+    assert "raise SystemExit(entry())" in (ROOT / "src" / "mascot" / "__main__.py").read_text()
+    code = (
+        "import gc, sys; from mascot.cli import entry, main\n"
+        "how = sys.argv.pop()\n"
+        "sys.argv = ['mascot', 'plan', sys.argv[1], '--json']\n"
+        "rc = entry() if how == 'entry' else main(sys.argv[1:])\n"
+        "print(gc.get_freeze_count(), 'spot' in sys.modules, file=sys.stderr); sys.exit(rc)"
+    )
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path)}
+
+    def run(how):
+        res = subprocess.run(
+            [sys.executable, "-c", code, str(CASE_STUDY), how],
+            env=env, capture_output=True, text=True,
+        )  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        assert json.loads(res.stdout)["agents"], res.stdout
+        frozen, spot = res.stderr.split()[-2:]
+        return int(frozen), spot
+
+    frozen, spot = run("entry")
+    assert frozen > 10_000 and spot == "True"  # the first plan of these formulas asks Spot
+    frozen, spot = run("entry")
+    assert frozen > 10_000 and spot == "False"  # its answers were written at exit
+    assert run("main") == (0, "False")
+
+
 # ------------------------------------------------------------------------ completion
 
 

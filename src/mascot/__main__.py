@@ -1,6 +1,6 @@
 """``python -m mascot ...`` is ``mascot ...``."""
 
-from mascot.cli import main
+from mascot.cli import entry
 
 if __name__ == "__main__":  # not when multiprocessing imports the main module again
-    raise SystemExit(main())
+    raise SystemExit(entry())

@@ -8,6 +8,6 @@ line on standard error and exit status 2.
 
 from __future__ import annotations
 
-from .main import build_parser, main
+from .main import build_parser, entry, main
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "entry", "build_parser"]

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from collections.abc import MutableMapping, Sequence
     from typing import Any
 
-__all__ = ["build_parser", "main", "configure_logging", "one_blas_thread"]
+__all__ = ["build_parser", "main", "entry", "configure_logging", "one_blas_thread"]
 
 _CONFIGURED = "_mascot_configured"
 
@@ -210,3 +210,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mascot: interrupted", file=sys.stderr)
         return 130
+
+
+def entry() -> int:
+    """The ``mascot`` console script and ``python -m mascot``: :func:`main`, and then every
+    object the command left is frozen (``gc.freeze``) before the interpreter shuts down.
+
+    The shutdown's garbage collections walk every object still alive, and a command
+    leaves many (numpy's, pydantic's and the run's): 0.1 s after ``mascot plan`` of the
+    case study, a third of the whole process (docs/performance.md, "Start-up"). Frozen,
+    they are still freed as their modules are cleared, and ``atexit`` handlers (the Spot
+    cache's write, logging's flush) still run; only cycles among them are left to the
+    operating system. :func:`main` itself does not freeze, so that a program calling it
+    (the tests) keeps collecting its garbage.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    status = main()
+    import gc
+
+    gc.freeze()
+    return status
