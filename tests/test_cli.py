@@ -134,13 +134,14 @@ def test_help_and_plan_import_only_what_they_use():
 
 
 def test_the_console_script_freezes_what_its_command_left(tmp_path):
-    """``mascot`` and ``python -m mascot`` run :func:`mascot.cli.entry`: the command, then
-    ``gc.freeze`` (the shutdown's collections would walk every object left, 0.1 s after a
-    plan); :func:`main` alone freezes nothing, and the Spot cache is still written at exit
-    (a second plan imports no Spot)."""
+    """``mascot``, ``python -m mascot`` and ``python -m mascot.cli`` run
+    :func:`mascot.cli.entry`: the command, then ``gc.freeze`` (the shutdown's collections
+    would walk every object left, 0.1 s after a plan); :func:`main` alone freezes nothing,
+    and the Spot cache is still written at exit (a second plan imports no Spot)."""
     scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts == {"mascot": "mascot.cli:entry"}
-    assert "raise SystemExit(entry())" in (ROOT / "src" / "mascot" / "__main__.py").read_text()
+    for module in ("__main__.py", "cli/__main__.py"):  # python -m mascot, python -m mascot.cli
+        assert "raise SystemExit(entry())" in (ROOT / "src" / "mascot" / module).read_text()
     code = (
         "import gc, sys; from mascot.cli import entry, main\n"
         "how = sys.argv.pop()\n"

@@ -1,5 +1,5 @@
 """``python -m mascot.cli ...`` is ``mascot ...``."""
 
-from mascot.cli import main
+from mascot.cli import entry
 
-raise SystemExit(main())
+raise SystemExit(entry())
