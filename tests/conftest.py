@@ -130,52 +130,47 @@ def launches():
 # ------------------------------------------------------------------- parallel runs (xdist)
 
 PROCESS_GROUP = "processes"
-"""The xdist group of the tests that start ``mascot launch`` (the lockstep runtime), world
-and agent processes or Zenoh sessions: under ``pytest -n N --dist loadgroup`` (``make
-test``) they run on one worker, one after the other, so that they never compete with each
-other for loopback ports or for the CPU their time bounds assume; every other test is
-spread over the workers."""
+"""The xdist group of the tests that start ``mascot launch``, world and agent processes or
+Zenoh sessions: under ``pytest -n N --dist loadgroup`` (``make test``) they run on one
+worker, one after the other, so that they never compete with each other for loopback
+ports or for the CPU their time bounds assume; every other test is spread over the
+workers."""
 
-PACED_GROUP = "paced"
-"""The xdist group of the tests whose runs keep real-time schedules: the field runtime's
-robots (``mascot field``, its ROS 2 port, its hosts in network namespaces), at a fraction of
-real time. They run on one worker, one after the other and at nice 0 (never two paced runs
-at a time); beside them the other worker runs the lockstep launches and every other test at
-:data:`BACKGROUND_NICE`, so that five busy lockstep processes take what the robots leave
-(with both at nice 0, robots beside a lockstep launch started periods 24-35 ms late). Their
-listeners' ports are ``free_endpoint``'s, below the ephemeral range: no lockstep
-connection on the other worker can take one between its pick and its bind. A release that
-reaches its follower a period late (more likely beside the other worker's load; it once
-lost the field case study's F43 funnel when the leader turned in the release period) is
-allowed for in the agent: a leader keeps to (A2) until the release is acknowledged
-(docs/deviations.md #30)."""
+PACED_GROUPS: dict[str, str] = {}
+"""Modules in an xdist group of their own beside :data:`PROCESS_GROUP`: none. Runs of the
+field runtime keep real-time schedules at a fraction of real time; beside a lockstep launch
+(five processes that take both cores) or another paced run they started periods late in CI
+runs (gaps in their logs over the 30 ms age bound, a funnel lost). With their listener
+ports safe (``free_endpoint``) and the lockstep launches at nice 10 the robots mostly kept
+their periods: a release that reached its follower a period late once lost the case
+study's F43 funnel, which the agent now allows for (docs/deviations.md #30), but in one of
+the three fresh clones' CI runs after that every robot of the field case study stalled for
+about 0.1 s of wall time at once (8 missed periods, a gap in the log, F31's funnel lost)
+while the lockstep launches ran beside it (docs/performance.md, "The test suite's wall
+time"). So every process test runs on the process worker, beside at most one other test."""
 
-PACED_MODULES = (
+PROCESS_MODULES = (
+    "test_runtime_processes.py",
+    "test_runtime_hostile.py",
     "test_field_processes.py",
     "test_field_recorder.py",
     "test_field_ros2_port.py",
     "test_field_ros2_processes.py",
     "test_field_netns.py",
 )
-"""Modules whose tests all belong to :data:`PACED_GROUP` (their unit tests are fast)."""
-
-PROCESS_MODULES = (
-    "test_runtime_processes.py",
-    "test_runtime_hostile.py",
-)
 """Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""
 
 
 def process_group(item: pytest.Item) -> str | None:
-    """The xdist group of ``item`` if it starts processes: :data:`PACED_GROUP` for every
-    test of :data:`PACED_MODULES` and for the README tour's ``mascot field``;
-    :data:`PROCESS_GROUP` for every test of :data:`PROCESS_MODULES`, and elsewhere for
-    every test whose name (with its parameters) says ``launch`` (test_golden's lockstep
-    launch, test_examples' distributed launch, test_cli's launch, the README tour's
-    launch); otherwise None."""
-    if item.path.name in PACED_MODULES or item.name.endswith("[field]"):
-        return PACED_GROUP
-    if item.path.name in PROCESS_MODULES or "launch" in item.name:
+    """The xdist group of ``item`` if it starts processes: its module's
+    :data:`PACED_GROUPS` entry; :data:`PROCESS_GROUP` for every test of
+    :data:`PROCESS_MODULES`, and elsewhere for every test whose name (with its parameters)
+    says ``launch`` (test_golden's lockstep launch, test_examples' distributed launch,
+    test_cli's launch, the README tour's launch) and the README tour's ``mascot field``;
+    otherwise None."""
+    if item.path.name in PACED_GROUPS:
+        return PACED_GROUPS[item.path.name]
+    if item.path.name in PROCESS_MODULES or "launch" in item.name or item.name.endswith("[field]"):
         return PROCESS_GROUP
     return None
 
@@ -198,17 +193,17 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
             item.add_marker(pytest.mark.xdist_group(item.path.stem))
 
 
-# -------------------------------------------------------------- the paced tests' CPU share
+# ------------------------------------------------------------ the process tests' CPU share
 
 BACKGROUND_NICE = 10
-"""The nice value of a worker while it runs a test outside :data:`PACED_GROUP` (and of the
-processes that test starts). The paced tests' runs keep real-time schedules (the field
+"""The nice value of a worker while it runs a test outside :data:`PROCESS_GROUP` (and of the
+processes that test starts). The process tests' runs keep real-time schedules (the field
 runtime at a fraction of real time; their verdicts count a robot's periods that started
-late or were missed); beside them the other worker runs the lockstep launches and every
-other test, some with processes of their own (a sweep's pool, a Dask cluster, pip). At nice
-10 against 0 the scheduler gives those about a tenth of a contended core, so the robots keep
-their periods (CI runs as root). Where the worker may not lower its nice value again (not
-root), it stays as it is."""
+late or were missed); beside them the other worker runs every other test, some with
+processes of their own (a sweep's pool, a Dask cluster, pip). At nice 10 against 0 the
+scheduler gives those about a tenth of a contended core, so the robots keep their periods
+(CI runs as root). Where the worker may not lower its nice value again (not root), it
+stays as it is."""
 
 
 def _may_renice() -> bool:
@@ -217,10 +212,10 @@ def _may_renice() -> bool:
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None):
-    """Run each test (its set-up and tear-down too) at nice 0 if it is a paced test, else
+    """Run each test (its set-up and tear-down too) at nice 0 if it is a process test, else
     at :data:`BACKGROUND_NICE`, under ``pytest -n`` as root (a no-op otherwise)."""
     if _may_renice() and os.environ.get("PYTEST_XDIST_WORKER"):
-        nice = 0 if process_group(item) == PACED_GROUP else BACKGROUND_NICE
+        nice = 0 if process_group(item) == PROCESS_GROUP else BACKGROUND_NICE
         try:
             os.setpriority(os.PRIO_PROCESS, 0, nice)
         except OSError:

@@ -30,12 +30,12 @@ def test_no_test_module_imports_another():
     assert {p: ms for p, ms in offenders.items() if ms} == {}
 
 
-def test_the_xdist_groups_name_modules_that_exist_and_never_both():
-    """A paced or process module renamed without its group would spread its runs over the
-    workers (paced robots beside a lockstep launch at the same nice value)."""
-    from .conftest import PACED_MODULES, PROCESS_MODULES, SHARED_FIXTURE_MODULES
+def test_the_xdist_groups_name_modules_that_exist():
+    """A process module renamed without its group would spread its runs over the workers
+    (paced robots beside a lockstep launch, and their listeners' ports beside its
+    connections)."""
+    from .conftest import PACED_GROUPS, PROCESS_MODULES, SHARED_FIXTURE_MODULES
 
     modules = {path.name for path in TESTS.glob("test_*.py")}
-    named = {*PACED_MODULES, *PROCESS_MODULES, *SHARED_FIXTURE_MODULES}
+    named = {*PACED_GROUPS, *PROCESS_MODULES, *SHARED_FIXTURE_MODULES}
     assert named - modules == set()
-    assert set(PACED_MODULES) & set(PROCESS_MODULES) == set()
