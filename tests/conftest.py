@@ -138,16 +138,14 @@ workers."""
 
 PACED_GROUPS: dict[str, str] = {}
 """Modules in an xdist group of their own beside :data:`PROCESS_GROUP`: none. Runs of the
-field runtime keep real-time schedules at a fraction of real time; beside a lockstep launch
-(five processes that take both cores) or another paced run they started periods late in CI
-runs (gaps in their logs over the 30 ms age bound, a funnel lost). With their listener
-ports safe (``free_endpoint``) and the lockstep launches at nice 10 the robots mostly kept
-their periods: a release that reached its follower a period late once lost the case
-study's F43 funnel, which the agent now allows for (docs/deviations.md #30), but in one of
-the three fresh clones' CI runs after that every robot of the field case study stalled for
-about 0.1 s of wall time at once (8 missed periods, a gap in the log, F31's funnel lost)
-while the lockstep launches ran beside it (docs/performance.md, "The test suite's wall
-time"). So every process test runs on the process worker, beside at most one other test."""
+field runtime keep real-time schedules at a fraction of real time. Beside a lockstep launch
+(five processes that take both cores) or another paced run they start periods late (gaps in
+their logs over the 30 ms age bound, a funnel lost); with the lockstep launches at nice 10
+beside them they mostly keep their periods, but one of three fresh clones' CI runs so split
+saw every robot of the field case study stall for about 0.1 s of wall time at once (8
+missed periods, a gap in the log, a funnel lost; docs/performance.md, "The test suite's
+wall time"). So every process test runs on the process worker, beside at most one other
+test."""
 
 PROCESS_MODULES = (
     "test_runtime_processes.py",

@@ -5,9 +5,9 @@ release may reach its follower a period or more after it was sent; the follower 
 ``q_form`` until then. Here the simulator's radio holds every message back ``late``
 periods, and the world (which holds no controller) judges the funnels from the true
 control points: every formation of the case study and its unicycle team keeps
-``mu/rho < 1`` and no funnel is restarted. Before leaders kept (A2) until their release was
-acknowledged, F43's funnel was lost with one period of lateness (``mu/rho`` 2.5 in the
-case study, 2.2 in the unicycle team): the leader turned to its next goal in the period
+``mu/rho < 1`` and no funnel is restarted. A leader that did not keep (A2) until its
+release is acknowledged would lose F43's funnel with one period of lateness (``mu/rho``
+2.5 in the case study, 2.2 in the unicycle team): it turns to its next goal in the period
 of the release.
 """
 

@@ -350,7 +350,7 @@ class RobotNode:
             bus.subscribe(self.keys.inbox(self.id), lambda k, p: self._q.put((k, p)))
             bus.declare_token(self.keys.alive(self.id, self.instance))
             first = self._resume()
-            self._publish(out, None)
+            self._publish(out, "null")  # the head alone: a recorder learns of the robot
             if self.options.start is None:
                 if self.options.start_file is None:
                     raise MascotError("a robot needs a start time or a start file")
@@ -451,7 +451,7 @@ class RobotNode:
         bcast = encode(res.pose)
         for _ in range(self._pose_copies):
             out.put(self.keys.pose(self.id), bcast, droppable=True, best_effort=True)
-        out.put(self.keys.log(self.id), log_payload(self.head, line), droppable=True)
+        self._publish(out, line, droppable=True)
         for m in res.result.outbox:
             payload = {"message": message_payload(m), "sender_body": list(pose.body)}
             out.put(self.keys.message(m.receiver, self.id), encode(payload))
@@ -501,12 +501,10 @@ class RobotNode:
         if should_log(self.rejected[kind]):
             log.warning("robot %s rejected %s on %s: %s", self.id, kind, key, err)
 
-    def _publish(self, out: Sender, line: dict[str, Any] | None, droppable: bool = False) -> None:
-        """Publish a journal line (after it is journaled) with the head, for recorders (a
-        period's line is droppable: the journal keeps it)."""
-        out.put(
-            self.keys.log(self.id), encode({"head": self.head, "line": line}), droppable=droppable
-        )
+    def _publish(self, out: Sender, line: str, droppable: bool = False) -> None:
+        """Publish a journal line's text (:func:`journal_text`, after it is journaled) with
+        the head, for recorders (a period's line is droppable: the journal keeps it)."""
+        out.put(self.keys.log(self.id), log_payload(self.head, line), droppable=droppable)
 
     def _end(self, sched: Schedule, out: Sender) -> None:
         stats: dict[str, Any] = {
@@ -520,9 +518,10 @@ class RobotNode:
         port_stats = getattr(self.port, "stats", None)
         if callable(port_stats):
             stats.update(port_stats())
+        line = journal_text({"end": stats})
         if self.journal is not None:
-            self.journal.append({"end": stats})
-        self._publish(out, {"end": stats})
+            self.journal.append_text(line)
+        self._publish(out, line)
         log.info(
             "robot %s: run %s ended; %d late and %d missed periods (max lateness %.1f ms)",
             self.id,

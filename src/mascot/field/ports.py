@@ -60,7 +60,11 @@ class Pose:
 
 @runtime_checkable
 class RobotPort(Protocol):
-    """The interface between a robot process and its robot."""
+    """The interface between a robot process and its robot.
+
+    A port may also have ``stats() -> dict[str, float]``: figures of its own that the robot
+    adds to its end line (``runtime.robots.<id>``), as the ros2 port states its largest
+    pose correction (``max_pose_correction_m``, which ``mascot verify`` reads)."""
 
     def read(self) -> Pose:
         """The robot's newest pose, stamped with the robot's clock."""
