@@ -8,6 +8,9 @@ import functools
 import importlib.util
 import os
 import shutil
+import signal
+import subprocess
+import sys
 import tempfile
 from pathlib import Path
 from types import ModuleType
@@ -145,7 +148,8 @@ beside them they mostly keep their periods, but one of three fresh clones' CI ru
 saw every robot of the field case study stall for about 0.1 s of wall time at once (8
 missed periods, a gap in the log, a funnel lost; docs/performance.md, "The test suite's
 wall time"). So every process test runs on the process worker, beside at most one other
-test."""
+test and, while the lockstep tests run, :data:`AHEAD`'s two ROS 2 case studies, which at a
+fifth of real time have five times the slack of a run at real time."""
 
 PROCESS_MODULES = (
     "test_runtime_processes.py",
@@ -173,6 +177,130 @@ def process_group(item: pytest.Item) -> str | None:
     return None
 
 
+FIELD_PROCESS_MODULES = (
+    "test_field_processes.py",
+    "test_field_recorder.py",
+    "test_field_ros2_port.py",
+    "test_field_netns.py",
+)
+"""The process modules whose tests keep real-time schedules or time what they hear (the
+field runtime's paced runs, the ROS 2 port's watchdogs and the recorder): they run last,
+after :data:`AHEAD`'s runs are over, beside nothing but the other worker (at
+:data:`BACKGROUND_NICE`)."""
+
+
+def process_order(item: pytest.Item) -> int:
+    """The rank of ``item`` in the run order: 0 for every test but these; 1 for the tests
+    of test_field_ros2_processes.py, whose case studies :data:`AHEAD` starts at the first
+    process test, so that they run beside the lockstep tests (rank 0); 2 for the
+    :data:`FIELD_PROCESS_MODULES` and the README tour's ``mascot field``, which run after
+    them, beside no other paced run."""
+    if item.path.name == AHEAD_MODULE:
+        return 1
+    if item.path.name in FIELD_PROCESS_MODULES or item.name.endswith("[field]"):
+        return 2
+    return 0
+
+
+# ------------------------------------------------------- runs started ahead of their tests
+
+ROS2_SCENARIOS = {
+    "case_study": CASE_STUDY,
+    "unicycle": CASE_STUDY.with_name("paper_case_study_unicycle.toml"),
+}
+"""The case studies test_field_ros2_processes.py runs against ROS 2 robot stand-ins."""
+
+AHEAD_MODULE = "test_field_ros2_processes.py"
+AHEAD_FIXTURE = "ros2_runs"
+
+
+class AheadRuns:
+    """The ROS 2 case studies (``mascot field --port ros2`` against one stand-in per robot,
+    at a fifth of real time), started in the background by the worker that runs the
+    process tests, at its first one, and read by test_field_ros2_processes.py's fixture.
+
+    They keep the worker about 110 s of wall time, mostly asleep (about 0.55 of a core for
+    both), so they run beside the lockstep tests, which share the process worker and time
+    nothing (:func:`process_order`), not before them. At a fifth of real time a robot's
+    30 ms age bound is 150 ms of wall time: beside a lockstep launch on both cores their
+    periods start at most about 2.5 ms of robot time late (docs/performance.md, "The test
+    suite's wall time"). Each run writes its output to a file, not a pipe that no one reads
+    while it runs."""
+
+    def __init__(self) -> None:
+        self.wanted = False
+        """Whether the session collected a test that reads the runs."""
+        self.runs: dict[str, tuple[Path, subprocess.Popen[bytes], Path]] = {}
+
+    def start(self, root: Path) -> None:
+        """Start both case studies, writing under ``root`` (a no-op once started).
+
+        Parameters
+        ----------
+        root
+            An empty directory: each run's output directory and its console text.
+        """
+        if self.runs:
+            return
+        for name, scenario in ROS2_SCENARIOS.items():
+            out, text = root / name, root / f"{name}.txt"
+            with text.open("wb") as console:
+                proc = subprocess.Popen(
+                    [sys.executable, "-m", "mascot", "field", str(scenario), "--out", str(out),
+                     "--port", "ros2", "--pace", "0.2", "--no-figures"],
+                    stdout=console, stderr=subprocess.STDOUT, start_new_session=True,
+                )  # fmt: skip
+            self.runs[name] = (out, proc, text)
+
+    def wait(self, timeout: float) -> dict[str, tuple[Path, int, str]]:
+        """Each run's output directory, exit status and console text, once both ended.
+
+        Parameters
+        ----------
+        timeout
+            Seconds to wait for each run; one still running then is killed.
+        """
+        done = {}
+        try:
+            for name, (out, proc, text) in self.runs.items():
+                proc.wait(timeout=timeout)
+                done[name] = (out, proc.returncode, text.read_text(errors="replace"))
+        finally:
+            self.kill()
+        return done
+
+    def kill(self) -> None:
+        """Kill every run still going, with the robots and stand-ins it started."""
+        for _, proc, _ in self.runs.values():
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                proc.wait()
+
+
+AHEAD = AheadRuns()
+
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    """Note whether a test that reads :data:`AHEAD`'s runs was collected (and not
+    deselected)."""
+    AHEAD.wanted = any(AHEAD_FIXTURE in getattr(i, "fixturenames", ()) for i in session.items)
+
+
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    """Kill :data:`AHEAD`'s runs if no test waited for them (a run stopped early)."""
+    AHEAD.kill()
+
+
+@pytest.fixture(autouse=True)
+def _start_ahead(request: pytest.FixtureRequest, tmp_path_factory) -> None:
+    """Start :data:`AHEAD`'s runs at this worker's first process test, if they are wanted."""
+    if AHEAD.wanted and not AHEAD.runs and process_group(request.node) == PROCESS_GROUP:
+        AHEAD.start(tmp_path_factory.mktemp("ros2"))
+
+
 SHARED_FIXTURE_MODULES = ("test_verify_tamper.py", "test_packaging.py")
 """Modules whose tests stay together on one worker (an xdist group each), because their
 expensive session or module fixture (the tampered runs' simulations, the wheel in a fresh
@@ -182,7 +310,9 @@ venv) would otherwise be built again on every worker that runs one of their test
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Put the process tests into their xdist groups (:func:`process_group`), and each
     module of :data:`SHARED_FIXTURE_MODULES` into a group of its own (a no-op without
-    ``--dist loadgroup``)."""
+    ``--dist loadgroup``); order the process tests by :func:`process_order` (a stable
+    sort: the order within each rank is the collection's)."""
+    items.sort(key=process_order)
     for item in items:
         group = process_group(item)
         if group is not None:

@@ -7,7 +7,8 @@ that moves by the Twists it hears and stops on a zero one).
 
 The pace is 0.2 (a fifth of real time): four robots and four stand-ins per case study
 share this machine's two cores with whatever else runs (the two case studies run at the
-same time), and nothing here measures real time.
+same time, beside the lockstep tests: tests/conftest.py, ``AheadRuns``), and the case
+studies measure no real time.
 """
 
 from __future__ import annotations
@@ -25,45 +26,21 @@ from mascot.field.ros2.attachment import Attachment
 from mascot.field.ros2.messages import ODOMETRY, TWIST
 from mascot.runtime.launch import free_endpoint
 
-from .conftest import CASE_STUDY
+from .conftest import AHEAD, CASE_STUDY, ROS2_SCENARIOS
 
 pytestmark = pytest.mark.slow
 rosbags_typesys = pytest.importorskip("rosbags.typesys")
 
-UNICYCLE = CASE_STUDY.with_name("paper_case_study_unicycle.toml")
-
-
-SCENARIOS = {"case_study": CASE_STUDY, "unicycle": UNICYCLE}
+SCENARIOS = ROS2_SCENARIOS
 
 
 @pytest.fixture(scope="module")
 def ros2_runs(tmp_path_factory):
-    """Both case studies against their stand-ins, run at the same time: each run is paced
-    (a fifth of real time) and uses about a third of one core, so the two together fit the
-    machine and the module costs one run's wall time, not two."""
-    root = tmp_path_factory.mktemp("ros2")
-    procs = {}
-    for name, scenario in SCENARIOS.items():
-        out = root / name
-        procs[name] = (
-            out,
-            subprocess.Popen(
-                [sys.executable, "-m", "mascot", "field", str(scenario), "--out", str(out),
-                 "--port", "ros2", "--pace", "0.2", "--no-figures"],
-                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-            ),
-        )  # fmt: skip
-    runs = {}
-    try:
-        for name, (out, proc) in procs.items():
-            text = proc.communicate(timeout=900)[0]
-            runs[name] = (out, proc.returncode, text)
-    finally:
-        for _, proc in procs.values():
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-    return runs
+    """Both case studies against their stand-ins, run at the same time, each paced (a fifth
+    of real time, about a third of one core): started by the process worker at its first
+    process test (tests/conftest.py, ``AheadRuns``), here if not."""
+    AHEAD.start(tmp_path_factory.mktemp("ros2"))
+    return AHEAD.wait(timeout=900)
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
