@@ -141,15 +141,16 @@ workers."""
 
 PACED_GROUPS: dict[str, str] = {}
 """Modules in an xdist group of their own beside :data:`PROCESS_GROUP`: none. Runs of the
-field runtime keep real-time schedules at a fraction of real time. Beside a lockstep launch
-(five processes that take both cores) or another paced run they start periods late (gaps in
+field runtime keep real-time schedules at a fraction of real time. At half real time,
+beside a lockstep launch (five processes that take both cores) or another paced run, they
+start periods late (gaps in
 their logs over the 30 ms age bound, a funnel lost); with the lockstep launches at nice 10
 beside them they mostly keep their periods, but one of three fresh clones' CI runs so split
 saw every robot of the field case study stall for about 0.1 s of wall time at once (8
 missed periods, a gap in the log, a funnel lost; docs/performance.md, "The test suite's
 wall time"). So every process test runs on the process worker, beside at most one other
-test and, while the lockstep tests run, :data:`AHEAD`'s two ROS 2 case studies, which at a
-fifth of real time have five times the slack of a run at real time."""
+test and, while the lockstep tests run, :data:`AHEAD`'s runs, which at a fifth of real
+time have five times the slack of a run at real time."""
 
 PROCESS_MODULES = (
     "test_runtime_processes.py",
@@ -181,21 +182,20 @@ FIELD_PROCESS_MODULES = (
     "test_field_processes.py",
     "test_field_recorder.py",
     "test_field_ros2_port.py",
+    "test_field_ros2_processes.py",
     "test_field_netns.py",
 )
 """The process modules whose tests keep real-time schedules or time what they hear (the
-field runtime's paced runs, the ROS 2 port's watchdogs and the recorder): they run last,
-after :data:`AHEAD`'s runs are over, beside nothing but the other worker (at
-:data:`BACKGROUND_NICE`)."""
+field runtime's paced runs, the ROS 2 port's watchdogs, the stand-in and the recorder)."""
 
 
 def process_order(item: pytest.Item) -> int:
-    """The rank of ``item`` in the run order: 0 for every test but these; 1 for the tests
-    of test_field_ros2_processes.py, whose case studies :data:`AHEAD` starts at the first
-    process test, so that they run beside the lockstep tests (rank 0); 2 for the
-    :data:`FIELD_PROCESS_MODULES` and the README tour's ``mascot field``, which run after
-    them, beside no other paced run."""
-    if item.path.name == AHEAD_MODULE:
+    """The rank of ``item`` in the run order (a stable sort: within a rank, the collection's
+    order): 0 for every test but these; 1 for the tests that read :data:`AHEAD`'s runs,
+    which the process worker starts at its first process test, so that they run beside
+    the lockstep tests (rank 0); 2 for the other tests of :data:`FIELD_PROCESS_MODULES`
+    and the README tour's ``mascot field``, which then run beside no other paced run."""
+    if any(run.fixture in getattr(item, "fixturenames", ()) for run in AHEAD):
         return 1
     if item.path.name in FIELD_PROCESS_MODULES or item.name.endswith("[field]"):
         return 2
@@ -210,30 +210,37 @@ ROS2_SCENARIOS = {
 }
 """The case studies test_field_ros2_processes.py runs against ROS 2 robot stand-ins."""
 
-AHEAD_MODULE = "test_field_ros2_processes.py"
-AHEAD_FIXTURE = "ros2_runs"
-
 
 class AheadRuns:
-    """The ROS 2 case studies (``mascot field --port ros2`` against one stand-in per robot,
-    at a fifth of real time), started in the background by the worker that runs the
-    process tests, at its first one, and read by test_field_ros2_processes.py's fixture.
+    """Runs of ``mascot`` that a module fixture (:attr:`fixture`) reads, started in the
+    background by the worker that runs the process tests, at its first one.
 
-    They keep the worker about 110 s of wall time, mostly asleep (about 0.55 of a core for
-    both), so they run beside the lockstep tests, which share the process worker and time
-    nothing (:func:`process_order`), not before them. At a fifth of real time a robot's
-    30 ms age bound is 150 ms of wall time: beside a lockstep launch on both cores their
-    periods start at most about 2.5 ms of robot time late (docs/performance.md, "The test
-    suite's wall time"). Each run writes its output to a file, not a pipe that no one reads
-    while it runs."""
+    A paced run of the case study keeps a worker about 100 s of wall time at a fifth of
+    real time, mostly asleep. So the runs of :data:`AHEAD` run beside the lockstep tests,
+    which share the process worker and time nothing (:func:`process_order`), not before
+    or after them. At a fifth of real time a robot's 30 ms age bound is 150 ms of wall
+    time: with all of them beside lockstep launches on both cores, no period started more
+    than 3 ms of robot time late (docs/performance.md, "The test suite's wall time").
+    Each run writes its console to a file, not to a pipe that no one reads while it runs.
 
-    def __init__(self) -> None:
+    Parameters
+    ----------
+    fixture
+        The name of the fixture that reads the runs.
+    commands
+        Each run's name and its ``mascot`` arguments; ``--out DIR/NAME`` is added.
+    """
+
+    def __init__(self, fixture: str, commands: dict[str, list[str]]) -> None:
+        self.fixture = fixture
+        self.commands = commands
         self.wanted = False
         """Whether the session collected a test that reads the runs."""
         self.runs: dict[str, tuple[Path, subprocess.Popen[bytes], Path]] = {}
+        self.done: dict[str, tuple[Path, int, str]] = {}
 
     def start(self, root: Path) -> None:
-        """Start both case studies, writing under ``root`` (a no-op once started).
+        """Start every run, writing under ``root`` (a no-op once started).
 
         Parameters
         ----------
@@ -242,35 +249,34 @@ class AheadRuns:
         """
         if self.runs:
             return
-        for name, scenario in ROS2_SCENARIOS.items():
+        for name, args in self.commands.items():
             out, text = root / name, root / f"{name}.txt"
             with text.open("wb") as console:
                 proc = subprocess.Popen(
-                    [sys.executable, "-m", "mascot", "field", str(scenario), "--out", str(out),
-                     "--port", "ros2", "--pace", "0.2", "--no-figures"],
+                    [sys.executable, "-m", "mascot", *args, "--out", str(out)],
                     stdout=console, stderr=subprocess.STDOUT, start_new_session=True,
                 )  # fmt: skip
             self.runs[name] = (out, proc, text)
 
     def wait(self, timeout: float) -> dict[str, tuple[Path, int, str]]:
-        """Each run's output directory, exit status and console text, once both ended.
+        """Each run's output directory, exit status and console text, once all ended.
 
         Parameters
         ----------
         timeout
             Seconds to wait for each run; one still running then is killed.
         """
-        done = {}
         try:
             for name, (out, proc, text) in self.runs.items():
-                proc.wait(timeout=timeout)
-                done[name] = (out, proc.returncode, text.read_text(errors="replace"))
+                if name not in self.done:
+                    proc.wait(timeout=timeout)
+                    self.done[name] = (out, proc.returncode, text.read_text(errors="replace"))
         finally:
             self.kill()
-        return done
+        return self.done
 
     def kill(self) -> None:
-        """Kill every run still going, with the robots and stand-ins it started."""
+        """Kill every run still going, with the processes it started."""
         for _, proc, _ in self.runs.values():
             if proc.poll() is None:
                 try:
@@ -280,25 +286,44 @@ class AheadRuns:
                 proc.wait()
 
 
-AHEAD = AheadRuns()
+ROS2_AHEAD = AheadRuns(
+    "ros2_runs",
+    {
+        name: ["field", str(path), "--port", "ros2", "--pace", "0.2", "--no-figures"]
+        for name, path in ROS2_SCENARIOS.items()
+    },
+)
+"""test_field_ros2_processes.py's case studies against their stand-ins, at a fifth of real
+time (four robots and four stand-ins each, both at once: about 0.55 of a core)."""
+
+FIELD_AHEAD = AheadRuns(
+    "field_case_study_run",
+    {"run": ["field", str(CASE_STUDY), "--pace", "0.2", "--no-figures"]},
+)
+"""test_field_processes.py's case study in field mode, at a fifth of real time."""
+
+AHEAD = (ROS2_AHEAD, FIELD_AHEAD)
 
 
 def pytest_collection_finish(session: pytest.Session) -> None:
-    """Note whether a test that reads :data:`AHEAD`'s runs was collected (and not
-    deselected)."""
-    AHEAD.wanted = any(AHEAD_FIXTURE in getattr(i, "fixturenames", ()) for i in session.items)
+    """Note which of :data:`AHEAD` a collected (and not deselected) test reads."""
+    for run in AHEAD:
+        run.wanted = any(run.fixture in getattr(i, "fixturenames", ()) for i in session.items)
 
 
 def pytest_sessionfinish(session: pytest.Session) -> None:
     """Kill :data:`AHEAD`'s runs if no test waited for them (a run stopped early)."""
-    AHEAD.kill()
+    for run in AHEAD:
+        run.kill()
 
 
 @pytest.fixture(autouse=True)
 def _start_ahead(request: pytest.FixtureRequest, tmp_path_factory) -> None:
-    """Start :data:`AHEAD`'s runs at this worker's first process test, if they are wanted."""
-    if AHEAD.wanted and not AHEAD.runs and process_group(request.node) == PROCESS_GROUP:
-        AHEAD.start(tmp_path_factory.mktemp("ros2"))
+    """Start the wanted runs of :data:`AHEAD` at this worker's first process test."""
+    if process_group(request.node) == PROCESS_GROUP:
+        for run in AHEAD:
+            if run.wanted and not run.runs:
+                run.start(tmp_path_factory.mktemp(run.fixture))
 
 
 SHARED_FIXTURE_MODULES = ("test_verify_tamper.py", "test_packaging.py")

@@ -20,7 +20,7 @@ from mascot.runtime.auth import SECRET_ENV, seal
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.launch import free_endpoint
 
-from .conftest import CASE_STUDY
+from .conftest import CASE_STUDY, FIELD_AHEAD
 
 pytestmark = pytest.mark.slow
 
@@ -39,18 +39,21 @@ def _mascot(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str
 
 
 @pytest.fixture(scope="module")
-def field_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("field") / "run"
-    # pace 0.5: half real time, so that a loaded machine keeps the 10 ms schedule
-    p = _mascot("field", str(CASE_STUDY), "--out", str(out), "--pace", "0.5", "--no-figures")
-    return out, p
+def field_case_study_run(tmp_path_factory):
+    """The case study in field mode at a fifth of real time (a robot's 30 ms age bound is
+    150 ms of wall time), started by the process worker at its first process test so that
+    it runs beside the lockstep tests (tests/conftest.py, ``AheadRuns``), here if not; the
+    namespace run (test_field_netns.py) runs it at half real time, beside nothing."""
+    FIELD_AHEAD.start(tmp_path_factory.mktemp("field"))
+    out, returncode, text = FIELD_AHEAD.wait(timeout=900)["run"]
+    return out, returncode, text
 
 
-def test_the_case_study_runs_in_field_mode(field_run):
-    out, p = field_run
+def test_the_case_study_runs_in_field_mode(field_case_study_run):
+    out, returncode, text = field_case_study_run
     # verify judges the field run under its clock assumption (docs/verification.md,
     # "Field runs"): no violation, so the exit status is 0
-    assert p.returncode == 0, p.stdout + p.stderr
+    assert returncode == 0, text
     summary = json.loads((out / "summary.json").read_text())
     from mascot.verify import verify_run
 
@@ -73,10 +76,10 @@ def test_the_case_study_runs_in_field_mode(field_run):
     assert set(finished) >= {"F43", "S31", "S12", "F31", "F24"}, summary["requests"]
 
 
-def test_every_funnel_holds_in_field_mode(field_run):
+def test_every_funnel_holds_in_field_mode(field_case_study_run):
     """max mu/rho < 1 for every formation of the case study, from formation.csv (Eq. (4):
     the true positions; Theorem S4 covers the aged poses the followers sensed)."""
-    out, _ = field_run
+    out, _, _ = field_case_study_run
     worst: dict[str, float] = {}
     for row in csv.DictReader((out / "formation.csv").open()):
         ratio = float(row["mu"]) / float(row["rho"])
@@ -85,8 +88,8 @@ def test_every_funnel_holds_in_field_mode(field_run):
     assert all(v < 1.0 for v in worst.values()), worst
 
 
-def test_nothing_journaled_is_lost_and_the_merge_is_repeatable(field_run, tmp_path):
-    out, _ = field_run
+def test_nothing_journaled_is_lost_and_the_merge_is_repeatable(field_case_study_run, tmp_path):
+    out, _, _ = field_case_study_run
     journals = sorted((out / "journal").glob("robot-*.jsonl"))
     assert [j.name for j in journals] == [f"robot-{i}.jsonl" for i in "1234"]
     data = [read_journal(j) for j in journals]
