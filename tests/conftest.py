@@ -164,6 +164,15 @@ PROCESS_MODULES = (
 """Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""
 
 
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
+    """``-n auto``: one worker per core, and one more where the workers can run at
+    :data:`BACKGROUND_NICE` (as root): the process worker, whose runs mostly sleep (they
+    keep real-time schedules at a fraction of real time) and which the scheduler then
+    favours over the others. Without it, more workers than cores would late-start the
+    paced runs' periods."""
+    return (os.cpu_count() or 1) + (1 if _may_renice() else 0)
+
+
 def process_group(item: pytest.Item) -> str | None:
     """The xdist group of ``item`` if it starts processes: its module's
     :data:`PACED_GROUPS` entry; :data:`PROCESS_GROUP` for every test of
@@ -352,7 +361,7 @@ BACKGROUND_NICE = 10
 """The nice value of a worker while it runs a test outside :data:`PROCESS_GROUP` (and of the
 processes that test starts). The process tests' runs keep real-time schedules (the field
 runtime at a fraction of real time; their verdicts count a robot's periods that started
-late or were missed); beside them the other worker runs every other test, some with
+late or were missed); beside them the other workers run every other test, some with
 processes of their own (a sweep's pool, a Dask cluster, pip). At nice 10 against 0 the
 scheduler gives those about a tenth of a contended core, so the robots keep their periods
 (CI runs as root). Where the worker may not lower its nice value again (not root), it
