@@ -44,7 +44,8 @@ def field_case_study_run(tmp_path_factory):
     150 ms of wall time), started by the process worker at its first process test so that
     it runs beside the lockstep tests (tests/conftest.py, ``AheadRuns``), here if not; the
     namespace run (test_field_netns.py) runs it at half real time, beside nothing."""
-    FIELD_AHEAD.start(tmp_path_factory.mktemp("field"))
+    if not FIELD_AHEAD.runs:
+        FIELD_AHEAD.start(tmp_path_factory.mktemp("field"))
     out, returncode, text = FIELD_AHEAD.wait(timeout=900)["run"]
     return out, returncode, text
 

@@ -39,7 +39,8 @@ def ros2_runs(tmp_path_factory):
     """Both case studies against their stand-ins, run at the same time, each paced (a fifth
     of real time, about a third of one core): started by the process worker at its first
     process test (tests/conftest.py, ``AheadRuns``), here if not."""
-    ROS2_AHEAD.start(tmp_path_factory.mktemp("ros2"))
+    if not ROS2_AHEAD.runs:
+        ROS2_AHEAD.start(tmp_path_factory.mktemp("ros2"))
     return ROS2_AHEAD.wait(timeout=900)
 
 
