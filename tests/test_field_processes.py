@@ -125,23 +125,35 @@ def _robot(tmp_path: Path, name: str, *args: str) -> subprocess.Popen[bytes]:
     )
 
 
+def _start_when_ready(
+    start_file: Path, journals: list[Path], procs: list[subprocess.Popen[bytes]]
+) -> float:
+    """Once every journal's head is written (its robot is connected and waits), write the
+    start time, a second from now, to ``start_file`` (atomically) and return it."""
+    deadline = time.monotonic() + 60
+    while not all(j.exists() for j in journals):
+        assert all(p.poll() is None for p in procs), "a robot exited before the start"
+        assert time.monotonic() < deadline, "the robots are not ready"
+        time.sleep(0.05)
+    start = time.time() + 1.0
+    start_file.with_suffix(".tmp").write_text(f"{start!r}\n")
+    start_file.with_suffix(".tmp").rename(start_file)
+    return start
+
+
 def test_one_process_per_id_and_nothing_a_peer_sends_stops_a_robot(tmp_path):
     endpoint = free_endpoint()
-    start = time.time() + 8.0
+    start_file = tmp_path / "start"
     journal = tmp_path / "robot-1.jsonl"
     first = _robot(
-        tmp_path, "first", "--id", "1", "--listen", endpoint, "--start-at", repr(start),
+        tmp_path, "first", "--id", "1", "--listen", endpoint, "--start-file", str(start_file),
         "--horizon", "8", "--journal", str(journal), "--run", "dup",
     )  # fmt: skip
     try:
-        deadline = time.monotonic() + 30
-        while not journal.exists():  # ready: the journal's head is written
-            assert first.poll() is None, (tmp_path / "first.log").read_text()
-            assert time.monotonic() < deadline, "robot 1 not ready"
-            time.sleep(0.05)
+        _start_when_ready(start_file, [journal], [first])
         second = _robot(
-            tmp_path, "second", "--id", "1", "--endpoint", endpoint, "--start-at",
-            repr(start), "--horizon", "3", "--run", "dup",
+            tmp_path, "second", "--id", "1", "--endpoint", endpoint, "--start-file",
+            str(start_file), "--horizon", "3", "--run", "dup",
         )  # fmt: skip
         assert second.wait(timeout=60) == 2
         assert "already running" in (tmp_path / "second.log").read_text()
@@ -176,12 +188,13 @@ def test_one_process_per_id_and_nothing_a_peer_sends_stops_a_robot(tmp_path):
 def test_a_robot_killed_mid_run_resumes_from_its_journal(tmp_path):
     ids = ["1", "2", "3", "4"]
     endpoints = [free_endpoint() for _ in ids]
-    start = time.time() + 8.0
+    start_file = tmp_path / "start"
     journals = {a: tmp_path / f"robot-{a}.jsonl" for a in ids}
 
     def command(i: int) -> list[str]:
         a = ids[i]
-        cmd = ["--id", a, "--listen", endpoints[i], "--start-at", repr(start), "--run", "rs"]
+        cmd = ["--id", a, "--listen", endpoints[i], "--start-file", str(start_file)]
+        cmd += ["--run", "rs"]
         cmd += ["--pace", "0.5", "--horizon", "10", "--journal", str(journals[a])]
         for e in endpoints[:i]:
             cmd += ["--endpoint", e]
@@ -199,6 +212,7 @@ def test_a_robot_killed_mid_run_resumes_from_its_journal(tmp_path):
         env={**__import__("os").environ, SECRET_ENV: SECRET},
     )  # fmt: skip
     try:
+        start = _start_when_ready(start_file, list(journals.values()), list(procs.values()))
         while time.time() < start + 6.0:  # robot clocks at 3 s (pace 0.5)
             assert all(p.poll() is None for p in procs.values())
             time.sleep(0.1)
