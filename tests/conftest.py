@@ -12,6 +12,8 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 from pathlib import Path
 from types import ModuleType
 
@@ -143,14 +145,14 @@ PACED_GROUPS: dict[str, str] = {}
 """Modules in an xdist group of their own beside :data:`PROCESS_GROUP`: none. Runs of the
 field runtime keep real-time schedules at a fraction of real time. At half real time,
 beside a lockstep launch (five processes that take both cores) or another paced run, they
-start periods late (gaps in
-their logs over the 30 ms age bound, a funnel lost); with the lockstep launches at nice 10
-beside them they mostly keep their periods, but one of three fresh clones' CI runs so split
-saw every robot of the field case study stall for about 0.1 s of wall time at once (8
-missed periods, a gap in the log, a funnel lost; docs/performance.md, "The test suite's
-wall time"). So every process test runs on the process worker, beside at most one other
-test and, while the lockstep tests run, :data:`AHEAD`'s runs, which at a fifth of real
-time have five times the slack of a run at real time."""
+start periods late (gaps in their logs over the 30 ms age bound, a funnel lost); with the
+lockstep launches at nice 10 beside them they mostly keep their periods, but one of three
+fresh clones' CI runs so split saw every robot of the field case study stall for about
+0.1 s of wall time at once (8 missed periods, a gap in the log, a funnel lost;
+docs/performance.md, "The test suite's wall time"). So every process test runs on the
+process worker, beside at most one other test and, while the lockstep tests run,
+:data:`AHEAD`'s runs, which at a fifth of real time have five times the slack of a run at
+real time."""
 
 PROCESS_MODULES = (
     "test_runtime_processes.py",
@@ -221,8 +223,8 @@ ROS2_SCENARIOS = {
 
 
 class AheadRuns:
-    """Runs of ``mascot`` that a module fixture (:attr:`fixture`) reads, started in the
-    background by the worker that runs the process tests, at its first one.
+    """Runs of ``mascot field`` that a module fixture (:attr:`fixture`) reads, started in
+    the background by the worker that runs the process tests, at its first one.
 
     A paced run of the case study keeps a worker about 100 s of wall time at a fifth of
     real time, mostly asleep. So the runs of :data:`AHEAD` run beside the lockstep tests,
@@ -230,7 +232,12 @@ class AheadRuns:
     or after them. At a fifth of real time a robot's 30 ms age bound is 150 ms of wall
     time: with all of them beside lockstep launches on both cores, no period started more
     than 3 ms of robot time late (docs/performance.md, "The test suite's wall time").
-    Each run writes its console to a file, not to a pipe that no one reads while it runs.
+
+    The runs start one after another, each once the robots of the one before are ready
+    (every journal's head written; :attr:`after` first): started at once, a run's first
+    periods met the other runs' start-up (some 27 interpreters importing on two cores),
+    and a robot missed a period. Each run writes its console to a file, not to a pipe that
+    no one reads while it runs.
 
     Parameters
     ----------
@@ -238,34 +245,74 @@ class AheadRuns:
         The name of the fixture that reads the runs.
     commands
         Each run's name and its ``mascot`` arguments; ``--out DIR/NAME`` is added.
+    robots
+        The number of robots of each run (its journals when it is ready).
+    after
+        Runs whose robots must be ready before these start.
     """
 
-    def __init__(self, fixture: str, commands: dict[str, list[str]]) -> None:
+    def __init__(
+        self,
+        fixture: str,
+        commands: dict[str, list[str]],
+        robots: int,
+        after: AheadRuns | None = None,
+    ) -> None:
         self.fixture = fixture
         self.commands = commands
+        self.robots = robots
+        self.after = after
         self.wanted = False
         """Whether the session collected a test that reads the runs."""
         self.runs: dict[str, tuple[Path, subprocess.Popen[bytes], Path]] = {}
         self.done: dict[str, tuple[Path, int, str]] = {}
+        self.ready = threading.Event()
+        """Set once every run's robots are ready (or its start has ended otherwise)."""
+        self._stop = threading.Event()
+        self._starter: threading.Thread | None = None
+
+    @property
+    def started(self) -> bool:
+        """Whether :meth:`start` was called."""
+        return self._starter is not None
 
     def start(self, root: Path) -> None:
-        """Start every run, writing under ``root`` (a no-op once started).
+        """Start every run, one after another, writing under ``root`` (a no-op once
+        started).
 
         Parameters
         ----------
         root
             An empty directory: each run's output directory and its console text.
         """
-        if self.runs:
-            return
-        for name, args in self.commands.items():
-            out, text = root / name, root / f"{name}.txt"
-            with text.open("wb") as console:
-                proc = subprocess.Popen(
-                    [sys.executable, "-m", "mascot", *args, "--out", str(out)],
-                    stdout=console, stderr=subprocess.STDOUT, start_new_session=True,
-                )  # fmt: skip
-            self.runs[name] = (out, proc, text)
+        if self._starter is None:
+            self._starter = threading.Thread(target=self._start_all, args=(root,), daemon=True)
+            self._starter.start()
+
+    def _start_all(self, root: Path) -> None:
+        try:
+            if self.after is not None and self.after.started:
+                self.after.ready.wait(timeout=120)
+            for name, args in self.commands.items():
+                if self._stop.is_set():
+                    return
+                out, text = root / name, root / f"{name}.txt"
+                with text.open("wb") as console:
+                    proc = subprocess.Popen(
+                        [sys.executable, "-m", "mascot", *args, "--out", str(out)],
+                        stdout=console, stderr=subprocess.STDOUT, start_new_session=True,
+                    )  # fmt: skip
+                self.runs[name] = (out, proc, text)
+                deadline = time.monotonic() + 120
+                while (
+                    len(list((out / "journal").glob("robot-*.jsonl"))) < self.robots
+                    and proc.poll() is None
+                    and time.monotonic() < deadline
+                    and not self._stop.wait(0.1)
+                ):
+                    pass
+        finally:
+            self.ready.set()
 
     def wait(self, timeout: float) -> dict[str, tuple[Path, int, str]]:
         """Each run's output directory, exit status and console text, once all ended.
@@ -276,6 +323,8 @@ class AheadRuns:
             Seconds to wait for each run; one still running then is killed.
         """
         try:
+            assert self._starter is not None, "wait() before start()"
+            self._starter.join()
             for name, (out, proc, text) in self.runs.items():
                 if name not in self.done:
                     proc.wait(timeout=timeout)
@@ -285,7 +334,10 @@ class AheadRuns:
         return self.done
 
     def kill(self) -> None:
-        """Kill every run still going, with the processes it started."""
+        """Start no more runs; kill every run still going, with the processes it started."""
+        self._stop.set()
+        if self._starter is not None:
+            self._starter.join()
         for _, proc, _ in self.runs.values():
             if proc.poll() is None:
                 try:
@@ -301,6 +353,7 @@ ROS2_AHEAD = AheadRuns(
         name: ["field", str(path), "--port", "ros2", "--pace", "0.2", "--no-figures"]
         for name, path in ROS2_SCENARIOS.items()
     },
+    robots=4,
 )
 """test_field_ros2_processes.py's case studies against their stand-ins, at a fifth of real
 time (four robots and four stand-ins each, both at once: about 0.55 of a core)."""
@@ -308,6 +361,8 @@ time (four robots and four stand-ins each, both at once: about 0.55 of a core)."
 FIELD_AHEAD = AheadRuns(
     "field_case_study_run",
     {"run": ["field", str(CASE_STUDY), "--pace", "0.2", "--no-figures"]},
+    robots=4,
+    after=ROS2_AHEAD,
 )
 """test_field_processes.py's case study in field mode, at a fifth of real time."""
 
@@ -326,13 +381,28 @@ def pytest_sessionfinish(session: pytest.Session) -> None:
         run.kill()
 
 
+def start_ahead(tmp_path_factory: pytest.TempPathFactory, *needed: AheadRuns) -> None:
+    """Start the runs of :data:`AHEAD` that are wanted or ``needed`` and not yet started,
+    in :data:`AHEAD`'s order (each waits for its :attr:`AheadRuns.after`).
+
+    Parameters
+    ----------
+    tmp_path_factory
+        The session's factory of temporary directories.
+    needed
+        Runs to start even if no collected test was noted to read them.
+    """
+    for run in AHEAD:
+        if (run.wanted or run in needed) and not run.started:
+            run.start(tmp_path_factory.mktemp(run.fixture))
+
+
 @pytest.fixture(autouse=True)
 def _start_ahead(request: pytest.FixtureRequest, tmp_path_factory) -> None:
-    """Start the wanted runs of :data:`AHEAD` at this worker's first process test."""
+    """Start the wanted runs of :data:`AHEAD` at this worker's first process test (a
+    module fixture that reads them starts them all too: it is set up before this)."""
     if process_group(request.node) == PROCESS_GROUP:
-        for run in AHEAD:
-            if run.wanted and not run.runs:
-                run.start(tmp_path_factory.mktemp(run.fixture))
+        start_ahead(tmp_path_factory)
 
 
 SHARED_FIXTURE_MODULES = ("test_verify_tamper.py", "test_packaging.py")

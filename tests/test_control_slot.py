@@ -109,9 +109,9 @@ def test_confirmed_formations_hold_and_denials_are_overrides(seed: int) -> None:
     velocity, and the follower by its own flow, recomputing mu/rho with Eq. (3)-(5)
     written out. Confirmed (the replay from t0 says None): mu/rho < 1 at every sample.
     Denied: the same run with the rule off has the follower's safety filter override law
-    (13) (or the funnel lost), or, where the judge's leader strayed from the replayed
-    route, its follower comes at least as near the filter's margin as the routes are
-    apart (:data:`ROUTE_TOLERANCE`)."""
+    (13) (or the funnel lost), or its follower comes within the filter's margin plus
+    how far the two routes are apart (and a step); where they are more than
+    :data:`ROUTE_TOLERANCE` apart, the denial is not judged."""
     rng = np.random.default_rng(seed)
     ws = _layout(rng)
     if ws is None:
@@ -176,8 +176,8 @@ def test_confirmed_formations_hold_and_denials_are_overrides(seed: int) -> None:
     # as with seed 2235: stuck 1.2 m from the replayed route), the denial says nothing of
     # it. On the same route, within `route` m, the prediction holds up to that much: where
     # the replay's follower just met the filter's margin, the judge's may just miss it
-    # (seeds 2414 and 2815: 1.2 and 1.6 cm beyond the margin, the routes 4.5 and 2.2 cm
-    # apart), but a denied follower never stays clear of it by more.
+    # (seeds 2414 and 2815, the routes 4.5 and 2.2 cm apart); of seeds 1000-2999 no denied
+    # follower stayed clear of it by more.
     route = max(math.dist(q, p[2]) for (_, _, q), p in zip(replayed, path, strict=False))
     if route > ROUTE_TOLERANCE:
         return

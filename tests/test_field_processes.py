@@ -20,7 +20,7 @@ from mascot.runtime.auth import SECRET_ENV, seal
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.launch import free_endpoint
 
-from .conftest import CASE_STUDY, FIELD_AHEAD
+from .conftest import CASE_STUDY, FIELD_AHEAD, start_ahead
 
 pytestmark = pytest.mark.slow
 
@@ -44,8 +44,7 @@ def field_case_study_run(tmp_path_factory):
     150 ms of wall time), started by the process worker at its first process test so that
     it runs beside the lockstep tests (tests/conftest.py, ``AheadRuns``), here if not; the
     namespace run (test_field_netns.py) runs it at half real time, beside nothing."""
-    if not FIELD_AHEAD.runs:
-        FIELD_AHEAD.start(tmp_path_factory.mktemp("field"))
+    start_ahead(tmp_path_factory, FIELD_AHEAD)
     out, returncode, text = FIELD_AHEAD.wait(timeout=900)["run"]
     return out, returncode, text
 
@@ -126,14 +125,16 @@ def _robot(tmp_path: Path, name: str, *args: str) -> subprocess.Popen[bytes]:
 
 
 def _start_when_ready(
-    start_file: Path, journals: list[Path], procs: list[subprocess.Popen[bytes]]
+    start_file: Path, journals: list[Path], procs: dict[Path, subprocess.Popen[bytes]]
 ) -> float:
     """Once every journal's head is written (its robot is connected and waits), write the
-    start time, a second from now, to ``start_file`` (atomically) and return it."""
+    start time, a second from now, to ``start_file`` (atomically) and return it; ``procs``
+    are the robots by their logs."""
     deadline = time.monotonic() + 60
     while not all(j.exists() for j in journals):
-        assert all(p.poll() is None for p in procs), "a robot exited before the start"
-        assert time.monotonic() < deadline, "the robots are not ready"
+        for log, p in procs.items():
+            assert p.poll() is None, log.read_text()[-2000:]
+        assert time.monotonic() < deadline, "the robots are not ready within 60 s"
         time.sleep(0.05)
     start = time.time() + 1.0
     start_file.with_suffix(".tmp").write_text(f"{start!r}\n")
@@ -150,7 +151,7 @@ def test_one_process_per_id_and_nothing_a_peer_sends_stops_a_robot(tmp_path):
         "--horizon", "8", "--journal", str(journal), "--run", "dup",
     )  # fmt: skip
     try:
-        _start_when_ready(start_file, [journal], [first])
+        _start_when_ready(start_file, [journal], {tmp_path / "first.log": first})
         second = _robot(
             tmp_path, "second", "--id", "1", "--endpoint", endpoint, "--start-file",
             str(start_file), "--horizon", "3", "--run", "dup",
@@ -212,7 +213,8 @@ def test_a_robot_killed_mid_run_resumes_from_its_journal(tmp_path):
         env={**__import__("os").environ, SECRET_ENV: SECRET},
     )  # fmt: skip
     try:
-        start = _start_when_ready(start_file, list(journals.values()), list(procs.values()))
+        logs = {tmp_path / f"{a}.log": p for a, p in procs.items()}
+        start = _start_when_ready(start_file, list(journals.values()), logs)
         while time.time() < start + 6.0:  # robot clocks at 3 s (pace 0.5)
             assert all(p.poll() is None for p in procs.values())
             time.sleep(0.1)

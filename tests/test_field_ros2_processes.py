@@ -26,7 +26,7 @@ from mascot.field.ros2.attachment import Attachment
 from mascot.field.ros2.messages import ODOMETRY, TWIST
 from mascot.runtime.launch import free_endpoint
 
-from .conftest import CASE_STUDY, ROS2_AHEAD, ROS2_SCENARIOS
+from .conftest import CASE_STUDY, ROS2_AHEAD, ROS2_SCENARIOS, start_ahead
 
 pytestmark = pytest.mark.slow
 rosbags_typesys = pytest.importorskip("rosbags.typesys")
@@ -39,8 +39,7 @@ def ros2_runs(tmp_path_factory):
     """Both case studies against their stand-ins, run at the same time, each paced (a fifth
     of real time, about a third of one core): started by the process worker at its first
     process test (tests/conftest.py, ``AheadRuns``), here if not."""
-    if not ROS2_AHEAD.runs:
-        ROS2_AHEAD.start(tmp_path_factory.mktemp("ros2"))
+    start_ahead(tmp_path_factory, ROS2_AHEAD)
     return ROS2_AHEAD.wait(timeout=900)
 
 
