@@ -222,6 +222,12 @@ ROS2_SCENARIOS = {
 """The case studies test_field_ros2_processes.py runs against ROS 2 robot stand-ins."""
 
 
+SETTLE = 8.0
+"""Seconds between one run ahead's robots being ready and the next run's start: the run's
+start (its start file, about 1 s later) and its first seconds of robot time at a fifth of
+real time, when the case studies' robots confirm their first formations."""
+
+
 class AheadRuns:
     """Runs of ``mascot field`` that a module fixture (:attr:`fixture`) reads, started in
     the background by the worker that runs the process tests, at its first one.
@@ -233,11 +239,12 @@ class AheadRuns:
     time: with all of them beside lockstep launches on both cores, no period started more
     than 3 ms of robot time late (docs/performance.md, "The test suite's wall time").
 
-    The runs start one after another, each once the robots of the one before are ready
-    (every journal's head written; :attr:`after` first): started at once, a run's first
-    periods met the other runs' start-up (some 27 interpreters importing on two cores),
-    and a robot missed a period. Each run writes its console to a file, not to a pipe that
-    no one reads while it runs.
+    The runs start one after another, each :data:`SETTLE` s after the robots of the one
+    before are ready (every journal's head written; :attr:`after` first). Started at once,
+    a run's first periods met the other runs' start-up (some 27 interpreters importing on
+    two cores), and a robot missed a period where it confirmed a formation (its
+    feasibility replay, up to 10 ms of CPU in that period, docs/performance.md). Each run
+    writes its console to a file, not to a pipe that no one reads while it runs.
 
     Parameters
     ----------
@@ -311,6 +318,7 @@ class AheadRuns:
                     and not self._stop.wait(0.1)
                 ):
                     pass
+                self._stop.wait(SETTLE)  # its start and first requests, before the next
         finally:
             self.ready.set()
 
