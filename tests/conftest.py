@@ -243,8 +243,9 @@ class AheadRuns:
     before are ready (every journal's head written; :attr:`after` first). Started at once,
     a run's first periods met the other runs' start-up (some 27 interpreters importing on
     two cores), and a robot missed a period where it confirmed a formation (its
-    feasibility replay, up to 10 ms of CPU in that period, docs/performance.md). Each run
-    writes its console to a file, not to a pipe that no one reads while it runs.
+    feasibility replay, up to 10 ms of CPU in that period, docs/performance.md); beside a
+    lockstep launch that can still happen, within the age bound. Each run writes its
+    console to a file, not to a pipe that no one reads while it runs.
 
     Parameters
     ----------
