@@ -14,6 +14,7 @@ import sys
 import tempfile
 import threading
 import time
+import tomllib
 from pathlib import Path
 from types import ModuleType
 
@@ -139,20 +140,18 @@ PROCESS_GROUP = "processes"
 Zenoh sessions: under ``pytest -n N --dist loadgroup`` (``make test``) they run on one
 worker, one after the other, so that they never compete with each other for loopback
 ports or for the CPU their time bounds assume; every other test is spread over the
-workers."""
+workers.
 
-PACED_GROUPS: dict[str, str] = {}
-"""Modules in an xdist group of their own beside :data:`PROCESS_GROUP`: none. Runs of the
-field runtime keep real-time schedules at a fraction of real time. At half real time,
-beside a lockstep launch (five processes that take both cores) or another paced run, they
-start periods late (gaps in their logs over the 30 ms age bound, a funnel lost); with the
-lockstep launches at nice 10 beside them they mostly keep their periods, but one of three
-fresh clones' CI runs so split saw every robot of the field case study stall for about
-0.1 s of wall time at once (8 missed periods, a gap in the log, a funnel lost;
-docs/performance.md, "The test suite's wall time"). So every process test runs on the
-process worker, beside at most one other test and, while the lockstep tests run,
-:data:`AHEAD`'s runs, which at a fifth of real time have five times the slack of a run at
-real time."""
+Runs of the field runtime keep real-time schedules at a fraction of real time. At half
+real time, beside a lockstep launch (five processes that take both cores) or another
+paced run, they start periods late (gaps in their logs over the 30 ms age bound, a funnel
+lost); in a group of their own beside the lockstep launches at nice 10 they mostly keep
+their periods, but one of three fresh clones' CI runs so split saw every robot of the
+field case study stall for about 0.1 s of wall time at once (8 missed periods, a gap in
+the log, a funnel lost; docs/performance.md, "The test suite's wall time"). So every
+process test runs on the process worker, beside at most one other test and, while the
+lockstep tests run, :data:`AHEAD`'s runs, which at a fifth of real time have five times
+the slack of a run at real time."""
 
 PROCESS_MODULES = (
     "test_runtime_processes.py",
@@ -176,28 +175,19 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
 
 
 def process_group(item: pytest.Item) -> str | None:
-    """The xdist group of ``item`` if it starts processes: its module's
-    :data:`PACED_GROUPS` entry; :data:`PROCESS_GROUP` for every test of
-    :data:`PROCESS_MODULES`, and elsewhere for every test whose name (with its parameters)
+    """The xdist group of ``item`` if it starts processes: :data:`PROCESS_GROUP` for every
+    test of :data:`PROCESS_MODULES`, and elsewhere for every test whose name (with its parameters)
     says ``launch`` (test_golden's lockstep launch, test_examples' distributed launch,
     test_cli's launch, the README tour's launch) and the README tour's ``mascot field``;
     otherwise None."""
-    if item.path.name in PACED_GROUPS:
-        return PACED_GROUPS[item.path.name]
     if item.path.name in PROCESS_MODULES or "launch" in item.name or item.name.endswith("[field]"):
         return PROCESS_GROUP
     return None
 
 
-FIELD_PROCESS_MODULES = (
-    "test_field_processes.py",
-    "test_field_recorder.py",
-    "test_field_ros2_port.py",
-    "test_field_ros2_processes.py",
-    "test_field_netns.py",
-)
-"""The process modules whose tests keep real-time schedules or time what they hear (the
-field runtime's paced runs, the ROS 2 port's watchdogs, the stand-in and the recorder)."""
+FIELD_PROCESS_MODULES = tuple(m for m in PROCESS_MODULES if m.startswith("test_field_"))
+"""The process modules of the field runtime, whose tests keep real-time schedules or time
+what they hear (the paced runs, the ROS 2 port's watchdogs, the stand-in, the recorder)."""
 
 
 def process_order(item: pytest.Item) -> int:
@@ -251,10 +241,10 @@ class AheadRuns:
     ----------
     fixture
         The name of the fixture that reads the runs.
-    commands
-        Each run's name and its ``mascot`` arguments; ``--out DIR/NAME`` is added.
-    robots
-        The number of robots of each run (its journals when it is ready).
+    scenarios
+        Each run's name and scenario file: ``mascot field SCENARIO OPTIONS --out DIR/NAME``.
+    options
+        The options of every run.
     after
         Runs whose robots must be ready before these start.
     """
@@ -262,13 +252,13 @@ class AheadRuns:
     def __init__(
         self,
         fixture: str,
-        commands: dict[str, list[str]],
-        robots: int,
+        scenarios: dict[str, Path],
+        options: list[str],
         after: AheadRuns | None = None,
     ) -> None:
         self.fixture = fixture
-        self.commands = commands
-        self.robots = robots
+        self.scenarios = scenarios
+        self.options = options
         self.after = after
         self.wanted = False
         """Whether the session collected a test that reads the runs."""
@@ -301,19 +291,21 @@ class AheadRuns:
         try:
             if self.after is not None and self.after.started:
                 self.after.ready.wait(timeout=120)
-            for name, args in self.commands.items():
+            for name, scenario in self.scenarios.items():
                 if self._stop.is_set():
                     return
                 out, text = root / name, root / f"{name}.txt"
                 with text.open("wb") as console:
                     proc = subprocess.Popen(
-                        [sys.executable, "-m", "mascot", *args, "--out", str(out)],
+                        [sys.executable, "-m", "mascot", "field", str(scenario),
+                         *self.options, "--out", str(out)],
                         stdout=console, stderr=subprocess.STDOUT, start_new_session=True,
                     )  # fmt: skip
                 self.runs[name] = (out, proc, text)
+                robots = len(tomllib.loads(scenario.read_text())["agents"])
                 deadline = time.monotonic() + 120
                 while (
-                    len(list((out / "journal").glob("robot-*.jsonl"))) < self.robots
+                    len(list((out / "journal").glob("robot-*.jsonl"))) < robots
                     and proc.poll() is None
                     and time.monotonic() < deadline
                     and not self._stop.wait(0.1)
@@ -357,21 +349,13 @@ class AheadRuns:
 
 
 ROS2_AHEAD = AheadRuns(
-    "ros2_runs",
-    {
-        name: ["field", str(path), "--port", "ros2", "--pace", "0.2", "--no-figures"]
-        for name, path in ROS2_SCENARIOS.items()
-    },
-    robots=4,
+    "ros2_runs", ROS2_SCENARIOS, ["--port", "ros2", "--pace", "0.2", "--no-figures"]
 )
 """test_field_ros2_processes.py's case studies against their stand-ins, at a fifth of real
 time (four robots and four stand-ins each, both at once: about 0.55 of a core)."""
 
 FIELD_AHEAD = AheadRuns(
-    "field_case_study_run",
-    {"run": ["field", str(CASE_STUDY), "--pace", "0.2", "--no-figures"]},
-    robots=4,
-    after=ROS2_AHEAD,
+    "field_case_study_run", {"run": CASE_STUDY}, ["--pace", "0.2", "--no-figures"], ROS2_AHEAD
 )
 """test_field_processes.py's case study in field mode, at a fifth of real time."""
 

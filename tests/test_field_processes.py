@@ -16,6 +16,7 @@ import pytest
 
 from mascot.field.journal import read_journal
 from mascot.field.wire import FieldKeys
+from mascot.run.write import atomic_write_text
 from mascot.runtime.auth import SECRET_ENV, seal
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.launch import free_endpoint
@@ -137,8 +138,7 @@ def _start_when_ready(
         assert time.monotonic() < deadline, "the robots are not ready within 60 s"
         time.sleep(0.05)
     start = time.time() + 1.0
-    start_file.with_suffix(".tmp").write_text(f"{start!r}\n")
-    start_file.with_suffix(".tmp").rename(start_file)
+    atomic_write_text(start_file, f"{start!r}\n")
     return start
 
 

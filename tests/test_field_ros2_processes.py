@@ -31,8 +31,6 @@ from .conftest import CASE_STUDY, ROS2_AHEAD, ROS2_SCENARIOS, start_ahead
 pytestmark = pytest.mark.slow
 rosbags_typesys = pytest.importorskip("rosbags.typesys")
 
-SCENARIOS = ROS2_SCENARIOS
-
 
 @pytest.fixture(scope="module")
 def ros2_runs(tmp_path_factory):
@@ -43,9 +41,9 @@ def ros2_runs(tmp_path_factory):
     return ROS2_AHEAD.wait(timeout=900)
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
+@pytest.mark.parametrize("name", list(ROS2_SCENARIOS))
 def test_the_case_study_runs_against_ros2_standins(name, ros2_runs):
-    scenario = SCENARIOS[name]
+    scenario = ROS2_SCENARIOS[name]
     out, returncode, text = ros2_runs[name]
     logs = "\n".join(f.read_text()[-3000:] for f in sorted((out / "logs").glob("*.log")))
     assert returncode == 0, text + logs

@@ -34,8 +34,8 @@ def test_the_xdist_groups_name_modules_that_exist():
     """A process module renamed without its group would spread its runs over the workers
     (paced robots beside a lockstep launch, and their listeners' ports beside its
     connections)."""
-    from .conftest import PACED_GROUPS, PROCESS_MODULES, SHARED_FIXTURE_MODULES
+    from .conftest import PROCESS_MODULES, SHARED_FIXTURE_MODULES
 
     modules = {path.name for path in TESTS.glob("test_*.py")}
-    named = {*PACED_GROUPS, *PROCESS_MODULES, *SHARED_FIXTURE_MODULES}
+    named = {*PROCESS_MODULES, *SHARED_FIXTURE_MODULES}
     assert named - modules == set()

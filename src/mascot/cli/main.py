@@ -9,6 +9,7 @@ interrupted. The distributed runtime's commands add their own (docs/runtime.md).
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 
@@ -230,7 +231,5 @@ def entry() -> int:
         The exit status.
     """
     status = main()
-    import gc
-
     gc.freeze()
     return status
