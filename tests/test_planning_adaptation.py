@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from mascot import spot_adapter
 from mascot.errors import InfeasibleTaskError
 from mascot.planning.adaptation import Planner, intersection
+from mascot.workspace import Region, Workspace
 
 from .strategies import cosafe_formulas, layouts
 
@@ -131,9 +132,29 @@ def _judge(ag):
             assert spot_adapter.prefix_verdict(ag.formula[key], tr[:-1]) != "satisfied"
 
 
+TIE = (
+    Workspace(
+        (0.0, 0.0),
+        3.0,
+        (
+            Region("r0", (0.0, 0.0), 0.1),
+            Region("r1", (2.85, 0.0), 0.1),
+            Region("r2", (0.5633, 0.0), 0.1),
+        ),
+    ),
+    (1.649100133406095, 0.0),
+    "F(r0 & F r1)",
+    [("service", "F(r0)")],
+)
+"""Found by hypothesis: the start, r2 and r0 on a line, so that r0 costs the same direct and
+by way of r2 but for an ulp; the later, cheaper round left ``<r1, q>``'s cost as it was and
+the walk back needed a predecessor of the same round (Product.path_to)."""
+
+
 @pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(adaptation_runs())
+@example(TIE)
 def test_adaptation_keeps_every_task(run):
     ws, start, task, ops = run
     try:

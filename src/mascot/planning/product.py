@@ -247,9 +247,13 @@ class Product:
     def path_to(self, search: Search, q: int, pi: int) -> list[tuple[int, int]]:
         """Product states from the first one after the source to ``<pi, q>`` (forward search).
 
-        Walks back along ``dist[pred] + W == dist`` to states settled in an earlier round;
-        such a predecessor always exists, so the walk is short and cannot loop even with
-        the zero-cost self-loops of Definition 2.
+        Walks back along ``dist[pred] + W == dist``, to a predecessor settled in an earlier
+        round where there is one. There may be none: a later round can lower the
+        predecessor's cost by less than adding ``W`` keeps (a tie of two routes, one
+        rounded an ulp below the other), and ``<pi, q>`` then keeps its cost and its
+        round. The predecessor over a move of positive cost is taken then. Each step lowers
+        the round (zero-cost self-loops of Definition 2) or the cost, so the walk cannot
+        loop.
 
         Parameters
         ----------
@@ -268,21 +272,32 @@ class Product:
         while rounds[q][pi] > 0:
             d, k = dist[q][pi], rounds[q][pi]
             w_to = w[:, pi].tolist()
-            for q0, c in self._preds[q]:
-                d0, r0 = dist[q0], rounds[q0]
-                hit = next(
-                    (p for p in self._regions_of[c] if r0[p] < k and d0[p] + w_to[p] == d), None
-                )
+            hit = None
+            for earlier in (True, False):
+                for q0, c in self._preds[q]:
+                    d0, r0 = dist[q0], rounds[q0]
+                    p = next(
+                        (
+                            p
+                            for p in self._regions_of[c]
+                            if (r0[p] < k if earlier else w_to[p] > 0) and d0[p] + w_to[p] == d
+                        ),
+                        None,
+                    )
+                    if p is not None:
+                        hit = q0, p
+                        break
                 if hit is not None:
-                    q, pi = q0, hit
                     break
-            else:  # pragma: no cover - excluded by the argument in the docstring
+            if hit is None:  # pragma: no cover - excluded by the argument in the docstring
                 raise RuntimeError("no predecessor on a shortest path")
+            q, pi = hit
             path.append((q, pi))
         return path[::-1]
 
     def path_from(self, search: Search, q: int, pi: int) -> list[tuple[int, int]]:
-        """Product states from ``<pi, q>`` to the target of a backward search, both included.
+        """Product states from ``<pi, q>`` to the target of a backward search, both included
+        (the walk of :meth:`path_to`, forward along ``W + dist[succ] == dist``).
 
         Parameters
         ----------
@@ -299,16 +314,26 @@ class Product:
         while rounds[q][pi] > 0:
             d, k = dist[q][pi], rounds[q][pi]
             w_from = w[pi].tolist()
-            for q1 in succ[q][cols[pi]]:
-                d1, r1 = dist[q1], rounds[q1]
-                hit = next(
-                    (p for p, wp in enumerate(w_from) if r1[p] < k and wp + d1[p] == d), None
-                )
+            hit = None
+            for earlier in (True, False):
+                for q1 in succ[q][cols[pi]]:
+                    d1, r1 = dist[q1], rounds[q1]
+                    p = next(
+                        (
+                            p
+                            for p, wp in enumerate(w_from)
+                            if (r1[p] < k if earlier else wp > 0) and wp + d1[p] == d
+                        ),
+                        None,
+                    )
+                    if p is not None:
+                        hit = q1, p
+                        break
                 if hit is not None:
-                    q, pi = q1, hit
                     break
-            else:  # pragma: no cover
+            if hit is None:  # pragma: no cover
                 raise RuntimeError("no successor on a shortest path")
+            q, pi = hit
             path.append((q, pi))
         return path
 
