@@ -24,10 +24,10 @@ demo: bytecode
 
 LINTED := src tests benchmarks tools examples
 # The suite on every core (pytest-xdist); the process tests keep to their groups
-# (tests/conftest.py). `-n auto` is a worker a core, and one more as root, where the
-# workers beside the process worker run at nice 10: the field runtime's paced runs keep
-# real-time schedules, and beside more workers than cores at their own nice they
-# late-start their periods (docs/performance.md, "The test suite's wall time").
+# (tests/conftest.py). One worker a core: the field runtime's paced runs keep real-time
+# schedules, and beside more workers than cores they late-start their periods (a third
+# worker at nice 10 cost the namespace run a 30.2 ms gap against its 30 ms bound in a
+# fresh clone; docs/performance.md, "The test suite's wall time").
 # `make test PYTEST_PARALLEL=` runs it in one process.
 PYTEST_PARALLEL ?= -n auto --dist loadgroup
 

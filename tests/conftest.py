@@ -165,15 +165,6 @@ PROCESS_MODULES = (
 """Modules whose tests all belong to :data:`PROCESS_GROUP` (their unit tests are fast)."""
 
 
-def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
-    """``-n auto``: one worker per core, and one more where the workers can run at
-    :data:`BACKGROUND_NICE` (as root): the process worker, whose runs mostly sleep (they
-    keep real-time schedules at a fraction of real time) and which the scheduler then
-    favours over the others. Without it, more workers than cores would late-start the
-    paced runs' periods."""
-    return (os.cpu_count() or 1) + (1 if _may_renice() else 0)
-
-
 def process_group(item: pytest.Item) -> str | None:
     """The xdist group of ``item`` if it starts processes: :data:`PROCESS_GROUP` for every
     test of :data:`PROCESS_MODULES`, and elsewhere for every test whose name (with its parameters)
