@@ -381,14 +381,6 @@ def start_ahead(tmp_path_factory: pytest.TempPathFactory, *needed: AheadRuns) ->
             run.start(tmp_path_factory.mktemp(run.fixture))
 
 
-@pytest.fixture(autouse=True)
-def _start_ahead(request: pytest.FixtureRequest, tmp_path_factory) -> None:
-    """Start the wanted runs of :data:`AHEAD` at this worker's first process test (a
-    module fixture that reads them starts them all too: it is set up before this)."""
-    if process_group(request.node) == PROCESS_GROUP:
-        start_ahead(tmp_path_factory)
-
-
 SHARED_FIXTURE_MODULES = ("test_verify_tamper.py", "test_packaging.py")
 """Modules whose tests stay together on one worker (an xdist group each), because their
 expensive session or module fixture (the tampered runs' simulations, the wheel in a fresh
