@@ -149,9 +149,9 @@ lost); in a group of their own beside the lockstep launches at nice 10 they most
 their periods, but one of three fresh clones' CI runs so split saw every robot of the
 field case study stall for about 0.1 s of wall time at once (8 missed periods, a gap in
 the log, a funnel lost; docs/performance.md, "The test suite's wall time"). So every
-process test runs on the process worker, beside at most one other test and, while the
-lockstep tests run, :data:`AHEAD`'s runs, which at a fifth of real time have five times
-the slack of a run at real time."""
+process test runs on the process worker, beside at most one other test; :data:`AHEAD`'s
+runs, at a fifth of real time (five times the slack of a run at real time), run beside
+each other after the lockstep tests."""
 
 PROCESS_MODULES = (
     "test_runtime_processes.py",
@@ -184,9 +184,10 @@ what they hear (the paced runs, the ROS 2 port's watchdogs, the stand-in, the re
 def process_order(item: pytest.Item) -> int:
     """The rank of ``item`` in the run order (a stable sort: within a rank, the collection's
     order): 0 for every test but these; 1 for the tests that read :data:`AHEAD`'s runs,
-    which the process worker starts at its first process test, so that they run beside
-    the lockstep tests (rank 0); 2 for the other tests of :data:`FIELD_PROCESS_MODULES`
-    and the README tour's ``mascot field``, which then run beside no other paced run."""
+    which the first of their module fixtures starts, all of them, after the lockstep tests
+    (rank 0), so that the runs overlap each other and no launch; 2 for the other tests of
+    :data:`FIELD_PROCESS_MODULES` and the README tour's ``mascot field``, which then run
+    beside no other paced run."""
     if any(run.fixture in getattr(item, "fixturenames", ()) for run in AHEAD):
         return 1
     if item.path.name in FIELD_PROCESS_MODULES or item.name.endswith("[field]"):
@@ -211,22 +212,23 @@ real time, when the case studies' robots confirm their first formations."""
 
 class AheadRuns:
     """Runs of ``mascot field`` that a module fixture (:attr:`fixture`) reads, started in
-    the background by the worker that runs the process tests, at its first one.
+    the background by the process worker when the first such fixture is set up.
 
     A paced run of the case study keeps a worker about 100 s of wall time at a fifth of
-    real time, mostly asleep. So the runs of :data:`AHEAD` run beside the lockstep tests,
-    which share the process worker and time nothing (:func:`process_order`), not before
-    or after them. At a fifth of real time a robot's 30 ms age bound is 150 ms of wall
-    time: with all of them beside lockstep launches on both cores, no period started more
-    than 3 ms of robot time late (docs/performance.md, "The test suite's wall time").
+    real time, mostly asleep. So the first module fixture that reads a run of :data:`AHEAD`
+    starts all of them (:func:`start_ahead`), and they run beside each other and the other
+    worker's tests, after the lockstep tests (:func:`process_order`), not one after another.
+    They do not start beside the lockstep tests: in a fresh clone on the machine at its
+    slowest, runs started there had 65 late and 30 missed periods beside lockstep launches,
+    gaps of up to 64 ms of robot time against the 30 ms age bound (docs/performance.md,
+    "The test suite's wall time"). At a fifth of real time that bound is 150 ms of wall time.
 
     The runs start one after another, each :data:`SETTLE` s after the robots of the one
     before are ready (every journal's head written; :attr:`after` first). Started at once,
     a run's first periods met the other runs' start-up (some 27 interpreters importing on
     two cores), and a robot missed a period where it confirmed a formation (its
-    feasibility replay, up to 10 ms of CPU in that period, docs/performance.md); beside a
-    lockstep launch that can still happen, within the age bound. Each run writes its
-    console to a file, not to a pipe that no one reads while it runs.
+    feasibility replay, up to 10 ms of CPU in that period, docs/performance.md). Each run
+    writes its console to a file, not to a pipe that no one reads while it runs.
 
     Parameters
     ----------
