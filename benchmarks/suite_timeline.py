@@ -54,7 +54,7 @@ _log: Any = None
 def _rank(item: Any) -> int | None:
     """The process worker's rank of ``item`` (None for a test outside the process group)."""
     conftest = sys.modules.get("tests.conftest")
-    if conftest is None or item.get_closest_marker("xdist_group") is None:
+    if conftest is None or conftest.process_group(item) is None:
         return None
     return int(conftest.process_order(item))
 
