@@ -42,9 +42,9 @@ def _mascot(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str
 @pytest.fixture(scope="module")
 def field_case_study_run(tmp_path_factory):
     """The case study in field mode at a fifth of real time (a robot's 30 ms age bound is
-    150 ms of wall time), started by the process worker at its first process test so that
-    it runs beside the lockstep tests (tests/conftest.py, ``AheadRuns``), here if not; the
-    namespace run (test_field_netns.py) runs it at half real time, beside nothing."""
+    150 ms of wall time), started with the ROS 2 case studies by the first module fixture
+    that reads one of them, after the lockstep tests (tests/conftest.py, ``AheadRuns``);
+    the namespace run (test_field_netns.py) runs it at half real time, beside nothing."""
     start_ahead(tmp_path_factory, FIELD_AHEAD)
     out, returncode, text = FIELD_AHEAD.wait(timeout=900)["run"]
     return out, returncode, text

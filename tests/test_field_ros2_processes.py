@@ -7,8 +7,8 @@ that moves by the Twists it hears and stops on a zero one).
 
 The pace is 0.2 (a fifth of real time): four robots and four stand-ins per case study
 share this machine's two cores with whatever else runs (the two case studies run at the
-same time, beside the lockstep tests: tests/conftest.py, ``AheadRuns``), and the case
-studies measure no real time.
+same time, beside the field case study and the other worker's tests, after the lockstep
+tests: tests/conftest.py, ``AheadRuns``), and the case studies measure no real time.
 """
 
 from __future__ import annotations
@@ -34,9 +34,10 @@ rosbags_typesys = pytest.importorskip("rosbags.typesys")
 
 @pytest.fixture(scope="module")
 def ros2_runs(tmp_path_factory):
-    """Both case studies against their stand-ins, run at the same time, each paced (a fifth
-    of real time, about a third of one core): started by the process worker at its first
-    process test (tests/conftest.py, ``AheadRuns``), here if not."""
+    """Both case studies against their stand-ins, side by side (the second started once the
+    first's robots are ready), each paced (a fifth of real time, about a third of one
+    core): started with the field case study by the first module fixture that reads one
+    of them, after the lockstep tests (tests/conftest.py, ``AheadRuns``)."""
     start_ahead(tmp_path_factory, ROS2_AHEAD)
     return ROS2_AHEAD.wait(timeout=900)
 
