@@ -34,7 +34,7 @@ rosbags_typesys = pytest.importorskip("rosbags.typesys")
 
 @pytest.fixture(scope="module")
 def ros2_runs(tmp_path_factory):
-    """Both case studies against their stand-ins, side by side (the second started once the
+    """Both case studies against their stand-ins, side by side (the second started 8 s after the
     first's robots are ready), each paced (a fifth of real time, about a third of one
     core): started with the field case study by the first module fixture that reads one
     of them, after the lockstep tests (tests/conftest.py, ``AheadRuns``)."""
