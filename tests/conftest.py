@@ -6,6 +6,7 @@ import atexit
 import copy
 import functools
 import importlib.util
+import json
 import os
 import shutil
 import signal
@@ -15,6 +16,7 @@ import tempfile
 import threading
 import time
 import tomllib
+import warnings
 from pathlib import Path
 from types import ModuleType
 
@@ -210,6 +212,16 @@ start (its start file, about 1 s later) and its first seconds of robot time at a
 real time, when the case studies' robots confirm their first formations."""
 
 
+def missed_periods(out: Path) -> int:
+    """The periods the robots of the field run in ``out`` counted as missed (their own
+    schedules' counts in summary.json's ``runtime``; 0 if the run left no summary)."""
+    try:
+        runtime = json.loads((out / "summary.json").read_text())["runtime"]
+        return int(runtime.get("missed_periods", 0))
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0
+
+
 class AheadRuns:
     """Runs of ``mascot field`` that a module fixture (:attr:`fixture`) reads, started in
     the background by the process worker when the first such fixture is set up.
@@ -230,6 +242,16 @@ class AheadRuns:
     feasibility replay, up to 10 ms of CPU in that period, docs/performance.md). Each run
     writes its console to a file, not to a pipe that no one reads while it runs.
 
+    A run that fails after its robots' own schedules counted a missed period is run once
+    more, after the other runs of its group ended, and the tests judge that run
+    (:meth:`wait`). A missed period is the host not giving a robot its core: in a fresh
+    clone's CI run, robot 3 of the unicycle team woke for period 698 after 698 and 699 had
+    passed (period 700 then started 33.3 ms of robot time late, about 170 ms of wall time
+    at a fifth of real time), in a period whose step takes 2.3 ms in process, and verify
+    found a gap in its log and a late reply. That says nothing of the system. A failure
+    with no missed period, or one that comes again, fails the test; the first try is
+    reported as a warning.
+
     Parameters
     ----------
     fixture
@@ -240,6 +262,8 @@ class AheadRuns:
         The options of every run.
     after
         Runs whose robots must be ready before these start.
+    settle
+        Seconds between one run's robots being ready and the next run's start.
     """
 
     def __init__(
@@ -248,15 +272,19 @@ class AheadRuns:
         scenarios: dict[str, Path],
         options: list[str],
         after: AheadRuns | None = None,
+        settle: float = SETTLE,
     ) -> None:
         self.fixture = fixture
         self.scenarios = scenarios
         self.options = options
         self.after = after
+        self.settle = settle
         self.wanted = False
         """Whether the session collected a test that reads the runs."""
         self.runs: dict[str, tuple[Path, subprocess.Popen[bytes], Path]] = {}
         self.done: dict[str, tuple[Path, int, str]] = {}
+        self.again: set[str] = set()
+        """The runs tried a second time (:meth:`wait`)."""
         self.ready = threading.Event()
         """Set once every run's robots are ready (or its start has ended otherwise)."""
         self._stop = threading.Event()
@@ -304,12 +332,14 @@ class AheadRuns:
                     and not self._stop.wait(0.1)
                 ):
                     pass
-                self._stop.wait(SETTLE)  # its start and first requests, before the next
+                self._stop.wait(self.settle)  # its start and first requests, before the next
         finally:
             self.ready.set()
 
     def wait(self, timeout: float) -> dict[str, tuple[Path, int, str]]:
-        """Each run's output directory, exit status and console text, once all ended.
+        """Each run's output directory, exit status and console text, once all ended; of
+        a run that failed with missed periods, those of its second try (the class's
+        docstring says why).
 
         Parameters
         ----------
@@ -323,9 +353,39 @@ class AheadRuns:
                 if name not in self.done:
                     proc.wait(timeout=timeout)
                     self.done[name] = (out, proc.returncode, text.read_text(errors="replace"))
+            # once every run has ended, so that a run tried again has no run of its own
+            # group beside it
+            for name, (out, returncode, console) in list(self.done.items()):
+                if returncode != 0 and missed_periods(out) > 0 and name not in self.again:
+                    self.again.add(name)
+                    self.done[name] = self._again(name, out, console, timeout)
         finally:
             self.kill()
         return self.done
+
+    def _again(self, name: str, out: Path, console: str, timeout: float) -> tuple[Path, int, str]:
+        """Run ``name`` once more after a try that failed with missed periods."""
+        said = [line.strip() for line in console.splitlines() if "missed" in line][:1]
+        warnings.warn(
+            f"{self.fixture}: run {name!r} failed after its robots missed "
+            f"{missed_periods(out)} period(s), the host not giving them their cores "
+            f"({' '.join(said)}); run once more and judged on that run",
+            stacklevel=2,
+        )
+        out2 = out.with_name(f"{out.name}-again")
+        with out.with_name(f"{name}-again.txt").open("wb") as text:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "mascot", "field", str(self.scenarios[name]),
+                 *self.options, "--out", str(out2)],
+                stdout=text, stderr=subprocess.STDOUT, start_new_session=True,
+            )  # fmt: skip
+        try:
+            proc.wait(timeout=timeout)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        return out2, proc.returncode, out.with_name(f"{name}-again.txt").read_text(errors="replace")
 
     def kill(self) -> None:
         """Start no more runs; kill every run still going, with the processes it started."""

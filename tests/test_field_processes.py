@@ -21,7 +21,7 @@ from mascot.runtime.auth import SECRET_ENV, seal
 from mascot.runtime.bus import Bus, BusConfig
 from mascot.runtime.launch import free_endpoint
 
-from .conftest import CASE_STUDY, FIELD_AHEAD, start_ahead
+from .conftest import CASE_STUDY, FIELD_AHEAD, AheadRuns, missed_periods, start_ahead
 
 pytestmark = pytest.mark.slow
 
@@ -270,3 +270,35 @@ def test_a_robot_whose_run_is_over_says_so(tmp_path):
     assert p.returncode == 2, p.stderr
     assert "horizon of 0.01 s is over (check --start-at)" in p.stderr
     assert "Traceback" not in p.stderr
+
+
+def test_a_run_ahead_that_missed_periods_is_tried_once_more(tmp_path):
+    """tests/conftest.py's ``AheadRuns``: a run that fails with missed periods (here on
+    purpose: the case study at 20 times real time, half a millisecond of wall time a period,
+    which no robot keeps) is run once more, with a warning, and its second try is what
+    the tests get; a run that fails without missing a period (a scenario with no robot)
+    is not."""
+    runs = AheadRuns(
+        "no_fixture",
+        {"fast": CASE_STUDY},
+        ["--pace", "20", "--horizon", "2", "--no-figures"],
+        settle=0.0,
+    )
+    (tmp_path / "fast").mkdir()
+    runs.start(tmp_path / "fast")
+    with pytest.warns(UserWarning, match=r"run 'fast' failed after its robots missed \d+"):
+        done = runs.wait(timeout=120)
+    assert runs.again == {"fast"}
+    assert missed_periods(tmp_path / "fast" / "fast") > 0
+    out, returncode, text = done["fast"]
+    assert out == tmp_path / "fast" / "fast-again" and (out / "summary.json").exists()
+    assert returncode != 0 and missed_periods(out) > 0, text  # tried once, not again
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text("agents = []\n")
+    runs = AheadRuns("no_fixture", {"bad": bad}, ["--no-figures"], settle=0.0)
+    (tmp_path / "bad").mkdir()
+    runs.start(tmp_path / "bad")
+    done = runs.wait(timeout=120)
+    assert runs.again == set()
+    assert done["bad"][1] == 2, done["bad"][2]
