@@ -8,10 +8,12 @@ import pytest
 from mascot.agent.messages import NO_BODY, Denial, FormationRequest, Message, ServiceRequest
 from mascot.agent.period import AddTask, DropTask, Log, Period, Send, StartFollowing, StopFollowing
 from mascot.agent.protocol import Protocol, Timing, reply_order
+from mascot.agent.rounds import STALE_GOALS
 from mascot.control.formation import FormationLaw
 from mascot.control.hybrid import FormationConfirmed, initial_state, transition
 from mascot.planning.adaptation import Finished
 from mascot.scenario import parse_scenario
+from mascot.verify.replies import STALE_GOALS as VERIFY_STALE_GOALS
 
 from .conftest import two_agents
 
@@ -352,6 +354,40 @@ def test_a_formation_crossing_the_followers_own_service_request_is_denied():
     assert deny.body == Denial("awaiting the reply to its own service request S21#1")
     later = p.receive(formation_request("1:9", t=0.5), period(0.51, near=True), NAV)
     assert messages(later)[0].type == "confirm"
+
+
+def test_a_formation_request_older_than_the_leaders_confirmation_of_a_service_is_denied():
+    """A field network delivered 1's confirmation of 2's service S21 (sent at 0.01) in the
+    period 2 took in 1's formation request of 0.0: the confirmation is read first (replies
+    before requests), so the crossing rule finds nothing in flight, but the request's goals
+    predate the service in 1's plan (docs/control.md 9.11, (B1)): 2 denies, and confirms the
+    request 1 sends later. A confirmation from the very period of the request (its goals
+    computed after it) or before it does not count."""
+    spec = parse_scenario(
+        two_agents(
+            requests=[{"name": "S21", "from": "2", "to": "1", "kind": "service", "task": "F A"}]
+        )
+    ).requests
+
+    def follower_confirmed_at(stamp: float) -> Protocol:
+        p = Protocol("2", tuple(spec), Timing(dwell=0.1))
+        (req,) = messages(p.send_requests(period(0.0), NAV))
+        conf = Message("1:5", "1", "2", "confirm", "S21#1", stamp, req.msg_id)
+        p.receive(conf, period(0.02), NAV)
+        return p
+
+    p = follower_confirmed_at(0.01)
+    (deny,) = messages(p.receive(formation_request(t=0.0), period(0.02), NAV))
+    assert deny.body == Denial(
+        "its own service request S21#1 was confirmed after the formation request was sent"
+    )
+    assert deny.body.reason.endswith(STALE_GOALS) and STALE_GOALS == VERIFY_STALE_GOALS
+    later = p.receive(formation_request("1:9", t=0.5), period(0.51, near=True), NAV)
+    assert messages(later)[0].type == "confirm"
+    for stamp in (0.0, -0.01):  # in the request's own period, or before it
+        p = follower_confirmed_at(stamp)
+        acts = p.receive(formation_request(t=0.0), period(0.02), NAV)
+        assert messages(acts)[0].type == "confirm", stamp
 
 
 def test_a_leader_with_a_formation_request_in_flight_denies_other_agents_services():

@@ -23,6 +23,7 @@ from mascot.run import AgentTrajectory, RunRecord, Summary, load_run, write_run
 from mascot.verify import EXIT_OK, EXIT_VIOLATED, Report, main_verify, verify_run
 from mascot.verify.context import RunContext
 from mascot.verify.formations import performance
+from mascot.verify.replies import STALE_GOALS
 
 
 @pytest.fixture(scope="session")
@@ -377,6 +378,35 @@ def test_confirm_while_following(tmp_path: Path, case_run: Path) -> None:
     report = verify_run(_tamper(case_run, tmp_path / "run", events=evs))
     (v,) = report.of("request confirmed while in a formation")
     assert v.agent == "3" and "follows formation F43#1 of 4" in v.detail
+
+
+def test_a_formation_denied_as_older_than_the_leaders_confirmation(
+    tmp_path: Path, case_run: Path
+) -> None:
+    """Agent 1 denies F31 (sent by 3 at 8.49 s) at 8.50 s. Stated as the follower's rule
+    for stale goals (its S13 confirmed by 3 after F31 was sent; 3 confirmed it at 8.50 s),
+    the denial holds; with 3's confirmation moved before the send, it does not."""
+
+    def stale(es: list[dict[str, Any]]) -> None:
+        e = next(e for e in es if e["type"] == "request_denied" and e.get("request") == "F31")
+        e["reason"] = f"its own service request S13#1 was {STALE_GOALS}"
+
+    report = verify_run(_tamper(case_run, tmp_path / "ok", events=stale))
+    assert not report.of("request denied while free"), report.format_text()
+
+    def before(es: list[dict[str, Any]]) -> None:
+        stale(es)
+        sent = next(e for e in es if e["type"] == "request_sent" and e.get("request") == "F31")
+        e = next(
+            e
+            for e in es
+            if e["type"] == "request_confirmed" and e["agent"] == "3" and e.get("request") == "S13"
+        )
+        e["t"] = round(sent["t"] - 0.01, 2)
+
+    report = verify_run(_tamper(case_run, tmp_path / "bad", events=before))
+    (v,) = report.of("request denied while free")
+    assert v.agent == "1" and "3 confirmed none between the request and the denial" in v.detail
 
 
 def test_text_report_lists_each_violation_on_one_line(tmp_path: Path, case_run: Path) -> None:

@@ -68,7 +68,7 @@ from .period import (
     StartFollowing,
     StopFollowing,
 )
-from .rounds import Pending, RequestRound, Trigger, in_flight_reason
+from .rounds import Pending, RequestRound, Trigger, in_flight_reason, stale_goals_reason
 
 Engagement = Literal["literal", "exclusive"]
 """How the receiving rule of Section IV-C is read (:class:`Protocol`)."""
@@ -288,6 +288,7 @@ class Protocol:
             reason = reason or in_flight_reason(
                 own, ctx, dwell, "service", msg.sender, to_peer=True
             )
+            reason = reason or stale_goals_reason(own, msg.sender, msg.t)
             reason = reason or ctx.formation_check(msg.sender, body)  # docs/control.md 9.11
         acts = self._reply(msg, body, ctx, reason)
         if reason is not None:
@@ -348,6 +349,7 @@ class Protocol:
         if rnd is None or rnd.confirmed_at is not None or rnd.msg_id != msg.ref:
             return []  # duplicate or stale
         rnd.confirmed_at = ctx.t
+        rnd.confirm_stamp = msg.t
         self._confirmed = True
         # o_ji at the requester: the moment it learns of the confirmation (t_0 of (8)/(9))
         received = ctx.receipt("confirm_received", msg, rnd.kind)

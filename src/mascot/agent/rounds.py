@@ -9,7 +9,7 @@ sending state and the rules of when it is due. The protocol
 
 Public API
 ----------
-RequestRound, Trigger, Pending, in_flight_reason
+RequestRound, Trigger, Pending, in_flight_reason, stale_goals_reason, STALE_GOALS
 """
 
 from __future__ import annotations
@@ -27,7 +27,14 @@ from .period import Period
 if TYPE_CHECKING:
     from .protocol import Timing
 
-__all__ = ["RequestRound", "Trigger", "Pending", "in_flight_reason"]
+__all__ = [
+    "RequestRound",
+    "Trigger",
+    "Pending",
+    "in_flight_reason",
+    "stale_goals_reason",
+    "STALE_GOALS",
+]
 
 
 @dataclass
@@ -42,6 +49,8 @@ class RequestRound:
     sent_at: float | None = None
     last_try: float | None = None
     confirmed_at: float | None = None
+    confirm_stamp: float | None = None
+    """The confirmation's own time (``Message.t``: the peer's clock, when it confirmed)."""
     denied_at: float | None = None
     finished_at: float | None = None
 
@@ -205,4 +214,43 @@ def in_flight_reason(
     for r in rounds:
         if r.kind == kind and (r.peer == peer) == to_peer and r.in_flight(ctx, dwell):
             return f"awaiting the reply to its own {kind} request {r.key}"
+    return None
+
+
+STALE_GOALS = "confirmed after the formation request was sent"
+"""The end of a follower's denial of a formation request whose goals may predate its
+leader's plan (:func:`stale_goals_reason`); ``mascot verify`` recognises it."""
+
+
+def stale_goals_reason(rounds: Iterable[RequestRound], leader: str, request_t: float) -> str | None:
+    """The denial reason when the leader confirmed an own service request of this agent's
+    after it sent the formation request sent at ``request_t``, or ``None``.
+
+    The crossing rule (:func:`in_flight_reason`) assumes the formation request arrives
+    while the service request is still unanswered: with replies one period long it does.
+    A field network can deliver the leader's confirmation together with its formation
+    request, or first (both then find the service answered); the request's ``goals`` are
+    the leader's plan before that service was added to it (docs/control.md section 9.11,
+    assumption (B1)), so the follower denies, and the leader asks again with its new plan.
+    Both times are the leader's own (``Message.t``), so no two clocks are compared; a
+    confirmation in the period the request was sent came before its goals were computed
+    (the agent replies, then sends), so it does not count.
+
+    Parameters
+    ----------
+    rounds
+        The agent's own rounds.
+    leader
+        The sender of the formation request.
+    request_t
+        The formation request's ``t``.
+    """
+    for r in rounds:
+        if (
+            r.kind == "service"
+            and r.peer == leader
+            and r.confirm_stamp is not None
+            and r.confirm_stamp > request_t + TIME_EPS
+        ):
+            return f"its own service request {r.key} was {STALE_GOALS}"
     return None

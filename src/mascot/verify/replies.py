@@ -181,6 +181,42 @@ def _unanswered(ix: EventIndex, st: ProtocolState, found: Findings) -> None:
             )
 
 
+STALE_GOALS = "confirmed after the formation request was sent"
+"""The end of a follower's denial of a formation request whose goals predate its leader's
+plan (the agent's ``mascot.agent.rounds.STALE_GOALS``; tests/test_agent_protocol.py checks
+that the two agree)."""
+
+
+def _confirmed_service_after(
+    ix: EventIndex, leader: str, follower: str, key: str, t: float
+) -> bool:
+    """Whether ``leader`` confirmed a service request of ``follower``'s after it last sent
+    the formation request ``key`` (its ``request_sent`` of that round) and before the
+    denial at ``t`` could have heard of it (``t`` plus one latency: two clocks)."""
+    eps, lat = ix.ctx.tol.time_eps, ix.ctx.tol.lat
+    until = t + lat + eps
+    events = ix.ctx.run.events
+    sent = [
+        float(e["t"])
+        for e in events
+        if e["type"] == "request_sent"
+        and str(e["agent"]) == leader
+        and round_key(e) == key
+        and float(e["t"]) <= until
+    ]
+    if not sent:
+        return False
+    since = max(sent) + eps
+    return any(
+        e["type"] == "request_confirmed"
+        and str(e["agent"]) == leader
+        and str(e.get("peer")) == follower
+        and e.get("kind") == "service"
+        and since < float(e["t"]) <= until
+        for e in events
+    )
+
+
 def _unjustified(
     ix: EventIndex, e: dict[str, Any], a: str, p: str, waiting: list[str]
 ) -> str | None:
@@ -209,6 +245,15 @@ def _unjustified(
         # request describes, and a crossing service request of the follower's to the
         # leader; accepted as stated)
         return None
+    if kind == "formation" and reason.endswith(STALE_GOALS):
+        # docs/control.md section 9.11: the leader confirmed a service of the denier's
+        # after it sent this formation request, so the goals it states predate its plan
+        if _confirmed_service_after(ix, p, a, key, t):
+            return None
+        return (
+            f"denied formation {key} from {p} as sent before {p} confirmed a service of "
+            f"{a}'s, but {p} confirmed none between the request and the denial"
+        )
     if kind == "formation" and reason.startswith("awaiting the reply to its own formation"):
         # docs/verification.md: with a reply latency, an agent whose own formation
         # request is unanswered denies formation requests, but yields to the very peer
