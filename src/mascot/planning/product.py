@@ -21,7 +21,7 @@ automaton state (a repeat can be short-cut by the triangle inequality), so at mo
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -272,24 +272,9 @@ class Product:
         while rounds[q][pi] > 0:
             d, k = dist[q][pi], rounds[q][pi]
             w_to = w[:, pi].tolist()
-            hit = None
-            for earlier in (True, False):
-                for q0, c in self._preds[q]:
-                    d0, r0 = dist[q0], rounds[q0]
-                    p = next(
-                        (
-                            p
-                            for p in self._regions_of[c]
-                            if (r0[p] < k if earlier else w_to[p] > 0) and d0[p] + w_to[p] == d
-                        ),
-                        None,
-                    )
-                    if p is not None:
-                        hit = q0, p
-                        break
-                if hit is not None:
-                    break
-            if hit is None:  # pragma: no cover - excluded by the argument in the docstring
+            preds = [(q0, self._regions_of[c]) for q0, c in self._preds[q]]
+            hit = _shortest_step(preds, dist, rounds, w_to, d, k)
+            if hit is None:  # pragma: no cover - a state of finite cost has a predecessor
                 raise RuntimeError("no predecessor on a shortest path")
             q, pi = hit
             path.append((q, pi))
@@ -314,24 +299,10 @@ class Product:
         while rounds[q][pi] > 0:
             d, k = dist[q][pi], rounds[q][pi]
             w_from = w[pi].tolist()
-            hit = None
-            for earlier in (True, False):
-                for q1 in succ[q][cols[pi]]:
-                    d1, r1 = dist[q1], rounds[q1]
-                    p = next(
-                        (
-                            p
-                            for p, wp in enumerate(w_from)
-                            if (r1[p] < k if earlier else wp > 0) and wp + d1[p] == d
-                        ),
-                        None,
-                    )
-                    if p is not None:
-                        hit = q1, p
-                        break
-                if hit is not None:
-                    break
-            if hit is None:  # pragma: no cover
+            regions = range(len(w_from))
+            succs = [(q1, regions) for q1 in succ[q][cols[pi]]]
+            hit = _shortest_step(succs, dist, rounds, w_from, d, k)
+            if hit is None:  # pragma: no cover - a state of finite cost has a successor
                 raise RuntimeError("no successor on a shortest path")
             q, pi = hit
             path.append((q, pi))
@@ -421,3 +392,37 @@ def _minplus(a: np.ndarray, w: np.ndarray) -> np.ndarray:
         np.minimum(acc, tmp, out=acc)
     out[live] = acc
     return out.reshape(shape)
+
+
+def _shortest_step(
+    neighbours: Sequence[tuple[int, Iterable[int]]],
+    dist: list[list[float]],
+    rounds: list[list[int]],
+    w: list[float],
+    d: float,
+    k: int,
+) -> tuple[int, int] | None:
+    """The neighbour ``<p, q'>`` of a state of cost ``d`` settled in round ``k`` on one of
+    its shortest paths (``dist[q'][p] + w[p] == d``), for the walks of
+    :meth:`Product.path_to` and :meth:`Product.path_from`: the first one settled in an
+    earlier round, else the first over a move of positive cost, else ``None``.
+
+    Parameters
+    ----------
+    neighbours
+        ``(q', regions p)`` to look at, in order.
+    dist, rounds
+        The search's costs and rounds (Python lists, ``[q][p]``).
+    w
+        ``W`` between the state's region and each region ``p``.
+    d, k
+        The state's cost and round.
+    """
+    for earlier in (True, False):
+        for q1, regions in neighbours:
+            d1, r1 = dist[q1], rounds[q1]
+            for p in regions:
+                wp = w[p]
+                if (r1[p] < k if earlier else wp > 0) and d1[p] + wp == d:
+                    return q1, p
+    return None
