@@ -316,12 +316,7 @@ class AheadRuns:
                 if self._stop.is_set():
                     return
                 out, text = root / name, root / f"{name}.txt"
-                with text.open("wb") as console:
-                    proc = subprocess.Popen(
-                        [sys.executable, "-m", "mascot", "field", str(scenario),
-                         *self.options, "--out", str(out)],
-                        stdout=console, stderr=subprocess.STDOUT, start_new_session=True,
-                    )  # fmt: skip
+                proc = self._launch(scenario, out, text)
                 self.runs[name] = (out, proc, text)
                 robots = len(tomllib.loads(scenario.read_text())["agents"])
                 deadline = time.monotonic() + 120
@@ -363,6 +358,16 @@ class AheadRuns:
             self.kill()
         return self.done
 
+    def _launch(self, scenario: Path, out: Path, text: Path) -> subprocess.Popen[bytes]:
+        """Start ``mascot field SCENARIO OPTIONS --out OUT`` in a session of its own, its
+        console to ``text``."""
+        with text.open("wb") as console:
+            return subprocess.Popen(
+                [sys.executable, "-m", "mascot", "field", str(scenario),
+                 *self.options, "--out", str(out)],
+                stdout=console, stderr=subprocess.STDOUT, start_new_session=True,
+            )  # fmt: skip
+
     def _again(self, name: str, out: Path, console: str, timeout: float) -> tuple[Path, int, str]:
         """Run ``name`` once more after a try that failed with missed periods."""
         said = [line.strip() for line in console.splitlines() if "missed" in line][:1]
@@ -372,20 +377,13 @@ class AheadRuns:
             f"({' '.join(said)}); run once more and judged on that run",
             stacklevel=2,
         )
-        out2 = out.with_name(f"{out.name}-again")
-        with out.with_name(f"{name}-again.txt").open("wb") as text:
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "mascot", "field", str(self.scenarios[name]),
-                 *self.options, "--out", str(out2)],
-                stdout=text, stderr=subprocess.STDOUT, start_new_session=True,
-            )  # fmt: skip
+        out2, text2 = out.with_name(f"{out.name}-again"), out.with_name(f"{name}-again.txt")
+        proc = self._launch(self.scenarios[name], out2, text2)
         try:
             proc.wait(timeout=timeout)
         finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-        return out2, proc.returncode, out.with_name(f"{name}-again.txt").read_text(errors="replace")
+            _kill_session(proc)
+        return out2, proc.returncode, text2.read_text(errors="replace")
 
     def kill(self) -> None:
         """Start no more runs; kill every run still going, with the processes it started."""
@@ -393,12 +391,17 @@ class AheadRuns:
         if self._starter is not None:
             self._starter.join()
         for _, proc, _ in self.runs.values():
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                proc.wait()
+            _kill_session(proc)
+
+
+def _kill_session(proc: subprocess.Popen[bytes]) -> None:
+    """Kill ``proc``, if it still runs, with every process of its session."""
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
 
 
 ROS2_AHEAD = AheadRuns(
