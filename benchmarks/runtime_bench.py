@@ -33,19 +33,13 @@ TEAM = "bench"
 
 
 def _request_payload() -> bytes:
-    from mascot.agent.messages import Message
+    from mascot.agent.messages import FormationRequest, Message
     from mascot.runtime.payloads import message_payload
     from mascot.runtime.wire import encode
 
-    body = {
-        "kind": "formation",
-        "task": "F R3",
-        "offset": [0.3, 0.0],
-        "rho0": 7.0,
-        "rho_inf": 0.0001,
-        "rate": 10.0,
-        "gain": 2.0,
-    }
+    body = FormationRequest(
+        task="F R3", offset=(0.3, 0.0), rho0=7.0, rho_inf=0.0001, rate=10.0, gain=2.0
+    )
     return encode(
         message_payload(Message("4:17", "4", "3", "request", "F43#1", 0.74, "", body), seq=1)
     )

@@ -89,6 +89,22 @@ def test_keys_outside_the_namespace_are_rejected(key):
         parse_key("t1", key)
 
 
+def test_parsed_keys_are_kept_and_refused_keys_refused_each_time(monkeypatch):
+    from mascot.runtime import keys as keys_module
+
+    monkeypatch.setattr(keys_module, "_PARSED", {})
+    monkeypatch.setattr(keys_module, "_PARSED_MAX", 3)
+    first = KEYS.parse(KEYS.tick("1"))
+    assert KEYS.parse(KEYS.tick("1")) is first == parse_key("t1", KEYS.tick("1"))
+    for _ in range(2):
+        with pytest.raises(KeyExprError, match="outside the team namespace"):
+            KEYS.parse("mascot/t2/agent/1/tick")
+    assert Keys("t2").parse("mascot/t2/agent/1/tick").agent == "1"  # per team
+    for a in "234":
+        KEYS.parse(KEYS.tick(a))
+    assert len(keys_module._PARSED) <= 3
+
+
 @pytest.mark.parametrize("bad", ["", "a/b", "*", "a*", "$x", "a b", "..", "x" * 65, "#"])
 def test_segments(bad):
     with pytest.raises(KeyExprError):

@@ -195,6 +195,9 @@ def parse_json(text: str | bytes, *, max_int_digits: int = MAX_INT_DIGITS) -> An
     if isinstance(text, bytes):
         text = decode_utf8(text)
     try:
+        if isinstance(text, str) and not text.startswith("\ufeff"):
+            return _decoder(max_int_digits).decode(text)
+        # what json.loads checks before decoding (a BOM is refused, a bytearray decoded)
         return json.loads(
             text,
             parse_constant=_reject_constant,
@@ -209,6 +212,17 @@ def parse_json(text: str | bytes, *, max_int_digits: int = MAX_INT_DIGITS) -> An
         raise InputError("not valid JSON (nested too deeply)") from None
     except (ValueError, MemoryError) as err:
         raise InputError(f"not valid JSON ({str(err)[:80]})") from None
+
+
+@functools.cache
+def _decoder(max_int_digits: int) -> json.JSONDecoder:
+    """The strict decoder of :func:`parse_json` for one digit limit, built once (what
+    ``json.loads`` with these hooks builds on every call)."""
+    return json.JSONDecoder(
+        parse_constant=_reject_constant,
+        parse_float=_finite_float,
+        parse_int=functools.partial(_bounded_int, limit=max_int_digits),
+    )
 
 
 def _reject_constant(name: str) -> NoReturn:

@@ -111,7 +111,20 @@ def load_secret(path: Path | None, environ: Mapping[str, str] | None = None) -> 
 
 
 def _mac(secret: bytes, key: str, payload: bytes) -> bytes:
-    return hmac.new(secret, key.encode() + b"\n" + payload, hashlib.sha256).hexdigest().encode()
+    # HMAC-SHA256 from the secret's keyed state, copied (the key schedule runs once per
+    # secret instead of once per payload); the same digest as hmac.new(secret, msg, sha256)
+    keyed = _KEYED.get(secret)
+    if keyed is None:
+        if len(_KEYED) >= 64:  # a process has one secret; a test may try many
+            _KEYED.clear()
+        keyed = _KEYED[secret] = hmac.new(secret, digestmod=hashlib.sha256)
+    h = keyed.copy()
+    h.update(key.encode() + b"\n" + payload)
+    return h.hexdigest().encode()
+
+
+_KEYED: dict[bytes, hmac.HMAC] = {}
+"""The keyed HMAC state of each secret a process has used (one, in practice)."""
 
 
 def seal(secret: bytes | None, key: str, payload: bytes) -> bytes:

@@ -162,7 +162,7 @@ class Journal:
 
     def _write(self, obj: dict[str, Any]) -> None:
         assert self._fh is not None
-        self._fh.write(json.dumps(obj, separators=(",", ":")) + "\n")
+        self._fh.write(_ENCODER.encode(obj) + "\n")
         self._fh.flush()
 
     def _truncate_torn_tail(self) -> None:
@@ -172,6 +172,9 @@ class Journal:
             with open(self.path, "r+b") as fh:
                 fh.truncate(end)
 
+
+_ENCODER = json.JSONEncoder(separators=(",", ":"))
+"""The journal's encoder, built once (the text of ``json.dumps`` with these separators)."""
 
 _RUN = re.compile(r"^[A-Za-z0-9_\-]{1,64}$")
 

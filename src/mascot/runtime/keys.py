@@ -187,7 +187,22 @@ class Keys:
         key
             A received key expression.
         """
-        return parse_key(self.team, key)
+        # a node receives on a handful of keys: parse each once (a rejected key raises
+        # every time and is never kept; the cache is bounded against a peer inventing keys)
+        info = _PARSED.get((self.team, key))
+        if info is None:
+            info = parse_key(self.team, key)
+            if len(_PARSED) >= _PARSED_MAX:
+                _PARSED.clear()
+            _PARSED[(self.team, key)] = info
+        return info
+
+
+_PARSED: dict[tuple[str, str], KeyInfo] = {}
+"""Keys already parsed, by team and key: :class:`KeyInfo` is frozen, so one may be shared."""
+
+_PARSED_MAX = 4096
+"""The most keys :data:`_PARSED` holds before it starts afresh."""
 
 
 def parse_key(team: str, key: str) -> KeyInfo:

@@ -28,6 +28,7 @@ The agent's objects become payloads and back in :mod:`mascot.runtime.payloads`.
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Mapping
 from typing import Annotated, Any, Literal, TypeVar
 
@@ -63,6 +64,7 @@ __all__ = [
     "StatusWire",
     "should_log",
     "decode",
+    "decode_strict",
     "parse_json",
     "validate",
     "encode",
@@ -404,11 +406,49 @@ def encode(obj: Mapping[str, Any] | WireModel) -> bytes:
     """
     if isinstance(obj, BaseModel):
         obj = obj.model_dump(mode="json", exclude_none=False)
-    return json.dumps(obj, allow_nan=False, separators=(",", ":"), default=json_default).encode()
+    return _ENCODER.encode(obj).encode()
+
+
+_ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"), default=json_default)
+"""The encoder of :func:`encode`, built once (``json.dumps`` with these arguments builds one
+on every call; the text is the same)."""
+
+_NOT_PLAIN = re.compile(
+    rb"\\u|NaN|Infinity|(?<![0-9.])[0-9]{%d}|[:\[,]\s*-?[0-9]+(?:\.[0-9]+)?[eE][+-]?[0-9]{3}"
+    % (MAX_INT_DIGITS + 1)
+)
+"""What only :func:`parse_json`'s own checks judge: a ``\\u`` escape (it may be a lone
+surrogate), ``NaN`` or ``Infinity``, a run of more digits than :data:`MAX_INT_DIGITS` that is not a
+fraction's (an integer too long), a number with an exponent of three digits (``1e400``
+overflows; with at most 18 digits before the point and an exponent of two, no number
+does). A payload with none of them is
+*plain* (one whose text merely looks like them, in a string, is judged by the strict path)."""
+
+
+_SCREEN = bytes.maketrans(b"123456789E", b"000000000e")
+_LONG = b"0" * (MAX_INT_DIGITS + 1)
+
+
+def _plain(payload: bytes) -> bool:
+    """Whether :data:`_NOT_PLAIN` finds nothing in ``payload``.
+
+    Substring searches decide where they suffice: in the payload with its digits made
+    ``0``, ``E`` made ``e`` and its signs dropped, each match of the rule leaves one of
+    five substrings, so a payload with none of them is plain. The regular expression
+    (several times slower than pydantic's whole parse) runs only on one that holds one.
+    """
+    d = payload.translate(_SCREEN, b"+-")
+    if b"\\u" in d or b"NaN" in d or b"Infinity" in d or _LONG in d or b"e000" in d:
+        return _NOT_PLAIN.search(payload) is None
+    return True
 
 
 def decode(model: type[W], payload: bytes | str) -> W:
     """Parse and validate one payload.
+
+    A plain payload (:func:`_plain`: every payload the runtime makes) is parsed and
+    validated by pydantic in one pass; any other, and any the fast path refuses, by
+    :func:`decode_strict`, whose answer it is in either case.
 
     Parameters
     ----------
@@ -422,6 +462,36 @@ def decode(model: type[W], payload: bytes | str) -> W:
     WireError
         Too large, not UTF-8 JSON, not an object, NaN / Infinity, or a schema error (the
         first, as ``field: reason``).
+    """
+    if isinstance(payload, bytes) and len(payload) <= MAX_PAYLOAD and _plain(payload):
+        # The fast path: pydantic parses and validates a plain payload in one pass. On a
+        # plain payload it reads the same values as parse_json (strict UTF-8 JSON,
+        # correctly rounded floats, the last of duplicate keys), so what it accepts the
+        # path below accepts as the same model; whatever it refuses goes the path below,
+        # whose verdict and message stand (tests/test_runtime_wire_fast.py holds the
+        # two paths to the same answers).
+        try:
+            return model.model_validate_json(payload)
+        except Exception:  # ValidationError, or worse: the strict path decides
+            pass
+    return decode_strict(model, payload)
+
+
+def decode_strict(model: type[W], payload: bytes | str) -> W:
+    """:func:`decode` without its fast path: :func:`parse_json`, then :func:`validate`
+    (the judge of the fast path, and its answer for every payload the fast path refuses).
+
+    Parameters
+    ----------
+    model
+        The wire model the payload must match.
+    payload
+        The bytes (or text) received.
+
+    Raises
+    ------
+    WireError
+        As :func:`decode`.
     """
     data = parse_json(payload)
     if not isinstance(data, dict):
