@@ -7,10 +7,16 @@
 2. Message latency on loopback between two processes over Zenoh: round trips of a protocol
    message (a formation request) as raw bytes, and with the runtime's validation (schema and
    team gates) on both ends; one-way latency is half the round trip.
+3. The floor of a lockstep launch: the periods of a world and four agent processes that
+   only exchange ticks and results of the runtime's sizes over Zenoh, received as the nodes
+   receive (:func:`bench_floor`), and the wall time of a launch to ``--horizon 0.1`` (the
+   start-up, the files, the verification). Their sum for 2001 periods is the least a
+   lockstep launch of the case study can take with this transport.
 
 Usage::
 
-    .venv/bin/python benchmarks/runtime_bench.py [--runs 3] [--messages 2000] [--json]
+    .venv/bin/python benchmarks/runtime_bench.py [--runs 3] [--messages 2000] [--floor-only]
+        [--json]
 """
 
 from __future__ import annotations
@@ -195,6 +201,114 @@ def bench_latency(n: int) -> list[dict]:
     return rows
 
 
+# ----------------------------------------------------------- 3. the transport's floor
+
+
+def _floor_agent(endpoint: str, agent: str) -> None:
+    """One agent of the floor: answer each tick on ``agent/<id>/tick`` with a result of a
+    result's size on ``agent/<id>/out``, received as the agent node receives (a Zenoh
+    callback handing the sample to the main thread through a queue), nothing decoded."""
+    from mascot.runtime.bus import Bus, BusConfig
+    from mascot.runtime.keys import Keys
+
+    keys = Keys(TEAM)
+    bus = Bus(BusConfig(connect=(endpoint,)))
+    q: queue.Queue = queue.Queue()
+    bus.subscribe(keys.tick(agent), lambda k, p: q.put(p))
+    bus.declare_token(keys.alive(agent, "floor"))
+    result = b"r" * FLOOR_BYTES
+    while q.get() != b"end":
+        bus.put(keys.out(agent), result)
+    bus.close()
+
+
+FLOOR_BYTES = 190
+"""Bytes of a tick and of a result in the floor (the case study's are 150-250)."""
+
+
+def bench_floor(agents: int, periods: int, runs: int) -> dict:
+    """The least a lockstep period costs with one process per agent over Zenoh: a world
+    that puts one tick per agent and waits for every answer, agents that answer at once,
+    each end receiving through a callback and a queue as the nodes do, and no payload
+    made, sealed, parsed or validated, no step, no record. Median of ``runs`` runs.
+
+    Parameters
+    ----------
+    agents
+        Agent processes (the case study's 4).
+    periods
+        Periods per run (the case study's 2001).
+    runs
+        Runs (a fresh set of processes each).
+    """
+    from mascot.runtime.bus import Bus, BusConfig
+    from mascot.runtime.keys import Keys
+    from mascot.runtime.launch import free_endpoint
+
+    keys = Keys(TEAM)
+    ids = [str(i + 1) for i in range(agents)]
+    tick = b"t" * FLOOR_BYTES
+    per_period, world_cpu = [], []
+    for _ in range(runs):
+        endpoint = free_endpoint()
+        bus = Bus(BusConfig(listen=(endpoint,)))
+        up: set[str] = set()
+        bus.watch_liveliness(keys.alive("*"), lambda k, alive, up=up: alive and up.add(k))
+        q: queue.Queue = queue.Queue()
+        bus.subscribe(keys.all_agents("out"), lambda k, p, q=q: q.put(k))
+        procs = [
+            subprocess.Popen([sys.executable, __file__, "--floor-agent", endpoint, a]) for a in ids
+        ]
+        try:
+            deadline = time.monotonic() + 60
+            while len(up) < agents and time.monotonic() < deadline:
+                time.sleep(0.01)
+            time.sleep(0.3)
+            for _ in range(50):  # warm-up
+                for a in ids:
+                    bus.put(keys.tick(a), tick)
+                for _ in ids:
+                    q.get(timeout=10)
+            c0, t0 = time.process_time(), time.perf_counter()
+            for _ in range(periods):
+                for a in ids:
+                    bus.put(keys.tick(a), tick)
+                for _ in ids:
+                    q.get(timeout=10)
+            per_period.append((time.perf_counter() - t0) / periods)
+            world_cpu.append((time.process_time() - c0) / periods)
+            for a in ids:
+                bus.put(keys.tick(a), b"end")
+            for pr in procs:
+                pr.wait(timeout=30)
+        finally:
+            for pr in procs:
+                if pr.poll() is None:
+                    pr.kill()
+            bus.close()
+    return {
+        "agents": agents,
+        "periods": periods,
+        "ms_per_period": 1e3 * statistics.median(per_period),
+        "ms_per_period_min": 1e3 * min(per_period),
+        "world_cpu_ms_per_period": 1e3 * statistics.median(world_cpu),
+    }
+
+
+def bench_startup(runs: int) -> float:
+    """Median wall seconds of a lockstep launch of the case study to ``--horizon 0.1``
+    (11 periods: the processes' start-up, the files and the verification)."""
+    walls = []
+    for _ in range(runs):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = [sys.executable, "-m", "mascot.runtime", "launch", str(CASE_STUDY)]
+            cmd += ["--out", tmp, "--no-figures", "--team", TEAM, "--horizon", "0.1"]
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, timeout=600)
+            walls.append(time.perf_counter() - t0)
+    return statistics.median(walls)
+
+
 # ------------------------------------------------------------------------- main
 
 
@@ -231,32 +345,54 @@ def main() -> int:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--echo", help=argparse.SUPPRESS)
     p.add_argument("--validate", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--floor-agent", nargs=2, help=argparse.SUPPRESS)
+    p.add_argument(
+        "--floor-only", action="store_true", help="only the transport's floor and the start-up"
+    )
     args = p.parse_args()
     if args.echo:
         _echo(args.echo, args.validate)
         return 0
-    runs = bench_runs(max(1, args.runs))
-    lat = bench_latency(max(100, args.messages))
+    if args.floor_agent:
+        _floor_agent(*args.floor_agent)
+        return 0
+    runs = [] if args.floor_only else bench_runs(max(1, args.runs))
+    lat = [] if args.floor_only else bench_latency(max(100, args.messages))
+    floor = bench_floor(4, 2001, max(1, args.runs))
+    startup = bench_startup(max(1, args.runs))
+    floor["startup_s"] = startup
+    floor["launch_floor_s"] = startup + floor["periods"] * floor["ms_per_period"] / 1e3
     if args.json:
-        print(json.dumps({"machine": machine(), "runs": runs, "latency": lat}, indent=2))
+        out = {"machine": machine(), "runs": runs, "latency": lat, "floor": floor}
+        print(json.dumps(out, indent=2))
         return 0
     m = machine()
     print(
         f"{m['date']}: Python {m['python']}, {m['machine']}, {m['cpus']} CPUs, "
         f"eclipse-zenoh {m['eclipse-zenoh']}"
     )
-    _table(
-        "case study, 20 s at dt = 0.01 s (2001 periods), median",
-        runs,
-        [
-            ("run", "run"),
-            ("processes", "processes"),
-            ("wall_s", "wall s (all)"),
-            ("loop_s", "world loop s"),
-            ("ms_per_period", "ms / period"),
-            ("vs_in_process", "x in process"),
-        ],
+    if runs:
+        _table(
+            "case study, 20 s at dt = 0.01 s (2001 periods), median",
+            runs,
+            [
+                ("run", "run"),
+                ("processes", "processes"),
+                ("wall_s", "wall s (all)"),
+                ("loop_s", "world loop s"),
+                ("ms_per_period", "ms / period"),
+                ("vs_in_process", "x in process"),
+            ],
+        )
+    print(
+        f"the floor: a lockstep period of 4 echo agents over Zenoh "
+        f"{floor['ms_per_period']:.3f} ms (min {floor['ms_per_period_min']:.3f}; the world's "
+        f"CPU {floor['world_cpu_ms_per_period']:.3f} ms); a launch to --horizon 0.1 "
+        f"{startup:.2f} s; so a lockstep launch of 2001 periods takes at least "
+        f"{floor['launch_floor_s']:.2f} s"
     )
+    if not lat:
+        return 0
     _table(
         "message latency on loopback, one way (half the round trip)",
         lat,

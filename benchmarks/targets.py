@@ -12,7 +12,9 @@ says otherwise. The rows (docs/performance.md states them, with today's figures)
   ``mascot run --no-figures`` over its 60 s (the median of ``--runs`` runs, the first one
   with the tasks not yet in the Spot cache);
 * the lockstep runtime: ``mascot launch --no-figures`` of the case study, against the
-  in-process run of the same scenario (whole processes both);
+  in-process run of the same scenario (whole processes both), and its floor
+  (``benchmarks/runtime_bench.py --floor-only``: a launch to ``--horizon 0.1`` plus 2001
+  lockstep periods of a world and four agents over Zenoh that only exchange bytes);
 * ``mascot plan`` of the case study (its Spot cache warm after the warm-up), beside the
   interpreter alone (``python -c pass``);
 * planning: ``benchmarks/plan_bench.py`` (CPU minimum per plan against P_MAS_TG's best
@@ -117,6 +119,14 @@ def rows_in_process(tmp: Path, runs: int) -> list[dict[str, object]]:
         [MASCOT, "launch", CASE_STUDY, "--out", str(tmp / "launch"), "--no-figures"], runs
     )
     ratio = launch["wall_s"] / run["wall_s"]
+    bench = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "runtime_bench.py"), "--floor-only"]
+        + ["--json", "--runs", str(runs)],
+        cwd=ROOT,
+        capture_output=True,
+        check=True,
+    )
+    floor = json.loads(bench.stdout)["floor"]
     sim = simulator_cpu(max(runs, 3))
     return [
         {
@@ -140,6 +150,16 @@ def rows_in_process(tmp: Path, runs: int) -> list[dict[str, object]]:
             "figure": f"{launch['wall_s']:.2f} s wall, {ratio:.1f}x the in-process run",
             "target": "<= 2x",
             "met": ratio <= 2.0,
+        },
+        {
+            "row": "its floor: a launch to `--horizon 0.1` + 2001 periods of echo agents",
+            "wall_s": floor["launch_floor_s"],
+            "figure": f"{floor['startup_s']:.2f} s + 2001 x {floor['ms_per_period']:.3f} ms = "
+            f"{floor['launch_floor_s']:.2f} s, {floor['launch_floor_s'] / run['wall_s']:.1f}x "
+            f"the in-process run; the launch is {launch['wall_s'] / floor['launch_floor_s']:.2f}x "
+            "its floor",
+            "target": "-",
+            "met": None,
         },
     ]
 
