@@ -286,6 +286,45 @@ def test_forked_child_runs_the_runtime_command_with_its_status_and_log(tmp_path)
     slow.send_signal(signal.SIGTERM)  # already gone: nothing happens
 
 
+_FREEZE_PROBE = """
+import gc, sys
+from pathlib import Path
+from mascot.runtime.forks import fork_server
+import mascot.runtime._freeze
+def report(argv):
+    print("frozen", gc.get_freeze_count())
+    return 0
+if __name__ == "__main__":
+    assert gc.get_freeze_count() == 0  # imported outside a fork server: nothing frozen
+    forks = fork_server(report)
+    log = Path(sys.argv[1])
+    log.write_text("")
+    assert forks.start([], log, {}).wait(timeout=60) == 0
+    print(log.read_text().strip())
+"""
+
+
+def test_the_fork_server_freezes_its_imports_for_its_children(tmp_path):
+    """The fork server imports mascot.runtime._freeze last and freezes what its imports
+    made, so its children start with those objects frozen; the same import anywhere else
+    freezes nothing."""
+    from mascot.runtime._freeze import in_fork_server
+
+    server = "from multiprocessing.forkserver import main; main(5, 6, ['mascot'], **{})"
+    assert in_fork_server([sys.executable, "-B", "-c", server])
+    assert not in_fork_server([sys.executable, "-c", "import sys;exec(eval(sys.stdin.readline()))"])
+    script = tmp_path / "probe.py"
+    script.write_text(_FREEZE_PROBE)
+    out = subprocess.run(
+        [sys.executable, str(script), str(tmp_path / "child.log")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    ).stdout.split()
+    assert out[0] == "frozen" and int(out[1]) > 10_000, out
+
+
 def test_a_killed_launcher_leaves_no_process_behind(tmp_path, launches):
     """SIGKILL the launcher mid-run: its world and agents (forked from its fork server,
     which outlives it) stop by themselves, through the lifeline only it held."""

@@ -19,12 +19,15 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
-__all__ = ["FORKSERVER_PRELOAD", "ChildMain", "Child", "ForkServer", "ForkedChild", "fork_server"]
+__all__ = ["FORKSERVER_PRELOAD", "FREEZE", "ChildMain", "Child", "ForkServer", "ForkedChild", "fork_server"]
 
 
 FORKSERVER_PRELOAD = ("mascot.runtime.world_node", "mascot.runtime.agent_node")
 """Modules the fork server imports once, so that every process forked from it has them
 (with those of the entry point it is given)."""
+
+FREEZE = "mascot.runtime._freeze"
+"""The module the fork server imports last: it freezes what the imports before it made."""
 
 ChildMain = Callable[[Sequence[str]], int]
 """The entry point a forked child runs: ``main(argv) -> exit status``, where ``argv`` is
@@ -115,7 +118,8 @@ class ForkServer:
     def __init__(self, main: ChildMain, preload: Sequence[str] = ()) -> None:
         self.main = main
         self.ctx = multiprocessing.get_context("forkserver")
-        modules = dict.fromkeys([main.__module__, *preload, *FORKSERVER_PRELOAD])
+        # the freeze last: after every import (mascot.runtime._freeze)
+        modules = dict.fromkeys([main.__module__, *preload, *FORKSERVER_PRELOAD, FREEZE])
         self.ctx.set_forkserver_preload(list(modules))
         self._lifeline, self._held = self.ctx.Pipe(duplex=False)  # read end, write end
 
