@@ -204,33 +204,65 @@ def bench_latency(n: int) -> list[dict]:
 # ----------------------------------------------------------- 3. the transport's floor
 
 
-def _floor_agent(endpoint: str, agent: str) -> None:
-    """One agent of the floor: answer each tick on ``agent/<id>/tick`` with a result of a
-    result's size on ``agent/<id>/out``, received as the agent node receives (a Zenoh
-    callback handing the sample to the main thread through a queue), nothing decoded."""
+def _floor_agent(endpoint: str, agent: str, wire: str) -> None:
+    """One agent of the floor: answer each tick on ``agent/<id>/tick`` with a result on
+    ``agent/<id>/out``, received as the agent node receives (a Zenoh callback handing the
+    sample to the main thread through a queue). With ``wire == "1"`` the tick is unsealed
+    and validated and the result made and sealed with the runtime's functions, as a node
+    must; else both are bytes of a payload's size."""
+    from mascot.runtime.auth import seal, unseal
     from mascot.runtime.bus import Bus, BusConfig
     from mascot.runtime.keys import Keys
+    from mascot.runtime.wire import TickWire, decode, encode
 
     keys = Keys(TEAM)
     bus = Bus(BusConfig(connect=(endpoint,)))
     q: queue.Queue = queue.Queue()
-    bus.subscribe(keys.tick(agent), lambda k, p: q.put(p))
+    tick_key, out_key = keys.tick(agent), keys.out(agent)
+    bus.subscribe(tick_key, lambda k, p: q.put(p))
     bus.declare_token(keys.alive(agent, "floor"))
-    result = b"r" * FLOOR_BYTES
-    while q.get() != b"end":
-        bus.put(keys.out(agent), result)
+    raw = b"r" * FLOOR_BYTES
+    while (p := q.get()) != b"end":
+        if wire == "1":
+            tick = decode(TickWire, unseal(FLOOR_SECRET, tick_key, p))
+            result = {**FLOOR_RESULT, "k": tick.k, "agent": agent, "t": tick.t}
+            bus.put(out_key, seal(FLOOR_SECRET, out_key, encode(result)))
+        else:
+            bus.put(out_key, raw)
     bus.close()
 
 
 FLOOR_BYTES = 190
 """Bytes of a tick and of a result in the floor (the case study's are 150-250)."""
 
+FLOOR_SECRET = b"0123456789abcdef0123456789abcdef"
 
-def bench_floor(agents: int, periods: int, runs: int) -> dict:
+FLOOR_TICK = {
+    "run": "3c8732652a82",
+    "position": [1.9143102988342062, 3.4159924142296423],
+    "neighbors": {"2": [0.6962553013573474, 1.0198672235892725]},
+    "inbox": [],
+    "instance": "daad18883c35-111c59e77cd7e0b2545632fb34288ad1",
+}
+"""A tick of the case study (with ``k``, ``t``, ``acked`` and ``ticked`` added each period)."""
+
+FLOOR_RESULT = {
+    "control": {"kind": "velocity", "u": [-0.7136169829328819, -0.7005360816330384]},
+    "outbox": [],
+    "events": [],
+    "mode": "nav",
+    "goal": "R4",
+}
+"""A result of the case study (with ``k``, ``agent`` and ``t`` added)."""
+
+
+def bench_floor(agents: int, periods: int, runs: int, wire: bool = False) -> dict:
     """The least a lockstep period costs with one process per agent over Zenoh: a world
     that puts one tick per agent and waits for every answer, agents that answer at once,
-    each end receiving through a callback and a queue as the nodes do, and no payload
-    made, sealed, parsed or validated, no step, no record. Median of ``runs`` runs.
+    each end receiving through a callback and a queue as the nodes do, and no step, no
+    record. Without ``wire`` no payload is made, sealed, parsed or validated (the
+    transport's floor); with it every tick and result is, by the runtime's functions (the
+    floor of a wire whose every payload is validated and sealed). Median of ``runs`` runs.
 
     Parameters
     ----------
@@ -240,14 +272,29 @@ def bench_floor(agents: int, periods: int, runs: int) -> dict:
         Periods per run (the case study's 2001).
     runs
         Runs (a fresh set of processes each).
+    wire
+        Whether the payloads are made, sealed, unsealed and validated.
     """
+    from mascot.runtime.auth import seal, unseal
     from mascot.runtime.bus import Bus, BusConfig
     from mascot.runtime.keys import Keys
     from mascot.runtime.launch import free_endpoint
+    from mascot.runtime.wire import ResultWire, decode, encode
 
     keys = Keys(TEAM)
     ids = [str(i + 1) for i in range(agents)]
-    tick = b"t" * FLOOR_BYTES
+    raw = b"t" * FLOOR_BYTES
+
+    def tick(a: str, k: int) -> bytes:
+        if not wire:
+            return raw
+        obj = {**FLOOR_TICK, "k": k, "t": k * 0.01, "acked": k - 1, "ticked": k - 1}
+        return seal(FLOOR_SECRET, keys.tick(a), encode(obj))
+
+    def answer(key: str, payload: bytes) -> None:
+        if wire:
+            decode(ResultWire, unseal(FLOOR_SECRET, key, payload))
+
     per_period, world_cpu = [], []
     for _ in range(runs):
         endpoint = free_endpoint()
@@ -255,26 +302,28 @@ def bench_floor(agents: int, periods: int, runs: int) -> dict:
         up: set[str] = set()
         bus.watch_liveliness(keys.alive("*"), lambda k, alive, up=up: alive and up.add(k))
         q: queue.Queue = queue.Queue()
-        bus.subscribe(keys.all_agents("out"), lambda k, p, q=q: q.put(k))
+        bus.subscribe(keys.all_agents("out"), lambda k, p, q=q: q.put((k, p)))
+        flag = "1" if wire else "0"
         procs = [
-            subprocess.Popen([sys.executable, __file__, "--floor-agent", endpoint, a]) for a in ids
+            subprocess.Popen([sys.executable, __file__, "--floor-agent", endpoint, a, flag])
+            for a in ids
         ]
         try:
             deadline = time.monotonic() + 60
             while len(up) < agents and time.monotonic() < deadline:
                 time.sleep(0.01)
             time.sleep(0.3)
-            for _ in range(50):  # warm-up
+            for k in range(50):  # warm-up
                 for a in ids:
-                    bus.put(keys.tick(a), tick)
+                    bus.put(keys.tick(a), tick(a, k))
                 for _ in ids:
-                    q.get(timeout=10)
+                    answer(*q.get(timeout=10))
             c0, t0 = time.process_time(), time.perf_counter()
-            for _ in range(periods):
+            for k in range(50, 50 + periods):
                 for a in ids:
-                    bus.put(keys.tick(a), tick)
+                    bus.put(keys.tick(a), tick(a, k))
                 for _ in ids:
-                    q.get(timeout=10)
+                    answer(*q.get(timeout=10))
             per_period.append((time.perf_counter() - t0) / periods)
             world_cpu.append((time.process_time() - c0) / periods)
             for a in ids:
@@ -289,6 +338,7 @@ def bench_floor(agents: int, periods: int, runs: int) -> dict:
     return {
         "agents": agents,
         "periods": periods,
+        "wire": wire,
         "ms_per_period": 1e3 * statistics.median(per_period),
         "ms_per_period_min": 1e3 * min(per_period),
         "world_cpu_ms_per_period": 1e3 * statistics.median(world_cpu),
@@ -345,7 +395,7 @@ def main() -> int:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--echo", help=argparse.SUPPRESS)
     p.add_argument("--validate", action="store_true", help=argparse.SUPPRESS)
-    p.add_argument("--floor-agent", nargs=2, help=argparse.SUPPRESS)
+    p.add_argument("--floor-agent", nargs=3, help=argparse.SUPPRESS)
     p.add_argument(
         "--floor-only", action="store_true", help="only the transport's floor and the start-up"
     )
@@ -359,11 +409,14 @@ def main() -> int:
     runs = [] if args.floor_only else bench_runs(max(1, args.runs))
     lat = [] if args.floor_only else bench_latency(max(100, args.messages))
     floor = bench_floor(4, 2001, max(1, args.runs))
+    wired = bench_floor(4, 2001, max(1, args.runs), wire=True)
     startup = bench_startup(max(1, args.runs))
-    floor["startup_s"] = startup
-    floor["launch_floor_s"] = startup + floor["periods"] * floor["ms_per_period"] / 1e3
+    for f in (floor, wired):
+        f["startup_s"] = startup
+        f["launch_floor_s"] = startup + f["periods"] * f["ms_per_period"] / 1e3
     if args.json:
         out = {"machine": machine(), "runs": runs, "latency": lat, "floor": floor}
+        out["floor_wire"] = wired
         print(json.dumps(out, indent=2))
         return 0
     m = machine()
@@ -384,13 +437,14 @@ def main() -> int:
                 ("vs_in_process", "x in process"),
             ],
         )
-    print(
-        f"the floor: a lockstep period of 4 echo agents over Zenoh "
-        f"{floor['ms_per_period']:.3f} ms (min {floor['ms_per_period_min']:.3f}; the world's "
-        f"CPU {floor['world_cpu_ms_per_period']:.3f} ms); a launch to --horizon 0.1 "
-        f"{startup:.2f} s; so a lockstep launch of 2001 periods takes at least "
-        f"{floor['launch_floor_s']:.2f} s"
-    )
+    for f, what in ((floor, "bytes only"), (wired, "payloads sealed and validated")):
+        print(
+            f"the floor ({what}): a lockstep period of 4 echo agents over Zenoh "
+            f"{f['ms_per_period']:.3f} ms (min {f['ms_per_period_min']:.3f}; the world's "
+            f"CPU {f['world_cpu_ms_per_period']:.3f} ms); with a launch to --horizon 0.1 "
+            f"({startup:.2f} s) a lockstep launch of 2001 periods takes at least "
+            f"{f['launch_floor_s']:.2f} s"
+        )
     if not lat:
         return 0
     _table(

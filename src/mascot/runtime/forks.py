@@ -19,7 +19,15 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
-__all__ = ["FORKSERVER_PRELOAD", "FREEZE", "ChildMain", "Child", "ForkServer", "ForkedChild", "fork_server"]
+__all__ = [
+    "FORKSERVER_PRELOAD",
+    "FREEZE",
+    "ChildMain",
+    "Child",
+    "ForkServer",
+    "ForkedChild",
+    "fork_server",
+]
 
 
 FORKSERVER_PRELOAD = ("mascot.runtime.world_node", "mascot.runtime.agent_node")

@@ -76,6 +76,10 @@ _RUNTIME_MODULE = ("-m", "mascot.runtime")
 _forkserver = fork_server  # the launcher's, replaceable (tests run without a fork server)
 
 
+POLL = 0.01
+"""Seconds between the launcher's looks at its children (an exit is noticed within it)."""
+
+
 def _signal_name(signum: int) -> str:
     try:
         return signal.Signals(signum).name
@@ -401,7 +405,7 @@ class Launcher:
                     self.agents[aid] = self._spawn(f"agent-{aid}", self.agent_command(aid))
                     del respawn_at[aid]
                     self._write_pids()
-            time.sleep(0.05)
+            time.sleep(POLL)
 
     def _last_line(self, name: str) -> str:
         try:
@@ -414,7 +418,7 @@ class Launcher:
         live = [p for p in self.agents.values() if p.poll() is None]
         deadline = time.monotonic() + 2.0
         while live and time.monotonic() < deadline:  # they end by themselves on the status
-            time.sleep(0.05)
+            time.sleep(POLL)
             live = [p for p in live if p.poll() is None]
         for p in live:
             p.send_signal(signal.SIGTERM)

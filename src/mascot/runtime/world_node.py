@@ -69,10 +69,11 @@ __all__ = ["CLOCKS", "WorldOptions", "WorldNode"]
 
 log = logging.getLogger(__name__)
 
-STATUS_WHILE_WAITING = 0.1
+STATUS_WHILE_WAITING = 0.02
 """Seconds between the world's status publications while it waits for its agents: an
 agent that starts waits for one to learn whether a process of its id already runs
-(:meth:`~mascot.runtime.agent_node.AgentNode.run`), so this is most of its start-up."""
+(:meth:`~mascot.runtime.agent_node.AgentNode.run`), so this is most of its start-up
+(at 0.1 s, the agents of a launch came up 0.1 s after they started)."""
 
 
 def _no_hook(point: str) -> None:
@@ -221,7 +222,7 @@ class WorldNode:
             if time.monotonic() - last_status > STATUS_WHILE_WAITING:
                 self._status("waiting")
                 last_status = time.monotonic()
-            self._drain(0.1)
+            self._drain(STATUS_WHILE_WAITING)
         for p in self.peers.values():
             p.up = True
             p.last_answer = time.monotonic()
