@@ -126,7 +126,8 @@ def rows_in_process(tmp: Path, runs: int) -> list[dict[str, object]]:
         capture_output=True,
         check=True,
     )
-    floor = json.loads(bench.stdout)["floor"]
+    floors = json.loads(bench.stdout)
+    floor, wired = floors["floor"], floors["floor_wire"]
     sim = simulator_cpu(max(runs, 3))
     return [
         {
@@ -151,16 +152,21 @@ def rows_in_process(tmp: Path, runs: int) -> list[dict[str, object]]:
             "target": "<= 2x",
             "met": ratio <= 2.0,
         },
-        {
-            "row": "its floor: a launch to `--horizon 0.1` + 2001 periods of echo agents",
-            "wall_s": floor["launch_floor_s"],
-            "figure": f"{floor['startup_s']:.2f} s + 2001 x {floor['ms_per_period']:.3f} ms = "
-            f"{floor['launch_floor_s']:.2f} s, {floor['launch_floor_s'] / run['wall_s']:.1f}x "
-            f"the in-process run; the launch is {launch['wall_s'] / floor['launch_floor_s']:.2f}x "
-            "its floor",
-            "target": "-",
-            "met": None,
-        },
+        *(
+            {
+                "row": f"its floor: a launch to `--horizon 0.1` + 2001 echo periods, {what}",
+                "wall_s": f["launch_floor_s"],
+                "figure": f"{f['startup_s']:.2f} s + 2001 x {f['ms_per_period']:.3f} ms = "
+                f"{f['launch_floor_s']:.2f} s, {f['launch_floor_s'] / run['wall_s']:.1f}x the "
+                f"in-process run; the launch is {launch['wall_s'] / f['launch_floor_s']:.2f}x it",
+                "target": "-",
+                "met": None,
+            }
+            for f, what in (
+                (floor, "bytes only"),
+                (wired, "every payload made, sealed, unsealed and validated"),
+            )
+        ),
     ]
 
 
