@@ -207,9 +207,10 @@ def bench_latency(n: int) -> list[dict]:
 def _floor_agent(endpoint: str, agent: str, wire: str) -> None:
     """One agent of the floor: answer each tick on ``agent/<id>/tick`` with a result on
     ``agent/<id>/out``, received as the agent node receives (a Zenoh callback handing the
-    sample to the main thread through a queue). With ``wire == "1"`` the tick is unsealed
-    and validated and the result made and sealed with the runtime's functions, as a node
-    must; else both are bytes of a payload's size."""
+    sample to the main thread through a queue). With ``wire == "pydantic"`` the tick is
+    unsealed and validated and the result made and sealed with the runtime's functions, as
+    a node must; with ``"msgspec"`` the same with msgspec's codec in place of the
+    runtime's (``wire_bench.msgspec_models``); else both are bytes of a payload's size."""
     from mascot.runtime.auth import seal, unseal
     from mascot.runtime.bus import Bus, BusConfig
     from mascot.runtime.keys import Keys
@@ -222,11 +223,23 @@ def _floor_agent(endpoint: str, agent: str, wire: str) -> None:
     bus.subscribe(tick_key, lambda k, p: q.put(p))
     bus.declare_token(keys.alive(agent, "floor"))
     raw = b"r" * FLOOR_BYTES
+    if wire == "msgspec":
+        import msgspec
+        from wire_bench import msgspec_models
+
+        models = msgspec_models()
+        assert models is not None
+        tick_decoder = msgspec.json.Decoder(models["tick"])
+        result_encoder = msgspec.json.Encoder()
     while (p := q.get()) != b"end":
-        if wire == "1":
+        if wire == "pydantic":
             tick = decode(TickWire, unseal(FLOOR_SECRET, tick_key, p))
             result = {**FLOOR_RESULT, "k": tick.k, "agent": agent, "t": tick.t}
             bus.put(out_key, seal(FLOOR_SECRET, out_key, encode(result)))
+        elif wire == "msgspec":
+            tick = tick_decoder.decode(unseal(FLOOR_SECRET, tick_key, p))
+            result = {**FLOOR_RESULT, "k": tick.k, "agent": agent, "t": tick.t}
+            bus.put(out_key, seal(FLOOR_SECRET, out_key, result_encoder.encode(result)))
         else:
             bus.put(out_key, raw)
     bus.close()
@@ -256,13 +269,14 @@ FLOOR_RESULT = {
 """A result of the case study (with ``k``, ``agent`` and ``t`` added)."""
 
 
-def bench_floor(agents: int, periods: int, runs: int, wire: bool = False) -> dict:
+def bench_floor(agents: int, periods: int, runs: int, wire: str = "none") -> dict:
     """The least a lockstep period costs with one process per agent over Zenoh: a world
     that puts one tick per agent and waits for every answer, agents that answer at once,
     each end receiving through a callback and a queue as the nodes do, and no step, no
-    record. Without ``wire`` no payload is made, sealed, parsed or validated (the
-    transport's floor); with it every tick and result is, by the runtime's functions (the
-    floor of a wire whose every payload is validated and sealed). Median of ``runs`` runs.
+    record. With ``wire`` ``"none"`` no payload is made, sealed, parsed or validated (the
+    transport's floor); with ``"pydantic"`` every tick and result is, by the runtime's
+    functions (the floor of a wire whose every payload is validated and sealed); with
+    ``"msgspec"`` the same with msgspec's codec (needs msgspec). Median of ``runs`` runs.
 
     Parameters
     ----------
@@ -273,7 +287,7 @@ def bench_floor(agents: int, periods: int, runs: int, wire: bool = False) -> dic
     runs
         Runs (a fresh set of processes each).
     wire
-        Whether the payloads are made, sealed, unsealed and validated.
+        ``"none"``, ``"pydantic"`` or ``"msgspec"``: how the payloads are made and read.
     """
     from mascot.runtime.auth import seal, unseal
     from mascot.runtime.bus import Bus, BusConfig
@@ -285,15 +299,28 @@ def bench_floor(agents: int, periods: int, runs: int, wire: bool = False) -> dic
     ids = [str(i + 1) for i in range(agents)]
     raw = b"t" * FLOOR_BYTES
 
+    if wire == "msgspec":
+        import msgspec
+        from wire_bench import msgspec_models
+
+        models = msgspec_models()
+        assert models is not None
+        result_decoder = msgspec.json.Decoder(models["result"])
+        tick_encode = msgspec.json.Encoder().encode
+    else:
+        tick_encode = encode
+
     def tick(a: str, k: int) -> bytes:
-        if not wire:
+        if wire == "none":
             return raw
         obj = {**FLOOR_TICK, "k": k, "t": k * 0.01, "acked": k - 1, "ticked": k - 1}
-        return seal(FLOOR_SECRET, keys.tick(a), encode(obj))
+        return seal(FLOOR_SECRET, keys.tick(a), tick_encode(obj))
 
     def answer(key: str, payload: bytes) -> None:
-        if wire:
+        if wire == "pydantic":
             decode(ResultWire, unseal(FLOOR_SECRET, key, payload))
+        elif wire == "msgspec":
+            result_decoder.decode(unseal(FLOOR_SECRET, key, payload))
 
     per_period, world_cpu = [], []
     for _ in range(runs):
@@ -303,9 +330,8 @@ def bench_floor(agents: int, periods: int, runs: int, wire: bool = False) -> dic
         bus.watch_liveliness(keys.alive("*"), lambda k, alive, up=up: alive and up.add(k))
         q: queue.Queue = queue.Queue()
         bus.subscribe(keys.all_agents("out"), lambda k, p, q=q: q.put((k, p)))
-        flag = "1" if wire else "0"
         procs = [
-            subprocess.Popen([sys.executable, __file__, "--floor-agent", endpoint, a, flag])
+            subprocess.Popen([sys.executable, __file__, "--floor-agent", endpoint, a, wire])
             for a in ids
         ]
         try:
@@ -409,14 +435,23 @@ def main() -> int:
     runs = [] if args.floor_only else bench_runs(max(1, args.runs))
     lat = [] if args.floor_only else bench_latency(max(100, args.messages))
     floor = bench_floor(4, 2001, max(1, args.runs))
-    wired = bench_floor(4, 2001, max(1, args.runs), wire=True)
+    wired = bench_floor(4, 2001, max(1, args.runs), wire="pydantic")
+    try:
+        import msgspec  # noqa: F401
+    except ImportError:
+        spec = None
+    else:
+        spec = bench_floor(4, 2001, max(1, args.runs), wire="msgspec")
     startup = bench_startup(max(1, args.runs))
-    for f in (floor, wired):
+    for f in (floor, wired, spec):
+        if f is None:
+            continue
         f["startup_s"] = startup
         f["launch_floor_s"] = startup + f["periods"] * f["ms_per_period"] / 1e3
     if args.json:
         out = {"machine": machine(), "runs": runs, "latency": lat, "floor": floor}
         out["floor_wire"] = wired
+        out["floor_msgspec"] = spec
         print(json.dumps(out, indent=2))
         return 0
     m = machine()
@@ -437,7 +472,13 @@ def main() -> int:
                 ("vs_in_process", "x in process"),
             ],
         )
-    for f, what in ((floor, "bytes only"), (wired, "payloads sealed and validated")):
+    for f, what in (
+        (floor, "bytes only"),
+        (wired, "payloads sealed and validated"),
+        (spec, "the same with msgspec's codec"),
+    ):
+        if f is None:
+            continue
         print(
             f"the floor ({what}): a lockstep period of 4 echo agents over Zenoh "
             f"{f['ms_per_period']:.3f} ms (min {f['ms_per_period_min']:.3f}; the world's "

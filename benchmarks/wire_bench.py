@@ -108,12 +108,14 @@ def pydantic_rows(data: dict[str, list[dict[str, Any]]], repeat: int) -> list[di
     return rows
 
 
-def msgspec_rows(data: dict[str, list[dict[str, Any]]], repeat: int) -> list[dict[str, Any]]:
-    """The same payloads with msgspec (``[]`` when it is not installed)."""
+def msgspec_models() -> dict[str, Any] | None:
+    """msgspec Structs of the tick, the result and the message with the wire's field
+    constraints (the result's events and bodies left unvalidated, so decoding into them is
+    a lower bound of the wire's cost), or None when msgspec is not installed."""
     try:
         import msgspec
     except ImportError:
-        return []
+        return None
     from typing import Annotated, Literal
 
     Finite = float  # msgspec refuses NaN / inf in strict JSON decoding
@@ -163,7 +165,16 @@ def msgspec_rows(data: dict[str, list[dict[str, Any]]], repeat: int) -> list[dic
         plan: dict[str, Any] | None = None
         replans: Nat | None = None
 
-    types = {"tick": Tick, "result": Result, "message": Msg}
+    return {"tick": Tick, "result": Result, "message": Msg}
+
+
+def msgspec_rows(data: dict[str, list[dict[str, Any]]], repeat: int) -> list[dict[str, Any]]:
+    """The same payloads with msgspec (``[]`` when it is not installed)."""
+    types = msgspec_models()
+    if types is None:
+        return []
+    import msgspec
+
     enc = msgspec.json.Encoder()
     rows = []
     for kind, items in data.items():
