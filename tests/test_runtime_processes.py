@@ -32,7 +32,7 @@ from mascot.runtime.wire import ResultWire, StateWire, StatusWire, decode, encod
 from mascot.sim.world import simulate
 from mascot.verify import verify_run
 
-from .conftest import CASE_STUDY
+from .conftest import CASE_STUDY, ROOT
 from .runtime_helpers import (
     PY,
     RUN_TIMEOUT,
@@ -540,3 +540,21 @@ def test_bad_arguments_are_one_line(args, fragment, tmp_path):
     r = subprocess.run([*PY, *args], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert r.returncode == 2
     assert fragment in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_the_runtime_benchmark_runs_its_floor_and_builds_its_payloads():
+    """benchmarks/runtime_bench.py still runs against today's runtime (its message payload
+    once fell behind the typed bodies unnoticed): its floor, with bytes and with the
+    runtime's codec, over a few periods of one echo agent, and its formation request."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import runtime_bench
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    from mascot.runtime.wire import MessageWire, decode
+
+    assert decode(MessageWire, runtime_bench._request_payload()).type == "request"
+    for wire in ("none", "pydantic"):
+        floor = runtime_bench.bench_floor(1, 30, 1, wire=wire)
+        assert floor["periods"] == 30 and floor["wire"] == wire
+        assert 0 < floor["ms_per_period_min"] <= floor["ms_per_period"]
