@@ -3,7 +3,8 @@
 :func:`mascot.runtime.wire.decode` lets pydantic parse and validate a *plain* payload in
 one pass; :func:`~mascot.runtime.wire.decode_strict` (mascot's strict JSON parse, then
 pydantic on the value) is the path every other payload takes and the judge here: for the
-case study's own payloads, and for hypothesis' mutations of them (values replaced by any
+case study's own payloads (the lockstep runtime's and the field runtime's), and for
+hypothesis' mutations of them (values replaced by any
 JSON value, keys dropped or added, numbers rewritten as overflowing, long, non-finite or
 other-typed literals, text escaped or not, duplicated keys), both paths must give the same
 answer: the same model, value for value and type for type, or the same error message.
@@ -20,6 +21,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from mascot.field.wire import FieldMessageWire, LogWire, PoseWire
 from mascot.runtime import wire
 from mascot.runtime.payloads import message_payload, result_payload
 from mascot.runtime.wire import (
@@ -82,6 +84,29 @@ def real(case_study) -> dict[type, list[dict[str, Any]]]:
             "alive": ["1", "2"],
             "admitted": {"1": "abc", "2": "def"},
         }
+    ]
+    # the field runtime's payloads (docs/runtime.md): poses, messages with the sender's
+    # body, and journal lines, whose head and line are JSON of any shape
+    ticks = out[TickWire]
+    out[PoseWire] = [
+        {
+            "agent": "2",
+            "k": t["k"],
+            "t": t["t"] + 0.0031,
+            "point": t["position"],
+            "body": t["position"],
+            "theta": -2.356194490192345,
+            "u": [0.25, -0.125],
+        }
+        for t in ticks[:: max(1, len(ticks) // 20)]
+    ]
+    out[FieldMessageWire] = [
+        {"message": m, "sender_body": [0.5, -1.75]} for m in out[MessageWire][:20]
+    ]
+    head = {"agent": "3", "run": "3c8732652a82", "dt": 0.01, "t0": 1766674800.125}
+    out[LogWire] = [{"head": head}] + [
+        {"head": head, "line": {"k": t["k"], "t": t["t"], "obs": t, "result": r}}
+        for t, r in zip(ticks[:20], out[ResultWire][:20], strict=True)
     ]
     assert all(out.values()) and any(r["outbox"] for r in out[ResultWire])
     return out
@@ -228,7 +253,8 @@ def _samples(real) -> list[tuple[type, dict[str, Any]]]:
         out.append((ResultWire, next(p for p in real[ResultWire] if p.get(has))))
     types = {m["type"]: m for m in real[MessageWire]}
     out += [(MessageWire, m) for _, m in sorted(types.items())]
-    return out + [(StateWire, real[StateWire][0]), (StatusWire, real[StatusWire][0])]
+    out += [(StateWire, real[StateWire][0]), (StatusWire, real[StatusWire][0])]
+    return out + [(m, real[m][1]) for m in (PoseWire, FieldMessageWire, LogWire)]
 
 
 def test_every_number_rewritten_gets_the_strict_answer(real):

@@ -59,7 +59,12 @@ def journal_text(entry: Mapping[str, Any]) -> str:
     entry
         JSON data.
     """
-    return json.dumps(entry, separators=(",", ":"), allow_nan=False, default=json_default)
+    return _ENCODER.encode(entry)
+
+
+_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False, default=json_default)
+"""The encoder of :func:`journal_text`, built once (``json.dumps`` with these arguments
+builds one for every line; the text is the same)."""
 
 
 def log_payload(head: Mapping[str, Any], line: str) -> bytes:
