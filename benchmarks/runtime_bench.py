@@ -8,10 +8,12 @@
    message (a formation request) as raw bytes, and with the runtime's validation (schema and
    team gates) on both ends; one-way latency is half the round trip.
 3. The floor of a lockstep launch: the periods of a world and four agent processes that
-   only exchange ticks and results of the runtime's sizes over Zenoh, received as the nodes
-   receive (:func:`bench_floor`), and the wall time of a launch to ``--horizon 0.1`` (the
-   start-up, the files, the verification). Their sum for 2001 periods is the least a
-   lockstep launch of the case study can take with this transport.
+   only exchange ticks and results over Zenoh, received as the nodes receive
+   (:func:`bench_floor`): bytes of the payloads' sizes, then payloads made, sealed,
+   unsealed and validated by the runtime's functions, then (where msgspec is installed)
+   the same with msgspec's codec; and the wall time of a launch to ``--horizon 0.1`` (the
+   start-up, the files, the verification). The start-up plus 2001 such periods is the
+   least a lockstep launch of the case study can take with this transport (and this wire).
 
 Usage::
 
