@@ -34,6 +34,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 CASE_STUDY = ROOT / "scenarios" / "paper_case_study.toml"
@@ -226,11 +227,7 @@ def _floor_agent(endpoint: str, agent: str, wire: str) -> None:
     bus.declare_token(keys.alive(agent, "floor"))
     raw = b"r" * FLOOR_BYTES
     if wire == "msgspec":
-        import msgspec
-        from wire_bench import msgspec_models
-
-        models = msgspec_models()
-        assert models is not None
+        msgspec, models = _msgspec()
         tick_decoder = msgspec.json.Decoder(models["tick"])
         result_encoder = msgspec.json.Encoder()
     while (p := q.get()) != b"end":
@@ -245,6 +242,17 @@ def _floor_agent(endpoint: str, agent: str, wire: str) -> None:
         else:
             bus.put(out_key, raw)
     bus.close()
+
+
+def _msgspec() -> tuple[Any, dict[str, Any]]:
+    """msgspec and the wire's Structs of ``wire_bench.msgspec_models`` (msgspec must be
+    installed)."""
+    import msgspec
+    from wire_bench import msgspec_models
+
+    models = msgspec_models()
+    assert models is not None
+    return msgspec, models
 
 
 FLOOR_BYTES = 190
@@ -302,11 +310,7 @@ def bench_floor(agents: int, periods: int, runs: int, wire: str = "none") -> dic
     raw = b"t" * FLOOR_BYTES
 
     if wire == "msgspec":
-        import msgspec
-        from wire_bench import msgspec_models
-
-        models = msgspec_models()
-        assert models is not None
+        msgspec, models = _msgspec()
         result_decoder = msgspec.json.Decoder(models["result"])
         tick_encode = msgspec.json.Encoder().encode
     else:

@@ -1,7 +1,7 @@
 """The wire's fast path against its judge.
 
 :func:`mascot.runtime.wire.decode` lets pydantic parse and validate a *plain* payload in
-one pass; :func:`~mascot.runtime.wire.decode_strict` (mascot's strict JSON parse, then
+one pass; its strict path (``wire._decode_strict``: mascot's strict JSON parse, then
 pydantic on the value) is the path every other payload takes and the judge here: for the
 case study's own payloads (the lockstep runtime's and the field runtime's), and for
 hypothesis' mutations of them (values replaced by any
@@ -32,7 +32,6 @@ from mascot.runtime.wire import (
     TickWire,
     WireError,
     decode,
-    decode_strict,
     encode,
 )
 from mascot.sim.world import World
@@ -124,7 +123,7 @@ def _answer(fn, model: type, payload: bytes) -> tuple[str, ...]:
 
 
 def _same(model: type, payload: bytes) -> tuple[str, ...]:
-    fast, strict = _answer(decode, model, payload), _answer(decode_strict, model, payload)
+    fast, strict = _answer(decode, model, payload), _answer(wire._decode_strict, model, payload)
     assert fast == strict, payload
     return fast
 

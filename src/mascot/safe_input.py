@@ -195,15 +195,9 @@ def parse_json(text: str | bytes, *, max_int_digits: int = MAX_INT_DIGITS) -> An
     if isinstance(text, bytes):
         text = decode_utf8(text)
     try:
-        if isinstance(text, str) and not text.startswith("\ufeff"):
-            return _decoder(max_int_digits).decode(text)
-        # what json.loads checks before decoding (a BOM is refused, a bytearray decoded)
-        return json.loads(
-            text,
-            parse_constant=_reject_constant,
-            parse_float=_finite_float,
-            parse_int=functools.partial(_bounded_int, limit=max_int_digits),
-        )
+        if text.startswith("\ufeff"):  # what json.loads checks before decoding
+            raise json.JSONDecodeError("Unexpected UTF-8 BOM (decode using utf-8-sig)", text, 0)
+        return _decoder(max_int_digits).decode(text)
     except InputError:
         raise
     except json.JSONDecodeError as err:
@@ -216,8 +210,8 @@ def parse_json(text: str | bytes, *, max_int_digits: int = MAX_INT_DIGITS) -> An
 
 @functools.cache
 def _decoder(max_int_digits: int) -> json.JSONDecoder:
-    """The strict decoder of :func:`parse_json` for one digit limit, built once (what
-    ``json.loads`` with these hooks builds on every call)."""
+    """The strict decoder of :func:`parse_json` for one digit limit, built once
+    (``json.loads`` with these hooks would build one on every call)."""
     return json.JSONDecoder(
         parse_constant=_reject_constant,
         parse_float=_finite_float,

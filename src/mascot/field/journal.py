@@ -19,7 +19,6 @@ strict.
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
@@ -28,8 +27,8 @@ from typing import IO, Any
 
 from ..agent import Observation
 from ..errors import RunDirError
-from ..run.record import json_default
 from ..runtime.journal import journal_line, replay_entries
+from ..runtime.wire import encode_text
 from ..safe_input import InputError, read_text
 
 __all__ = [
@@ -52,19 +51,14 @@ MAX_JOURNAL_BYTES = 2 * 1024**3
 
 def journal_text(entry: Mapping[str, Any]) -> str:
     """One journal line's JSON, without its newline: compact, no NaN, as
-    :func:`mascot.runtime.wire.encode` writes a payload.
+    :func:`mascot.runtime.wire.encode` writes a payload (:func:`~mascot.runtime.wire.encode_text`).
 
     Parameters
     ----------
     entry
         JSON data.
     """
-    return _ENCODER.encode(entry)
-
-
-_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False, default=json_default)
-"""The encoder of :func:`journal_text`, built once (``json.dumps`` with these arguments
-builds one for every line; the text is the same)."""
+    return encode_text(entry)
 
 
 def log_payload(head: Mapping[str, Any], line: str) -> bytes:

@@ -5,8 +5,9 @@ The fork server holds the runtime's imports (numpy's, pydantic's, Zenoh's and ma
 objects) and every process forked from it inherits them. Frozen, they are in the
 collector's permanent generation: no collection of the server or of a child walks them
 again, so a child's collections stay small, and neither the server nor a child spends its
-shutdown walking them (the server's took 0.1-0.2 s after the launcher's own exit, while it
-still held the launcher's standard output; docs/performance.md, "Start-up"). This is what
+shutdown walking them (unfrozen, the server's shutdown takes 0.1-0.2 s after the launcher's
+exit, holding the launcher's standard output all the while; docs/performance.md,
+"Start-up"). This is what
 :func:`mascot.cli.main.entry` does at the end of a command, done once before the first
 fork. They are still freed as their modules are cleared.
 

@@ -64,10 +64,10 @@ __all__ = [
     "StatusWire",
     "should_log",
     "decode",
-    "decode_strict",
     "parse_json",
     "validate",
     "encode",
+    "encode_text",
 ]
 
 MAX_PAYLOAD = 256 * 1024
@@ -397,7 +397,18 @@ def parse_json(payload: bytes | str) -> Any:
 
 
 def encode(obj: Mapping[str, Any] | WireModel) -> bytes:
-    """One payload: compact JSON, no NaN.
+    """One payload: compact JSON, no NaN (:func:`encode_text`, as UTF-8).
+
+    Parameters
+    ----------
+    obj
+        A JSON object, or a wire model (dumped with its ``None`` fields).
+    """
+    return encode_text(obj).encode()
+
+
+def encode_text(obj: Mapping[str, Any] | WireModel) -> str:
+    """The text of :func:`encode`: compact JSON, no NaN (also a field journal's line).
 
     Parameters
     ----------
@@ -406,12 +417,12 @@ def encode(obj: Mapping[str, Any] | WireModel) -> bytes:
     """
     if isinstance(obj, BaseModel):
         obj = obj.model_dump(mode="json", exclude_none=False)
-    return _ENCODER.encode(obj).encode()
+    return _ENCODER.encode(obj)
 
 
 _ENCODER = json.JSONEncoder(allow_nan=False, separators=(",", ":"), default=json_default)
-"""The encoder of :func:`encode`, built once (``json.dumps`` with these arguments builds one
-on every call; the text is the same)."""
+"""The encoder of :func:`encode_text`, built once (``json.dumps`` with these arguments
+builds one on every call; the text is the same)."""
 
 _NOT_PLAIN = re.compile(
     rb"\\u|NaN|Infinity|(?<![0-9.])[0-9]{%d}|[:\[,]\s*-?[0-9]+(?:\.[0-9]+)?[eE][+-]?[0-9]{3}"
@@ -447,8 +458,9 @@ def decode(model: type[W], payload: bytes | str) -> W:
     """Parse and validate one payload.
 
     A plain payload (:func:`_plain`: every payload the runtime makes) is parsed and
-    validated by pydantic in one pass; any other, and any the fast path refuses, by
-    :func:`decode_strict`, whose answer it is in either case.
+    validated by pydantic in one pass; any other, and any the fast path refuses, by the
+    strict path (:func:`parse_json`, then :func:`validate`), whose answer it is in either
+    case.
 
     Parameters
     ----------
@@ -474,25 +486,12 @@ def decode(model: type[W], payload: bytes | str) -> W:
             return model.model_validate_json(payload)
         except Exception:  # ValidationError, or worse: the strict path decides
             pass
-    return decode_strict(model, payload)
+    return _decode_strict(model, payload)
 
 
-def decode_strict(model: type[W], payload: bytes | str) -> W:
-    """:func:`decode` without its fast path: :func:`parse_json`, then :func:`validate`
-    (the judge of the fast path, and its answer for every payload the fast path refuses).
-
-    Parameters
-    ----------
-    model
-        The wire model the payload must match.
-    payload
-        The bytes (or text) received.
-
-    Raises
-    ------
-    WireError
-        As :func:`decode`.
-    """
+def _decode_strict(model: type[W], payload: bytes | str) -> W:
+    """:func:`decode`'s strict path: the fast path's judge, and the answer for every
+    payload the fast path does not take or refuses."""
     data = parse_json(payload)
     if not isinstance(data, dict):
         raise WireError(f"expected a JSON object, got {type(data).__name__}")

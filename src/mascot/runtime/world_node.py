@@ -72,8 +72,8 @@ log = logging.getLogger(__name__)
 STATUS_WHILE_WAITING = 0.02
 """Seconds between the world's status publications while it waits for its agents: an
 agent that starts waits for one to learn whether a process of its id already runs
-(:meth:`~mascot.runtime.agent_node.AgentNode.run`), so this is most of its start-up
-(at 0.1 s, the agents of a launch came up 0.1 s after they started)."""
+(:meth:`~mascot.runtime.agent_node.AgentNode.run`), so an agent of a launch comes up about
+this long after it starts."""
 
 
 def _no_hook(point: str) -> None:
